@@ -1,0 +1,33 @@
+cmake_minimum_required(VERSION 3.25)
+project(doggy
+  VERSION 0.1.0
+  DESCRIPTION "Model predictive control research platform for the Doggy ball-batting robot"
+  LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(DOGGY_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(DOGGY_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(DOGGY_WARNINGS_AS_ERRORS "Treat warnings in doggy's own code as errors" ON)
+option(DOGGY_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(DoggyWarnings)
+include(DoggyDependencies)
+
+# The directory that holds the shipped robot parameter file; compiled into the
+# binaries as the default for --params so `doggy simulate` works from anywhere.
+set(DOGGY_SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
+
+# Dependencies point one way: firmware <- robot <- problems <- solvers <- experiments.
+add_subdirectory(firmware)
+add_subdirectory(robot)
+add_subdirectory(experiments)
+
+if(DOGGY_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

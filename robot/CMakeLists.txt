@@ -1,0 +1,23 @@
+# doggy_robot: parameters, kinematics, inertia, dynamics, discrete model, sensors.
+add_library(doggy_robot
+  src/parameters.cpp
+  src/kinematics.cpp
+  src/dynamics.cpp
+  src/discrete_model.cpp
+  src/sensors.cpp)
+add_library(doggy::robot ALIAS doggy_robot)
+target_include_directories(doggy_robot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(doggy_robot
+  PUBLIC Eigen3::Eigen doggy::fw_motor
+  PRIVATE yaml-cpp fmt::fmt doggy::warnings)
+target_compile_definitions(doggy_robot PRIVATE
+  DOGGY_DEFAULT_PARAMETER_FILE="${CMAKE_CURRENT_SOURCE_DIR}/doggy.yaml")
+
+# doggy_plant: the continuous-time plant on SUNDIALS CVODE (thesis §5.5).
+add_library(doggy_plant plant/src/plant.cpp)
+add_library(doggy::plant ALIAS doggy_plant)
+target_include_directories(doggy_plant PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/plant/include)
+target_link_libraries(doggy_plant
+  PUBLIC doggy::robot
+  PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense
+          fmt::fmt doggy::warnings)

@@ -1,0 +1,66 @@
+#pragma once
+// The discrete-time model x_{n+1} = F(x_n, u_n) the controllers use, at T_s = 4 ms with the
+// input held over the sample (zero-order hold).
+//
+// What is held: the thesis' model holds the motor torque u = τ_m over the sample (InputHold::
+// kTorque, the default). The robot, however, holds the pwm p_n = (u_n + k_mi θ̇_n)/(k_pwm U_max)
+// that the microcontroller computed from u_n at the sample instant, so within the sample the back
+// EMF changes the torque: τ_m(t) = u_n − k_mi (θ̇(t) − θ̇_n). InputHold::kPwm models that (the
+// current limit excepted), which brings F much closer to the plant (see the test's figures).
+//
+// Integrator: classic fourth-order Runge–Kutta with a fixed number of substeps (default 4, i.e.
+// 1 ms). Why: the friction sigmoid of eq. (3.14) has slope μ·s/2 at θ̇ = 0, which makes the motor
+// velocity an eigenvalue of about −1200 1/s near standstill; one RK4 step of 4 ms (λh = −4.8)
+// would be unstable there, 1 ms substeps (λh = −1.2) are well inside RK4's region (−2.78).
+// The Jacobians are the exact derivatives of this map (the chain rule through every stage), so
+// they are consistent with F to rounding error. tests/unit/test_discrete_model.cpp measures F's
+// error against the CVODE plant.
+
+#include "doggy/robot/dynamics.hpp"
+
+namespace doggy::robot {
+
+/// What the zero-order hold keeps constant over a sample (see the file comment).
+enum class InputHold { kTorque, kPwm };
+
+template <int NL>
+class DiscreteModel {
+ public:
+  using Model = FlexibleJointModel<NL>;
+  using State = typename Model::State;
+  using Input = typename Model::Input;
+  using StateMatrix = typename Model::StateMatrix;
+  using InputMatrix = typename Model::InputMatrix;
+
+  static constexpr int kDefaultSubsteps = 4;
+
+  /// Throws std::invalid_argument for a non-positive sample time or substep count.
+  DiscreteModel(Model model, double sample_time_s, int substeps = kDefaultSubsteps,
+                InputHold hold = InputHold::kTorque);
+
+  const Model& model() const { return model_; }
+  double sampleTime_s() const { return sample_time_s_; }
+  int substeps() const { return substeps_; }
+  InputHold hold() const { return hold_; }
+
+  /// F(x, u).
+  State step(const State& x, const Input& u) const;
+
+  /// F(x, u) with A = ∂F/∂x and B = ∂F/∂u.
+  State stepWithJacobians(const State& x, const Input& u, StateMatrix& a, InputMatrix& b) const;
+
+ private:
+  Model model_;
+  double sample_time_s_;
+  int substeps_;
+  InputHold hold_;
+  double back_emf_Nm_s_per_rad_;  // k_mi where the pwm is held, 0 where the torque is held
+};
+
+using RigidDiscreteModel = DiscreteModel<3>;
+using BearingDiscreteModel = DiscreteModel<5>;
+
+extern template class DiscreteModel<3>;
+extern template class DiscreteModel<5>;
+
+}  // namespace doggy::robot

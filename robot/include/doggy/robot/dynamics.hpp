@@ -1,0 +1,110 @@
+#pragma once
+// Flexible-joint dynamics of thesis §3.2–3.3: f_dyn (eq. (3.6), 12 states) and f_fbdyn
+// (eq. (3.20), 16 states), with the friction sigmoid of eq. (3.14), the input u = τ_m (eq. (3.5)),
+// analytic Jacobians ∂f/∂x and ∂f/∂u, and optional plant-only effects (Coriolis terms, static
+// friction) for model-mismatch studies.
+//
+// State layout (eq. (3.4), (3.19)): x = (q, q̇, θ, θ̇) with q the NL link coordinates
+// (NL = 3 rigid; NL = 5 with the bearing: q_fb = (q_b1, q_b2, q1, q2, q3)) and θ the three
+// link-side motor angles. Units: rad, rad/s; u in N m (link side).
+//
+// Model/data split: the model is immutable after construction and cheap to evaluate; it
+// allocates nothing per call (fixed-size Eigen types throughout).
+
+#include <array>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+#include "doggy/robot/kinematics.hpp"
+#include "doggy/robot/parameters.hpp"
+
+namespace doggy::robot {
+
+/// Effects a plant may add to the thesis' model (which neglects both, §3.2).
+struct ModelEffects {
+  bool coriolis = false;         ///< c(q, q̇) from the same link inertia M(q)
+  bool static_friction = false;  ///< Stribeck break-away friction instead of pure Coulomb
+};
+
+/// Coulomb friction through the sigmoid of eq. (3.14): 2μ(1/(1+e^{−sθ̇}) − ½) = μ tanh(sθ̇/2).
+/// Returns the torque (N m) and writes its derivative d τ / d θ̇ (N m s/rad).
+double sigmoidFriction_Nm(double coulomb_Nm, double slope_s_per_rad, double velocity_rad_per_s,
+                          double* derivative = nullptr);
+
+/// Stribeck friction (μ_c + (μ_s − μ_c) e^{−(θ̇/v_s)²}) tanh(sθ̇/2): the static-friction plant
+/// option. Reduces to sigmoidFriction_Nm for μ_s = μ_c.
+double stribeckFriction_Nm(double coulomb_Nm, double static_Nm, double stribeck_velocity_rad_per_s,
+                           double slope_s_per_rad, double velocity_rad_per_s,
+                           double* derivative = nullptr);
+
+template <int NL>
+class FlexibleJointModel {
+  static_assert(NL == 3 || NL == 5, "rigid (3) or flexible-bearing (5) link coordinates");
+
+ public:
+  static constexpr int kLinkDof = NL;
+  static constexpr int kMotors = 3;
+  static constexpr int kStates = 2 * NL + 2 * kMotors;
+  static constexpr int kInputs = kMotors;
+  static constexpr int kBearingDof = NL - kMotors;
+
+  using State = Eigen::Matrix<double, kStates, 1>;
+  using Input = Eigen::Vector3d;
+  using StateMatrix = Eigen::Matrix<double, kStates, kStates>;
+  using InputMatrix = Eigen::Matrix<double, kStates, kInputs>;
+  using LinkVector = Eigen::Matrix<double, NL, 1>;
+  using LinkMatrix = Eigen::Matrix<double, NL, NL>;
+
+  // Offsets of the state blocks.
+  static constexpr int kQ = 0;
+  static constexpr int kQd = NL;
+  static constexpr int kTheta = 2 * NL;
+  static constexpr int kThetad = 2 * NL + kMotors;
+
+  explicit FlexibleJointModel(const RobotParameters& parameters, ModelEffects effects = {});
+
+  const SerialChain<NL>& chain() const { return chain_; }
+  const RobotParameters& parameters() const { return parameters_; }
+  const ModelEffects& effects() const { return effects_; }
+
+  /// ẋ = f(x, u), eq. (3.6) (NL = 3) or eq. (3.20) (NL = 5).
+  State derivative(const State& x, const Input& u) const;
+
+  /// f together with A = ∂f/∂x and B = ∂f/∂u. Analytic for the thesis' model; with the
+  /// Coriolis effect on, ∂c/∂q̇ is analytic and ∂c/∂q is a central difference (plant use only).
+  void derivativeAndJacobians(const State& x, const Input& u, State& f, StateMatrix& a,
+                              InputMatrix& b) const;
+
+  /// Coupling torque τ_cfb = K (q − θ̄) + D (q̇ − θ̄̇) on the link coordinates, eq. (2.2)/(3.18),
+  /// where θ̄ is θ padded with zeros for the bearing coordinates.
+  LinkVector couplingTorque_Nm(const State& x) const;
+
+  /// Motor friction τ_fm(θ̇) per motor (eq. (3.14), or Stribeck with static friction on) and its
+  /// diagonal derivative.
+  Eigen::Vector3d motorFriction_Nm(const Eigen::Vector3d& thetad,
+                                   Eigen::Vector3d* derivative = nullptr) const;
+
+  /// Mechanical energy: link and motor kinetic energy plus belt and bearing spring energy, J.
+  /// (Gravity is compensated by springs on the robot and is not modelled, thesis §3.2.)
+  double energy_J(const State& x) const;
+
+  /// The state at rest with all coordinates zero except the given link and motor angles.
+  static State restState(const LinkVector& q, const Eigen::Vector3d& theta);
+
+ private:
+  RobotParameters parameters_;
+  ModelEffects effects_;
+  SerialChain<NL> chain_;
+  LinkVector stiffness_Nm_per_rad_;  // (k_b, k_s) on the link coordinates
+  LinkVector damping_Nms_per_rad_;   // (d_b, d_s)
+  Eigen::Vector3d motor_inertia_kgm2_;
+};
+
+using RigidModel = FlexibleJointModel<3>;    // f_dyn, 12 states
+using BearingModel = FlexibleJointModel<5>;  // f_fbdyn, 16 states
+
+extern template class FlexibleJointModel<3>;
+extern template class FlexibleJointModel<5>;
+
+}  // namespace doggy::robot

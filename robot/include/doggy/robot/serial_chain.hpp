@@ -1,0 +1,177 @@
+#pragma once
+// A serial chain of revolute joints built from fixed transforms (thesis Appendix A), with the
+// kinematic and inertial quantities the model needs: frame poses, point Jacobians, the link
+// inertia M(q), its partial derivatives ∂M/∂q_k and the Coriolis vector c(q, q̇).
+//
+// Frame convention (doggy-parameters.md, "Reading Appendix A"): the pose of the frame after joint
+// j is T_j = F_0 R_z(q_0) F_1 R_z(q_1) … F_j R_z(q_j), where F_i are the fixed transforms
+// (eq. (A.4)–(A.7), (A.10)–(A.12)) and R_z(+q) is the inverse of eq. (A.8). The head (EOF) frame
+// is T_{N−1} F_N. Joint j turns about the z axis z_j of its frame, through the frame origin o_j.
+
+#include <array>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+namespace doggy::robot {
+
+/// A rigid part moving with the frame after joint `joint`: mass, COM and inertia about the COM
+/// in that frame's coordinates.
+struct ChainBody {
+  int joint = 0;
+  double mass_kg = 0.0;
+  Eigen::Vector3d com_m = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d inertia_about_com_kgm2 = Eigen::Matrix3d::Zero();
+};
+
+template <int N>
+class SerialChain {
+ public:
+  static constexpr int kJoints = N;
+  static constexpr std::size_t kJointCount = static_cast<std::size_t>(N);
+  using JointVector = Eigen::Matrix<double, N, 1>;
+  using JointMatrix = Eigen::Matrix<double, N, N>;
+  using PointJacobian = Eigen::Matrix<double, 3, N>;
+  using FixedTransforms = std::array<Eigen::Isometry3d, kJointCount + 1>;
+
+  /// The world pose of every joint frame (after its rotation) and of the head frame.
+  struct Poses {
+    std::array<Eigen::Matrix3d, kJointCount> rotation;  // world ← frame after joint j
+    std::array<Eigen::Vector3d, kJointCount> origin_m;  // o_j, on joint axis j
+    std::array<Eigen::Vector3d, kJointCount> axis;      // z_j in world coordinates (unit)
+    Eigen::Isometry3d head = Eigen::Isometry3d::Identity();
+  };
+
+  SerialChain(const FixedTransforms& fixed, std::vector<ChainBody> bodies)
+      : fixed_(fixed), bodies_(std::move(bodies)) {}
+
+  const std::vector<ChainBody>& bodies() const { return bodies_; }
+
+  Poses poses(const JointVector& q) const {
+    Poses out;
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    for (int j = 0; j < N; ++j) {
+      t = t * fixed_[static_cast<std::size_t>(j)];
+      const auto jj = static_cast<std::size_t>(j);
+      out.origin_m[jj] = t.translation();
+      out.axis[jj] = t.linear().col(2);
+      t = t * Eigen::AngleAxisd(q(j), Eigen::Vector3d::UnitZ());
+      out.rotation[jj] = t.linear();
+    }
+    out.head = t * fixed_[kJointCount];
+    return out;
+  }
+
+  /// Position of the head centre (origin of the EOF frame), metres.
+  Eigen::Vector3d headPosition(const JointVector& q) const { return poses(q).head.translation(); }
+
+  /// ∂p/∂q of a point fixed to the frame after joint `joint` (columns beyond it are zero).
+  static PointJacobian pointJacobian(const Poses& poses, int joint, const Eigen::Vector3d& point_m) {
+    PointJacobian jac = PointJacobian::Zero();
+    for (int j = 0; j <= joint; ++j) {
+      const auto jj = static_cast<std::size_t>(j);
+      jac.col(j) = poses.axis[jj].cross(point_m - poses.origin_m[jj]);
+    }
+    return jac;
+  }
+
+  /// Angular velocity Jacobian (world coordinates) of the frame after joint `joint`.
+  static PointJacobian angularJacobian(const Poses& poses, int joint) {
+    PointJacobian jac = PointJacobian::Zero();
+    for (int j = 0; j <= joint; ++j) jac.col(j) = poses.axis[static_cast<std::size_t>(j)];
+    return jac;
+  }
+
+  /// Head-centre Jacobian ∂f_kin/∂q.
+  PointJacobian headJacobian(const JointVector& q) const {
+    const Poses p = poses(q);
+    return pointJacobian(p, N - 1, p.head.translation());
+  }
+
+  /// Link inertia M(q) = Σ m J_vᵀJ_v + J_ωᵀ (R I Rᵀ) J_ω over all bodies.
+  JointMatrix massMatrix(const JointVector& q) const {
+    const Poses p = poses(q);
+    JointMatrix m = JointMatrix::Zero();
+    for (const ChainBody& body : bodies_) {
+      const auto& rot = p.rotation[static_cast<std::size_t>(body.joint)];
+      const Eigen::Vector3d com = rot * body.com_m + p.origin_m[static_cast<std::size_t>(body.joint)];
+      const PointJacobian jv = pointJacobian(p, body.joint, com);
+      const PointJacobian jw = angularJacobian(p, body.joint);
+      const Eigen::Matrix3d inertia_world = rot * body.inertia_about_com_kgm2 * rot.transpose();
+      m.noalias() += body.mass_kg * jv.transpose() * jv;
+      m.noalias() += jw.transpose() * inertia_world * jw;
+    }
+    return m;
+  }
+
+  /// M(q) and its partial derivatives ∂M/∂q_k, k = 0..N−1, in closed form (chain rule on the
+  /// Jacobians: ∂z_j/∂q_i = z_i × z_j for i < j; ∂(p − o_j)/∂q_i = z_i × (p − o_{max(i,j)})).
+  void massMatrixAndDerivatives(const JointVector& q, JointMatrix& m,
+                                std::array<JointMatrix, kJointCount>& dm_dq) const {
+    const Poses p = poses(q);
+    m.setZero();
+    for (auto& d : dm_dq) d.setZero();
+    for (const ChainBody& body : bodies_) {
+      const int k = body.joint;
+      const auto& rot = p.rotation[static_cast<std::size_t>(k)];
+      const Eigen::Vector3d com = rot * body.com_m + p.origin_m[static_cast<std::size_t>(k)];
+      const PointJacobian jv = pointJacobian(p, k, com);
+      const PointJacobian jw = angularJacobian(p, k);
+      const Eigen::Matrix3d inertia_world = rot * body.inertia_about_com_kgm2 * rot.transpose();
+      m.noalias() += body.mass_kg * jv.transpose() * jv;
+      m.noalias() += jw.transpose() * inertia_world * jw;
+      for (int i = 0; i <= k; ++i) {
+        const Eigen::Vector3d& zi = p.axis[static_cast<std::size_t>(i)];
+        PointJacobian djv = PointJacobian::Zero();
+        PointJacobian djw = PointJacobian::Zero();
+        for (int j = 0; j <= k; ++j) {
+          const Eigen::Vector3d& zj = p.axis[static_cast<std::size_t>(j)];
+          if (i < j) {
+            djv.col(j) = zi.cross(zj.cross(com - p.origin_m[static_cast<std::size_t>(j)]));
+            djw.col(j) = zi.cross(zj);
+          } else {
+            djv.col(j) = zj.cross(zi.cross(com - p.origin_m[static_cast<std::size_t>(i)]));
+          }
+        }
+        const Eigen::Matrix3d zx = skew(zi);
+        const Eigen::Matrix3d dinertia = zx * inertia_world - inertia_world * zx;
+        JointMatrix& d = dm_dq[static_cast<std::size_t>(i)];
+        const JointMatrix jvt_djv = jv.transpose() * djv;
+        const JointMatrix jwt_i_djw = jw.transpose() * inertia_world * djw;
+        d.noalias() += body.mass_kg * (jvt_djv + jvt_djv.transpose());
+        d.noalias() += jwt_i_djw + jwt_i_djw.transpose();
+        d.noalias() += jw.transpose() * dinertia * jw;
+      }
+    }
+  }
+
+  /// Coriolis and centrifugal vector c(q, q̇) = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q (Christoffel form), and
+  /// optionally its derivative with respect to q̇.
+  static JointVector coriolis(const std::array<JointMatrix, kJointCount>& dm_dq, const JointVector& qd,
+                              JointMatrix* dc_dqd = nullptr) {
+    JointMatrix m_dot = JointMatrix::Zero();
+    JointMatrix dm_qd;  // column k: (∂M/∂q_k) q̇
+    for (int k = 0; k < N; ++k) {
+      const auto kk = static_cast<std::size_t>(k);
+      m_dot += dm_dq[kk] * qd(k);
+      dm_qd.col(k) = dm_dq[kk] * qd;
+    }
+    // ½ q̇ᵀ (∂M/∂q_i) q̇ = ½ (dm_qd.col(i))ᵀ q̇
+    const JointVector c = m_dot * qd - 0.5 * dm_qd.transpose() * qd;
+    if (dc_dqd != nullptr) *dc_dqd = m_dot + dm_qd - dm_qd.transpose();
+    return c;
+  }
+
+  static Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+    Eigen::Matrix3d s;
+    s << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
+    return s;
+  }
+
+ private:
+  FixedTransforms fixed_;
+  std::vector<ChainBody> bodies_;
+};
+
+}  // namespace doggy::robot

@@ -1,0 +1,709 @@
+// Reading, validating and writing robot/doggy.yaml.
+//
+// Every value is read through a `Field`, which knows the file and the key path it came from, so
+// each check names its key ("parts[1].mass_kg") without the path being spelt out per key. Maps
+// are read through `Keys`, which also rejects keys nobody asked for: a misspelt key must fail
+// loudly instead of leaving its parameter at zero.
+
+#include "doggy/robot/parameters.hpp"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <cstddef>
+#include <exception>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <map>
+#include <numbers>
+#include <sstream>
+#include <string_view>
+#include <system_error>
+#include <utility>
+
+#include <Eigen/Eigenvalues>
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+#ifndef DOGGY_DEFAULT_PARAMETER_FILE
+#error "DOGGY_DEFAULT_PARAMETER_FILE must name robot/doggy.yaml (robot/CMakeLists.txt sets it)"
+#endif
+
+namespace doggy::robot {
+namespace {
+
+// Rounding slack for the inertia checks. The shipped parts have moments of 1e-3 kg m² and more,
+// so this only forgives rounding of the written digits (e.g. a thin rod with Ixx = Izz exactly).
+constexpr double kInertiaTolerance_kgm2 = 1e-12;
+// Sanity ranges that catch unit mistakes (deg for rad, deg/s for rad/s), not physical limits.
+constexpr double kMaxGyroBias_rad_per_s = 1.0;
+constexpr double kMaxMountingRotation_rad = 0.5;
+constexpr double kMaxSampleTime_s = 0.1;
+
+constexpr std::array<std::pair<BodyFrame, std::string_view>, 3> kFrameNames{{
+    {BodyFrame::kYaw, "yaw"},
+    {BodyFrame::kPitch, "pitch"},
+    {BodyFrame::kRoll, "roll"},
+}};
+
+// A file may hold a key or value with a line break; the message must stay one line regardless,
+// because callers print it as one log line.
+std::string oneLine(std::string text) {
+  std::string result;
+  result.reserve(text.size());
+  for (const char character : text) {
+    if (character == '\n') {
+      result += "\\n";
+    } else if (character == '\r') {
+      result += "\\r";
+    } else {
+      result += character;
+    }
+  }
+  return result;
+}
+
+/// Throws "<file>: <location>: <problem>"; problems of the whole file have no location.
+[[noreturn]] void throwError(std::string_view source_name, std::string_view location,
+                             std::string_view problem) {
+  if (location.empty()) throw ParameterError(oneLine(fmt::format("{}: {}", source_name, problem)));
+  throw ParameterError(oneLine(fmt::format("{}: {}: {}", source_name, location, problem)));
+}
+
+/// How a node looks, for "expected …, got …" messages.
+std::string describeNode(const YAML::Node& node) {
+  if (!node.IsDefined()) return "nothing";
+  switch (node.Type()) {
+    case YAML::NodeType::Scalar:
+      return fmt::format("'{}'", node.Scalar());
+    case YAML::NodeType::Sequence:
+      return "a sequence";
+    case YAML::NodeType::Map:
+      return "a mapping";
+    case YAML::NodeType::Null:
+    case YAML::NodeType::Undefined:
+      break;
+  }
+  return "an empty value";
+}
+
+// A quoted scalar is a string in YAML even if it looks like a number; accepting "32" would hide
+// a file written by a tool that stringifies everything.
+bool isQuoted(const YAML::Node& node) {
+  return node.Tag() == "!" || node.Tag() == "tag:yaml.org,2002:str";
+}
+
+/// YAML 1.2 allows a leading '+', std::from_chars does not.
+std::string_view withoutPlusSign(std::string_view text) {
+  if (text.size() > 1 && text.front() == '+' && text[1] != '-' && text[1] != '+') {
+    text.remove_prefix(1);
+  }
+  return text;
+}
+
+/// The YAML spellings of infinity and not-a-number; std::from_chars knows only "inf" and "nan".
+bool parseYamlSpecialNumber(std::string_view text, double& value) {
+  constexpr std::array<std::string_view, 6> kInfinity{".inf",  ".Inf",  ".INF",
+                                                      "+.inf", "+.Inf", "+.INF"};
+  constexpr std::array<std::string_view, 3> kNegativeInfinity{"-.inf", "-.Inf", "-.INF"};
+  constexpr std::array<std::string_view, 3> kNotANumber{".nan", ".NaN", ".NAN"};
+  const auto isOneOf = [text](const auto& spellings) {
+    return std::find(spellings.begin(), spellings.end(), text) != spellings.end();
+  };
+  if (isOneOf(kInfinity)) {
+    value = std::numeric_limits<double>::infinity();
+  } else if (isOneOf(kNegativeInfinity)) {
+    value = -std::numeric_limits<double>::infinity();
+  } else if (isOneOf(kNotANumber)) {
+    value = std::numeric_limits<double>::quiet_NaN();
+  } else {
+    return false;
+  }
+  return true;
+}
+
+enum class Range { kAnyFinite, kPositive, kNonNegative };
+
+/// One node of the parameter file and where it is: the source name and its key path. All reads
+/// and all errors go through here, so the path is built once, by `Keys` and `element`.
+class Field {
+ public:
+  Field(YAML::Node node, std::string_view source_name, std::string key_path)
+      : node_(std::move(node)), source_name_(source_name), key_path_(std::move(key_path)) {}
+
+  const YAML::Node& node() const { return node_; }
+  std::string_view sourceName() const { return source_name_; }
+  const std::string& keyPath() const { return key_path_; }
+
+  [[noreturn]] void fail(std::string_view problem) const {
+    throwError(source_name_, key_path_, problem);
+  }
+
+  Field element(std::size_t index) const {
+    return Field(node_[index], source_name_, fmt::format("{}[{}]", key_path_, index));
+  }
+
+  double number(Range range = Range::kAnyFinite) const {
+    const double value = finiteNumber();
+    if (range == Range::kPositive && !(value > 0.0)) {
+      fail(fmt::format("must be positive, got {}", value));
+    }
+    if (range == Range::kNonNegative && !(value >= 0.0)) {
+      fail(fmt::format("must be non-negative, got {}", value));
+    }
+    return value;
+  }
+
+  int positiveInteger() const {
+    const std::string_view text = numericText("an integer");
+    long long value = 0;
+    const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (error != std::errc{} || end != text.data() + text.size()) {
+      fail(fmt::format("expected an integer, got {}", describeNode(node_)));
+    }
+    if (value < 1 || value > std::numeric_limits<int>::max()) {
+      fail(fmt::format("must be an integer of at least 1, got {}", value));
+    }
+    return static_cast<int>(value);
+  }
+
+  std::string text() const { return std::string(scalarText("a text")); }
+
+  /// The items of a sequence, each with its own path ("parts[2]").
+  std::vector<Field> elements(std::string_view what) const {
+    if (!node_.IsSequence()) fail(fmt::format("expected {}, got {}", what, describeNode(node_)));
+    std::vector<Field> items;
+    items.reserve(node_.size());
+    for (std::size_t index = 0; index < node_.size(); ++index) items.push_back(element(index));
+    return items;
+  }
+
+  template <int Size>
+  Eigen::Matrix<double, Size, 1> vector(Range range) const {
+    const std::string what = fmt::format("a sequence of {} numbers", Size);
+    const std::vector<Field> items = elements(what);
+    if (items.size() != static_cast<std::size_t>(Size)) {
+      fail(fmt::format("expected {}, got {}", what, items.size()));
+    }
+    Eigen::Matrix<double, Size, 1> values;
+    for (Eigen::Index index = 0; index < Size; ++index) {
+      values[index] = items[static_cast<std::size_t>(index)].number(range);
+    }
+    return values;
+  }
+
+  /// Reads a mapping with `read_keys(Keys&)` and then rejects every key it did not ask for.
+  template <typename ReadKeys>
+  auto mapping(ReadKeys&& read_keys) const;
+
+ private:
+  std::string_view scalarText(std::string_view what) const {
+    if (!node_.IsScalar()) fail(fmt::format("expected {}, got {}", what, describeNode(node_)));
+    return node_.Scalar();
+  }
+
+  std::string_view numericText(std::string_view what) const {
+    if (node_.IsScalar() && isQuoted(node_)) {
+      fail(fmt::format("expected {}, got the string \"{}\"", what, node_.Scalar()));
+    }
+    return withoutPlusSign(scalarText(what));
+  }
+
+  double finiteNumber() const {
+    const std::string_view text = numericText("a number");
+    double value = 0.0;
+    if (!parseYamlSpecialNumber(text, value)) {
+      const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
+      if (error == std::errc::result_out_of_range) {
+        fail(fmt::format("must be finite, got {}", node_.Scalar()));
+      }
+      if (error != std::errc{} || end != text.data() + text.size()) {
+        fail(fmt::format("expected a number, got {}", describeNode(node_)));
+      }
+    }
+    if (!std::isfinite(value)) fail(fmt::format("must be finite, got {}", node_.Scalar()));
+    return value;
+  }
+
+  YAML::Node node_;
+  std::string_view source_name_;
+  std::string key_path_;
+};
+
+/// The keys of one mapping. Every key read is required; `rejectUnknown` then fails on the keys
+/// that were not read (misspelt or obsolete) and on duplicates, which YAML parsers keep silently.
+class Keys {
+ public:
+  explicit Keys(const Field& mapping) : mapping_(mapping) {
+    if (!mapping_.node().IsMap()) {
+      mapping_.fail(
+          fmt::format("expected a mapping of keys, got {}", describeNode(mapping_.node())));
+    }
+  }
+
+  Field operator[](const std::string& key) {
+    const YAML::Node& map = mapping_.node();
+    YAML::Node value = map[key];
+    Field field(value, mapping_.sourceName(), childPath(key));
+    if (!value.IsDefined()) field.fail("missing key");
+    read_keys_.push_back(key);
+    return field;
+  }
+
+  void rejectUnknown() const {
+    std::vector<std::string> seen_keys;
+    for (const auto& entry : mapping_.node()) {
+      if (!entry.first.IsScalar()) mapping_.fail("keys must be plain names");
+      const std::string& key = entry.first.Scalar();
+      if (std::find(seen_keys.begin(), seen_keys.end(), key) != seen_keys.end()) {
+        throwError(mapping_.sourceName(), childPath(key), "duplicate key");
+      }
+      seen_keys.push_back(key);
+      if (std::find(read_keys_.begin(), read_keys_.end(), key) == read_keys_.end()) {
+        throwError(mapping_.sourceName(), childPath(key),
+                   fmt::format("unknown key (expected one of: {})", knownKeys()));
+      }
+    }
+  }
+
+ private:
+  std::string childPath(const std::string& key) const {
+    return mapping_.keyPath().empty() ? key : fmt::format("{}.{}", mapping_.keyPath(), key);
+  }
+
+  std::string knownKeys() const {
+    std::string list;
+    for (const std::string& key : read_keys_) list += (list.empty() ? "" : ", ") + key;
+    return list;
+  }
+
+  const Field& mapping_;
+  std::vector<std::string> read_keys_;
+};
+
+template <typename ReadKeys>
+auto Field::mapping(ReadKeys&& read_keys) const {
+  Keys keys(*this);
+  auto result = std::forward<ReadKeys>(read_keys)(keys);
+  keys.rejectUnknown();
+  return result;
+}
+
+// --- the sections of doggy.yaml, in file order ------------------------------------------------
+
+double readSampleTime(const Field& field) {
+  const double sample_time_s = field.number(Range::kPositive);
+  if (sample_time_s > kMaxSampleTime_s) {
+    field.fail(fmt::format("must be at most {} s, got {}", kMaxSampleTime_s, sample_time_s));
+  }
+  return sample_time_s;
+}
+
+Geometry readGeometry(const Field& field) {
+  return field.mapping([](Keys& keys) {
+    Geometry geometry;
+    geometry.base_to_yaw_m = keys["base_to_yaw_m"].number(Range::kPositive);
+    geometry.yaw_to_pitch_forward_m = keys["yaw_to_pitch_forward_m"].number(Range::kPositive);
+    geometry.yaw_to_pitch_up_m = keys["yaw_to_pitch_up_m"].number(Range::kPositive);
+    geometry.pitch_to_roll_x_m = keys["pitch_to_roll_x_m"].number(Range::kPositive);
+    geometry.pitch_to_roll_z_m = keys["pitch_to_roll_z_m"].number(Range::kPositive);
+    geometry.roll_to_head_m = keys["roll_to_head_m"].number(Range::kPositive);
+    return geometry;
+  });
+}
+
+MotorParameters readMotor(const Field& field) {
+  return field.mapping([](Keys& keys) {
+    MotorParameters motor;
+    motor.supply_voltage_V = keys["supply_voltage_V"].number(Range::kPositive);
+    motor.resistance_ohm = keys["resistance_ohm"].number(Range::kPositive);
+    motor.current_limit_A = keys["current_limit_A"].number(Range::kPositive);
+    motor.back_emf_pwm_s_per_rad = keys["back_emf_pwm_s_per_rad"].number(Range::kPositive);
+    motor.gear_ratio = keys["gear_ratio"].number(Range::kPositive);
+    motor.brake_resistance_ohm = keys["brake_resistance_ohm"].number(Range::kPositive);
+    return motor;
+  });
+}
+
+JointParameters readJoints(const Field& field) {
+  return field.mapping([](Keys& keys) {
+    JointParameters joints;
+    joints.motor_inertia_kgm2 = keys["motor_inertia_kgm2"].vector<3>(Range::kPositive);
+    joints.belt_stiffness_Nm_per_rad =
+        keys["belt_stiffness_Nm_per_rad"].vector<3>(Range::kPositive);
+    joints.belt_damping_Nms_per_rad =
+        keys["belt_damping_Nms_per_rad"].vector<3>(Range::kNonNegative);
+    joints.coulomb_friction_Nm = keys["coulomb_friction_Nm"].vector<3>(Range::kNonNegative);
+    joints.friction_sigmoid_slope_s_per_rad =
+        keys["friction_sigmoid_slope_s_per_rad"].number(Range::kPositive);
+    const Field lower_limit = keys["lower_limit_rad"];
+    joints.lower_limit_rad = lower_limit.vector<3>(Range::kAnyFinite);
+    joints.upper_limit_rad = keys["upper_limit_rad"].vector<3>(Range::kAnyFinite);
+    for (Eigen::Index joint = 0; joint < 3; ++joint) {
+      if (!(joints.lower_limit_rad[joint] < joints.upper_limit_rad[joint])) {
+        lower_limit.element(static_cast<std::size_t>(joint))
+            .fail(fmt::format("must be below upper_limit_rad[{}] = {}, got {}", joint,
+                              joints.upper_limit_rad[joint], joints.lower_limit_rad[joint]));
+      }
+    }
+    return joints;
+  });
+}
+
+BearingParameters readBearing(const Field& field) {
+  return field.mapping([](Keys& keys) {
+    BearingParameters bearing;
+    bearing.stiffness_Nm_per_rad = keys["stiffness_Nm_per_rad"].vector<2>(Range::kPositive);
+    bearing.damping_Nms_per_rad = keys["damping_Nms_per_rad"].vector<2>(Range::kNonNegative);
+    return bearing;
+  });
+}
+
+BodyFrame readFrame(const Field& field) {
+  const std::string name = field.text();
+  for (const auto& [frame, frame_name] : kFrameNames) {
+    if (name == frame_name) return frame;
+  }
+  field.fail(fmt::format("must be one of yaw, pitch, roll, got '{}'", name));
+}
+
+/// The inertia about the centre of mass must belong to some mass distribution: positive
+/// semidefinite with principal moments obeying the triangle inequality. A violation usually means
+/// a typo or an entry about the wrong point, which would make M(q) indefinite later.
+Mat3 readInertia(const Field& field) {
+  const Eigen::Matrix<double, 6, 1> entries = field.vector<6>(Range::kAnyFinite);
+  constexpr std::array<std::string_view, 3> kDiagonalNames{"Ixx", "Iyy", "Izz"};
+  for (Eigen::Index axis = 0; axis < 3; ++axis) {
+    if (entries[axis] < 0.0) {
+      field.element(static_cast<std::size_t>(axis))
+          .fail(fmt::format("{} must be non-negative (negative inertia), got {}",
+                            kDiagonalNames[static_cast<std::size_t>(axis)], entries[axis]));
+    }
+  }
+  for (Eigen::Index axis = 0; axis < 3; ++axis) {
+    const Eigen::Index first = (axis + 1) % 3;
+    const Eigen::Index second = (axis + 2) % 3;
+    if (entries[first] + entries[second] < entries[axis] - kInertiaTolerance_kgm2) {
+      const auto name = [&](Eigen::Index index) {
+        return kDiagonalNames[static_cast<std::size_t>(index)];
+      };
+      field.fail(fmt::format("violates the triangle inequality {} + {} >= {} ({} + {} < {})",
+                             name(first), name(second), name(axis), entries[first], entries[second],
+                             entries[axis]));
+    }
+  }
+  Mat3 inertia;
+  inertia << entries[0], entries[3], entries[4],  //
+      entries[3], entries[1], entries[5],         //
+      entries[4], entries[5], entries[2];
+  const Vec3 moments = Eigen::SelfAdjointEigenSolver<Mat3>(inertia, Eigen::EigenvaluesOnly)
+                           .eigenvalues();  // ascending
+  if (moments[0] < -kInertiaTolerance_kgm2) {
+    field.fail(
+        fmt::format("must be positive semidefinite, smallest principal moment is {}", moments[0]));
+  }
+  if (moments[0] + moments[1] < moments[2] - kInertiaTolerance_kgm2) {
+    field.fail(
+        fmt::format("principal moments {}, {}, {} violate the triangle inequality (no mass "
+                    "distribution has them)",
+                    moments[0], moments[1], moments[2]));
+  }
+  return inertia;
+}
+
+std::vector<InertialPart> readParts(const Field& field) {
+  const std::vector<Field> items = field.elements("a sequence of parts");
+  if (items.empty()) field.fail("must list at least one part");
+  std::vector<InertialPart> parts;
+  std::map<std::string, std::string> path_of_name;
+  for (const Field& item : items) {
+    parts.push_back(item.mapping([&path_of_name](Keys& keys) {
+      InertialPart part;
+      const Field name = keys["name"];
+      part.name = name.text();
+      if (part.name.empty()) name.fail("must not be empty");
+      const auto [known, is_new] = path_of_name.emplace(part.name, name.keyPath());
+      if (!is_new) {
+        name.fail(fmt::format("duplicate part name '{}' (also {})", part.name, known->second));
+      }
+      part.frame = readFrame(keys["frame"]);
+      part.mass_kg = keys["mass_kg"].number(Range::kPositive);
+      part.com_m = keys["com_m"].vector<3>(Range::kAnyFinite);
+      part.inertia_about_com_kgm2 = readInertia(keys["inertia_about_com_kgm2"]);
+      return part;
+    }));
+  }
+  return parts;
+}
+
+PlantEffectParameters readPlantEffects(const Field& field, const Vec3& coulomb_friction_Nm) {
+  return field.mapping([&coulomb_friction_Nm](Keys& keys) {
+    PlantEffectParameters effects;
+    const Field static_friction = keys["static_friction_Nm"];
+    effects.static_friction_Nm = static_friction.vector<3>(Range::kNonNegative);
+    // The Stribeck curve falls from break-away to sliding friction; μ_s < μ_c would invert it.
+    for (Eigen::Index joint = 0; joint < 3; ++joint) {
+      if (effects.static_friction_Nm[joint] < coulomb_friction_Nm[joint]) {
+        static_friction.element(static_cast<std::size_t>(joint))
+            .fail(fmt::format("must be at least joints.coulomb_friction_Nm[{}] = {}, got {}", joint,
+                              coulomb_friction_Nm[joint], effects.static_friction_Nm[joint]));
+      }
+    }
+    effects.stribeck_velocity_rad_per_s =
+        keys["stribeck_velocity_rad_per_s"].number(Range::kPositive);
+    return effects;
+  });
+}
+
+GyroParameters readGyro(const Field& field) {
+  return field.mapping([](Keys& keys) {
+    GyroParameters gyro;
+    const Field mounting = keys["mounting_rotation_rad"];
+    gyro.mounting_rotation_rad = mounting.vector<3>(Range::kAnyFinite);
+    if (!(gyro.mounting_rotation_rad.norm() < kMaxMountingRotation_rad)) {
+      mounting.fail(fmt::format("rotation angle (norm) must be below {} rad, got {}",
+                                kMaxMountingRotation_rad, gyro.mounting_rotation_rad.norm()));
+    }
+    const Field bias = keys["bias_rad_per_s"];
+    gyro.bias_rad_per_s = bias.vector<3>(Range::kAnyFinite);
+    for (Eigen::Index axis = 0; axis < 3; ++axis) {
+      if (!(std::abs(gyro.bias_rad_per_s[axis]) < kMaxGyroBias_rad_per_s)) {
+        bias.element(static_cast<std::size_t>(axis))
+            .fail(fmt::format("magnitude must be below {} rad/s, got {}", kMaxGyroBias_rad_per_s,
+                              gyro.bias_rad_per_s[axis]));
+      }
+    }
+    gyro.noise_std_rad_per_s = keys["noise_std_rad_per_s"].number(Range::kNonNegative);
+    return gyro;
+  });
+}
+
+SensorParameters readSensors(const Field& field) {
+  return field.mapping([](Keys& keys) {
+    SensorParameters sensors;
+    sensors.encoder_counts_per_motor_rev = keys["encoder_counts_per_motor_rev"].positiveInteger();
+    sensors.body_gyro = readGyro(keys["body_gyro"]);
+    sensors.head_gyro = readGyro(keys["head_gyro"]);
+    return sensors;
+  });
+}
+
+RobotParameters readRobotParameters(const Field& root) {
+  return root.mapping([](Keys& keys) {
+    RobotParameters parameters;
+    parameters.sample_time_s = readSampleTime(keys["sample_time_s"]);
+    parameters.geometry = readGeometry(keys["geometry"]);
+    parameters.motor = readMotor(keys["motor"]);
+    parameters.joints = readJoints(keys["joints"]);
+    parameters.bearing = readBearing(keys["bearing"]);
+    parameters.parts = readParts(keys["parts"]);
+    parameters.plant_effects =
+        readPlantEffects(keys["plant_effects"], parameters.joints.coulomb_friction_Nm);
+    parameters.sensors = readSensors(keys["sensors"]);
+    return parameters;
+  });
+}
+
+// --- writing ----------------------------------------------------------------------------------
+
+/// 17 significant digits make every double read back bit-identical; non-finite values get their
+/// YAML spelling so the written file is still valid YAML (and the reader names the bad key).
+std::string formatNumber(double value) {
+  if (std::isnan(value)) return ".nan";
+  if (std::isinf(value)) return value > 0.0 ? ".inf" : "-.inf";
+  return fmt::format("{}", value);  // shortest text that reads back to the same double
+}
+
+template <typename Derived>
+std::string formatVector(const Eigen::MatrixBase<Derived>& values) {
+  std::string text = "[";
+  for (Eigen::Index index = 0; index < values.size(); ++index) {
+    text += (index == 0 ? "" : ", ") + formatNumber(values[index]);
+  }
+  return text + "]";
+}
+
+std::string formatInertia(const Mat3& inertia) {
+  Eigen::Matrix<double, 6, 1> entries;
+  entries << inertia(0, 0), inertia(1, 1), inertia(2, 2), inertia(0, 1), inertia(0, 2),
+      inertia(1, 2);
+  return formatVector(entries);
+}
+
+/// Plain when that is unambiguous, quoted otherwise (a part called "null" or "a: b").
+std::string formatText(const std::string& text) {
+  YAML::Emitter emitter;
+  emitter << text;
+  return emitter.c_str();
+}
+
+std::string_view frameName(BodyFrame frame) {
+  for (const auto& [known_frame, name] : kFrameNames) {
+    if (known_frame == frame) return name;
+  }
+  return "invalid_frame";  // not readable back, so a corrupted value cannot pass silently
+}
+
+void appendGyro(std::string& out, std::string_view name, const GyroParameters& gyro) {
+  fmt::format_to(std::back_inserter(out),
+                 "  {}:\n"
+                 "    mounting_rotation_rad: {}\n"
+                 "    bias_rad_per_s: {}\n"
+                 "    noise_std_rad_per_s: {}\n",
+                 name, formatVector(gyro.mounting_rotation_rad), formatVector(gyro.bias_rad_per_s),
+                 formatNumber(gyro.noise_std_rad_per_s));
+}
+
+}  // namespace
+
+double RobotParameters::encoderResolution_rad() const {
+  return 2.0 * std::numbers::pi /
+         (static_cast<double>(sensors.encoder_counts_per_motor_rev) * motor.gear_ratio);
+}
+
+std::filesystem::path defaultParameterFile() { return DOGGY_DEFAULT_PARAMETER_FILE; }
+
+RobotParameters loadParameters(const std::filesystem::path& file) {
+  const std::string source_name = file.string();
+  std::string text;
+  try {
+    std::error_code ignored;
+    std::ifstream stream(file, std::ios::binary);
+    // A directory opens fine on Linux and only fails on reading; report both the same way.
+    if (!stream || std::filesystem::is_directory(file, ignored)) {
+      throwError(source_name, "", "cannot open parameter file");
+    }
+    std::ostringstream contents;
+    contents << stream.rdbuf();
+    if (stream.bad()) {
+      throwError(source_name, "", "cannot read parameter file");
+    }
+    text = std::move(contents).str();
+  } catch (const ParameterError&) {
+    throw;
+  } catch (const std::exception& error) {
+    throwError(source_name, "", fmt::format("cannot read parameter file: {}", error.what()));
+  }
+  return parseParameters(text, source_name);
+}
+
+RobotParameters parseParameters(const std::string& yaml_text, const std::string& source_name) {
+  try {
+    const std::vector<YAML::Node> documents = YAML::LoadAll(yaml_text);
+    if (documents.empty()) throwError(source_name, "", "empty parameter file");
+    if (documents.size() != 1) {
+      throwError(source_name, "",
+                 fmt::format("expected one YAML document of parameters, got {}", documents.size()));
+    }
+    return readRobotParameters(Field(documents.front(), source_name, ""));
+  } catch (const ParameterError&) {
+    throw;
+  } catch (const YAML::Exception& error) {
+    const std::string location =
+        error.mark.is_null()
+            ? std::string()
+            : fmt::format("line {}, column {}", error.mark.line + 1, error.mark.column + 1);
+    throwError(source_name, location, fmt::format("invalid YAML: {}", error.msg));
+  } catch (const std::exception& error) {
+    throwError(source_name, "", error.what());
+  }
+}
+
+std::string formatParameters(const RobotParameters& parameters) {
+  const Geometry& geometry = parameters.geometry;
+  const MotorParameters& motor = parameters.motor;
+  const JointParameters& joints = parameters.joints;
+  const BearingParameters& bearing = parameters.bearing;
+  const PlantEffectParameters& effects = parameters.plant_effects;
+  const SensorParameters& sensors = parameters.sensors;
+
+  std::string out;
+  auto to = std::back_inserter(out);
+  fmt::format_to(
+      to,
+      "# Doggy robot parameters in the layout of robot/doggy.yaml (SI units, link side).\n"
+      "# Numbers carry 17 significant digits so reading this file back is exact.\n"
+      "\n"
+      "sample_time_s: {}\n"
+      "\n",
+      formatNumber(parameters.sample_time_s));
+  fmt::format_to(to,
+                 "geometry:\n"
+                 "  base_to_yaw_m: {}\n"
+                 "  yaw_to_pitch_forward_m: {}\n"
+                 "  yaw_to_pitch_up_m: {}\n"
+                 "  pitch_to_roll_x_m: {}\n"
+                 "  pitch_to_roll_z_m: {}\n"
+                 "  roll_to_head_m: {}\n"
+                 "\n",
+                 formatNumber(geometry.base_to_yaw_m),
+                 formatNumber(geometry.yaw_to_pitch_forward_m),
+                 formatNumber(geometry.yaw_to_pitch_up_m), formatNumber(geometry.pitch_to_roll_x_m),
+                 formatNumber(geometry.pitch_to_roll_z_m), formatNumber(geometry.roll_to_head_m));
+  fmt::format_to(to,
+                 "motor:\n"
+                 "  supply_voltage_V: {}\n"
+                 "  resistance_ohm: {}\n"
+                 "  current_limit_A: {}\n"
+                 "  back_emf_pwm_s_per_rad: {}\n"
+                 "  gear_ratio: {}\n"
+                 "  brake_resistance_ohm: {}\n"
+                 "\n",
+                 formatNumber(motor.supply_voltage_V), formatNumber(motor.resistance_ohm),
+                 formatNumber(motor.current_limit_A), formatNumber(motor.back_emf_pwm_s_per_rad),
+                 formatNumber(motor.gear_ratio), formatNumber(motor.brake_resistance_ohm));
+  fmt::format_to(
+      to,
+      "joints:                               # [yaw, pitch, roll]\n"
+      "  motor_inertia_kgm2: {}\n"
+      "  belt_stiffness_Nm_per_rad: {}\n"
+      "  belt_damping_Nms_per_rad: {}\n"
+      "  coulomb_friction_Nm: {}\n"
+      "  friction_sigmoid_slope_s_per_rad: {}\n"
+      "  lower_limit_rad: {}\n"
+      "  upper_limit_rad: {}\n"
+      "\n",
+      formatVector(joints.motor_inertia_kgm2), formatVector(joints.belt_stiffness_Nm_per_rad),
+      formatVector(joints.belt_damping_Nms_per_rad), formatVector(joints.coulomb_friction_Nm),
+      formatNumber(joints.friction_sigmoid_slope_s_per_rad), formatVector(joints.lower_limit_rad),
+      formatVector(joints.upper_limit_rad));
+  fmt::format_to(to,
+                 "bearing:                              # [about JB1, about JB2]\n"
+                 "  stiffness_Nm_per_rad: {}\n"
+                 "  damping_Nms_per_rad: {}\n"
+                 "\n",
+                 formatVector(bearing.stiffness_Nm_per_rad),
+                 formatVector(bearing.damping_Nms_per_rad));
+
+  fmt::format_to(to, "# inertia_about_com_kgm2 = [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]\n");
+  // An empty list must still be written as a list, so reading it back reports the missing parts.
+  fmt::format_to(to, "{}", parameters.parts.empty() ? "parts: []\n" : "parts:\n");
+  for (const InertialPart& part : parameters.parts) {
+    fmt::format_to(to,
+                   "  - name: {}\n"
+                   "    frame: {}\n"
+                   "    mass_kg: {}\n"
+                   "    com_m: {}\n"
+                   "    inertia_about_com_kgm2: {}\n",
+                   formatText(part.name), frameName(part.frame), formatNumber(part.mass_kg),
+                   formatVector(part.com_m), formatInertia(part.inertia_about_com_kgm2));
+  }
+  fmt::format_to(to,
+                 "\n"
+                 "plant_effects:\n"
+                 "  static_friction_Nm: {}\n"
+                 "  stribeck_velocity_rad_per_s: {}\n"
+                 "\n"
+                 "sensors:\n"
+                 "  encoder_counts_per_motor_rev: {}\n",
+                 formatVector(effects.static_friction_Nm),
+                 formatNumber(effects.stribeck_velocity_rad_per_s),
+                 sensors.encoder_counts_per_motor_rev);
+  appendGyro(out, "body_gyro", sensors.body_gyro);
+  appendGyro(out, "head_gyro", sensors.head_gyro);
+  return out;
+}
+
+}  // namespace doggy::robot

@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Installs every build, test and run dependency of doggy from Debian 12 packages.
+# Idempotent: apt-get skips what is already installed. Needs root (or sudo).
+set -euo pipefail
+
+packages=(
+  # toolchain
+  build-essential cmake ninja-build pkg-config git
+  # the six required numerical / vision libraries
+  coinor-libipopt-dev      # Ipopt: hard-constrained trajectory optimisation
+  libnlopt-cxx-dev         # NLopt: derivative-free and SQP alternatives
+  libeigen3-dev            # Eigen: fixed-size linear algebra everywhere
+  libceres-dev             # Ceres: calibration (sparse nonlinear least squares)
+  libopencv-dev            # OpenCV: camera ball tracking
+  libsundials-dev          # SUNDIALS CVODE: the continuous-time plant
+  # application libraries
+  libcli11-dev             # command line
+  libyaml-cpp-dev          # parameter and config files
+  libspdlog-dev libfmt-dev # logging
+  nlohmann-json3-dev       # summary.json
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev
+  # plots (PNG via the pngcairo terminal)
+  gnuplot-nox
+)
+
+SUDO=""
+if [[ $(id -u) -ne 0 ]]; then SUDO="sudo"; fi
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [[ ${#missing[@]} -eq 0 ]]; then
+  echo "install-deps: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+echo "install-deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"

@@ -1,0 +1,31 @@
+include(GoogleTest)
+
+# doggy_add_test(NAME SOURCES ... LIBS ... [LABELS ...])
+# Label `sanitize` marks suites run again under the asan preset (parsing and memory);
+# label `slow` keeps a suite out of the default run (ctest --preset slow runs them).
+function(doggy_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main doggy::warnings)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE DOGGY_SOURCE_DIR="${DOGGY_SOURCE_DIR}")
+  gtest_discover_tests(${name} PROPERTIES LABELS "${ARG_LABELS}" DISCOVERY_TIMEOUT 60)
+  if("sanitize" IN_LIST ARG_LABELS)
+    add_dependencies(doggy_sanitize_tests ${name})
+  endif()
+endfunction()
+
+# Builds just the suites the asan preset runs (scripts/test.sh).
+add_custom_target(doggy_sanitize_tests)
+
+doggy_add_test(test_motor_driver SOURCES unit/test_motor_driver.cpp LIBS doggy::robot)
+doggy_add_test(test_parameters SOURCES unit/test_parameters.cpp LIBS doggy::robot LABELS sanitize)
+doggy_add_test(test_kinematics SOURCES unit/test_kinematics.cpp LIBS doggy::robot)
+doggy_add_test(test_dynamics SOURCES unit/test_dynamics.cpp LIBS doggy::robot)
+doggy_add_test(test_discrete_model SOURCES unit/test_discrete_model.cpp LIBS doggy::plant)
+doggy_add_test(test_sensors SOURCES unit/test_sensors.cpp LIBS doggy::robot)
+doggy_add_test(test_plant SOURCES unit/test_plant.cpp LIBS doggy::plant)
+
+if(DOGGY_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
