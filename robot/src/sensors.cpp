@@ -24,20 +24,27 @@ SensorModel<NL>::SensorModel(const Model& model, std::uint64_t seed, bool noise)
       noise_(noise),
       generator_(seed) {}
 
+namespace {
+// eq. (4.5)/(4.6): the frame's angular velocity ω = G(q) q̇, seen through the IMU's mounting
+// rotation, plus the constant bias.
+template <int NL>
+Eigen::Vector3d gyroReading(const Eigen::Matrix<double, 3, NL>& angular_velocity_map,
+                            const typename FlexibleJointModel<NL>::State& x, const Eigen::Matrix3d& mounting,
+                            const GyroParameters& gyro) {
+  return mounting * (angular_velocity_map * x.template segment<NL>(FlexibleJointModel<NL>::kQd)) + gyro.bias_rad_per_s;
+}
+}  // namespace
+
 template <int NL>
 Eigen::Vector3d SensorModel<NL>::bodyGyroIdeal(const State& x) const {
-  const auto q = x.template segment<NL>(Model::kQ);
-  const auto qd = x.template segment<NL>(Model::kQd);
-  const GyroParameters& gyro = model_->parameters().sensors.body_gyro;
-  return body_mounting_ * (bodyAngularVelocityMap(model_->chain(), q) * qd) + gyro.bias_rad_per_s;
+  return gyroReading<NL>(bodyAngularVelocityMap(model_->chain(), x.template segment<NL>(Model::kQ)), x,
+                         body_mounting_, model_->parameters().sensors.body_gyro);
 }
 
 template <int NL>
 Eigen::Vector3d SensorModel<NL>::headGyroIdeal(const State& x) const {
-  const auto q = x.template segment<NL>(Model::kQ);
-  const auto qd = x.template segment<NL>(Model::kQd);
-  const GyroParameters& gyro = model_->parameters().sensors.head_gyro;
-  return head_mounting_ * (headAngularVelocityMap(model_->chain(), q) * qd) + gyro.bias_rad_per_s;
+  return gyroReading<NL>(headAngularVelocityMap(model_->chain(), x.template segment<NL>(Model::kQ)), x,
+                         head_mounting_, model_->parameters().sensors.head_gyro);
 }
 
 template <int NL>

@@ -1,0 +1,28 @@
+# doggy_experiments: the subcommands of the `doggy` program and the pieces they share (output
+# folder, CSV, summary.json, gnuplot plots, pwm inputs). Everything but main.cpp, so tests can
+# run the command line in-process.
+add_library(doggy_experiments
+  src/cli.cpp
+  src/common_options.cpp
+  src/csv_writer.cpp
+  src/excitation.cpp
+  src/json_summary.cpp
+  src/logging.cpp
+  src/output_directory.cpp
+  src/plot.cpp
+  src/pwm_input.cpp
+  src/pwm_profile.cpp
+  src/simulate_command.cpp
+  src/version.cpp)
+add_library(doggy::experiments ALIAS doggy_experiments)
+target_include_directories(doggy_experiments PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(doggy_experiments
+  PUBLIC doggy::robot doggy::plant CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
+         fmt::fmt Eigen3::Eigen
+  PRIVATE doggy::warnings)
+target_compile_definitions(doggy_experiments PRIVATE DOGGY_VERSION="${PROJECT_VERSION}")
+
+# The program itself, built into <build>/bin/doggy.
+add_executable(doggy src/main.cpp)
+target_link_libraries(doggy PRIVATE doggy::experiments doggy::warnings)
+set_target_properties(doggy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

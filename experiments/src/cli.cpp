@@ -1,0 +1,96 @@
+#include "cli.hpp"
+
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "command.hpp"
+#include "simulate_command.hpp"
+#include "version.hpp"
+
+namespace doggy::experiments {
+namespace {
+
+std::string subcommandList(const std::vector<Subcommand>& subcommands) {
+  std::string names;
+  for (const Subcommand& subcommand : subcommands) {
+    if (!names.empty()) names += ", ";
+    names += subcommand.app->get_name();
+  }
+  return names;
+}
+
+}  // namespace
+
+int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
+  CLI::App app(
+      "doggy: model-predictive-control research platform for the ball-batting robot Doggy "
+      "(D. Schüthe, 2016).",
+      "doggy");
+  app.set_version_flag("--version", fmt::format("doggy {}", doggyVersion()),
+                       "Print the version and exit");
+  app.require_subcommand(1);
+  app.footer(
+      "Run 'doggy <subcommand> --help' for a subcommand's options.\n"
+      "Exit status: 0 success; 1 the run failed (its outputs say why); 2 usage error (bad "
+      "option, parameter or input file; nothing written).");
+
+  // One line per subcommand; each lives in its own <name>_command.cpp.
+  std::vector<Subcommand> subcommands;
+  subcommands.push_back(addSimulateCommand(app));
+
+  try {
+    // Catch an unknown subcommand here: CLI11 would only say that one is required.
+    if (argc > 1 && argv[1][0] != '-') {
+      const std::string name = argv[1];
+      bool known = false;
+      for (const Subcommand& subcommand : subcommands) {
+        known = known || subcommand.app->check_name(name);
+      }
+      if (!known) {
+        err << fmt::format("doggy: unknown subcommand '{}' (available: {}); see 'doggy --help'\n",
+                           name, subcommandList(subcommands));
+        return kExitUsage;
+      }
+    }
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& request) {
+    return app.exit(request, out, err);
+  } catch (const CLI::CallForAllHelp& request) {
+    return app.exit(request, out, err);
+  } catch (const CLI::CallForVersion& request) {
+    return app.exit(request, out, err);
+  } catch (const CLI::ParseError& error) {
+    // One line, named after the subcommand being parsed, instead of CLI11's two-line message.
+    const std::vector<CLI::App*> parsed = app.get_subcommands();
+    const std::string prefix =
+        parsed.empty() ? std::string("doggy") : fmt::format("doggy {}", parsed.front()->get_name());
+    const std::string help = parsed.empty() ? std::string("doggy --help") : prefix + " --help";
+    if (parsed.empty() && dynamic_cast<const CLI::RequiredError*>(&error) != nullptr && argc <= 1) {
+      err << fmt::format("doggy: a subcommand is required ({}); see 'doggy --help'\n",
+                         subcommandList(subcommands));
+    } else {
+      err << fmt::format("{}: {}; see '{}'\n", prefix, error.what(), help);
+    }
+    return kExitUsage;
+  }
+
+  const CommandStreams streams{out, err};
+  for (const Subcommand& subcommand : subcommands) {
+    if (subcommand.app->parsed()) {
+      try {
+        return subcommand.run(streams);
+      } catch (const std::exception& error) {
+        err << fmt::format("doggy {}: internal error: {}\n", subcommand.app->get_name(),
+                           error.what());
+        return kExitFailure;
+      }
+    }
+  }
+  err << "doggy: no subcommand ran; see 'doggy --help'\n";
+  return kExitUsage;
+}
+
+}  // namespace doggy::experiments

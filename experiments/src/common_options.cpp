@@ -1,0 +1,79 @@
+#include "common_options.hpp"
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+namespace doggy::experiments {
+namespace {
+
+std::string joinChoices(const std::vector<std::string>& choices, const char* separator) {
+  std::string joined;
+  for (const std::string& choice : choices) {
+    if (!joined.empty()) joined += separator;
+    joined += choice;
+  }
+  return joined;
+}
+
+/// A validator whose message names the allowed values ("must be rigid or bearing, got 'x'"),
+/// clearer than CLI11's IsMember text.
+CLI::Validator oneOf(const std::vector<std::string>& choices) {
+  return CLI::Validator(
+      [choices](std::string& value) -> std::string {
+        for (const std::string& choice : choices) {
+          if (value == choice) return {};
+        }
+        std::string allowed;
+        for (std::size_t i = 0; i < choices.size(); ++i) {
+          if (i > 0) allowed += (i + 1 == choices.size()) ? " or " : ", ";
+          allowed += choices[i];
+        }
+        return fmt::format("must be {}, got '{}'", allowed, value);
+      },
+      // No description: the option's type name already lists the choices in --help.
+      "");
+}
+
+}  // namespace
+
+void addCommonOptions(CLI::App& command, CommonOptions& options,
+                      const std::filesystem::path& default_out_dir) {
+  options.params_file = robot::defaultParameterFile();
+  options.out_dir = default_out_dir;
+  command
+      .add_option("--params", options.params_file,
+                  fmt::format("robot parameter file (YAML in the robot/doggy.yaml layout, SI "
+                              "units); default: {}",
+                              robot::defaultParameterFile().string()))
+      ->type_name("FILE");
+  command
+      .add_option("--out", options.out_dir,
+                  fmt::format("output folder, created if missing; the files this command writes "
+                              "are replaced, others are left alone; default: {}",
+                              default_out_dir.string()))
+      ->type_name("DIR");
+}
+
+robot::RobotParameters loadCommonParameters(const CommonOptions& options) {
+  return robot::loadParameters(options.params_file);
+}
+
+CLI::Option* addOnOffOption(CLI::App& command, const std::string& name, bool& value,
+                            const std::string& help) {
+  return command
+      .add_option_function<std::string>(
+          name, [&value](const std::string& text) { value = (text == "on"); }, help)
+      ->check(oneOf({"on", "off"}))
+      ->type_name("on|off");
+}
+
+CLI::Option* addChoiceOption(CLI::App& command, const std::string& name, std::string& value,
+                             const std::vector<std::string>& choices, const std::string& help) {
+  return command.add_option(name, value, help)
+      ->check(oneOf(choices))
+      ->type_name(joinChoices(choices, "|"));
+}
+
+const char* onOff(bool value) { return value ? "on" : "off"; }
+
+}  // namespace doggy::experiments

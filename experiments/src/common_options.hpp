@@ -1,0 +1,46 @@
+#pragma once
+// Options every subcommand takes (--params, --out) and small helpers that declare options the
+// same way everywhere (on|off switches, fixed choices), so `doggy <cmd> --help` reads alike.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "doggy/robot/parameters.hpp"
+
+namespace CLI {
+class App;
+class Option;
+}  // namespace CLI
+
+namespace doggy::experiments {
+
+struct CommonOptions {
+  /// Robot parameter file (robot/doggy.yaml format); defaults to the shipped one.
+  std::filesystem::path params_file = robot::defaultParameterFile();
+  /// Folder the subcommand writes its results into (created if missing; files in it are
+  /// replaced, other files are left alone).
+  std::filesystem::path out_dir;
+};
+
+/// Declares --params FILE and --out DIR on `command`. `default_out_dir` is the subcommand's
+/// default output folder, e.g. "doggy-out/simulate" (relative to the working directory).
+void addCommonOptions(CLI::App& command, CommonOptions& options,
+                      const std::filesystem::path& default_out_dir);
+
+/// Loads --params. Throws robot::ParameterError (one line naming the file and key).
+robot::RobotParameters loadCommonParameters(const CommonOptions& options);
+
+/// Declares `--name on|off` bound to `value` (which holds the default). `help` should end with
+/// the default, e.g. "... (default: on)".
+CLI::Option* addOnOffOption(CLI::App& command, const std::string& name, bool& value,
+                            const std::string& help);
+
+/// Declares `--name A|B|…` bound to the string `value`, accepting only `choices`.
+CLI::Option* addChoiceOption(CLI::App& command, const std::string& name, std::string& value,
+                             const std::vector<std::string>& choices, const std::string& help);
+
+/// "on" or "off".
+const char* onOff(bool value);
+
+}  // namespace doggy::experiments

@@ -1,0 +1,13 @@
+#include "json_summary.hpp"
+
+namespace doggy::experiments {
+
+void writeSummary(const OutputDirectory& dir, const Summary& summary, std::string_view name) {
+  // nlohmann::json already writes NaN and infinity as null; `replace` keeps a stray invalid
+  // UTF-8 byte (e.g. from a file name) from aborting the write.
+  std::string text = summary.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
+  text += '\n';
+  dir.writeFile(name, text);
+}
+
+}  // namespace doggy::experiments

@@ -1,0 +1,211 @@
+#include "pwm_profile.hpp"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <system_error>
+
+#include <fmt/format.h>
+
+namespace doggy::experiments {
+namespace {
+
+constexpr std::array<std::string_view, 4> kColumns = {"time_s", "pwm_1", "pwm_2", "pwm_3"};
+
+std::string_view trim(std::string_view text) {
+  const auto is_space = [](char c) { return c == ' ' || c == '\t'; };
+  while (!text.empty() && is_space(text.front())) text.remove_prefix(1);
+  while (!text.empty() && is_space(text.back())) text.remove_suffix(1);
+  return text;
+}
+
+std::vector<std::string_view> splitFields(std::string_view line) {
+  std::vector<std::string_view> fields;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t comma = line.find(',', start);
+    if (comma == std::string_view::npos) {
+      fields.push_back(trim(line.substr(start)));
+      return fields;
+    }
+    fields.push_back(trim(line.substr(start, comma - start)));
+    start = comma + 1;
+  }
+}
+
+/// A short, printable excerpt of user text for an error message.
+std::string excerpt(std::string_view text) {
+  constexpr std::size_t kMaxLength = 60;
+  std::string shown;
+  for (const char c : text.substr(0, kMaxLength)) {
+    const auto byte = static_cast<unsigned char>(c);
+    shown += (byte < 0x20 || byte == 0x7f) ? '?' : c;
+  }
+  if (text.size() > kMaxLength) shown += "...";
+  return shown;
+}
+
+class LineError {
+ public:
+  LineError(const std::string& source, std::size_t line) : source_(source), line_(line) {}
+  [[noreturn]] void fail(std::string_view problem) const {
+    throw PwmProfileError(fmt::format("{}:{}: {}", source_, line_, problem));
+  }
+
+ private:
+  const std::string& source_;
+  std::size_t line_;
+};
+
+double parseNumber(std::string_view field, std::string_view column, const LineError& error) {
+  if (field.empty()) error.fail(fmt::format("{}: missing value", column));
+  std::string_view digits = field;
+  // from_chars rejects a leading '+', which spreadsheets sometimes write.
+  if (digits.size() > 1 && digits.front() == '+' && digits[1] != '-' && digits[1] != '+') {
+    digits.remove_prefix(1);
+  }
+  double value = 0.0;
+  const char* const end = digits.data() + digits.size();
+  const auto [stop, code] = std::from_chars(digits.data(), end, value);
+  if (code == std::errc::result_out_of_range && stop == end) {
+    error.fail(fmt::format("{}: number out of range: '{}'", column, excerpt(field)));
+  }
+  if (code != std::errc() || stop != end) {
+    error.fail(fmt::format("{}: not a number: '{}'", column, excerpt(field)));
+  }
+  if (!std::isfinite(value)) {
+    error.fail(fmt::format("{}: must be finite, got {}", column, excerpt(field)));
+  }
+  return value;
+}
+
+bool isCommentOrBlank(std::string_view line) {
+  const std::string_view content = trim(line);
+  return content.empty() || content.front() == '#';
+}
+
+}  // namespace
+
+PwmProfile::PwmProfile(std::vector<double> times_s, std::vector<Eigen::Vector3d> pwm)
+    : times_s_(std::move(times_s)), pwm_(std::move(pwm)) {
+  if (times_s_.empty() || times_s_.size() != pwm_.size()) {
+    throw std::invalid_argument("PwmProfile: needs one pwm row per time, at least one");
+  }
+  if (times_s_.front() != 0.0) throw std::invalid_argument("PwmProfile: must start at time 0");
+  for (std::size_t i = 0; i < times_s_.size(); ++i) {
+    if (!std::isfinite(times_s_[i]) || (i > 0 && !(times_s_[i] > times_s_[i - 1]))) {
+      throw std::invalid_argument("PwmProfile: times must be finite and strictly increasing");
+    }
+    if (!pwm_[i].allFinite() || pwm_[i].cwiseAbs().maxCoeff() > 1.0) {
+      throw std::invalid_argument("PwmProfile: pwm values must be finite and in [-1, 1]");
+    }
+  }
+}
+
+Eigen::Vector3d PwmProfile::commandAt(double time_s) const {
+  const auto after =
+      std::upper_bound(times_s_.begin(), times_s_.end(), time_s + kPwmProfileTimeTolerance_s);
+  if (after == times_s_.begin()) return pwm_.front();
+  return pwm_[static_cast<std::size_t>(after - times_s_.begin()) - 1];
+}
+
+double PwmProfile::minimumRowSpacing_s() const {
+  double spacing = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 1; i < times_s_.size(); ++i) {
+    spacing = std::min(spacing, times_s_[i] - times_s_[i - 1]);
+  }
+  return spacing;
+}
+
+PwmProfile parsePwmProfile(std::string_view text, const std::string& source_name) {
+  constexpr std::string_view kByteOrderMark = "\xEF\xBB\xBF";
+  if (text.substr(0, kByteOrderMark.size()) == kByteOrderMark) {
+    text.remove_prefix(kByteOrderMark.size());
+  }
+
+  std::vector<double> times_s;
+  std::vector<Eigen::Vector3d> pwm;
+  bool have_header = false;
+  std::size_t header_line = 0;
+  std::size_t line_number = 0;
+  std::size_t start = 0;
+  while (start < text.size()) {
+    std::size_t end = text.find('\n', start);
+    if (end == std::string_view::npos) end = text.size();
+    std::string_view line = text.substr(start, end - start);
+    start = end + 1;
+    ++line_number;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    if (isCommentOrBlank(line)) continue;
+
+    const LineError error(source_name, line_number);
+    const std::vector<std::string_view> fields = splitFields(line);
+    if (!have_header) {
+      const bool header_ok = fields.size() == kColumns.size() &&
+                             std::equal(fields.begin(), fields.end(), kColumns.begin());
+      if (!header_ok) {
+        error.fail(fmt::format("expected the header line {}, got '{}'", kPwmProfileHeader,
+                               excerpt(trim(line))));
+      }
+      have_header = true;
+      header_line = line_number;
+      continue;
+    }
+    if (fields.size() != kColumns.size()) {
+      error.fail(fmt::format("expected {} values ({}), got {}", kColumns.size(), kPwmProfileHeader,
+                             fields.size()));
+    }
+    const double time_s = parseNumber(fields[0], kColumns[0], error);
+    Eigen::Vector3d row;
+    for (Eigen::Index joint = 0; joint < 3; ++joint) {
+      const std::size_t column = static_cast<std::size_t>(joint) + 1;
+      const double value = parseNumber(fields[column], kColumns[column], error);
+      if (value < -1.0 || value > 1.0) {
+        error.fail(fmt::format("{}: must be in [-1, 1], got {}", kColumns[column], value));
+      }
+      row[joint] = value;
+    }
+    if (times_s.empty() && time_s != 0.0) {
+      error.fail(fmt::format("time_s: the first row must be at 0, got {}", time_s));
+    }
+    if (!times_s.empty() && !(time_s > times_s.back())) {
+      error.fail(fmt::format("time_s: must be greater than the previous row's {}, got {}",
+                             times_s.back(), time_s));
+    }
+    times_s.push_back(time_s);
+    pwm.push_back(row);
+  }
+
+  if (!have_header) {
+    const LineError error(source_name, std::max<std::size_t>(line_number, 1));
+    error.fail(fmt::format("{}: expected the header line {}",
+                           line_number == 0 ? "empty file" : "only comments or blank lines",
+                           kPwmProfileHeader));
+  }
+  if (times_s.empty()) LineError(source_name, header_line).fail("no data rows after the header");
+  return PwmProfile(std::move(times_s), std::move(pwm));
+}
+
+PwmProfile loadPwmProfile(const std::filesystem::path& file) {
+  const std::string source_name = file.string();
+  std::error_code ignored;
+  if (std::filesystem::is_directory(file, ignored)) {
+    throw PwmProfileError(fmt::format("{}: is a folder, not a pwm profile file", source_name));
+  }
+  std::ifstream stream(file, std::ios::binary);
+  if (!stream) {
+    throw PwmProfileError(fmt::format("{}: cannot open pwm profile file", source_name));
+  }
+  std::ostringstream contents;
+  contents << stream.rdbuf();
+  if (stream.bad()) {
+    throw PwmProfileError(fmt::format("{}: cannot read pwm profile file", source_name));
+  }
+  return parsePwmProfile(contents.view(), source_name);
+}
+
+}  // namespace doggy::experiments
