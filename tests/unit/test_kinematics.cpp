@@ -120,6 +120,23 @@ TEST(Kinematics, HeadVelocityIsTheTimeDerivativeOfPosition) {  // eq. (5.6)
   }
 }
 
+TEST(Kinematics, HeadVelocityDerivativeMatchesFiniteDifferences) {
+  const auto& p = shippedParameters();
+  const RigidChain rigid = doggy::robot::makeRigidChain(p);
+  const BearingChain bearing = doggy::robot::makeBearingChain(p);
+  std::mt19937_64 g(14);
+  for (int i = 0; i < 20; ++i) {
+    const Vec3 q = randomJointAngles(g);
+    const Vec3 qd = uniformVector<Vec3>(g, Vec3::Constant(-3.0), Vec3::Constant(3.0));
+    const auto fd = centralJacobian([&](const Vec3& x) { return Vec3(rigid.headJacobian(x) * qd); }, q);
+    EXPECT_LT(relativeError(rigid.headVelocityJacobianWrtAngles(q, qd), fd), 1e-8);
+    const Vec5 q5 = randomBearingAngles(g);
+    const Vec5 qd5 = uniformVector<Vec5>(g, Vec5::Constant(-3.0), Vec5::Constant(3.0));
+    const auto fd5 = centralJacobian([&](const Vec5& x) { return Vec3(bearing.headJacobian(x) * qd5); }, q5);
+    EXPECT_LT(relativeError(bearing.headVelocityJacobianWrtAngles(q5, qd5), fd5), 1e-8);
+  }
+}
+
 // ω (in the frame's own coordinates) from finite differences of its rotation: Rᵀ Ṙ = [ω]×.
 template <int N>
 Vec3 angularVelocityByFiniteDifference(const doggy::robot::SerialChain<N>& chain, int joint,

@@ -89,6 +89,26 @@ class SerialChain {
     return pointJacobian(p, N - 1, p.head.translation());
   }
 
+  /// ∂(J(q) q̇)/∂q for the head centre: the derivative of the head velocity f_vel (eq. (5.6))
+  /// with respect to the joint angles (∂f_vel/∂q̇ is the head Jacobian itself).
+  PointJacobian headVelocityJacobianWrtAngles(const JointVector& q, const JointVector& qd) const {
+    const Poses p = poses(q);
+    const Eigen::Vector3d head = p.head.translation();
+    PointJacobian out = PointJacobian::Zero();
+    for (int i = 0; i < N; ++i) {
+      const Eigen::Vector3d& zi = p.axis[static_cast<std::size_t>(i)];
+      Eigen::Vector3d column = Eigen::Vector3d::Zero();
+      for (int j = 0; j < N; ++j) {
+        const Eigen::Vector3d& zj = p.axis[static_cast<std::size_t>(j)];
+        const Eigen::Vector3d dj = i < j ? Eigen::Vector3d(zi.cross(zj.cross(head - p.origin_m[static_cast<std::size_t>(j)])))
+                                         : Eigen::Vector3d(zj.cross(zi.cross(head - p.origin_m[static_cast<std::size_t>(i)])));
+        column += dj * qd(j);
+      }
+      out.col(i) = column;
+    }
+    return out;
+  }
+
   /// Link inertia M(q) = Σ m J_vᵀJ_v + J_ωᵀ (R I Rᵀ) J_ω over all bodies.
   JointMatrix massMatrix(const JointVector& q) const {
     const Poses p = poses(q);
