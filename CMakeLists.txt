@@ -25,6 +25,8 @@ set(DOGGY_SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
 # Dependencies point one way: firmware <- robot <- problems <- solvers <- experiments.
 add_subdirectory(firmware)
 add_subdirectory(robot)
+add_subdirectory(problems)
+add_subdirectory(solvers)
 add_subdirectory(experiments)
 
 if(DOGGY_BUILD_TESTS)

@@ -25,6 +25,7 @@ doggy_add_test(test_dynamics SOURCES unit/test_dynamics.cpp LIBS doggy::robot)
 doggy_add_test(test_discrete_model SOURCES unit/test_discrete_model.cpp LIBS doggy::plant)
 doggy_add_test(test_sensors SOURCES unit/test_sensors.cpp LIBS doggy::robot)
 doggy_add_test(test_plant SOURCES unit/test_plant.cpp LIBS doggy::plant)
+doggy_add_test(test_tloc SOURCES unit/test_tloc.cpp LIBS doggy::solvers)
 doggy_add_test(test_pwm_profile SOURCES unit/test_pwm_profile.cpp LIBS doggy::experiments LABELS sanitize)
 doggy_add_test(test_cli SOURCES unit/test_cli.cpp LIBS doggy::experiments yaml-cpp LABELS sanitize)
 

@@ -9,6 +9,7 @@
 // is T_{N−1} F_N. Joint j turns about the z axis z_j of its frame, through the frame origin o_j.
 
 #include <array>
+#include <cmath>
 #include <vector>
 
 #include <Eigen/Core>
@@ -56,7 +57,11 @@ class SerialChain {
       const auto jj = static_cast<std::size_t>(j);
       out.origin_m[jj] = t.translation();
       out.axis[jj] = t.linear().col(2);
-      t = t * Eigen::AngleAxisd(q(j), Eigen::Vector3d::UnitZ());
+      // Post-multiplying by R_z(q) mixes the first two columns; cheaper than a 3×3 product.
+      const double c = std::cos(q(j)), s = std::sin(q(j));
+      const Eigen::Vector3d x_axis = t.linear().col(0), y_axis = t.linear().col(1);
+      t.linear().col(0) = c * x_axis + s * y_axis;
+      t.linear().col(1) = c * y_axis - s * x_axis;
       out.rotation[jj] = t.linear();
     }
     out.head = t * fixed_[kJointCount];

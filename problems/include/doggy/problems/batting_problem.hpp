@@ -1,0 +1,127 @@
+#pragma once
+// The batting task as one optimal control problem (thesis §5.4), defined once and consumed by
+// every solver: the controller's discrete model F, the horizon, the stage costs active at each
+// step, the terminal cost, and the hard-constraint view of the same limits for NLP solvers.
+
+#include <array>
+#include <cstddef>
+#include <filesystem>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "doggy/problems/cost_terms.hpp"
+#include "doggy/problems/task.hpp"
+#include "doggy/robot/discrete_model.hpp"
+
+namespace doggy::problems {
+
+/// Thrown for a batting config file that cannot be used: one line naming the file and the key.
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Cost weights of §5.4. Units make each term dimensionless per sample.
+struct BattingWeights {
+  double hit_position_per_m2 = 0.0;         ///< w_p
+  double hit_velocity_s2_per_m2 = 0.0;      ///< w_v (the thesis uses w_p / 10)
+  double return_position_per_rad2 = 0.0;    ///< w_pr
+  double return_velocity_s2_per_rad2 = 0.0; ///< w_vr
+  double return_margin_s = 0.0;             ///< t_m: return cost from t_d + t_m on
+  double terminal_scale = 0.0;              ///< terminal cost = scale · return cost (thesis: 1)
+  double torque_per_Nm2 = 0.0;              ///< w_u
+  double vibration_s2_per_rad2 = 0.0;       ///< w_vib (thesis: 50)
+  double joint_barrier_weight = 0.0;        ///< scale of the joint-limit barrier
+  Barrier joint_barrier;                    ///< shape and γ_x (thesis: 8)
+  double torque_barrier_weight = 0.0;       ///< α (thesis: 500)
+  Barrier torque_barrier;                   ///< shape and γ_u
+  double command_damping_per_Nm2 = 0.0;     ///< δ
+};
+
+struct BattingConfig {
+  double horizon_s = 0.0;                     ///< T; N = round(T / T_s) steps
+  int model_substeps = 0;                     ///< RK4 substeps of F
+  robot::InputHold input_hold = robot::InputHold::kTorque;
+  TaskTolerances task_tolerances;
+  BattingWeights weights;
+};
+
+/// The batting config shipped with the source tree (problems/batting.yaml).
+std::filesystem::path defaultBattingConfigFile();
+/// Loads and validates a batting config (every key required, unknown keys rejected, values
+/// finite and in range). Throws ConfigError.
+BattingConfig loadBattingConfig(const std::filesystem::path& file);
+BattingConfig parseBattingConfig(const std::string& yaml_text, const std::string& source_name);
+std::string formatBattingConfig(const BattingConfig& config);
+
+/// The same limits as hard constraints, for the NLP solvers.
+struct HardConstraints {
+  Eigen::Vector3d joint_lower_rad = Eigen::Vector3d::Zero();
+  Eigen::Vector3d joint_upper_rad = Eigen::Vector3d::Zero();
+  double torque_limit_Nm = 0.0;  ///< |u_i| ≤ τ_lim, eq. (5.7)
+  bool hit_as_equality = false;  ///< f_kin(q(t_d)) = p_d and f_vel = v_d as equalities
+};
+
+class BattingProblem {
+ public:
+  /// Validates the task (TaskError) and builds the cost terms. `model_parameters` is the
+  /// controller's view of the robot (a model variant may differ from the plant's parameters).
+  BattingProblem(const robot::RobotParameters& model_parameters, const BattingConfig& config, Task task);
+  // The cost terms point into the owned model: not copyable or movable (hold it by pointer).
+  BattingProblem(const BattingProblem&) = delete;
+  BattingProblem& operator=(const BattingProblem&) = delete;
+
+  int horizonSteps() const { return horizon_steps_; }  ///< N: inputs u_0..u_{N−1}, states x_0..x_N
+  double sampleTime_s() const { return dynamics_.sampleTime_s(); }
+  const robot::RigidDiscreteModel& dynamics() const { return dynamics_; }
+  const robot::RobotParameters& parameters() const { return dynamics_.model().parameters(); }
+  const BattingConfig& config() const { return config_; }
+  const Task& task() const { return task_; }
+  /// n_d, or −1 when waiting.
+  int hitStep() const { return hit_step_; }
+
+  /// Stage cost ℓ_n(x_n, u_n), n = 0..N−1, and its expansion.
+  double stageCost(int n, const State& x, const Input& u) const;
+  void stageExpansion(int n, const State& x, const Input& u, CostExpansion& expansion) const;
+  /// Terminal cost ℓ_N(x_N) (the return cost, scaled), and its expansion (lu, luu, lux zero).
+  double terminalCost(const State& x) const;
+  void terminalExpansion(const State& x, CostExpansion& expansion) const;
+  /// Total cost of a trajectory (x_0..x_N, u_0..u_{N−1}).
+  double totalCost(const std::vector<State>& states, const std::vector<Input>& inputs) const;
+
+  /// The terms active at step n (0..N; N is terminal), for reporting and tests.
+  std::vector<const CostTerm*> activeTerms(int n) const;
+
+  /// Sets the command-damping references u_ref,n (the previous iteration's commands).
+  void setCommandReference(const std::vector<Input>& inputs);
+
+  HardConstraints hardConstraints(bool hit_as_equality = false) const;
+
+ private:
+  // The terms of one stage in a fixed-size list, so stageCost/stageExpansion allocate nothing.
+  struct StageTerms {
+    std::array<const CostTerm*, 8> term{};
+    std::size_t count = 0;
+  };
+  StageTerms stageTerms(int n) const;
+
+  BattingConfig config_;
+  Task task_;
+  robot::RigidDiscreteModel dynamics_;
+  int horizon_steps_ = 0;
+  int hit_step_ = -1;
+  int return_start_step_ = 0;
+  std::unique_ptr<HitPositionCost> hit_position_;
+  std::unique_ptr<HitVelocityCost> hit_velocity_;
+  std::unique_ptr<ReturnCost> return_;
+  std::unique_ptr<ReturnCost> terminal_;
+  std::unique_ptr<TorqueCost> torque_;
+  std::unique_ptr<VibrationCost> vibration_;
+  std::unique_ptr<JointLimitBarrier> joint_barrier_;
+  std::unique_ptr<TorqueBarrier> torque_barrier_;
+  std::vector<CommandDamping> damping_;  // one per step (its reference differs per step)
+};
+
+}  // namespace doggy::problems

@@ -1,0 +1,88 @@
+#pragma once
+// The solver interface (Drake pattern): a public non-virtual setup()/solve() pair that does the
+// shared checks and the timing, and private per-solver hooks. setup() allocates; solve() reuses.
+// Numerical outcomes are a status, never an exception; programming errors (solve before setup,
+// wrong sizes) throw std::logic_error. A policy with a non-finite entry is never handed on: the
+// result then carries a failure status and an empty policy.
+
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "doggy/problems/batting_problem.hpp"
+#include "doggy/solvers/affine_policy.hpp"
+
+namespace doggy::solvers {
+
+enum class SolveStatus {
+  kConverged,         ///< the solver's convergence test passed
+  kMaxIterations,     ///< the iteration budget ran out (the thesis' fixed count ends here)
+  kInfeasible,        ///< no feasible point (hard-constrained solvers)
+  kNumericalFailure,  ///< non-finite values, a diverging iteration or a failed factorisation
+  kDeadline,          ///< the wall-clock deadline ended the solve
+  kInvalidInput,      ///< e.g. a non-finite initial state
+};
+const char* toString(SolveStatus status);
+/// Whether a result with this status carries a usable policy.
+bool hasPolicy(SolveStatus status);
+
+struct SolveResult {
+  SolveStatus status = SolveStatus::kInvalidInput;
+  std::string message;               ///< detail for the non-success statuses
+  std::vector<State> states;         ///< predicted x_0..x_N
+  std::vector<Input> inputs;         ///< predicted u_0..u_{N−1}
+  AffinePolicy policy;               ///< empty unless hasPolicy(status)
+  int iterations = 0;
+  std::vector<double> cost_per_iteration;  ///< cost of the trajectory after each iteration
+  double cost = 0.0;                       ///< cost of the predicted trajectory
+  double solve_time_s = 0.0;
+  double max_joint_limit_violation_rad = 0.0;  ///< of the prediction, beyond the joint limits
+  double max_torque_violation_Nm = 0.0;        ///< of the prediction, beyond τ_lim
+};
+
+/// A starting guess: the previous policy (already shifted to the new start, Pseudo Code 1
+/// line 7); solvers that roll out a policy use it from the new initial state.
+struct WarmStart {
+  const AffinePolicy* policy = nullptr;
+};
+
+class Solver {
+ public:
+  virtual ~Solver() = default;
+  Solver(const Solver&) = delete;
+  Solver& operator=(const Solver&) = delete;
+
+  virtual std::string_view name() const = 0;
+
+  /// Binds the problem (which must outlive the solve calls) and allocates the workspace. The
+  /// solver may set the problem's per-iteration data (the command-damping references).
+  void setup(problems::BattingProblem& problem);
+  /// Solves from x0. The returned reference stays valid until the next solve() or setup().
+  const SolveResult& solve(const State& x0, const WarmStart& warm_start = {});
+
+ protected:
+  Solver() = default;
+  const problems::BattingProblem& problem() const { return *problem_; }
+  problems::BattingProblem& mutableProblem() { return *problem_; }
+
+ private:
+  virtual void doSetup(const problems::BattingProblem& problem) = 0;
+  /// Fills status, states, inputs, policy, iterations and cost_per_iteration.
+  virtual void doSolve(const State& x0, const WarmStart& warm_start, SolveResult& result) = 0;
+
+  problems::BattingProblem* problem_ = nullptr;
+  SolveResult result_;
+};
+
+/// Solver names and their factories. Names: see registeredSolverNames().
+std::unique_ptr<Solver> makeSolver(std::string_view name);
+std::vector<std::string> registeredSolverNames();
+
+/// Largest joint-limit and torque-limit excess of a trajectory (0 when inside).
+void measureViolations(const problems::HardConstraints& limits, const std::vector<State>& states,
+                       const std::vector<Input>& inputs, double& joint_violation_rad, double& torque_violation_Nm);
+
+}  // namespace doggy::solvers

@@ -1,0 +1,66 @@
+#pragma once
+// The thesis' Task Level Optimal Controller (§5.2–5.3): an iterative LQR over the affine-extended
+// linearisation x̄ = [x; 1].
+//
+// One iteration:
+//   1. predict: roll the nonlinear discrete model forward from x_0 under u_n = K̄_n x̄_n (eq. (5.5));
+//   2. linearise and discretise around the prediction: x_{n+1} ≈ A_n x_n + B_n u_n + c_n, i.e.
+//      Ā_n = [A_n c_n; 0 1], B̄_n = [B_n; 0];
+//   3. quadratise the costs at the prediction into Q̄_n, R_n, S̄_n
+//      (ℓ ≈ ½ x̄ᵀQ̄x̄ + ½ uᵀRu + uᵀS̄x̄, the command damping referenced to the prediction);
+//   4. backward Riccati recursion with the cross term: K̄_n = −(R + B̄ᵀP̄B̄)⁻¹(S̄ + B̄ᵀP̄Ā)
+//      (eq. (5.4)), P̄_n = Q̄ + ĀᵀP̄Ā − K̄ᵀ(R + B̄ᵀP̄B̄)K̄.
+//
+// Modes:
+//   kThesis    Pseudo Code 2: a fixed number of iterations (4), each a full step. Status
+//              kMaxIterations.
+//   kImproved  the same iteration with Levenberg–Marquardt regularisation of R + B̄ᵀP̄B̄, a
+//              backtracking line search on the feedforward change (α = 1 is the thesis' full
+//              step) accepted on sufficient cost decrease, and a convergence test on the relative
+//              cost decrease. Status kConverged or kMaxIterations.
+
+#include "doggy/solvers/solver.hpp"
+
+namespace doggy::solvers {
+
+enum class TlocMode { kThesis, kImproved };
+
+struct TlocSettings {
+  TlocMode mode = TlocMode::kThesis;
+  int iterations = 4;                     ///< thesis: 4; improved: the maximum
+  double relative_tolerance = 1e-4;       ///< improved: stop when the cost falls by less
+  double initial_regularisation = 1e-6;   ///< improved: μ added to R + B̄ᵀP̄B̄ (N m)⁻²
+  double min_step = 1.0 / 64.0;           ///< improved: smallest line-search step
+};
+
+class TlocSolver final : public Solver {
+ public:
+  explicit TlocSolver(TlocSettings settings = {});
+  std::string_view name() const override;
+  const TlocSettings& settings() const { return settings_; }
+
+ private:
+  using ExtendedState = Eigen::Matrix<double, problems::Model::kStates + 1, 1>;
+  using ExtendedMatrix = Eigen::Matrix<double, problems::Model::kStates + 1, problems::Model::kStates + 1>;
+  using ExtendedInputMatrix = Eigen::Matrix<double, problems::Model::kStates + 1, problems::Model::kInputs>;
+
+  void doSetup(const problems::BattingProblem& problem) override;
+  void doSolve(const State& x0, const WarmStart& warm_start, SolveResult& result) override;
+
+  /// Rolls out u_n = u_p,n + α (K̄_n x̄_p,n − u_p,n) + K_n (x_n − x_p,n) from x0 into the
+  /// candidate buffers; α = 1 is u_n = K̄_n x̄_n. Returns the cost, or NaN if non-finite.
+  double rollout(const State& x0, double step);
+  /// Linearises, quadratises and runs the Riccati recursion around (states_, inputs_).
+  /// Returns false if a factorisation failed or a gain is non-finite.
+  bool backwardPass(double regularisation);
+
+  TlocSettings settings_;
+  int steps_ = 0;
+  std::vector<State> states_, candidate_states_;
+  std::vector<Input> inputs_, candidate_inputs_;
+  std::vector<HomogeneousGain> gains_;
+  std::vector<problems::StateMatrix> a_;
+  std::vector<problems::Model::InputMatrix> b_;
+};
+
+}  // namespace doggy::solvers
