@@ -93,6 +93,39 @@ typename DiscreteModel<NL>::State DiscreteModel<NL>::stepWithJacobians(const Sta
   return y;
 }
 
+template <int NL>
+void DiscreteModel<NL>::linearisedDiscretisation(const State& x, const Input& u, StateMatrix& a,
+                                                 InputMatrix& b) const {
+  State f;
+  StateMatrix ac;
+  InputMatrix bc;
+  model_.derivativeAndJacobians(x, u, f, ac, bc);
+  if (back_emf_Nm_s_per_rad_ != 0.0) {
+    // Held pwm: within the sample the torque is u + k_mi θ̇_n − k_mi θ̇: the −k_mi θ̇ part is
+    // dynamics, the held k_mi θ̇_n part an input (added to A after the discretisation).
+    ac.template middleCols<3>(Model::kThetad) -= back_emf_Nm_s_per_rad_ * bc;
+  }
+  const double h = sample_time_s_ / substeps_;
+  const StateMatrix identity = StateMatrix::Identity();
+  const StateMatrix ha = h * ac;
+  // Horner: P3 = I + hA/4, P2 = I + hA/3 P3, P1 = I + hA/2 P2; Φ_h = I + hA P1, Γ_h = h P1 B_c.
+  StateMatrix p = identity + ha / 4.0;
+  p = identity + (ha / 3.0) * p;
+  p = identity + (ha / 2.0) * p;
+  const StateMatrix phi_h = identity + ha * p;
+  const InputMatrix gamma_h = h * (p * bc);
+  a = phi_h;
+  b = gamma_h;
+  for (int s = 1; s < substeps_; ++s) {  // compose the equal substeps: Φ ← Φ_h Φ, Γ ← Φ_h Γ + Γ_h
+    b = phi_h * b + gamma_h;
+    a = phi_h * a;
+  }
+  if (back_emf_Nm_s_per_rad_ != 0.0) {
+    // The held part k_mi θ̇_n enters like an input: ∂x_{n+1}/∂θ̇_n gains k_mi Γ.
+    a.template middleCols<3>(Model::kThetad) += back_emf_Nm_s_per_rad_ * b;
+  }
+}
+
 template class DiscreteModel<3>;
 template class DiscreteModel<5>;
 

@@ -82,6 +82,7 @@ std::unique_ptr<Solver> makeSolver(std::string_view name) {
     TlocSettings settings;
     settings.mode = TlocMode::kImproved;
     settings.iterations = 20;
+    settings.linearisation = Linearisation::kExact;
     return std::make_unique<TlocSolver>(settings);
   }
   std::string known;

@@ -73,7 +73,13 @@ bool TlocSolver::backwardPass(double regularisation) {
     // Linearise and discretise around the prediction: x⁺ ≈ A x + B u + c.
     problems::StateMatrix& a = a_[i];
     problems::Model::InputMatrix& b = b_[i];
-    const State next = f.stepWithJacobians(xp, up, a, b);
+    State next;
+    if (settings_.linearisation == Linearisation::kExact) {
+      next = f.stepWithJacobians(xp, up, a, b);
+    } else {
+      f.linearisedDiscretisation(xp, up, a, b);
+      next = states_[i + 1];  // the prediction already holds F(x_p, u_p)
+    }
     ExtendedMatrix a_bar = ExtendedMatrix::Zero();
     a_bar.topLeftCorner<kX, kX>() = a;
     a_bar.topRightCorner<kX, 1>() = next - a * xp - b * up;

@@ -53,6 +53,35 @@ TEST(DiscreteModel, JacobiansAreTheDerivativesOfF) {
   }
 }
 
+TEST(DiscreteModel, LinearisedDiscretisationApproximatesTheJacobiansOfF) {
+  // Exact for linear dynamics: with the friction off, at rest with q = θ the coupling torque is
+  // zero and only M(q) is nonlinear, so both agree closely; with friction and motion they agree
+  // to the size of the nonlinearity over one sample.
+  for (const auto hold : {doggy::robot::InputHold::kTorque, doggy::robot::InputHold::kPwm}) {
+    auto p = shippedParameters();
+    p.joints.coulomb_friction_Nm.setZero();
+    const RigidDiscreteModel frictionless(RigidModel(p), 0.004, 4, hold);
+    RigidModel::State x = RigidModel::State::Zero();
+    x.segment<3>(0) << 0.2, -0.3, 0.1;
+    x.segment<3>(6) = x.segment<3>(0);
+    RigidModel::StateMatrix a_exact, a_lin;
+    RigidModel::InputMatrix b_exact, b_lin;
+    frictionless.stepWithJacobians(x, Eigen::Vector3d::Zero(), a_exact, b_exact);
+    frictionless.linearisedDiscretisation(x, Eigen::Vector3d::Zero(), a_lin, b_lin);
+    EXPECT_LT(relativeError(a_lin, a_exact), 1e-6);
+    EXPECT_LT(relativeError(b_lin, b_exact), 1e-6);
+
+    const RigidDiscreteModel f(RigidModel(shippedParameters()), 0.004, 4, hold);
+    x.segment<3>(3) << 1.0, -0.5, 0.8;
+    x.segment<3>(9) << 1.1, -0.6, 0.7;
+    const Eigen::Vector3d u(5.0, -3.0, 2.0);
+    f.stepWithJacobians(x, u, a_exact, b_exact);
+    f.linearisedDiscretisation(x, u, a_lin, b_lin);
+    EXPECT_LT(relativeError(a_lin, a_exact), 2e-2);
+    EXPECT_LT(relativeError(b_lin, b_exact), 2e-2);
+  }
+}
+
 TEST(DiscreteModel, RejectsBadConfiguration) {
   EXPECT_THROW(RigidDiscreteModel(RigidModel(shippedParameters()), 0.0), std::invalid_argument);
   EXPECT_THROW(RigidDiscreteModel(RigidModel(shippedParameters()), 0.004, 0), std::invalid_argument);

@@ -93,6 +93,7 @@ TEST(Tloc, ImprovedModeReachesAStationaryPoint) {
   settings.mode = doggy::solvers::TlocMode::kImproved;
   settings.iterations = 50;
   settings.relative_tolerance = 1e-9;
+  settings.linearisation = doggy::solvers::Linearisation::kExact;  // a stationary point of F's cost
   doggy::solvers::TlocSolver solver(settings);
   solver.setup(problem);
   const auto& result = solver.solve(State::Zero());

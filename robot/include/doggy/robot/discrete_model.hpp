@@ -49,6 +49,12 @@ class DiscreteModel {
   /// F(x, u) with A = ∂F/∂x and B = ∂F/∂u.
   State stepWithJacobians(const State& x, const Input& u, StateMatrix& a, InputMatrix& b) const;
 
+  /// "Linearise, then discretise" (thesis §5.3): the continuous Jacobians A_c, B_c at (x, u)
+  /// held over the sample, A = e^{A_c T_s} and B = ∫₀^{T_s} e^{A_c s} ds B_c, each substep by its
+  /// 4th-order Taylor polynomial and the substeps composed by squaring. An approximation of
+  /// ∂F/∂x, ∂F/∂u (exact for linear dynamics) about ten times cheaper than stepWithJacobians.
+  void linearisedDiscretisation(const State& x, const Input& u, StateMatrix& a, InputMatrix& b) const;
+
  private:
   Model model_;
   double sample_time_s_;

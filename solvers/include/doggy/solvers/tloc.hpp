@@ -25,9 +25,16 @@ namespace doggy::solvers {
 
 enum class TlocMode { kThesis, kImproved };
 
+/// How the dynamics are linearised around the prediction (step 2 above).
+enum class Linearisation {
+  kContinuous,  ///< thesis: linearise f, then discretise over T_s (DiscreteModel::linearisedDiscretisation)
+  kExact,       ///< the exact Jacobians of F (DiscreteModel::stepWithJacobians): ten times dearer
+};
+
 struct TlocSettings {
   TlocMode mode = TlocMode::kThesis;
   int iterations = 4;                     ///< thesis: 4; improved: the maximum
+  Linearisation linearisation = Linearisation::kContinuous;
   double relative_tolerance = 1e-4;       ///< improved: stop when the cost falls by less
   double initial_regularisation = 1e-6;   ///< improved: μ added to R + B̄ᵀP̄B̄ (N m)⁻²
   double min_step = 1.0 / 64.0;           ///< improved: smallest line-search step
