@@ -82,7 +82,9 @@ class BattingProblem {
   /// n_d, or −1 when waiting.
   int hitStep() const { return hit_step_; }
 
-  /// Stage cost ℓ_n(x_n, u_n), n = 0..N−1, and its expansion.
+  /// Stage cost ℓ_n(x_n, u_n), n = 0..N−1, and its expansion. The expansion functions overwrite
+  /// `expansion` (unlike CostTerm::addExpansion, which adds). Neither allocates. n outside the
+  /// range throws std::out_of_range.
   double stageCost(int n, const State& x, const Input& u) const;
   void stageExpansion(int n, const State& x, const Input& u, CostExpansion& expansion) const;
   /// Terminal cost ℓ_N(x_N) (the return cost, scaled), and its expansion (lu, luu, lux zero).

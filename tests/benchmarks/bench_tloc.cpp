@@ -1,0 +1,51 @@
+// TLOC solve times on the thesis' Table 5.1 task, horizon 1 s = 250 steps (issue target: one
+// iteration ≤ 0.5 ms median, the four-iteration solve ≤ 2 ms, p99 reported).
+// Run: build/release/bin/doggy_benchmarks --benchmark_filter=Tloc
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <vector>
+
+#include "doggy/problems/batting_problem.hpp"
+#include "doggy/solvers/tloc.hpp"
+
+namespace {
+
+using namespace doggy;
+
+double percentile99(const std::vector<double>& v) {
+  std::vector<double> s = v;
+  std::sort(s.begin(), s.end());
+  return s[static_cast<std::size_t>(0.99 * static_cast<double>(s.size() - 1))];
+}
+
+void BM_Tloc(benchmark::State& state) {
+  static const robot::RobotParameters parameters = robot::loadParameters(robot::defaultParameterFile());
+  problems::BattingConfig config = problems::loadBattingConfig(problems::defaultBattingConfigFile());
+  config.horizon_s = 1.0;
+  problems::HitTask task;
+  task.hit_time_s = 0.6;
+  task.position_m = {0.0, 0.0, 2.023269};
+  task.velocity_mps = {1.7629, 1.7629, 0.0};
+  problems::BattingProblem problem(parameters, config, task);
+  solvers::TlocSettings settings;
+  settings.iterations = static_cast<int>(state.range(0));
+  settings.linearisation = state.range(1) != 0 ? solvers::Linearisation::kExact : solvers::Linearisation::kContinuous;
+  solvers::TlocSolver solver(settings);
+  solver.setup(problem);
+  for (auto _ : state) {
+    const auto& result = solver.solve(problems::State::Zero());
+    benchmark::DoNotOptimize(result.cost);
+  }
+  state.SetLabel(std::string(settings.iterations == 1 ? "one iteration" : "four iterations") +
+                 (state.range(1) != 0 ? ", exact Jacobians" : ", linearise-then-discretise"));
+}
+
+BENCHMARK(BM_Tloc)
+    ->Args({1, 0})->Args({4, 0})->Args({1, 1})->Args({4, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(10)
+    ->ComputeStatistics("p99", percentile99)
+    ->ReportAggregatesOnly(true);
+
+}  // namespace
