@@ -2,7 +2,9 @@
 # folder, CSV, summary.json, gnuplot plots, pwm inputs). Everything but main.cpp, so tests can
 # run the command line in-process.
 add_library(doggy_experiments
+  src/bat_command.cpp
   src/cli.cpp
+  src/closed_loop.cpp
   src/common_options.cpp
   src/csv_writer.cpp
   src/excitation.cpp
@@ -13,11 +15,13 @@ add_library(doggy_experiments
   src/pwm_input.cpp
   src/pwm_profile.cpp
   src/simulate_command.cpp
-  src/version.cpp)
+  src/task_options.cpp
+  src/version.cpp
+  src/yaml_text.cpp)
 add_library(doggy::experiments ALIAS doggy_experiments)
 target_include_directories(doggy_experiments PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(doggy_experiments
-  PUBLIC doggy::robot doggy::plant CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
+  PUBLIC doggy::solvers doggy::robot doggy::plant CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
          fmt::fmt Eigen3::Eigen
   PRIVATE doggy::warnings)
 target_compile_definitions(doggy_experiments PRIVATE DOGGY_VERSION="${PROJECT_VERSION}")

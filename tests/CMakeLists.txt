@@ -31,6 +31,8 @@ doggy_add_test(test_batting_problem SOURCES unit/test_batting_problem.cpp LIBS d
 doggy_add_test(test_tloc SOURCES unit/test_tloc.cpp LIBS doggy::solvers)
 doggy_add_test(test_pwm_profile SOURCES unit/test_pwm_profile.cpp LIBS doggy::experiments LABELS sanitize)
 doggy_add_test(test_cli SOURCES unit/test_cli.cpp LIBS doggy::experiments yaml-cpp LABELS sanitize)
+doggy_add_test(test_closed_loop SOURCES unit/test_closed_loop.cpp LIBS doggy::experiments)
+doggy_add_test(test_bat_command SOURCES unit/test_bat_command.cpp LIBS doggy::experiments yaml-cpp)
 
 if(DOGGY_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)

@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "bat_command.hpp"
 #include "command.hpp"
 #include "simulate_command.hpp"
 #include "version.hpp"
@@ -40,6 +41,7 @@ int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream&
   // One line per subcommand; each lives in its own <name>_command.cpp.
   std::vector<Subcommand> subcommands;
   subcommands.push_back(addSimulateCommand(app));
+  subcommands.push_back(addBatCommand(app));
 
   try {
     // Catch an unknown subcommand here: CLI11 would only say that one is required.

@@ -148,8 +148,10 @@ void TlocSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveResu
   result.status = SolveStatus::kMaxIterations;
 
   for (int iteration = 0; iteration < settings_.iterations; ++iteration) {
-    // The damping term penalises the change against this iteration's prediction.
+    // The damping term penalises the change against this iteration's prediction; re-evaluate the
+    // current cost under the new reference so the line search compares like with like.
     problem_ref.setCommandReference(inputs_);
+    cost = problem().totalCost(states_, inputs_);
     if (!backwardPass(regularisation)) {
       if (thesis || regularisation > 1e6) {
         result.status = SolveStatus::kNumericalFailure;

@@ -1,0 +1,85 @@
+#pragma once
+// `doggy bat`: one batting task in closed loop (thesis §5.5, Pseudo Code 1 or 2; closed_loop.hpp)
+// against the continuous-time plant, with the results written into --out:
+//
+// - config.yaml     every option value as resolved (defaults included), the derived run facts
+//                   (sample time, samples, hit sample, horizon steps, plant effects), the full
+//                   robot parameters (formatParameters) and the batting config
+//                   (problems::formatBattingConfig).
+// - trajectory.csv  a header line, then one row per 4 ms sample k = 0..K from t = 0: time_s; the
+//                   true plant state in the bearing layout of eq. (3.19) (q_b1_rad, q_b2_rad,
+//                   q1_rad…q3_rad, dq_b1_rad_per_s…dq3_rad_per_s, theta1_rad…theta3_rad,
+//                   dtheta1_rad_per_s…dtheta3_rad_per_s; the bearing columns stay 0 without the
+//                   bearing); the command issued at time_s and held to the next sample:
+//                   torque_command_1..3_Nm (u_k of the policy), pwm_command_1..3; at time_s
+//                   after the current limitation: pwm_applied_1..3, current_1..3_A,
+//                   motor_torque_1..3_Nm (τ_m produced); the true head centre head_x/y/z_m and
+//                   velocity head_vx/vy/vz_mps (bearing chain when the plant has the bearing);
+//                   policy_solve (row of solves.csv whose policy produced u_k, −1 = the initial
+//                   zero policy) and policy_index (its step j). The last row's command is issued
+//                   but not simulated (the run ends). Index 1, 2, 3 = yaw, pitch, roll.
+// - solves.csv      one row per solve: solve, sample, time_s, task (hit|wait), hit_time_s
+//                   (remaining t_d, 0 when waiting), status (solvers::toString), applied (1 if
+//                   its policy was handed on), iterations, solve_time_s, cost,
+//                   predicted_max_torque_violation_Nm, predicted_max_joint_limit_violation_rad.
+// - summary.json    keys, in this order: command ("bat"), doggy_version, status ("ok", "solver
+//                   failure" or "plant failure"), message ("" when ok), task {kind ("hit" or
+//                   "wait"), hit_time_s, position_m [3], velocity_mps [3]} (null entries when
+//                   waiting), solver, mode ("mpc"|"open-loop"), plant
+//                   ("nominal"|"bearing"|"coriolis"|"bearing+coriolis"), model {belt_damping,
+//                   coulomb_friction} (booleans: what the controller's model contains),
+//                   delay_samples, update_period_samples, seed, sample_time_s, horizon_s,
+//                   duration_s, samples (CSV rows), hit_sample (n_d, null when waiting),
+//                   achieved_position_m [3], achieved_velocity_mps [3], position_error_m [3],
+//                   velocity_error_mps [3] (achieved − desired at n_d; null when waiting or
+//                   when the run stopped before n_d), position_error_norm_m,
+//                   velocity_error_norm_mps, max_torque_over_limit_nm (max over the run of
+//                   |u| − τ_lim, 0 if never over), torque_limit_nm, min_joint_limit_margin_rad
+//                   (min over samples and joints of the distance to the nearest limit, negative
+//                   outside), solve_time_s (median per solve), solve_time_max_s,
+//                   solve_time_total_s, solves, failed_solves, iterations_total, wall_time_s.
+// - bat.png         3×3 panels in the style of thesis Fig. 5.4–5.6: rows joint positions (link q
+//                   solid, motor θ dashed, deg), joint velocities (deg/s), torques (commanded u
+//                   solid, produced τ_m dashed, ±τ_lim dotted; N m); columns yaw, pitch, roll; a
+//                   vertical line at t_d; the title gives the task and the errors. Drawn by
+//                   gnuplot from bat.dat with bat.gp (kept for restyling).
+//
+// Exit status: kExitOk; kExitFailure when a solve failed or the plant failed (all outputs are
+// written, summary.json's status names the failure) or a result cannot be written; kExitUsage
+// for a bad option, parameter file, batting config or task, or a missing gnuplot — one line on
+// the error stream, nothing written, no output folder created.
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "command.hpp"
+#include "common_options.hpp"
+#include "task_options.hpp"
+
+namespace doggy::experiments {
+
+inline const std::filesystem::path kBatDefaultOutDir = "doggy-out/bat";
+
+struct BatOptions {
+  CommonOptions common{robot::defaultParameterFile(), kBatDefaultOutDir};
+  TaskOptions task;
+  std::filesystem::path config_file;  ///< batting config; empty = problems::defaultBattingConfigFile()
+  std::string solver = "tloc";
+  std::string mode = "mpc";           ///< "mpc" (Pseudo Code 1) or "open-loop" (Pseudo Code 2)
+  int delay_samples = 0;              ///< computation delay in samples (mpc)
+  std::string plant = "nominal";      ///< nominal, bearing, coriolis, bearing+coriolis
+  bool model_damping = true;          ///< belt damping d_s in the controller's model
+  bool model_friction = true;         ///< Coulomb friction μ_fm in the controller's model
+  std::optional<double> duration_s;   ///< default: t_d + 1 s, or the horizon when waiting
+  std::uint64_t seed = 1;             ///< plant sensor-noise seed (no effect without noise)
+};
+
+/// Declares `bat` on `parent` and returns how to run it.
+Subcommand addBatCommand(CLI::App& parent);
+
+/// Runs the task; errors and the progress log go to `streams.err`. Returns the exit status.
+int runBat(const BatOptions& options, const CommandStreams& streams);
+
+}  // namespace doggy::experiments

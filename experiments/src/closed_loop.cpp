@@ -1,0 +1,357 @@
+#include "closed_loop.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+#include <utility>
+
+#include <fmt/format.h>
+
+#include "doggy/fw/motor_driver.hpp"
+#include "doggy/robot/dynamics.hpp"
+#include "doggy/robot/kinematics.hpp"
+#include "doggy/solvers/solver.hpp"
+
+namespace doggy::experiments {
+namespace {
+
+using robot::BearingModel;
+using robot::PlantState;
+using solvers::AffinePolicy;
+
+// Blocks of the plant state (bearing layout of eq. (3.19), also for the rigid plant).
+constexpr Eigen::Index kLinkQ = BearingModel::kQ + BearingModel::kBearingDof;  // q1..q3
+constexpr Eigen::Index kThetad = BearingModel::kThetad;                         // θ̇1..θ̇3
+
+/// Longest run accepted, s (the same bound as `doggy simulate`).
+constexpr double kMaxClosedLoopDuration_s = 3600.0;
+
+/// A policy running (or waiting to run) on the "microcontroller": index j = k − origin_sample.
+struct ScheduledPolicy {
+  AffinePolicy policy;
+  int origin_sample = 0;
+  int solve = -1;  // index of the solve that produced it, −1 for the zero policy
+};
+
+struct PendingPolicy {
+  ScheduledPolicy scheduled;
+  int activation_sample = 0;
+};
+
+int samplesFor(double duration_s, double sample_time_s) {
+  return static_cast<int>(std::lround(duration_s / sample_time_s));
+}
+
+/// The task of the problem solved at sample k: t_d shifted by the elapsed k samples (in whole
+/// samples, so the hit step stays n_d − k exactly), or "wait" from the hit sample on.
+problems::Task remainingTask(const problems::Task& task, int hit_sample, int k, double sample_time_s) {
+  if (!task || k >= hit_sample) return std::nullopt;
+  if (k == 0) return task;
+  problems::HitTask remaining = *task;
+  remaining.hit_time_s = static_cast<double>(hit_sample - k) * sample_time_s;
+  return remaining;
+}
+
+/// The true head centre and velocity of the plant state: the bearing chain on the five link
+/// coordinates when the plant has the bearing, the rigid chain otherwise.
+class HeadKinematics {
+ public:
+  HeadKinematics(const robot::RobotParameters& parameters, bool bearing)
+      : bearing_(bearing),
+        rigid_(robot::makeRigidChain(parameters)),
+        flexible_(robot::makeBearingChain(parameters)) {}
+
+  void evaluate(const PlantState& x, Eigen::Vector3d& position_m, Eigen::Vector3d& velocity_mps) const {
+    if (bearing_) {
+      const robot::BearingChain::JointVector q = x.segment<5>(BearingModel::kQ);
+      const robot::BearingChain::JointVector qd = x.segment<5>(BearingModel::kQd);
+      position_m = flexible_.headPosition(q);
+      velocity_mps = flexible_.headJacobian(q) * qd;
+    } else {
+      const robot::RigidChain::JointVector q = x.segment<3>(kLinkQ);
+      const robot::RigidChain::JointVector qd = x.segment<3>(BearingModel::kQd + BearingModel::kBearingDof);
+      position_m = rigid_.headPosition(q);
+      velocity_mps = rigid_.headJacobian(q) * qd;
+    }
+  }
+
+ private:
+  bool bearing_;
+  robot::RigidChain rigid_;
+  robot::BearingChain flexible_;
+};
+
+double median(std::vector<double> values) {
+  if (values.empty()) return 0.0;
+  std::sort(values.begin(), values.end());
+  const std::size_t middle = values.size() / 2;
+  return values.size() % 2 == 1 ? values[middle] : 0.5 * (values[middle - 1] + values[middle]);
+}
+
+}  // namespace
+
+const char* toString(ClosedLoopMode mode) {
+  switch (mode) {
+    case ClosedLoopMode::kMpc: return "mpc";
+    case ClosedLoopMode::kOpenLoop: return "open-loop";
+  }
+  return "unknown";
+}
+
+robot::RobotParameters controllerParameters(const robot::RobotParameters& plant_parameters,
+                                            const ModelVariant& variant) {
+  robot::RobotParameters parameters = plant_parameters;
+  if (!variant.belt_damping) parameters.joints.belt_damping_Nms_per_rad.setZero();
+  if (!variant.coulomb_friction) parameters.joints.coulomb_friction_Nm.setZero();
+  return parameters;
+}
+
+robot::PlantOptions nominalPlantOptions() {
+  robot::PlantOptions options;
+  options.bearing = false;
+  options.effects = robot::ModelEffects{false, false};
+  options.sensor_noise = false;
+  return options;
+}
+
+AffinePolicy shiftPolicy(const AffinePolicy& policy, int steps) {
+  if (steps < 0) throw std::invalid_argument(fmt::format("shiftPolicy: negative shift {}", steps));
+  AffinePolicy shifted;
+  shifted.sample_time_s = policy.sample_time_s;
+  const int length = policy.steps();
+  shifted.resize(length);
+  if (length == 0) return shifted;
+  for (int n = 0; n < length; ++n) {
+    // Entries past the end repeat the last one: K̄_{N−1} appended `steps` times (PC1 line 7).
+    const auto from = static_cast<std::size_t>(std::min(n + steps, length - 1));
+    const auto to = static_cast<std::size_t>(n);
+    shifted.u_ff[to] = policy.u_ff[from];
+    shifted.gain[to] = policy.gain[from];
+    shifted.x_ref[to] = policy.x_ref[from];
+  }
+  return shifted;
+}
+
+AffinePolicy zeroPolicy(int steps, double sample_time_s) {
+  AffinePolicy policy;
+  policy.sample_time_s = sample_time_s;
+  policy.resize(steps);
+  for (auto& u : policy.u_ff) u.setZero();
+  for (auto& k : policy.gain) k.setZero();
+  for (auto& x : policy.x_ref) x.setZero();
+  return policy;
+}
+
+std::string ClosedLoopResult::status() const {
+  if (plantFailed()) return "plant failure";
+  if (failed_solves > 0) return "solver failure";
+  return "ok";
+}
+
+std::string ClosedLoopResult::message() const {
+  std::string text;
+  if (plantFailed()) {
+    const double stopped_s = samples.empty() ? 0.0 : samples.back().time_s;
+    text = fmt::format("the plant stopped after t = {} s: {}: {}", stopped_s,
+                       robot::toString(plant_status), plant_message);
+  }
+  if (failed_solves > 0) {
+    if (!text.empty()) text += "; ";
+    text += fmt::format("{} of {} solves failed (their previous shifted policy kept running); first: {}",
+                        failed_solves, solves.size(), first_solver_failure);
+  }
+  return text;
+}
+
+double closedLoopDuration_s(const problems::Task& task, const problems::BattingConfig& config,
+                            const ClosedLoopSettings& settings) {
+  if (settings.duration_s) return *settings.duration_s;
+  return task ? task->hit_time_s + 1.0 : config.horizon_s;
+}
+
+void validateClosedLoop(const robot::RobotParameters& plant_parameters,
+                        const problems::BattingConfig& config, const problems::Task& task,
+                        const ClosedLoopSettings& settings) {
+  const double sample_time_s = plant_parameters.sample_time_s;
+  if (task) {
+    problems::validateTask(*task, plant_parameters.geometry, config.horizon_s, sample_time_s,
+                           config.task_tolerances);
+  }
+  (void)solvers::makeSolver(settings.solver);  // throws std::invalid_argument naming the known ones
+  if (settings.update_period_samples < 1) {
+    throw std::invalid_argument(fmt::format("the update period must be at least one sample, got {}",
+                                            settings.update_period_samples));
+  }
+  if (settings.computation_delay_samples < 0) {
+    throw std::invalid_argument(fmt::format("the computation delay must be 0 or more samples, got {}",
+                                            settings.computation_delay_samples));
+  }
+  const double duration_s = closedLoopDuration_s(task, config, settings);
+  if (!std::isfinite(duration_s) || duration_s <= 0.0 || duration_s > kMaxClosedLoopDuration_s) {
+    throw std::invalid_argument(
+        fmt::format("the duration must be in (0, {}] s, got {}", kMaxClosedLoopDuration_s, duration_s));
+  }
+  if (samplesFor(duration_s, sample_time_s) < 1) {
+    throw std::invalid_argument(fmt::format("the duration {} s is shorter than one sample", duration_s));
+  }
+  if (task && samplesFor(duration_s, sample_time_s) < problems::hitStep(*task, sample_time_s)) {
+    throw std::invalid_argument(fmt::format(
+        "the duration {} s ends before the hit at t_d = {} s", duration_s, task->hit_time_s));
+  }
+}
+
+ClosedLoopResult runClosedLoop(const robot::RobotParameters& plant_parameters,
+                               const problems::BattingConfig& config, const problems::Task& task,
+                               const ClosedLoopSettings& settings) {
+  validateClosedLoop(plant_parameters, config, task, settings);
+
+  const double sample_time_s = plant_parameters.sample_time_s;
+  const int samples = samplesFor(closedLoopDuration_s(task, config, settings), sample_time_s);
+  const int hit_sample = task ? problems::hitStep(*task, sample_time_s) : -1;
+  const bool mpc = settings.mode == ClosedLoopMode::kMpc;
+  const int update_period = settings.update_period_samples;
+  const int delay = mpc ? settings.computation_delay_samples : 0;
+
+  const robot::RobotParameters model_parameters = controllerParameters(plant_parameters, settings.model);
+  const fw::MotorDriverConstants<double> controller_driver = model_parameters.driver();
+  const fw::MotorDriverConstants<double> plant_driver = plant_parameters.driver();
+  const HeadKinematics head(plant_parameters, settings.plant.bearing);
+  const std::unique_ptr<solvers::Solver> solver = solvers::makeSolver(settings.solver);
+
+  ClosedLoopResult result;
+  result.sample_time_s = sample_time_s;
+  result.torque_limit_Nm = plant_parameters.torqueLimit_Nm();
+  result.hit_sample = hit_sample;
+  result.samples.reserve(static_cast<std::size_t>(samples) + 1);
+  result.min_joint_limit_margin_rad = std::numeric_limits<double>::infinity();
+
+  robot::Plant plant(plant_parameters, settings.plant);
+  result.plant_status = plant.reset(PlantState::Zero(), 0.0);
+  if (result.plantFailed()) {
+    result.plant_message = plant.message();
+    result.min_joint_limit_margin_rad = 0.0;
+    return result;
+  }
+
+  // The horizon length of every problem (the same N for every solve, a receding horizon).
+  int horizon_steps = 0;
+  {
+    const problems::BattingProblem probe(model_parameters, config, remainingTask(task, hit_sample, 0, sample_time_s));
+    horizon_steps = probe.horizonSteps();
+  }
+  ScheduledPolicy running{zeroPolicy(horizon_steps, sample_time_s), 0, -1};  // PC1 line 3
+  ScheduledPolicy latest = running;  // the PC's newest policy, shifted into every warm start
+  std::deque<PendingPolicy> pending;
+  std::vector<double> solve_times_s;
+
+  for (int k = 0; k <= samples; ++k) {
+    const robot::PlantSample& now = plant.last();
+    const PlantState& x_plant = now.state;
+    const robot::RigidModel::State x_ctrl = robot::toRigidState(x_plant);
+
+    const bool solve_now = k < samples && (mpc ? k % update_period == 0 : k == 0);
+    if (solve_now) {
+      // PC1 line 7: the previous gains shifted by the samples run since they were computed.
+      const AffinePolicy warm = shiftPolicy(latest.policy, k - latest.origin_sample);
+      const problems::Task task_now = remainingTask(task, hit_sample, k, sample_time_s);
+      problems::BattingProblem problem(model_parameters, config, task_now);
+      solver->setup(problem);
+      const solvers::WarmStart warm_start{latest.solve >= 0 ? &warm : nullptr};
+      const solvers::SolveResult& solved = solver->solve(x_ctrl, warm_start);
+
+      ClosedLoopSolve record;
+      record.time_s = now.time_s;
+      record.sample = k;
+      record.status = solvers::toString(solved.status);
+      record.message = solved.message;
+      record.applied = solvers::hasPolicy(solved.status);
+      record.hit_task = task_now.has_value();
+      record.hit_time_s = task_now ? task_now->hit_time_s : 0.0;
+      record.iterations = solved.iterations;
+      record.solve_time_s = solved.solve_time_s;
+      record.cost = solved.cost;
+      record.predicted_max_torque_violation_Nm = solved.max_torque_violation_Nm;
+      record.predicted_max_joint_limit_violation_rad = solved.max_joint_limit_violation_rad;
+      const int solve_index = static_cast<int>(result.solves.size());
+      result.solves.push_back(record);
+      solve_times_s.push_back(solved.solve_time_s);
+
+      if (record.applied) {
+        latest = ScheduledPolicy{solved.policy, k, solve_index};
+        pending.push_back(PendingPolicy{latest, k + delay});
+      } else {
+        // The running policy goes on (its index keeps advancing: the shifted previous policy).
+        ++result.failed_solves;
+        if (result.first_solver_failure.empty()) {
+          result.first_solver_failure = fmt::format("t = {} s: {}{}{}", now.time_s, record.status,
+                                                    record.message.empty() ? "" : ": ", record.message);
+        }
+      }
+    }
+    while (!pending.empty() && pending.front().activation_sample <= k) {
+      running = std::move(pending.front().scheduled);
+      pending.pop_front();
+    }
+
+    // The 250 Hz controller: u_k = u_ff[j] + K[j] (x − x_ref[j]); past the end, the last law.
+    ClosedLoopSample sample;
+    sample.time_s = now.time_s;
+    sample.state = x_plant;
+    sample.policy_solve = running.solve;
+    if (running.policy.steps() > 0) {
+      const int j = std::min(k - running.origin_sample, running.policy.steps() - 1);
+      sample.policy_index = j;
+      sample.torque_command_Nm = running.policy.evaluate(j, x_ctrl);
+    }
+    for (Eigen::Index i = 0; i < 3; ++i) {
+      const double thetad = x_plant[kThetad + i];
+      const double pwm = fw::pwmFromTorque(controller_driver, sample.torque_command_Nm[i],
+                                           x_ctrl[robot::RigidModel::kThetad + i]);
+      sample.pwm_command[i] = pwm;
+      sample.pwm_applied[i] = fw::limitPwm(plant_driver, pwm, thetad);
+      sample.current_A[i] = fw::motorCurrent_A(plant_driver, sample.pwm_applied[i], thetad);
+      sample.motor_torque_Nm[i] = fw::torqueFromPwm_Nm(plant_driver, sample.pwm_applied[i], thetad);
+    }
+    head.evaluate(x_plant, sample.head_position_m, sample.head_velocity_mps);
+
+    const double over_Nm = sample.torque_command_Nm.cwiseAbs().maxCoeff() - result.torque_limit_Nm;
+    if (std::isfinite(over_Nm)) {
+      result.max_torque_over_limit_Nm = std::max(result.max_torque_over_limit_Nm, over_Nm);
+    } else {
+      result.max_torque_over_limit_Nm = std::numeric_limits<double>::infinity();
+    }
+    for (Eigen::Index i = 0; i < 3; ++i) {
+      const double q = x_plant[kLinkQ + i];
+      const double margin = std::min(q - plant_parameters.joints.lower_limit_rad[i],
+                                     plant_parameters.joints.upper_limit_rad[i] - q);
+      result.min_joint_limit_margin_rad = std::min(result.min_joint_limit_margin_rad, margin);
+    }
+    if (k == hit_sample && task) {
+      result.achieved_position_m = sample.head_position_m;
+      result.achieved_velocity_mps = sample.head_velocity_mps;
+      result.position_error_m = Eigen::Vector3d(sample.head_position_m - task->position_m);
+      result.velocity_error_mps = Eigen::Vector3d(sample.head_velocity_mps - task->velocity_mps);
+    }
+    const Eigen::Vector3d pwm_command = sample.pwm_command;
+    result.samples.push_back(std::move(sample));
+
+    if (k == samples) break;
+    result.plant_status = plant.step(pwm_command);
+    if (result.plantFailed()) {
+      result.plant_message = plant.message();
+      break;
+    }
+  }
+
+  result.solve_time_median_s = median(solve_times_s);
+  result.solve_time_max_s =
+      solve_times_s.empty() ? 0.0 : *std::max_element(solve_times_s.begin(), solve_times_s.end());
+  result.solve_time_total_s = 0.0;
+  for (const double t : solve_times_s) result.solve_time_total_s += t;
+  return result;
+}
+
+}  // namespace doggy::experiments

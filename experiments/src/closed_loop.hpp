@@ -1,0 +1,182 @@
+#pragma once
+// The closed-loop batting run of thesis §5.5: a solver of solvers/ drives the continuous-time
+// plant of robot/plant through the 250 Hz affine policy, either
+//
+//   kMpc       Pseudo Code 1: every camera period (N_up = 5 samples, 20 ms) the controller reads
+//              the plant state, shifts the previous policy by the samples that elapsed (drop the
+//              first N_up steps, append the last step N_up times — PC1 line 7) as the warm start,
+//              builds the batting problem for the remaining task (t_d shifted by the elapsed
+//              time; once t ≥ t_d the task is "wait") and solves it; the new policy runs from
+//              the sample whose state was read (zero computation delay, as the thesis'
+//              simulations), or — with a computation delay of d samples — the previous shifted
+//              policy runs d samples longer and the new one takes over at its index d;
+//   kOpenLoop  Pseudo Code 2: one solve at t = 0 from the initial state, and that policy runs
+//              for the whole duration without recomputation.
+//
+// Each 4 ms sample k: x_ctrl = toRigidState(plant state) (the controller's rigid view of the
+// ideal state; no estimator yet), u_k = policy(j, x_ctrl) (after the policy's last step its
+// last law is held), p_k = pwmFromTorque(u_k, θ̇_k) per motor (eq. (3.12) inverted), and the plant
+// integrates one sample with p_k held; the plant applies the current limitation (eq. (2.6)).
+// The initial policy is zero (PC1 line 3: K̄ = 0), so a failed first solve commands u = 0.
+// A failed solve (no policy: !solvers::hasPolicy) is counted and the running policy goes on,
+// i.e. the previous policy shifted by the elapsed samples.
+//
+// Past the horizon of the open-loop policy the last law K̄_{N−1} is held. It only sees the
+// terminal cost one sample ahead, so it commands almost nothing and the robot coasts; the thesis
+// switched to a position controller there (§5.5.4, footnote 3), which the firmware issue adds.
+//
+// This is library code without I/O: `doggy bat` and `doggy reproduce` write its records.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "doggy/problems/batting_problem.hpp"
+#include "doggy/problems/task.hpp"
+#include "doggy/robot/parameters.hpp"
+#include "doggy/robot/plant.hpp"
+#include "doggy/solvers/affine_policy.hpp"
+
+namespace doggy::experiments {
+
+enum class ClosedLoopMode {
+  kMpc,       ///< Pseudo Code 1: re-solve every camera period
+  kOpenLoop,  ///< Pseudo Code 2: solve once at t = 0
+};
+/// "mpc" or "open-loop" (the spelling of `doggy bat --mode`).
+const char* toString(ClosedLoopMode mode);
+
+/// What the controller's model knows (thesis Table 5.1): belt damping d_s and Coulomb friction
+/// μ_fm, each either as in the plant's parameters or set to zero.
+struct ModelVariant {
+  bool belt_damping = true;
+  bool coulomb_friction = true;
+};
+
+/// The controller's parameters: a copy of `plant_parameters` with the joints' belt damping and/or
+/// Coulomb friction zeroed as `variant` says.
+robot::RobotParameters controllerParameters(const robot::RobotParameters& plant_parameters,
+                                            const ModelVariant& variant);
+
+/// The nominal plant of the thesis' §5.5 simulations: rigid (no bearing), no Coriolis, no static
+/// friction, no sensor noise (the controller reads the ideal state).
+robot::PlantOptions nominalPlantOptions();
+
+struct ClosedLoopSettings {
+  std::string solver = "tloc";  ///< a name of solvers::registeredSolverNames()
+  ClosedLoopMode mode = ClosedLoopMode::kMpc;
+  /// N_up: samples between two solves in kMpc (thesis: 5 = 20 ms camera period).
+  int update_period_samples = 5;
+  /// d: samples from reading the state to applying the new policy (0 = the thesis' zero-delay
+  /// simulation). kMpc only.
+  int computation_delay_samples = 0;
+  /// Simulated time, s; default t_d + 1 s for a hit, the horizon for waiting. Rounded to whole
+  /// samples.
+  std::optional<double> duration_s;
+  robot::PlantOptions plant = nominalPlantOptions();
+  ModelVariant model;
+};
+
+/// PC1 line 7: drops the first `steps` entries of `policy` and appends its last entry `steps`
+/// times, so the length stays the same; index 0 of the result is index `steps` of the input.
+/// `steps` ≥ the length gives the last entry everywhere; an empty policy stays empty. Throws
+/// std::invalid_argument for a negative `steps`.
+solvers::AffinePolicy shiftPolicy(const solvers::AffinePolicy& policy, int steps);
+
+/// The zero policy of `steps` steps (u = 0, K = 0): PC1 line 3.
+solvers::AffinePolicy zeroPolicy(int steps, double sample_time_s);
+
+/// One 4 ms sample k at time t_k = k T_s. The command (u, pwm, applied pwm, current, produced
+/// torque) is the one issued at t_k and held over [t_k, t_k+1); the applied pwm, current and
+/// motor torque are the driver's values right at t_k after the current limitation (the plant
+/// keeps applying the limit continuously within the interval).
+struct ClosedLoopSample {
+  double time_s = 0.0;
+  robot::PlantState state = robot::PlantState::Zero();  ///< true plant state, eq. (3.19) layout
+  Eigen::Vector3d torque_command_Nm = Eigen::Vector3d::Zero();  ///< u_k of the policy
+  Eigen::Vector3d pwm_command = Eigen::Vector3d::Zero();        ///< p_k = pwmFromTorque(u_k)
+  Eigen::Vector3d pwm_applied = Eigen::Vector3d::Zero();        ///< after the current limit
+  Eigen::Vector3d current_A = Eigen::Vector3d::Zero();
+  Eigen::Vector3d motor_torque_Nm = Eigen::Vector3d::Zero();    ///< τ_m actually produced
+  Eigen::Vector3d head_position_m = Eigen::Vector3d::Zero();    ///< true head centre (world)
+  Eigen::Vector3d head_velocity_mps = Eigen::Vector3d::Zero();
+  int policy_index = 0;    ///< j: the step of the running policy that produced u_k
+  int policy_solve = -1;   ///< index into ClosedLoopResult::solves of that policy (−1: zero policy)
+};
+
+/// One solve.
+struct ClosedLoopSolve {
+  double time_s = 0.0;           ///< time of the state it started from
+  int sample = 0;                ///< k of that state
+  std::string status;            ///< solvers::toString of the status
+  std::string message;           ///< the solver's detail for a non-success status
+  bool applied = false;          ///< hasPolicy(status): its policy was handed on
+  bool hit_task = false;         ///< false when it solved the "wait" problem
+  double hit_time_s = 0.0;       ///< remaining t_d of its problem (0 when waiting)
+  int iterations = 0;
+  double solve_time_s = 0.0;     ///< wall-clock time of solve()
+  double cost = 0.0;             ///< cost of its predicted trajectory
+  double predicted_max_torque_violation_Nm = 0.0;
+  double predicted_max_joint_limit_violation_rad = 0.0;
+};
+
+struct ClosedLoopResult {
+  std::vector<ClosedLoopSample> samples;  ///< k = 0..K (the last command is issued, not applied)
+  std::vector<ClosedLoopSolve> solves;
+
+  double sample_time_s = 0.0;
+  double torque_limit_Nm = 0.0;          ///< τ_lim, eq. (5.7)
+  int hit_sample = -1;                   ///< n_d = round(t_d / T_s), −1 when waiting
+  /// At the hit sample n_d (empty when waiting or when the run stopped before it).
+  std::optional<Eigen::Vector3d> achieved_position_m;
+  std::optional<Eigen::Vector3d> achieved_velocity_mps;
+  std::optional<Eigen::Vector3d> position_error_m;    ///< achieved − desired
+  std::optional<Eigen::Vector3d> velocity_error_mps;  ///< achieved − desired
+
+  /// max over samples and motors of |u_k,i| − τ_lim, or 0 if never over.
+  double max_torque_over_limit_Nm = 0.0;
+  /// min over samples and joints of the distance to the nearest joint limit (negative outside).
+  double min_joint_limit_margin_rad = 0.0;
+
+  double solve_time_median_s = 0.0;
+  double solve_time_max_s = 0.0;
+  double solve_time_total_s = 0.0;
+  int failed_solves = 0;
+  /// "status: message" of the first failed solve, empty if none failed.
+  std::string first_solver_failure;
+
+  /// The plant's status; not kOk means the run stopped at the last recorded sample.
+  robot::PlantStatus plant_status = robot::PlantStatus::kOk;
+  std::string plant_message;
+
+  bool plantFailed() const { return plant_status != robot::PlantStatus::kOk; }
+  bool ok() const { return !plantFailed() && failed_solves == 0; }
+  /// "ok", "plant failure" or "solver failure" (a plant failure wins).
+  std::string status() const;
+  /// One line of detail for a status other than "ok", else "".
+  std::string message() const;
+};
+
+/// The simulated duration of a run, s (whole samples): settings.duration_s, else t_d + 1 s for a
+/// hit, else the horizon.
+double closedLoopDuration_s(const problems::Task& task, const problems::BattingConfig& config,
+                            const ClosedLoopSettings& settings);
+
+/// Checks the settings and the task before anything runs: throws problems::TaskError for a task
+/// problems::validateTask rejects, std::invalid_argument for settings that cannot be used (unknown
+/// solver, negative delay, non-positive update period, a duration that is not positive and
+/// finite or does not reach past t_d).
+void validateClosedLoop(const robot::RobotParameters& plant_parameters,
+                        const problems::BattingConfig& config, const problems::Task& task,
+                        const ClosedLoopSettings& settings);
+
+/// Runs one task from rest at the zero pose (validateClosedLoop first; its exceptions pass
+/// through). Numerical trouble of the solver or the plant is reported in the result.
+ClosedLoopResult runClosedLoop(const robot::RobotParameters& plant_parameters,
+                               const problems::BattingConfig& config, const problems::Task& task,
+                               const ClosedLoopSettings& settings);
+
+}  // namespace doggy::experiments
