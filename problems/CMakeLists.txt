@@ -7,6 +7,6 @@ add_library(doggy::problems ALIAS doggy_problems)
 target_include_directories(doggy_problems PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(doggy_problems
   PUBLIC doggy::robot
-  PRIVATE yaml-cpp fmt::fmt doggy::warnings)
+  PRIVATE fmt::fmt doggy::warnings)  # YAML is read through doggy::robot's yaml_schema.hpp
 target_compile_definitions(doggy_problems PRIVATE
   DOGGY_DEFAULT_BATTING_CONFIG_FILE="${CMAKE_CURRENT_SOURCE_DIR}/batting.yaml")

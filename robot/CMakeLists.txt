@@ -1,6 +1,9 @@
-# doggy_robot: parameters, kinematics, inertia, dynamics, discrete model, sensors.
+# doggy_robot: parameters, kinematics, inertia, dynamics, discrete model, sensors, and the YAML
+# schema reader shared with the batting config (yaml_schema.hpp keeps yaml-cpp out of its
+# interface, so yaml-cpp stays PRIVATE).
 add_library(doggy_robot
   src/parameters.cpp
+  src/yaml_schema.cpp
   src/kinematics.cpp
   src/dynamics.cpp
   src/discrete_model.cpp

@@ -10,26 +10,21 @@
 //
 // Reading the config: every value goes through a `Field` that knows its file and key path, and
 // maps are read through `Keys`, which rejects keys nobody asked for (a misspelt key must fail
-// loudly rather than leave its weight at zero). The same scheme as robot/src/parameters.cpp.
+// loudly rather than leave its weight at zero). The reader is shared with robot/doggy.yaml, in
+// doggy/robot/yaml_schema.hpp.
 
 #include "doggy/problems/batting_problem.hpp"
 
-#include <algorithm>
-#include <array>
-#include <charconv>
 #include <cmath>
 #include <cstddef>
-#include <exception>
-#include <fstream>
 #include <iterator>
 #include <limits>
-#include <sstream>
 #include <string_view>
-#include <system_error>
 #include <utility>
 
 #include <fmt/format.h>
-#include <yaml-cpp/yaml.h>
+
+#include "doggy/robot/yaml_schema.hpp"
 
 #ifndef DOGGY_DEFAULT_BATTING_CONFIG_FILE
 #error "DOGGY_DEFAULT_BATTING_CONFIG_FILE must name problems/batting.yaml (problems/CMakeLists.txt sets it)"
@@ -42,222 +37,26 @@ namespace doggy::problems {
 // =================================================================================================
 namespace {
 
+using robot::yaml::Field;
+using robot::yaml::formatNumber;
+using robot::yaml::Keys;
+using robot::yaml::nameOf;
+
+constexpr robot::yaml::FileKind kFileKind{"batting config file", "YAML document"};
+
 // Sanity bounds that catch unit mistakes (ms for s) and values no barrier can use, not physics.
 constexpr double kMaxHorizon_s = 10.0;
 constexpr double kMinSteepness = 1.0;    // below 1 the barrier is not C² at z = 0 (power shape)
 constexpr double kMaxSteepness = 100.0;  // cosh(γ) overflows past about 710; 100 is already a wall
 
-constexpr std::array<std::pair<robot::InputHold, std::string_view>, 2> kInputHoldNames{{
+constexpr robot::yaml::NameTable<robot::InputHold, 2> kInputHoldNames{{
     {robot::InputHold::kTorque, "torque"},
     {robot::InputHold::kPwm, "pwm"},
 }};
-constexpr std::array<std::pair<BarrierShape, std::string_view>, 2> kShapeNames{{
+constexpr robot::yaml::NameTable<BarrierShape, 2> kShapeNames{{
     {BarrierShape::kPower, "power"},
     {BarrierShape::kCosh, "cosh"},
 }};
-
-/// The message must stay one line even if a key or value holds a line break.
-std::string oneLine(std::string_view text) {
-  std::string result;
-  result.reserve(text.size());
-  for (const char character : text) {
-    if (character == '\n') {
-      result += "\\n";
-    } else if (character == '\r') {
-      result += "\\r";
-    } else {
-      result += character;
-    }
-  }
-  return result;
-}
-
-/// Throws "<file>: <location>: <problem>"; problems of the whole file have no location.
-[[noreturn]] void throwError(std::string_view source_name, std::string_view location,
-                             std::string_view problem) {
-  if (location.empty()) throw ConfigError(oneLine(fmt::format("{}: {}", source_name, problem)));
-  throw ConfigError(oneLine(fmt::format("{}: {}: {}", source_name, location, problem)));
-}
-
-std::string describeNode(const YAML::Node& node) {
-  if (!node.IsDefined()) return "nothing";
-  switch (node.Type()) {
-    case YAML::NodeType::Scalar:
-      return fmt::format("'{}'", node.Scalar());
-    case YAML::NodeType::Sequence:
-      return "a sequence";
-    case YAML::NodeType::Map:
-      return "a mapping";
-    case YAML::NodeType::Null:
-    case YAML::NodeType::Undefined:
-      break;
-  }
-  return "an empty value";
-}
-
-// A quoted scalar is a string in YAML even when it looks like a number.
-bool isQuoted(const YAML::Node& node) {
-  return node.Tag() == "!" || node.Tag() == "tag:yaml.org,2002:str";
-}
-
-/// YAML allows a leading '+', std::from_chars does not.
-std::string_view withoutPlusSign(std::string_view text) {
-  if (text.size() > 1 && text.front() == '+' && text[1] != '-' && text[1] != '+') text.remove_prefix(1);
-  return text;
-}
-
-/// The YAML spellings of infinity and not-a-number (std::from_chars knows only "inf", "nan").
-bool parseYamlSpecialNumber(std::string_view text, double& value) {
-  constexpr std::array<std::string_view, 6> kInfinity{".inf", ".Inf", ".INF", "+.inf", "+.Inf", "+.INF"};
-  constexpr std::array<std::string_view, 3> kNegativeInfinity{"-.inf", "-.Inf", "-.INF"};
-  constexpr std::array<std::string_view, 3> kNotANumber{".nan", ".NaN", ".NAN"};
-  const auto isOneOf = [text](const auto& spellings) {
-    return std::find(spellings.begin(), spellings.end(), text) != spellings.end();
-  };
-  if (isOneOf(kInfinity)) {
-    value = std::numeric_limits<double>::infinity();
-  } else if (isOneOf(kNegativeInfinity)) {
-    value = -std::numeric_limits<double>::infinity();
-  } else if (isOneOf(kNotANumber)) {
-    value = std::numeric_limits<double>::quiet_NaN();
-  } else {
-    return false;
-  }
-  return true;
-}
-
-/// One node of the config and where it is: the source name and its key path.
-class Field {
- public:
-  Field(YAML::Node node, std::string_view source_name, std::string key_path)
-      : node_(std::move(node)), source_name_(source_name), key_path_(std::move(key_path)) {}
-
-  const YAML::Node& node() const { return node_; }
-  std::string_view sourceName() const { return source_name_; }
-  const std::string& keyPath() const { return key_path_; }
-
-  [[noreturn]] void fail(std::string_view problem) const { throwError(source_name_, key_path_, problem); }
-
-  /// A finite number in [lower, upper]; `lower_open` excludes the lower bound.
-  double number(double lower, double upper = std::numeric_limits<double>::infinity(),
-                bool lower_open = false) const {
-    const double value = finiteNumber();
-    const bool below = lower_open ? !(value > lower) : !(value >= lower);
-    if (below || !(value <= upper)) {
-      if (std::isinf(upper)) {
-        fail(fmt::format("must be {} {}, got {}", lower_open ? "greater than" : "at least", lower, value));
-      }
-      fail(fmt::format("must be in {}{}, {}], got {}", lower_open ? "(" : "[", lower, upper, value));
-    }
-    return value;
-  }
-
-  int positiveInteger() const {
-    const std::string_view text = numericText("an integer");
-    long long value = 0;
-    const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-    if (error != std::errc{} || end != text.data() + text.size()) {
-      fail(fmt::format("expected an integer, got {}", describeNode(node_)));
-    }
-    if (value < 1 || value > std::numeric_limits<int>::max()) {
-      fail(fmt::format("must be an integer of at least 1, got {}", value));
-    }
-    return static_cast<int>(value);
-  }
-
-  /// One of the named choices, e.g. input_hold: torque | pwm.
-  template <typename Enum, std::size_t Count>
-  Enum choice(const std::array<std::pair<Enum, std::string_view>, Count>& names) const {
-    if (!node_.IsScalar()) fail(fmt::format("expected a name, got {}", describeNode(node_)));
-    const std::string& text = node_.Scalar();
-    std::string list;
-    for (const auto& [value, name] : names) {
-      if (text == name) return value;
-      list += (list.empty() ? "" : ", ") + std::string(name);
-    }
-    fail(fmt::format("must be one of {}, got '{}'", list, text));
-  }
-
-  template <typename ReadKeys>
-  auto mapping(ReadKeys&& read_keys) const;
-
- private:
-  std::string_view numericText(std::string_view what) const {
-    if (!node_.IsScalar()) fail(fmt::format("expected {}, got {}", what, describeNode(node_)));
-    if (isQuoted(node_)) fail(fmt::format("expected {}, got the string \"{}\"", what, node_.Scalar()));
-    return withoutPlusSign(node_.Scalar());
-  }
-
-  double finiteNumber() const {
-    const std::string_view text = numericText("a number");
-    double value = 0.0;
-    if (!parseYamlSpecialNumber(text, value)) {
-      const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-      if (error == std::errc::result_out_of_range) fail(fmt::format("must be finite, got {}", node_.Scalar()));
-      if (error != std::errc{} || end != text.data() + text.size()) {
-        fail(fmt::format("expected a number, got {}", describeNode(node_)));
-      }
-    }
-    if (!std::isfinite(value)) fail(fmt::format("must be finite, got {}", node_.Scalar()));
-    return value;
-  }
-
-  YAML::Node node_;
-  std::string_view source_name_;
-  std::string key_path_;
-};
-
-/// The keys of one mapping: every key read is required; rejectUnknown() then fails on keys that
-/// were not read and on duplicates (which YAML parsers keep silently).
-class Keys {
- public:
-  explicit Keys(const Field& mapping) : mapping_(mapping) {
-    if (!mapping_.node().IsMap()) {
-      mapping_.fail(fmt::format("expected a mapping of keys, got {}", describeNode(mapping_.node())));
-    }
-  }
-
-  Field operator[](const std::string& key) {
-    YAML::Node value = mapping_.node()[key];
-    Field field(value, mapping_.sourceName(), childPath(key));
-    if (!value.IsDefined()) field.fail("missing key");
-    read_keys_.push_back(key);
-    return field;
-  }
-
-  void rejectUnknown() const {
-    std::vector<std::string> seen_keys;
-    for (const auto& entry : mapping_.node()) {
-      if (!entry.first.IsScalar()) mapping_.fail("keys must be plain names");
-      const std::string& key = entry.first.Scalar();
-      if (std::find(seen_keys.begin(), seen_keys.end(), key) != seen_keys.end()) {
-        throwError(mapping_.sourceName(), childPath(key), "duplicate key");
-      }
-      seen_keys.push_back(key);
-      if (std::find(read_keys_.begin(), read_keys_.end(), key) == read_keys_.end()) {
-        std::string known;
-        for (const std::string& name : read_keys_) known += (known.empty() ? "" : ", ") + name;
-        throwError(mapping_.sourceName(), childPath(key), fmt::format("unknown key (expected one of: {})", known));
-      }
-    }
-  }
-
- private:
-  std::string childPath(const std::string& key) const {
-    return mapping_.keyPath().empty() ? key : fmt::format("{}.{}", mapping_.keyPath(), key);
-  }
-
-  const Field& mapping_;
-  std::vector<std::string> read_keys_;
-};
-
-template <typename ReadKeys>
-auto Field::mapping(ReadKeys&& read_keys) const {
-  Keys keys(*this);
-  auto result = std::forward<ReadKeys>(read_keys)(keys);
-  keys.rejectUnknown();
-  return result;
-}
 
 // --- the sections of batting.yaml, in file order -------------------------------------------------
 
@@ -318,22 +117,6 @@ BattingConfig readBattingConfig(const Field& root) {
 
 // --- writing -------------------------------------------------------------------------------------
 
-/// Shortest text that reads back to the same double; non-finite values get their YAML spelling,
-/// so the written file stays valid YAML and reading it back names the bad key.
-std::string formatNumber(double value) {
-  if (std::isnan(value)) return ".nan";
-  if (std::isinf(value)) return value > 0.0 ? ".inf" : "-.inf";
-  return fmt::format("{}", value);
-}
-
-template <typename Enum, std::size_t Count>
-std::string_view nameOf(Enum value, const std::array<std::pair<Enum, std::string_view>, Count>& names) {
-  for (const auto& [known, name] : names) {
-    if (known == value) return name;
-  }
-  return "invalid";  // not readable back, so a corrupted value cannot pass silently
-}
-
 void appendBarrier(std::string& out, std::string_view key, double weight, const Barrier& barrier) {
   fmt::format_to(std::back_inserter(out),
                  "  {}:\n"
@@ -348,45 +131,14 @@ void appendBarrier(std::string& out, std::string_view key, double weight, const 
 std::filesystem::path defaultBattingConfigFile() { return DOGGY_DEFAULT_BATTING_CONFIG_FILE; }
 
 BattingConfig loadBattingConfig(const std::filesystem::path& file) {
-  const std::string source_name = file.string();
-  std::string text;
-  try {
-    std::error_code ignored;
-    std::ifstream stream(file, std::ios::binary);
-    // A directory opens fine on Linux and only fails on reading; report both the same way.
-    if (!stream || std::filesystem::is_directory(file, ignored)) {
-      throwError(source_name, "", "cannot open batting config file");
-    }
-    std::ostringstream contents;
-    contents << stream.rdbuf();
-    if (stream.bad()) throwError(source_name, "", "cannot read batting config file");
-    text = std::move(contents).str();
-  } catch (const ConfigError&) {
-    throw;
-  } catch (const std::exception& error) {
-    throwError(source_name, "", fmt::format("cannot read batting config file: {}", error.what()));
-  }
-  return parseBattingConfig(text, source_name);
+  const std::string text =
+      robot::yaml::rethrowAs<ConfigError>([&file] { return robot::yaml::readFile(file, kFileKind); });
+  return parseBattingConfig(text, file.string());
 }
 
 BattingConfig parseBattingConfig(const std::string& yaml_text, const std::string& source_name) {
-  try {
-    const std::vector<YAML::Node> documents = YAML::LoadAll(yaml_text);
-    if (documents.empty()) throwError(source_name, "", "empty batting config file");
-    if (documents.size() != 1) {
-      throwError(source_name, "", fmt::format("expected one YAML document, got {}", documents.size()));
-    }
-    return readBattingConfig(Field(documents.front(), source_name, ""));
-  } catch (const ConfigError&) {
-    throw;
-  } catch (const YAML::Exception& error) {
-    const std::string location =
-        error.mark.is_null() ? std::string()
-                             : fmt::format("line {}, column {}", error.mark.line + 1, error.mark.column + 1);
-    throwError(source_name, location, fmt::format("invalid YAML: {}", error.msg));
-  } catch (const std::exception& error) {
-    throwError(source_name, "", error.what());
-  }
+  return robot::yaml::rethrowAs<ConfigError>(
+      [&] { return robot::yaml::readDocument(yaml_text, source_name, kFileKind, readBattingConfig); });
 }
 
 std::string formatBattingConfig(const BattingConfig& config) {

@@ -1,31 +1,24 @@
 // Reading, validating and writing robot/doggy.yaml.
 //
-// Every value is read through a `Field`, which knows the file and the key path it came from, so
-// each check names its key ("parts[1].mass_kg") without the path being spelt out per key. Maps
-// are read through `Keys`, which also rejects keys nobody asked for: a misspelt key must fail
-// loudly instead of leaving its parameter at zero.
+// The schema reader (`Field`, `Keys`: key paths in every message, unknown keys rejected) is
+// shared with the batting config in doggy/robot/yaml_schema.hpp; this file holds the layout of
+// doggy.yaml and the checks that need more than one value.
 
 #include "doggy/robot/parameters.hpp"
 
-#include <algorithm>
 #include <array>
-#include <charconv>
 #include <cmath>
 #include <cstddef>
-#include <exception>
-#include <fstream>
 #include <iterator>
-#include <limits>
 #include <map>
 #include <numbers>
-#include <sstream>
 #include <string_view>
-#include <system_error>
 #include <utility>
 
 #include <Eigen/Eigenvalues>
 #include <fmt/format.h>
-#include <yaml-cpp/yaml.h>
+
+#include "doggy/robot/yaml_schema.hpp"
 
 #ifndef DOGGY_DEFAULT_PARAMETER_FILE
 #error "DOGGY_DEFAULT_PARAMETER_FILE must name robot/doggy.yaml (robot/CMakeLists.txt sets it)"
@@ -33,6 +26,14 @@
 
 namespace doggy::robot {
 namespace {
+
+using yaml::Field;
+using yaml::Keys;
+using yaml::Range;
+using yaml::formatNumber;
+using yaml::formatVector;
+
+constexpr yaml::FileKind kFileKind{"parameter file", "YAML document of parameters"};
 
 // Rounding slack for the inertia checks. The shipped parts have moments of 1e-3 kg m² and more,
 // so this only forgives rounding of the written digits (e.g. a thin rod with Ixx = Izz exactly).
@@ -42,254 +43,11 @@ constexpr double kMaxGyroBias_rad_per_s = 1.0;
 constexpr double kMaxMountingRotation_rad = 0.5;
 constexpr double kMaxSampleTime_s = 0.1;
 
-constexpr std::array<std::pair<BodyFrame, std::string_view>, 3> kFrameNames{{
+constexpr yaml::NameTable<BodyFrame, 3> kFrameNames{{
     {BodyFrame::kYaw, "yaw"},
     {BodyFrame::kPitch, "pitch"},
     {BodyFrame::kRoll, "roll"},
 }};
-
-// A file may hold a key or value with a line break; the message must stay one line regardless,
-// because callers print it as one log line.
-std::string oneLine(std::string text) {
-  std::string result;
-  result.reserve(text.size());
-  for (const char character : text) {
-    if (character == '\n') {
-      result += "\\n";
-    } else if (character == '\r') {
-      result += "\\r";
-    } else {
-      result += character;
-    }
-  }
-  return result;
-}
-
-/// Throws "<file>: <location>: <problem>"; problems of the whole file have no location.
-[[noreturn]] void throwError(std::string_view source_name, std::string_view location,
-                             std::string_view problem) {
-  if (location.empty()) throw ParameterError(oneLine(fmt::format("{}: {}", source_name, problem)));
-  throw ParameterError(oneLine(fmt::format("{}: {}: {}", source_name, location, problem)));
-}
-
-/// How a node looks, for "expected …, got …" messages.
-std::string describeNode(const YAML::Node& node) {
-  if (!node.IsDefined()) return "nothing";
-  switch (node.Type()) {
-    case YAML::NodeType::Scalar:
-      return fmt::format("'{}'", node.Scalar());
-    case YAML::NodeType::Sequence:
-      return "a sequence";
-    case YAML::NodeType::Map:
-      return "a mapping";
-    case YAML::NodeType::Null:
-    case YAML::NodeType::Undefined:
-      break;
-  }
-  return "an empty value";
-}
-
-// A quoted scalar is a string in YAML even if it looks like a number; accepting "32" would hide
-// a file written by a tool that stringifies everything.
-bool isQuoted(const YAML::Node& node) {
-  return node.Tag() == "!" || node.Tag() == "tag:yaml.org,2002:str";
-}
-
-/// YAML 1.2 allows a leading '+', std::from_chars does not.
-std::string_view withoutPlusSign(std::string_view text) {
-  if (text.size() > 1 && text.front() == '+' && text[1] != '-' && text[1] != '+') {
-    text.remove_prefix(1);
-  }
-  return text;
-}
-
-/// The YAML spellings of infinity and not-a-number; std::from_chars knows only "inf" and "nan".
-bool parseYamlSpecialNumber(std::string_view text, double& value) {
-  constexpr std::array<std::string_view, 6> kInfinity{".inf",  ".Inf",  ".INF",
-                                                      "+.inf", "+.Inf", "+.INF"};
-  constexpr std::array<std::string_view, 3> kNegativeInfinity{"-.inf", "-.Inf", "-.INF"};
-  constexpr std::array<std::string_view, 3> kNotANumber{".nan", ".NaN", ".NAN"};
-  const auto isOneOf = [text](const auto& spellings) {
-    return std::find(spellings.begin(), spellings.end(), text) != spellings.end();
-  };
-  if (isOneOf(kInfinity)) {
-    value = std::numeric_limits<double>::infinity();
-  } else if (isOneOf(kNegativeInfinity)) {
-    value = -std::numeric_limits<double>::infinity();
-  } else if (isOneOf(kNotANumber)) {
-    value = std::numeric_limits<double>::quiet_NaN();
-  } else {
-    return false;
-  }
-  return true;
-}
-
-enum class Range { kAnyFinite, kPositive, kNonNegative };
-
-/// One node of the parameter file and where it is: the source name and its key path. All reads
-/// and all errors go through here, so the path is built once, by `Keys` and `element`.
-class Field {
- public:
-  Field(YAML::Node node, std::string_view source_name, std::string key_path)
-      : node_(std::move(node)), source_name_(source_name), key_path_(std::move(key_path)) {}
-
-  const YAML::Node& node() const { return node_; }
-  std::string_view sourceName() const { return source_name_; }
-  const std::string& keyPath() const { return key_path_; }
-
-  [[noreturn]] void fail(std::string_view problem) const {
-    throwError(source_name_, key_path_, problem);
-  }
-
-  Field element(std::size_t index) const {
-    return Field(node_[index], source_name_, fmt::format("{}[{}]", key_path_, index));
-  }
-
-  double number(Range range = Range::kAnyFinite) const {
-    const double value = finiteNumber();
-    if (range == Range::kPositive && !(value > 0.0)) {
-      fail(fmt::format("must be positive, got {}", value));
-    }
-    if (range == Range::kNonNegative && !(value >= 0.0)) {
-      fail(fmt::format("must be non-negative, got {}", value));
-    }
-    return value;
-  }
-
-  int positiveInteger() const {
-    const std::string_view text = numericText("an integer");
-    long long value = 0;
-    const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-    if (error != std::errc{} || end != text.data() + text.size()) {
-      fail(fmt::format("expected an integer, got {}", describeNode(node_)));
-    }
-    if (value < 1 || value > std::numeric_limits<int>::max()) {
-      fail(fmt::format("must be an integer of at least 1, got {}", value));
-    }
-    return static_cast<int>(value);
-  }
-
-  std::string text() const { return std::string(scalarText("a text")); }
-
-  /// The items of a sequence, each with its own path ("parts[2]").
-  std::vector<Field> elements(std::string_view what) const {
-    if (!node_.IsSequence()) fail(fmt::format("expected {}, got {}", what, describeNode(node_)));
-    std::vector<Field> items;
-    items.reserve(node_.size());
-    for (std::size_t index = 0; index < node_.size(); ++index) items.push_back(element(index));
-    return items;
-  }
-
-  template <int Size>
-  Eigen::Matrix<double, Size, 1> vector(Range range) const {
-    const std::string what = fmt::format("a sequence of {} numbers", Size);
-    const std::vector<Field> items = elements(what);
-    if (items.size() != static_cast<std::size_t>(Size)) {
-      fail(fmt::format("expected {}, got {}", what, items.size()));
-    }
-    Eigen::Matrix<double, Size, 1> values;
-    for (Eigen::Index index = 0; index < Size; ++index) {
-      values[index] = items[static_cast<std::size_t>(index)].number(range);
-    }
-    return values;
-  }
-
-  /// Reads a mapping with `read_keys(Keys&)` and then rejects every key it did not ask for.
-  template <typename ReadKeys>
-  auto mapping(ReadKeys&& read_keys) const;
-
- private:
-  std::string_view scalarText(std::string_view what) const {
-    if (!node_.IsScalar()) fail(fmt::format("expected {}, got {}", what, describeNode(node_)));
-    return node_.Scalar();
-  }
-
-  std::string_view numericText(std::string_view what) const {
-    if (node_.IsScalar() && isQuoted(node_)) {
-      fail(fmt::format("expected {}, got the string \"{}\"", what, node_.Scalar()));
-    }
-    return withoutPlusSign(scalarText(what));
-  }
-
-  double finiteNumber() const {
-    const std::string_view text = numericText("a number");
-    double value = 0.0;
-    if (!parseYamlSpecialNumber(text, value)) {
-      const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-      if (error == std::errc::result_out_of_range) {
-        fail(fmt::format("must be finite, got {}", node_.Scalar()));
-      }
-      if (error != std::errc{} || end != text.data() + text.size()) {
-        fail(fmt::format("expected a number, got {}", describeNode(node_)));
-      }
-    }
-    if (!std::isfinite(value)) fail(fmt::format("must be finite, got {}", node_.Scalar()));
-    return value;
-  }
-
-  YAML::Node node_;
-  std::string_view source_name_;
-  std::string key_path_;
-};
-
-/// The keys of one mapping. Every key read is required; `rejectUnknown` then fails on the keys
-/// that were not read (misspelt or obsolete) and on duplicates, which YAML parsers keep silently.
-class Keys {
- public:
-  explicit Keys(const Field& mapping) : mapping_(mapping) {
-    if (!mapping_.node().IsMap()) {
-      mapping_.fail(
-          fmt::format("expected a mapping of keys, got {}", describeNode(mapping_.node())));
-    }
-  }
-
-  Field operator[](const std::string& key) {
-    const YAML::Node& map = mapping_.node();
-    YAML::Node value = map[key];
-    Field field(value, mapping_.sourceName(), childPath(key));
-    if (!value.IsDefined()) field.fail("missing key");
-    read_keys_.push_back(key);
-    return field;
-  }
-
-  void rejectUnknown() const {
-    std::vector<std::string> seen_keys;
-    for (const auto& entry : mapping_.node()) {
-      if (!entry.first.IsScalar()) mapping_.fail("keys must be plain names");
-      const std::string& key = entry.first.Scalar();
-      if (std::find(seen_keys.begin(), seen_keys.end(), key) != seen_keys.end()) {
-        throwError(mapping_.sourceName(), childPath(key), "duplicate key");
-      }
-      seen_keys.push_back(key);
-      if (std::find(read_keys_.begin(), read_keys_.end(), key) == read_keys_.end()) {
-        throwError(mapping_.sourceName(), childPath(key),
-                   fmt::format("unknown key (expected one of: {})", knownKeys()));
-      }
-    }
-  }
-
- private:
-  std::string childPath(const std::string& key) const {
-    return mapping_.keyPath().empty() ? key : fmt::format("{}.{}", mapping_.keyPath(), key);
-  }
-
-  std::string knownKeys() const {
-    std::string list;
-    for (const std::string& key : read_keys_) list += (list.empty() ? "" : ", ") + key;
-    return list;
-  }
-
-  const Field& mapping_;
-  std::vector<std::string> read_keys_;
-};
-
-template <typename ReadKeys>
-auto Field::mapping(ReadKeys&& read_keys) const {
-  Keys keys(*this);
-  auto result = std::forward<ReadKeys>(read_keys)(keys);
-  keys.rejectUnknown();
-  return result;
-}
 
 // --- the sections of doggy.yaml, in file order ------------------------------------------------
 
@@ -508,42 +266,11 @@ RobotParameters readRobotParameters(const Field& root) {
 
 // --- writing ----------------------------------------------------------------------------------
 
-/// 17 significant digits make every double read back bit-identical; non-finite values get their
-/// YAML spelling so the written file is still valid YAML (and the reader names the bad key).
-std::string formatNumber(double value) {
-  if (std::isnan(value)) return ".nan";
-  if (std::isinf(value)) return value > 0.0 ? ".inf" : "-.inf";
-  return fmt::format("{}", value);  // shortest text that reads back to the same double
-}
-
-template <typename Derived>
-std::string formatVector(const Eigen::MatrixBase<Derived>& values) {
-  std::string text = "[";
-  for (Eigen::Index index = 0; index < values.size(); ++index) {
-    text += (index == 0 ? "" : ", ") + formatNumber(values[index]);
-  }
-  return text + "]";
-}
-
 std::string formatInertia(const Mat3& inertia) {
   Eigen::Matrix<double, 6, 1> entries;
   entries << inertia(0, 0), inertia(1, 1), inertia(2, 2), inertia(0, 1), inertia(0, 2),
       inertia(1, 2);
   return formatVector(entries);
-}
-
-/// Plain when that is unambiguous, quoted otherwise (a part called "null" or "a: b").
-std::string formatText(const std::string& text) {
-  YAML::Emitter emitter;
-  emitter << text;
-  return emitter.c_str();
-}
-
-std::string_view frameName(BodyFrame frame) {
-  for (const auto& [known_frame, name] : kFrameNames) {
-    if (known_frame == frame) return name;
-  }
-  return "invalid_frame";  // not readable back, so a corrupted value cannot pass silently
 }
 
 void appendGyro(std::string& out, std::string_view name, const GyroParameters& gyro) {
@@ -566,49 +293,15 @@ double RobotParameters::encoderResolution_rad() const {
 std::filesystem::path defaultParameterFile() { return DOGGY_DEFAULT_PARAMETER_FILE; }
 
 RobotParameters loadParameters(const std::filesystem::path& file) {
-  const std::string source_name = file.string();
-  std::string text;
-  try {
-    std::error_code ignored;
-    std::ifstream stream(file, std::ios::binary);
-    // A directory opens fine on Linux and only fails on reading; report both the same way.
-    if (!stream || std::filesystem::is_directory(file, ignored)) {
-      throwError(source_name, "", "cannot open parameter file");
-    }
-    std::ostringstream contents;
-    contents << stream.rdbuf();
-    if (stream.bad()) {
-      throwError(source_name, "", "cannot read parameter file");
-    }
-    text = std::move(contents).str();
-  } catch (const ParameterError&) {
-    throw;
-  } catch (const std::exception& error) {
-    throwError(source_name, "", fmt::format("cannot read parameter file: {}", error.what()));
-  }
-  return parseParameters(text, source_name);
+  const std::string text =
+      yaml::rethrowAs<ParameterError>([&file] { return yaml::readFile(file, kFileKind); });
+  return parseParameters(text, file.string());
 }
 
 RobotParameters parseParameters(const std::string& yaml_text, const std::string& source_name) {
-  try {
-    const std::vector<YAML::Node> documents = YAML::LoadAll(yaml_text);
-    if (documents.empty()) throwError(source_name, "", "empty parameter file");
-    if (documents.size() != 1) {
-      throwError(source_name, "",
-                 fmt::format("expected one YAML document of parameters, got {}", documents.size()));
-    }
-    return readRobotParameters(Field(documents.front(), source_name, ""));
-  } catch (const ParameterError&) {
-    throw;
-  } catch (const YAML::Exception& error) {
-    const std::string location =
-        error.mark.is_null()
-            ? std::string()
-            : fmt::format("line {}, column {}", error.mark.line + 1, error.mark.column + 1);
-    throwError(source_name, location, fmt::format("invalid YAML: {}", error.msg));
-  } catch (const std::exception& error) {
-    throwError(source_name, "", error.what());
-  }
+  return yaml::rethrowAs<ParameterError>([&] {
+    return yaml::readDocument(yaml_text, source_name, kFileKind, readRobotParameters);
+  });
 }
 
 std::string formatParameters(const RobotParameters& parameters) {
@@ -687,8 +380,10 @@ std::string formatParameters(const RobotParameters& parameters) {
                    "    mass_kg: {}\n"
                    "    com_m: {}\n"
                    "    inertia_about_com_kgm2: {}\n",
-                   formatText(part.name), frameName(part.frame), formatNumber(part.mass_kg),
-                   formatVector(part.com_m), formatInertia(part.inertia_about_com_kgm2));
+                   yaml::formatText(part.name),
+                   yaml::nameOf(part.frame, kFrameNames, "invalid_frame"),
+                   formatNumber(part.mass_kg), formatVector(part.com_m),
+                   formatInertia(part.inertia_about_com_kgm2));
   }
   fmt::format_to(to,
                  "\n"
