@@ -3,8 +3,10 @@
 # run the command line in-process.
 add_library(doggy_experiments
   src/bat_command.cpp
+  src/bat_outputs.cpp
   src/cli.cpp
   src/closed_loop.cpp
+  src/command_support.cpp
   src/common_options.cpp
   src/csv_writer.cpp
   src/excitation.cpp
@@ -14,6 +16,7 @@ add_library(doggy_experiments
   src/plot.cpp
   src/pwm_input.cpp
   src/pwm_profile.cpp
+  src/reproduce_command.cpp
   src/simulate_command.cpp
   src/task_options.cpp
   src/version.cpp

@@ -33,6 +33,7 @@ doggy_add_test(test_pwm_profile SOURCES unit/test_pwm_profile.cpp LIBS doggy::ex
 doggy_add_test(test_cli SOURCES unit/test_cli.cpp LIBS doggy::experiments yaml-cpp LABELS sanitize)
 doggy_add_test(test_closed_loop SOURCES unit/test_closed_loop.cpp LIBS doggy::experiments)
 doggy_add_test(test_bat_command SOURCES unit/test_bat_command.cpp LIBS doggy::experiments yaml-cpp)
+doggy_add_test(test_reproduce SOURCES unit/test_reproduce.cpp LIBS doggy::experiments)
 
 if(DOGGY_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)

@@ -8,6 +8,7 @@
 
 #include "bat_command.hpp"
 #include "command.hpp"
+#include "reproduce_command.hpp"
 #include "simulate_command.hpp"
 #include "version.hpp"
 
@@ -42,6 +43,7 @@ int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream&
   std::vector<Subcommand> subcommands;
   subcommands.push_back(addSimulateCommand(app));
   subcommands.push_back(addBatCommand(app));
+  subcommands.push_back(addReproduceCommand(app));
 
   try {
     // Catch an unknown subcommand here: CLI11 would only say that one is required.

@@ -203,14 +203,22 @@ void validateClosedLoop(const robot::RobotParameters& plant_parameters,
   }
 }
 
-ClosedLoopResult runClosedLoop(const robot::RobotParameters& plant_parameters,
-                               const problems::BattingConfig& config, const problems::Task& task,
-                               const ClosedLoopSettings& settings) {
-  validateClosedLoop(plant_parameters, config, task, settings);
+namespace {
 
+/// The task the controller pursues at sample k: `task` with its absolute hit sample (−1 with no
+/// task). remainingTask turns it into the problem of the solve at k.
+struct ActiveTask {
+  problems::Task task;
+  int hit_sample = -1;
+};
+
+/// Pseudo Code 1/2 over `samples` sample periods from rest at the zero pose: `task_at(k, now)`
+/// names the task at every sample k (before the solve of k), `observe(k, sample)` sees every
+/// recorded sample. Fills everything of the result but the hit fields.
+template <typename TaskAt, typename Observe>
+ClosedLoopResult runSamples(const robot::RobotParameters& plant_parameters, const problems::BattingConfig& config,
+                            const ClosedLoopSettings& settings, int samples, TaskAt&& task_at, Observe&& observe) {
   const double sample_time_s = plant_parameters.sample_time_s;
-  const int samples = samplesFor(closedLoopDuration_s(task, config, settings), sample_time_s);
-  const int hit_sample = task ? problems::hitStep(*task, sample_time_s) : -1;
   const bool mpc = settings.mode == ClosedLoopMode::kMpc;
   const int update_period = settings.update_period_samples;
   const int delay = mpc ? settings.computation_delay_samples : 0;
@@ -224,7 +232,6 @@ ClosedLoopResult runClosedLoop(const robot::RobotParameters& plant_parameters,
   ClosedLoopResult result;
   result.sample_time_s = sample_time_s;
   result.torque_limit_Nm = plant_parameters.torqueLimit_Nm();
-  result.hit_sample = hit_sample;
   result.samples.reserve(static_cast<std::size_t>(samples) + 1);
   result.min_joint_limit_margin_rad = std::numeric_limits<double>::infinity();
 
@@ -239,7 +246,7 @@ ClosedLoopResult runClosedLoop(const robot::RobotParameters& plant_parameters,
   // The horizon length of every problem (the same N for every solve, a receding horizon).
   int horizon_steps = 0;
   {
-    const problems::BattingProblem probe(model_parameters, config, remainingTask(task, hit_sample, 0, sample_time_s));
+    const problems::BattingProblem probe(model_parameters, config, std::nullopt);
     horizon_steps = probe.horizonSteps();
   }
   ScheduledPolicy running{zeroPolicy(horizon_steps, sample_time_s), 0, -1};  // PC1 line 3
@@ -251,12 +258,13 @@ ClosedLoopResult runClosedLoop(const robot::RobotParameters& plant_parameters,
     const robot::PlantSample& now = plant.last();
     const PlantState& x_plant = now.state;
     const robot::RigidModel::State x_ctrl = robot::toRigidState(x_plant);
+    const ActiveTask active = task_at(k, now);
 
     const bool solve_now = k < samples && (mpc ? k % update_period == 0 : k == 0);
     if (solve_now) {
       // PC1 line 7: the previous gains shifted by the samples run since they were computed.
       const AffinePolicy warm = shiftPolicy(latest.policy, k - latest.origin_sample);
-      const problems::Task task_now = remainingTask(task, hit_sample, k, sample_time_s);
+      const problems::Task task_now = remainingTask(active.task, active.hit_sample, k, sample_time_s);
       problems::BattingProblem problem(model_parameters, config, task_now);
       solver->setup(problem);
       const solvers::WarmStart warm_start{latest.solve >= 0 ? &warm : nullptr};
@@ -329,12 +337,7 @@ ClosedLoopResult runClosedLoop(const robot::RobotParameters& plant_parameters,
                                      plant_parameters.joints.upper_limit_rad[i] - q);
       result.min_joint_limit_margin_rad = std::min(result.min_joint_limit_margin_rad, margin);
     }
-    if (k == hit_sample && task) {
-      result.achieved_position_m = sample.head_position_m;
-      result.achieved_velocity_mps = sample.head_velocity_mps;
-      result.position_error_m = Eigen::Vector3d(sample.head_position_m - task->position_m);
-      result.velocity_error_mps = Eigen::Vector3d(sample.head_velocity_mps - task->velocity_mps);
-    }
+    observe(k, sample);
     const Eigen::Vector3d pwm_command = sample.pwm_command;
     result.samples.push_back(std::move(sample));
 
@@ -352,6 +355,96 @@ ClosedLoopResult runClosedLoop(const robot::RobotParameters& plant_parameters,
   result.solve_time_total_s = 0.0;
   for (const double t : solve_times_s) result.solve_time_total_s += t;
   return result;
+}
+
+}  // namespace
+
+ClosedLoopResult runClosedLoop(const robot::RobotParameters& plant_parameters,
+                               const problems::BattingConfig& config, const problems::Task& task,
+                               const ClosedLoopSettings& settings) {
+  validateClosedLoop(plant_parameters, config, task, settings);
+
+  const double sample_time_s = plant_parameters.sample_time_s;
+  const int samples = samplesFor(closedLoopDuration_s(task, config, settings), sample_time_s);
+  const int hit_sample = task ? problems::hitStep(*task, sample_time_s) : -1;
+  std::optional<ClosedLoopSample> at_hit;
+  ClosedLoopResult result = runSamples(
+      plant_parameters, config, settings, samples,
+      [&](int, const robot::PlantSample&) { return ActiveTask{task, hit_sample}; },
+      [&](int k, const ClosedLoopSample& sample) {
+        if (k == hit_sample && task) at_hit = sample;
+      });
+  result.hit_sample = hit_sample;
+  if (at_hit) {
+    result.achieved_position_m = at_hit->head_position_m;
+    result.achieved_velocity_mps = at_hit->head_velocity_mps;
+    result.position_error_m = Eigen::Vector3d(at_hit->head_position_m - task->position_m);
+    result.velocity_error_mps = Eigen::Vector3d(at_hit->head_velocity_mps - task->velocity_mps);
+  }
+  return result;
+}
+
+GoalSequenceResult runGoalSequence(const robot::RobotParameters& plant_parameters,
+                                   const problems::BattingConfig& config, const GoalSource& next_goal,
+                                   const GoalSequenceSettings& settings) {
+  ClosedLoopSettings loop = settings.loop;
+  if (!loop.duration_s) throw std::invalid_argument("runGoalSequence: the duration must be given");
+  if (loop.mode != ClosedLoopMode::kMpc) throw std::invalid_argument("runGoalSequence: only in mpc mode");
+  validateClosedLoop(plant_parameters, config, std::nullopt, loop);
+  const double sample_time_s = plant_parameters.sample_time_s;
+  const int samples = samplesFor(*loop.duration_s, sample_time_s);
+  const int max_wait_samples = samplesFor(settings.max_wait_after_hit_s, sample_time_s);
+
+  GoalSequenceResult sequence;
+  // The goal being pursued (index into sequence.goals), or −1 while waiting for the next one.
+  int active = -1;
+  int last_hit_sample = -1;
+  bool exhausted = false;
+  const auto returned = [&settings](const PlantState& x) {
+    return x.segment<3>(kLinkQ).cwiseAbs().maxCoeff() < settings.return_position_rad &&
+           x.segment<3>(BearingModel::kQd + BearingModel::kBearingDof).cwiseAbs().maxCoeff() <
+               settings.return_velocity_rad_per_s;
+  };
+  const auto task_at = [&](int k, const robot::PlantSample& now) -> ActiveTask {
+    if (active >= 0 && k > sequence.goals[static_cast<std::size_t>(active)].hit_sample) active = -1;
+    const bool camera_sample = k % loop.update_period_samples == 0;
+    if (active < 0 && !exhausted && camera_sample && k < samples &&
+        (last_hit_sample < 0 || returned(now.state) || k - last_hit_sample >= max_wait_samples)) {
+      const problems::HitTask goal = next_goal();
+      problems::validateTask(goal, plant_parameters.geometry, config.horizon_s, sample_time_s,
+                             config.task_tolerances);
+      const int hit_sample = k + problems::hitStep(goal, sample_time_s);
+      if (hit_sample > samples) {
+        exhausted = true;  // its hit would fall after the end of the run
+      } else {
+        GoalOutcome outcome;
+        outcome.task = goal;
+        outcome.issue_sample = k;
+        outcome.issue_time_s = now.time_s;
+        outcome.hit_sample = hit_sample;
+        outcome.hit_time_s = static_cast<double>(hit_sample) * sample_time_s;
+        sequence.goals.push_back(outcome);
+        active = static_cast<int>(sequence.goals.size()) - 1;
+        last_hit_sample = hit_sample;
+      }
+    }
+    if (active < 0) return ActiveTask{};
+    // remainingTask shifts t_d to the hit sample counted from the start of the run.
+    const GoalOutcome& goal = sequence.goals[static_cast<std::size_t>(active)];
+    return ActiveTask{goal.task, goal.hit_sample};
+  };
+  const auto observe = [&](int k, const ClosedLoopSample& sample) {
+    if (active < 0) return;
+    GoalOutcome& goal = sequence.goals[static_cast<std::size_t>(active)];
+    if (k != goal.hit_sample) return;
+    goal.reached = true;
+    goal.achieved_position_m = sample.head_position_m;
+    goal.achieved_velocity_mps = sample.head_velocity_mps;
+    goal.position_error_m = sample.head_position_m - goal.task.position_m;
+    goal.velocity_error_mps = sample.head_velocity_mps - goal.task.velocity_mps;
+  };
+  sequence.run = runSamples(plant_parameters, config, loop, samples, task_at, observe);
+  return sequence;
 }
 
 }  // namespace doggy::experiments

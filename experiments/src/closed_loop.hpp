@@ -28,6 +28,7 @@
 // This is library code without I/O: `doggy bat` and `doggy reproduce` write its records.
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -178,5 +179,52 @@ void validateClosedLoop(const robot::RobotParameters& plant_parameters,
 ClosedLoopResult runClosedLoop(const robot::RobotParameters& plant_parameters,
                                const problems::BattingConfig& config, const problems::Task& task,
                                const ClosedLoopSettings& settings);
+
+// --- a sequence of goals in one run (thesis §5.5.1, Fig. 5.4) -------------------------------------
+
+/// When the next goal of a sequence is issued and how long the run lasts.
+struct GoalSequenceSettings {
+  /// The loop; mode must be kMpc and duration_s (the whole run) must be given.
+  ClosedLoopSettings loop;
+  /// The robot has returned when every |q_i| < return_position_rad and |q̇_i| < return_velocity.
+  double return_position_rad = 0.02;
+  double return_velocity_rad_per_s = 0.05;
+  /// …or at the latest this long after the previous hit.
+  double max_wait_after_hit_s = 1.5;
+};
+
+/// The next goal; its hit_time_s (t_d) counts from the moment it is issued.
+using GoalSource = std::function<problems::HitTask()>;
+
+/// One goal of a sequence and how it went.
+struct GoalOutcome {
+  problems::HitTask task;         ///< as issued (t_d relative to issue_time_s)
+  int issue_sample = 0;
+  double issue_time_s = 0.0;
+  int hit_sample = 0;             ///< issue_sample + round(t_d / T_s)
+  double hit_time_s = 0.0;        ///< absolute
+  bool reached = false;           ///< the run got to hit_sample
+  Eigen::Vector3d achieved_position_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d achieved_velocity_mps = Eigen::Vector3d::Zero();
+  Eigen::Vector3d position_error_m = Eigen::Vector3d::Zero();    ///< achieved − desired
+  Eigen::Vector3d velocity_error_mps = Eigen::Vector3d::Zero();  ///< achieved − desired
+};
+
+struct GoalSequenceResult {
+  /// The whole run (its hit fields stay empty; the goals hold the hits).
+  ClosedLoopResult run;
+  std::vector<GoalOutcome> goals;
+};
+
+/// Runs goals one after the other in one continuous plant simulation from rest (the same
+/// per-sample loop as runClosedLoop): the first goal is issued at t = 0, each further one at the
+/// first camera sample after the previous hit at which the robot has returned (or
+/// max_wait_after_hit_s has passed); after each hit the controller solves "wait" until the next
+/// goal. A goal whose hit would fall after the end is not issued, and no further goal is drawn.
+/// Throws problems::TaskError for a goal validateTask rejects, std::invalid_argument for bad
+/// settings.
+GoalSequenceResult runGoalSequence(const robot::RobotParameters& plant_parameters,
+                                   const problems::BattingConfig& config, const GoalSource& next_goal,
+                                   const GoalSequenceSettings& settings);
 
 }  // namespace doggy::experiments

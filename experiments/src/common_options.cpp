@@ -74,6 +74,17 @@ CLI::Option* addChoiceOption(CLI::App& command, const std::string& name, std::st
       ->type_name(joinChoices(choices, "|"));
 }
 
+CLI::Validator nonNegativeInteger() {
+  return CLI::Validator(
+      [](std::string& value) -> std::string {
+        if (value.empty() || value.find_first_not_of("0123456789") != std::string::npos) {
+          return fmt::format("must be a non-negative integer, got '{}'", value);
+        }
+        return {};
+      },
+      "");
+}
+
 const char* onOff(bool value) { return value ? "on" : "off"; }
 
 }  // namespace doggy::experiments

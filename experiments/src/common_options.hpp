@@ -11,6 +11,7 @@
 namespace CLI {
 class App;
 class Option;
+class Validator;
 }  // namespace CLI
 
 namespace doggy::experiments {
@@ -39,6 +40,10 @@ CLI::Option* addOnOffOption(CLI::App& command, const std::string& name, bool& va
 /// Declares `--name A|B|…` bound to the string `value`, accepting only `choices`.
 CLI::Option* addChoiceOption(CLI::App& command, const std::string& name, std::string& value,
                              const std::vector<std::string>& choices, const std::string& help);
+
+/// A check accepting only non-negative decimal integers ("must be a non-negative integer, got
+/// 'x'"), for --seed and sample counts.
+CLI::Validator nonNegativeInteger();
 
 /// "on" or "off".
 const char* onOff(bool value);

@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "command_support.hpp"
 #include "csv_writer.hpp"
 #include "doggy/robot/dynamics.hpp"
 #include "doggy/robot/parameters.hpp"
@@ -20,6 +21,7 @@
 #include "output_directory.hpp"
 #include "plot.hpp"
 #include "version.hpp"
+#include "yaml_text.hpp"
 
 namespace doggy::experiments {
 namespace {
@@ -27,18 +29,6 @@ namespace {
 using robot::BearingModel;
 using robot::PlantSample;
 using robot::PlantState;
-using Clock = std::chrono::steady_clock;
-
-constexpr double kDegreesPerRadian = 180.0 / std::numbers::pi;
-// Links (q1..q3) and motors (θ1..θ3) in the plant's bearing layout, eq. (3.19).
-constexpr Eigen::Index kLinkQ = BearingModel::kQ + BearingModel::kBearingDof;
-constexpr Eigen::Index kLinkQd = BearingModel::kQd + BearingModel::kBearingDof;
-constexpr Eigen::Index kTheta = BearingModel::kTheta;
-constexpr Eigen::Index kThetad = BearingModel::kThetad;
-
-double secondsSince(Clock::time_point start) {
-  return std::chrono::duration<double>(Clock::now() - start).count();
-}
 
 /// Everything a run needs, validated before anything is written.
 struct ResolvedRun {
@@ -49,12 +39,6 @@ struct ResolvedRun {
   std::filesystem::path params_file;
   std::filesystem::path out_dir;
 };
-
-std::filesystem::path absoluteOrAsGiven(const std::filesystem::path& path) {
-  std::error_code error;
-  std::filesystem::path absolute = std::filesystem::absolute(path, error);
-  return error ? path : absolute.lexically_normal();
-}
 
 ResolvedRun resolveRun(const SimulateOptions& options) {
   if (options.model != "rigid" && options.model != "bearing") {
@@ -79,37 +63,6 @@ ResolvedRun resolveRun(const SimulateOptions& options) {
 }
 
 // --- config.yaml ------------------------------------------------------------------------------
-
-std::string yamlString(std::string_view text) {
-  std::string quoted = "\"";
-  for (const char c : text) {
-    const auto byte = static_cast<unsigned char>(c);
-    if (c == '"' || c == '\\') {
-      quoted += '\\';
-      quoted += c;
-    } else if (byte < 0x20) {
-      quoted += fmt::format("\\x{:02x}", byte);
-    } else {
-      quoted += c;
-    }
-  }
-  quoted += '"';
-  return quoted;
-}
-
-std::string indent(std::string_view text, std::string_view prefix) {
-  std::string indented;
-  std::size_t start = 0;
-  while (start < text.size()) {
-    std::size_t end = text.find('\n', start);
-    if (end == std::string_view::npos) end = text.size();
-    const std::string_view line = text.substr(start, end - start);
-    if (!line.empty()) indented.append(prefix).append(line);
-    indented += '\n';
-    start = end + 1;
-  }
-  return indented;
-}
 
 std::string configYaml(const SimulateOptions& options, const ResolvedRun& run) {
   const PwmInput& input = run.input;
@@ -149,19 +102,14 @@ std::string configYaml(const SimulateOptions& options, const ResolvedRun& run) {
       run.sample_time_s, run.intervals + 1, static_cast<double>(run.intervals) * run.sample_time_s);
   if (input.isProfile()) yaml += fmt::format("  profile_rows: {}\n", input.profile().rows());
   yaml += "robot_parameters:\n";
-  yaml += indent(robot::formatParameters(run.parameters), "  ");
+  yaml += indentLines(robot::formatParameters(run.parameters), "  ");
   return yaml;
 }
 
 // --- simulation.csv ---------------------------------------------------------------------------
 
 std::vector<std::string> csvColumns() {
-  std::vector<std::string> columns = {
-      "time_s",           "q_b1_rad",      "q_b2_rad",          "q1_rad",
-      "q2_rad",           "q3_rad",        "dq_b1_rad_per_s",   "dq_b2_rad_per_s",
-      "dq1_rad_per_s",    "dq2_rad_per_s", "dq3_rad_per_s",     "theta1_rad",
-      "theta2_rad",       "theta3_rad",    "dtheta1_rad_per_s", "dtheta2_rad_per_s",
-      "dtheta3_rad_per_s"};
+  std::vector<std::string> columns = timeAndPlantStateColumns();
   for (const char* name :
        {"pwm_command_{}", "pwm_applied_{}", "current_{}_A", "motor_torque_{}_Nm"}) {
     for (int motor = 1; motor <= 3; ++motor) {
@@ -305,47 +253,14 @@ set offsets 0, 0, graph 0.3, graph 0.05
 set key top center horizontal samplen 3
 set xlabel "time (s)"
 set xrange [0:{}]
-set ylabel "position (deg)"
-do for [j = 1:3] {{
-  set title sprintf("%s position", joint_name[j])
-  plot data_file using 1:(column(1 + j)) with lines lw 1.5 lc rgb joint_color[j] title "link q", \
-       data_file using 1:(column(4 + j)) with lines lw 1.5 dt 2 lc rgb joint_color[j] title "motor θ"
-}}
-set ylabel "velocity (deg/s)"
-do for [j = 1:3] {{
-  set title sprintf("%s velocity", joint_name[j])
-  plot data_file using 1:(column(7 + j)) with lines lw 1.5 lc rgb joint_color[j] title "link dq/dt", \
-       data_file using 1:(column(10 + j)) with lines lw 1.5 dt 2 lc rgb joint_color[j] title "motor dθ/dt"
-}}
-unset multiplot
+{}unset multiplot
 )gp",
-      gnuplotString(title), static_cast<double>(run.intervals) * run.sample_time_s);
+      gnuplotString(title), static_cast<double>(run.intervals) * run.sample_time_s,
+      jointStatePanelsGnuplot());
   return plot;
 }
 
 // --- the run ----------------------------------------------------------------------------------
-
-/// gnuplot repeats a warning per panel; one log line with each distinct message is enough.
-std::string distinctLines(std::string_view text) {
-  std::vector<std::string_view> lines;
-  std::size_t start = 0;
-  while (start < text.size()) {
-    std::size_t end = text.find('\n', start);
-    if (end == std::string_view::npos) end = text.size();
-    std::string_view line = text.substr(start, end - start);
-    while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.remove_suffix(1);
-    if (!line.empty() && std::find(lines.begin(), lines.end(), line) == lines.end()) {
-      lines.push_back(line);
-    }
-    start = end + 1;
-  }
-  std::string joined;
-  for (const std::string_view line : lines) {
-    if (!joined.empty()) joined += "; ";
-    joined += line;
-  }
-  return joined;
-}
 
 std::string describeInput(const PwmInput& input) {
   if (input.isProfile()) {
@@ -475,33 +390,12 @@ int simulate(const SimulateOptions& options, const ResolvedRun& run, spdlog::log
 
 int runSimulate(const SimulateOptions& options, const CommandStreams& streams) {
   const Clock::time_point started = Clock::now();
-  const auto fail = [&streams](const std::exception& error, int status) {
-    streams.err << "doggy simulate: " << error.what() << '\n';
-    return status;
-  };
-  std::optional<ResolvedRun> run;
-  try {
-    run.emplace(resolveRun(options));
-  } catch (const robot::ParameterError& error) {
-    return fail(error, kExitUsage);
-  } catch (const PwmProfileError& error) {
-    return fail(error, kExitUsage);
-  } catch (const UsageError& error) {
-    return fail(error, kExitUsage);
-  } catch (const PlotError& error) {
-    return fail(error, kExitUsage);
-  }
-  const std::shared_ptr<spdlog::logger> log = makeCommandLogger("simulate", streams.err);
-  try {
-    return simulate(options, *run, *log, started);
-  } catch (const OutputError& error) {
-    return fail(error, kExitFailure);
-  } catch (const PlotError& error) {
-    return fail(error, kExitFailure);
-  } catch (const std::exception& error) {
-    streams.err << "doggy simulate: internal error: " << error.what() << '\n';
-    return kExitFailure;
-  }
+  return runCommand<robot::ParameterError, PwmProfileError, UsageError, PlotError>(
+      "simulate", streams, [&options] { return resolveRun(options); },
+      [&](const ResolvedRun& run) {
+        const std::shared_ptr<spdlog::logger> log = makeCommandLogger("simulate", streams.err);
+        return simulate(options, run, *log, started);
+      });
 }
 
 Subcommand addSimulateCommand(CLI::App& parent) {
@@ -543,14 +437,7 @@ Subcommand addSimulateCommand(CLI::App& parent) {
       ->add_option("--seed", options->seed,
                    "seed of the sensor noise, a non-negative integer; default: 1")
       ->type_name("N")
-      ->check(CLI::Validator(
-          [](std::string& value) -> std::string {
-            if (value.empty() || value.find_first_not_of("0123456789") != std::string::npos) {
-              return fmt::format("must be a non-negative integer, got '{}'", value);
-            }
-            return {};
-          },
-          ""));
+      ->check(nonNegativeInteger());
   command
       ->add_option_function<double>(
           "--amplitude", [options](const double& value) { options->input.amplitude_pwm = value; },

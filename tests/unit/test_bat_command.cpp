@@ -22,76 +22,25 @@
 #include "cli.hpp"
 #include "command.hpp"
 #include "doggy/problems/batting_problem.hpp"
+#include "support/cli_fixture.hpp"
 #include "task_options.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-using doggy::experiments::runDoggy;
 
-struct CliResult {
-  int status = -1;
-  std::string out;
-  std::string err;
-};
+using namespace doggy::test;  // runCli, readFile, splitLines, splitFields, countLines
 
-CliResult runCli(const std::vector<std::string>& arguments) {
-  std::vector<const char*> argv = {"doggy"};
-  for (const std::string& argument : arguments) argv.push_back(argument.c_str());
-  std::ostringstream out, err;
-  CliResult result;
-  result.status = runDoggy(static_cast<int>(argv.size()), argv.data(), out, err);
-  result.out = out.str();
-  result.err = err.str();
-  return result;
-}
-
-std::string readFile(const fs::path& file) {
-  std::ifstream stream(file, std::ios::binary);
-  std::ostringstream contents;
-  contents << stream.rdbuf();
-  return contents.str();
-}
-
-std::vector<std::string> splitLines(const std::string& text) {
-  std::vector<std::string> lines;
-  std::istringstream stream(text);
-  for (std::string line; std::getline(stream, line);) lines.push_back(line);
-  return lines;
-}
-
-std::vector<std::string> splitFields(const std::string& line) {
-  std::vector<std::string> fields;
-  std::istringstream stream(line);
-  for (std::string field; std::getline(stream, field, ',');) fields.push_back(field);
-  return fields;
-}
-
-std::size_t countLines(const std::string& text) {
-  return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
-}
-
-class DoggyBat : public testing::Test {
+class DoggyBat : public doggy::test::TempFolderTest {
  protected:
+  DoggyBat() : TempFolderTest("doggy-bat") {}
+
   void SetUp() override {
-    std::string pattern = (fs::temp_directory_path() / "doggy-bat-XXXXXX").string();
-    ASSERT_NE(::mkdtemp(pattern.data()), nullptr);
-    root_ = pattern;
+    TempFolderTest::SetUp();
     doggy::problems::BattingConfig config =
         doggy::problems::loadBattingConfig(doggy::problems::defaultBattingConfigFile());
     config.horizon_s = 0.8;
     config_file_ = writeFile("short.yaml", doggy::problems::formatBattingConfig(config));
-  }
-  void TearDown() override {
-    std::error_code ignored;
-    fs::remove_all(root_, ignored);
-  }
-
-  fs::path path(const std::string& name) const { return root_ / name; }
-
-  fs::path writeFile(const std::string& name, const std::string& contents) const {
-    std::ofstream(path(name), std::ios::binary) << contents;
-    return path(name);
   }
 
   /// `doggy bat` into `out` with `extra` and, unless `extra` sets them, the short config and run.
@@ -124,7 +73,6 @@ class DoggyBat : public testing::Test {
     EXPECT_FALSE(fs::exists(out)) << "an output folder was created for " << result.err;
   }
 
-  fs::path root_;
   fs::path config_file_;
 };
 

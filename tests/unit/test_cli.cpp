@@ -22,54 +22,13 @@
 #include "command.hpp"
 #include "doggy/robot/parameters.hpp"
 #include "simulate_command.hpp"
+#include "support/cli_fixture.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-using doggy::experiments::runDoggy;
 
-struct CliResult {
-  int status = -1;
-  std::string out;
-  std::string err;
-};
-
-CliResult runCli(const std::vector<std::string>& arguments) {
-  std::vector<const char*> argv = {"doggy"};
-  for (const std::string& argument : arguments) argv.push_back(argument.c_str());
-  std::ostringstream out, err;
-  CliResult result;
-  result.status = runDoggy(static_cast<int>(argv.size()), argv.data(), out, err);
-  result.out = out.str();
-  result.err = err.str();
-  return result;
-}
-
-std::string readFile(const fs::path& file) {
-  std::ifstream stream(file, std::ios::binary);
-  std::ostringstream contents;
-  contents << stream.rdbuf();
-  return contents.str();
-}
-
-std::vector<std::string> splitLines(const std::string& text) {
-  std::vector<std::string> lines;
-  std::istringstream stream(text);
-  for (std::string line; std::getline(stream, line);) lines.push_back(line);
-  return lines;
-}
-
-std::vector<std::string> splitFields(const std::string& line) {
-  std::vector<std::string> fields;
-  std::istringstream stream(line);
-  for (std::string field; std::getline(stream, field, ',');) fields.push_back(field);
-  if (!line.empty() && line.back() == ',') fields.emplace_back();
-  return fields;
-}
-
-std::size_t countLines(const std::string& text) {
-  return static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n'));
-}
+using namespace doggy::test;  // runCli, readFile, splitLines, splitFields, countLines
 
 /// A user error: exit status 2 and exactly one line "doggy simulate: …" on the error stream.
 void expectOneLineUsageError(const CliResult& result, const std::string& fragment) {
@@ -115,24 +74,9 @@ Csv readCsv(const fs::path& file) {
   return csv;
 }
 
-class DoggyCli : public testing::Test {
+class DoggyCli : public doggy::test::TempFolderTest {
  protected:
-  void SetUp() override {
-    std::string pattern = (fs::temp_directory_path() / "doggy-cli-XXXXXX").string();
-    ASSERT_NE(::mkdtemp(pattern.data()), nullptr);
-    root_ = pattern;
-  }
-  void TearDown() override {
-    std::error_code ignored;
-    fs::remove_all(root_, ignored);
-  }
-
-  fs::path path(const std::string& name) const { return root_ / name; }
-
-  fs::path writeFile(const std::string& name, const std::string& contents) const {
-    std::ofstream(path(name), std::ios::binary) << contents;
-    return path(name);
-  }
+  DoggyCli() : TempFolderTest("doggy-cli") {}
 
   /// The shipped parameter file with `from` replaced by `to` (which must occur).
   fs::path editedParameters(const std::string& name, const std::string& from,
@@ -144,7 +88,6 @@ class DoggyCli : public testing::Test {
     return writeFile(name, text);
   }
 
-  fs::path root_;
 };
 
 // --- help and version ------------------------------------------------------------------------

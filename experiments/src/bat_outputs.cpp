@@ -1,0 +1,164 @@
+#include "bat_outputs.hpp"
+
+#include <algorithm>
+#include <cstdint>
+#include <utility>
+
+#include <fmt/format.h>
+
+#include "command_support.hpp"
+#include "csv_writer.hpp"
+
+namespace doggy::experiments {
+namespace {
+
+// --- trajectory.csv and solves.csv ------------------------------------------------------------
+
+std::vector<std::string> trajectoryColumns() {
+  std::vector<std::string> columns = timeAndPlantStateColumns();
+  for (const char* name : {"torque_command_{}_Nm", "pwm_command_{}", "pwm_applied_{}", "current_{}_A",
+                           "motor_torque_{}_Nm"}) {
+    for (int motor = 1; motor <= 3; ++motor) columns.push_back(fmt::format(fmt::runtime(name), motor));
+  }
+  for (const char* name : {"head_x_m", "head_y_m", "head_z_m", "head_vx_mps", "head_vy_mps", "head_vz_mps",
+                           "policy_solve", "policy_index"}) {
+    columns.emplace_back(name);
+  }
+  return columns;
+}
+
+void addVector(CsvWriter& csv, const Eigen::Vector3d& values) {
+  for (Eigen::Index i = 0; i < 3; ++i) csv.add(values[i]);
+}
+
+}  // namespace
+
+void writeTrajectory(const OutputDirectory& out, const ClosedLoopResult& result, std::string_view name) {
+  AtomicFile file = out.open(std::string(name));
+  CsvWriter csv(file, trajectoryColumns());
+  for (const ClosedLoopSample& s : result.samples) {
+    csv.add(s.time_s);
+    for (Eigen::Index i = 0; i < s.state.size(); ++i) csv.add(s.state[i]);
+    addVector(csv, s.torque_command_Nm);
+    addVector(csv, s.pwm_command);
+    addVector(csv, s.pwm_applied);
+    addVector(csv, s.current_A);
+    addVector(csv, s.motor_torque_Nm);
+    addVector(csv, s.head_position_m);
+    addVector(csv, s.head_velocity_mps);
+    csv.add(static_cast<std::int64_t>(s.policy_solve));
+    csv.add(static_cast<std::int64_t>(s.policy_index));
+    csv.endRow();
+  }
+  file.commit();
+}
+
+void writeSolves(const OutputDirectory& out, const ClosedLoopResult& result, std::string_view name) {
+  // The status is text, so this table is written directly (same number format as CsvWriter).
+  std::string text =
+      "solve,sample,time_s,task,hit_time_s,status,applied,iterations,solve_time_s,cost,"
+      "predicted_max_torque_violation_Nm,predicted_max_joint_limit_violation_rad\n";
+  for (std::size_t i = 0; i < result.solves.size(); ++i) {
+    const ClosedLoopSolve& s = result.solves[i];
+    text += fmt::format("{},{},{:.9g},{},{:.9g},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g}\n", i, s.sample, s.time_s,
+                        s.hit_task ? "hit" : "wait", s.hit_time_s, s.status, s.applied ? 1 : 0, s.iterations,
+                        s.solve_time_s, s.cost, s.predicted_max_torque_violation_Nm,
+                        s.predicted_max_joint_limit_violation_rad);
+  }
+  out.writeFile(std::string(name), text);
+}
+
+PlotData batPlotData(const ClosedLoopResult& result) {
+  PlotData data({"time_s", "q1_deg", "q2_deg", "q3_deg", "theta1_deg", "theta2_deg", "theta3_deg",
+                 "dq1_deg_per_s", "dq2_deg_per_s", "dq3_deg_per_s", "dtheta1_deg_per_s", "dtheta2_deg_per_s",
+                 "dtheta3_deg_per_s", "u1_Nm", "u2_Nm", "u3_Nm", "tau_m1_Nm", "tau_m2_Nm", "tau_m3_Nm"});
+  const double k = kDegreesPerRadian;
+  for (const ClosedLoopSample& s : result.samples) {
+    const auto& x = s.state;
+    const auto& u = s.torque_command_Nm;
+    const auto& tau = s.motor_torque_Nm;
+    data.addRow({s.time_s, k * x[kLinkQ], k * x[kLinkQ + 1], k * x[kLinkQ + 2], k * x[kTheta], k * x[kTheta + 1],
+                 k * x[kTheta + 2], k * x[kLinkQd], k * x[kLinkQd + 1], k * x[kLinkQd + 2], k * x[kThetad],
+                 k * x[kThetad + 1], k * x[kThetad + 2], u[0], u[1], u[2], tau[0], tau[1], tau[2]});
+  }
+  return data;
+}
+
+std::string formatTriple(const Eigen::Vector3d& v, double scale, const char* format) {
+  return fmt::format("({}, {}, {})", fmt::format(fmt::runtime(format), scale * v.x()),
+                     fmt::format(fmt::runtime(format), scale * v.y()), fmt::format(fmt::runtime(format), scale * v.z()));
+}
+
+// --- bat.png ----------------------------------------------------------------------------------
+
+PngPlot batPlot(std::string name, const std::string& line1, const std::vector<double>& hit_times_s,
+                const ClosedLoopResult& result) {
+  std::string line2;
+  if (result.position_error_m && result.velocity_error_mps) {
+    line2 = fmt::format("at t_d: position error {} mm, velocity error {} m/s; status {}",
+                        formatTriple(*result.position_error_m, 1e3, "{:.2f}"),
+                        formatTriple(*result.velocity_error_mps, 1.0, "{:.3f}"), result.status());
+  } else {
+    line2 = fmt::format("status {}", result.status());
+  }
+  const double end_s = result.samples.empty() ? 1.0 : std::max(result.samples.back().time_s, 1e-3);
+  std::string hit_marker;
+  for (std::size_t i = 0; i < hit_times_s.size(); ++i) {
+    hit_marker += fmt::format("set arrow {0} from {1}, graph 0 to {1}, graph 1 nohead dt 4 lw 1 lc rgb \"black\"\n"
+                              "set label {0} \"t_d\" at {1}, graph 0.05 offset 0.5, 0\n",
+                              i + 1, hit_times_s[i]);
+  }
+  PngPlot plot;
+  plot.name = std::move(name);
+  plot.width_px = 1600;
+  plot.height_px = 1100;
+  plot.commands = fmt::format(
+      R"gp(# Joint positions, velocities and torques as in thesis Fig. 5.4-5.6.
+# Columns of bat.dat: 1 time_s, 2-4 q1..q3 (deg), 5-7 theta1..theta3 (deg), 8-10 dq1..dq3
+# (deg/s), 11-13 dtheta1..dtheta3 (deg/s), 14-16 commanded u1..u3 (N m), 17-19 produced
+# tau_m1..tau_m3 (N m); joints 1, 2, 3 = yaw, pitch, roll.
+array joint_name[3] = ["yaw", "pitch", "roll"]
+array joint_color[3] = ["#d62728", "#2ca02c", "#1f77b4"]  # red, green, blue as in the thesis
+tau_lim = {}
+set multiplot layout 3,3 rowsfirst title {} . "\n" . {} noenhanced font ",11"
+set grid
+set offsets 0, 0, graph 0.3, graph 0.05
+set key top center horizontal samplen 3
+set xrange [0:{}]
+{}set xlabel "time (s)"
+{}set ylabel "torque (N m)"
+do for [j = 1:3] {{
+  set title sprintf("%s torque", joint_name[j])
+  plot data_file using 1:(column(13 + j)) with lines lw 1.5 lc rgb joint_color[j] title "commanded u", \
+       data_file using 1:(column(16 + j)) with lines lw 1.5 dt 2 lc rgb "black" title "produced τ_m", \
+       tau_lim with lines dt 3 lc rgb "gray40" title "±τ_{{lim}}", \
+       -tau_lim with lines dt 3 lc rgb "gray40" notitle
+}}
+unset multiplot
+)gp",
+      result.torque_limit_Nm, gnuplotString(line1), gnuplotString(line2), end_s, hit_marker,
+      jointStatePanelsGnuplot());
+  return plot;
+}
+
+
+std::string formatErrors(const ClosedLoopResult& result) {
+  if (!result.position_error_m || !result.velocity_error_mps) return "no hit sample";
+  return fmt::format("position error {} mm (|e| = {:.2f} mm), velocity error {} m/s (|e| = {:.3f} m/s)",
+                     formatTriple(*result.position_error_m, 1e3, "{:.2f}"), 1e3 * result.position_error_m->norm(),
+                     formatTriple(*result.velocity_error_mps, 1.0, "{:.3f}"), result.velocity_error_mps->norm());
+}
+
+nlohmann::ordered_json toJson(const Eigen::Vector3d& values) {
+  return nlohmann::ordered_json::array({values[0], values[1], values[2]});
+}
+
+nlohmann::ordered_json toJson(const std::optional<Eigen::Vector3d>& values) {
+  return values ? toJson(*values) : nlohmann::ordered_json(nullptr);
+}
+
+nlohmann::ordered_json normJson(const std::optional<Eigen::Vector3d>& values) {
+  return values ? nlohmann::ordered_json(values->norm()) : nlohmann::ordered_json(nullptr);
+}
+
+}  // namespace doggy::experiments

@@ -1,0 +1,110 @@
+// `doggy reproduce`, run in-process through runDoggy: table-5.2 in full (both rows: the files,
+// report.md with our and the thesis' figures, the summary keys), random-goals shortened with
+// --duration (finite mean errors within a loose bound), and the usage errors (an unknown name
+// lists the names, exit status 2, nothing written).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "command.hpp"
+#include "support/cli_fixture.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace doggy::test;  // runCli, readFile, countLines
+
+class DoggyReproduce : public TempFolderTest {
+ protected:
+  DoggyReproduce() : TempFolderTest("doggy-reproduce") {}
+};
+
+TEST_F(DoggyReproduce, Table52WritesReportSummaryCsvsAndPlots) {
+  const fs::path out = path("table-5.2");
+  const CliResult result = runCli({"reproduce", "table-5.2", "--out", out.string()});
+  ASSERT_EQ(result.status, 0) << result.err;
+  for (const char* file : {"report.md", "summary.json", "config.yaml", "bearing-not-simulated.csv",
+                           "bearing-not-simulated.png", "bearing-simulated.csv", "bearing-simulated.png"}) {
+    EXPECT_TRUE(fs::is_regular_file(out / file)) << file;
+  }
+  const std::string report = readFile(out / "report.md");
+  // The thesis' figures of both rows and the note on the estimated parameters.
+  for (const char* text : {"(-0.0011, -0.0023, 2.0233)", "(1.7112, 1.7008, 0.0059)", "(-0.0218, -0.0094, 2.0230)",
+                           "(1.5557, 1.6203, 0.0487)", "estimates", "never published"}) {
+    EXPECT_NE(report.find(text), std::string::npos) << text;
+  }
+  const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  for (const char* key : {"command", "name", "doggy_version", "status", "seed", "rows", "wall_time_s"}) {
+    EXPECT_TRUE(summary.contains(key)) << key;
+  }
+  EXPECT_EQ(summary["command"], "reproduce");
+  EXPECT_EQ(summary["name"], "table-5.2");
+  EXPECT_EQ(summary["status"], "ok");
+  ASSERT_EQ(summary["rows"].size(), 2u);
+  for (const nlohmann::json& row : summary["rows"]) {
+    for (const char* key : {"id", "label", "status", "achieved_position_m", "achieved_velocity_mps",
+                            "thesis_position_m", "thesis_velocity_mps", "position_error_m", "velocity_error_mps"}) {
+      EXPECT_TRUE(row.contains(key)) << key;
+    }
+    ASSERT_TRUE(row["achieved_position_m"].is_array());
+    // Our figures are in the report too (4 decimals, as the thesis prints them).
+    const std::string ours = fmt::format("({:.4f}, {:.4f}, {:.4f})", row["achieved_position_m"][0].get<double>(),
+                                         row["achieved_position_m"][1].get<double>(),
+                                         row["achieved_position_m"][2].get<double>());
+    EXPECT_NE(report.find(ours), std::string::npos) << ours;
+    // The task is hit to within a few millimetres in either plant.
+    for (std::size_t i = 0; i < 3; ++i) {
+      EXPECT_LT(std::abs(row["position_error_m"][i].get<double>()), 0.01) << row["id"];
+    }
+  }
+  EXPECT_NE(result.err.find("row 2/2"), std::string::npos) << result.err;
+}
+
+TEST_F(DoggyReproduce, ShortRandomGoalsHaveFiniteBoundedMeanErrors) {
+  const fs::path out = path("random-goals");
+  const CliResult result =
+      runCli({"reproduce", "random-goals", "--out", out.string(), "--duration", "3", "--seed", "1"});
+  ASSERT_EQ(result.status, 0) << result.err;
+  for (const char* file : {"report.md", "summary.json", "config.yaml", "goals.csv", "random-goals.csv",
+                           "random-goals.png"}) {
+    EXPECT_TRUE(fs::is_regular_file(out / file)) << file;
+  }
+  const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  for (const char* key : {"goals", "mean_abs_position_error_m", "mean_abs_velocity_error_mps", "per_goal"}) {
+    EXPECT_TRUE(summary.contains(key)) << key;
+  }
+  EXPECT_GE(summary["goals"].get<int>(), 2);
+  EXPECT_EQ(summary["per_goal"].size(), summary["goals"].get<std::size_t>());
+  for (std::size_t i = 0; i < 3; ++i) {
+    const double p = summary["mean_abs_position_error_m"][i].get<double>();
+    const double v = summary["mean_abs_velocity_error_mps"][i].get<double>();
+    EXPECT_TRUE(std::isfinite(p) && std::isfinite(v));
+    EXPECT_LT(p, 0.02) << i;  // loose bounds: measured below 0.005 m and 0.15 m/s
+    EXPECT_LT(v, 0.5) << i;
+  }
+  const std::string report = readFile(out / "report.md");
+  for (const char* text : {"(0.0043, 0.0031, 0.0032)", "(0.1221, 0.0350, 0.0664)", "estimates"}) {
+    EXPECT_NE(report.find(text), std::string::npos) << text;
+  }
+}
+
+TEST_F(DoggyReproduce, AnUnknownNameListsTheNames) {
+  const fs::path out = path("nope");
+  const CliResult result = runCli({"reproduce", "table-9.9", "--out", out.string()});
+  EXPECT_EQ(result.status, doggy::experiments::kExitUsage);
+  EXPECT_EQ(countLines(result.err), 1u) << result.err;
+  for (const char* name : {"table-5.1", "table-5.2", "table-5.3", "random-goals", "all"}) {
+    EXPECT_NE(result.err.find(name), std::string::npos) << result.err;
+  }
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_EQ(runCli({"reproduce", "random-goals", "--duration", "0", "--out", out.string()}).status,
+            doggy::experiments::kExitUsage);
+  EXPECT_FALSE(fs::exists(out));
+}
+
+}  // namespace
