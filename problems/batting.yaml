@@ -11,9 +11,9 @@ task_tolerances:
   sphere_distance_m: 0.001          # p_d may be this far off the reachable head sphere
   radial_velocity_mps: 0.001        # v_d may have this much radial component
 weights:
-  hit_position_per_m2: 1.0e6        # w_p (estimate)
-  hit_velocity_s2_per_m2: 1.0e5     # w_v = w_p / 10 (thesis §5.4.1)
-  return_position_per_rad2: 10.0    # w_pr (estimate)
+  hit_position_per_m2: 1.0e7        # w_p (estimate: random goals within 0.3 mm, see README)
+  hit_velocity_s2_per_m2: 1.0e6     # w_v = w_p / 10 (thesis §5.4.1)
+  return_position_per_rad2: 100.0   # w_pr (estimate: with 10 friction holds the joints a few degrees off zero)
   return_velocity_s2_per_rad2: 1.0  # w_vr (estimate)
   return_margin_s: 0.1              # t_m (estimate)
   terminal_scale: 1.0               # terminal cost = return cost (thesis §5.4.3)

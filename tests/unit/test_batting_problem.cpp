@@ -126,9 +126,9 @@ TEST(BattingConfig, ShippedFileLoads) {
   EXPECT_EQ(c.task_tolerances.sphere_distance_m, 0.001);
   EXPECT_EQ(c.task_tolerances.radial_velocity_mps, 0.001);
   const BattingWeights& w = c.weights;
-  EXPECT_EQ(w.hit_position_per_m2, 1e6);
+  EXPECT_EQ(w.hit_position_per_m2, 1e7);
   EXPECT_EQ(w.hit_velocity_s2_per_m2, w.hit_position_per_m2 / 10.0);  // thesis §5.4.1
-  EXPECT_EQ(w.return_position_per_rad2, 10.0);
+  EXPECT_EQ(w.return_position_per_rad2, 100.0);
   EXPECT_EQ(w.return_velocity_s2_per_rad2, 1.0);
   EXPECT_EQ(w.return_margin_s, 0.1);
   EXPECT_EQ(w.terminal_scale, 1.0);
@@ -199,7 +199,7 @@ TEST(BattingConfig, ValuesOutOfRangeAreRejected) {
 }
 
 TEST(BattingConfig, NonFiniteAndNonNumbersAreRejected) {
-  expectError(replacedText("hit_position_per_m2: 1.0e6", "hit_position_per_m2: .nan"), "weights.hit_position_per_m2",
+  expectError(replacedText("hit_position_per_m2: 1.0e7", "hit_position_per_m2: .nan"), "weights.hit_position_per_m2",
               "must be finite, got .nan");
   expectError(replacedText("terminal_scale: 1.0", "terminal_scale: .inf"), "weights.terminal_scale",
               "must be finite, got .inf");

@@ -236,6 +236,9 @@ TEST(ClosedLoopMpc, HitsTheThesisTaskInTheNominalPlant) {
 TEST(ClosedLoopOpenLoop, SolvesOnceAndRunsThatPolicy) {
   ClosedLoopSettings settings = shortSettings();
   settings.mode = ClosedLoopMode::kOpenLoop;
+  // A converged solve: with the shipped hit weights the thesis' four full steps alone leave
+  // about 1 cm (what MPC's repeated solves make up for), which says little about the loop.
+  settings.solver = "tloc-ls";
   const ClosedLoopResult& r = cachedRun("open loop nominal", settings);
   ASSERT_TRUE(r.ok()) << r.message();
   ASSERT_EQ(r.solves.size(), 1u);
@@ -245,8 +248,7 @@ TEST(ClosedLoopOpenLoop, SolvesOnceAndRunsThatPolicy) {
     EXPECT_EQ(r.samples[k].policy_index, std::min(static_cast<int>(k), 199));  // 0.8 s = 200 steps
   }
   ASSERT_TRUE(r.position_error_m && r.velocity_error_mps);
-  // Measured: |e_p| = 0.98 mm, |e_v| = 0.0047 m/s (the nominal plant is close to the model, so
-  // the precomputed policy's feedback suffices).
+  // The nominal plant is close to the model, so the precomputed policy's feedback suffices.
   EXPECT_LT(r.position_error_m->norm(), 3e-3);
   EXPECT_LT(r.velocity_error_mps->norm(), 0.015);
 }
