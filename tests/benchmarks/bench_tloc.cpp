@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <string>
 #include <vector>
 
 #include "doggy/problems/batting_problem.hpp"
@@ -40,6 +41,29 @@ void BM_Tloc(benchmark::State& state) {
   state.SetLabel(std::string(settings.iterations == 1 ? "one iteration" : "four iterations") +
                  (state.range(1) != 0 ? ", exact Jacobians" : ", linearise-then-discretise"));
 }
+
+// The improved mode as registered ("tloc-ls": exact Jacobians, line search, up to 20 iterations).
+void BM_TlocImproved(benchmark::State& state) {
+  static const robot::RobotParameters parameters = robot::loadParameters(robot::defaultParameterFile());
+  problems::BattingConfig config = problems::loadBattingConfig(problems::defaultBattingConfigFile());
+  config.horizon_s = 1.0;
+  problems::HitTask task;
+  task.hit_time_s = 0.6;
+  task.position_m = {0.0, 0.0, 2.023269};
+  task.velocity_mps = {1.7629, 1.7629, 0.0};
+  problems::BattingProblem problem(parameters, config, task);
+  const auto solver = solvers::makeSolver("tloc-ls");
+  solver->setup(problem);
+  int iterations = 0;
+  for (auto _ : state) {
+    const auto& result = solver->solve(problems::State::Zero());
+    iterations = result.iterations;
+    benchmark::DoNotOptimize(result.cost);
+  }
+  state.SetLabel("tloc-ls, " + std::to_string(iterations) + " iterations");
+}
+
+BENCHMARK(BM_TlocImproved)->Unit(benchmark::kMillisecond)->Repetitions(5)->ReportAggregatesOnly(true);
 
 BENCHMARK(BM_Tloc)
     ->Args({1, 0})->Args({4, 0})->Args({1, 1})->Args({4, 1})

@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <cstdio>
 #include <map>
 #include <stdexcept>
@@ -296,6 +297,37 @@ TEST(ClosedLoopModelVariant, NeglectingTheDampingIsWorseThanTheFullModel) {
   EXPECT_GT(r.position_error_m->norm(), full.position_error_m->norm());
   EXPECT_GT(r.velocity_error_mps->norm(), full.velocity_error_mps->norm());
   EXPECT_GT(combinedError(r), 1.5 * combinedError(full));
+}
+
+}  // namespace
+
+namespace {
+
+// --- redundancy (thesis §5.4.2, §5.5.1) ------------------------------------------------------
+
+TEST(ClosedLoopRedundancy, TurnsTheYawWhenRollAloneCannotReachAndKeepsEveryJointInside) {
+  // p_d 50° from the vertical, 70° round from +x towards +y: with the yaw at zero the roll would
+  // need asin(sin 50° sin 70°) = 46° (limit 35°), so only a turned yaw (≈ 70°) reaches it.
+  const auto& p = doggy::test::shippedParameters();
+  doggy::problems::HitTask task;
+  task.hit_time_s = kHitTime_s;
+  const double elevation = 50.0 * std::numbers::pi / 180.0, azimuth = 70.0 * std::numbers::pi / 180.0;
+  task.position_m = doggy::robot::pitchRollPivot(p.geometry) +
+                    p.geometry.roll_to_head_m * Eigen::Vector3d(std::sin(elevation) * std::cos(azimuth),
+                                                                std::sin(elevation) * std::sin(azimuth),
+                                                                std::cos(elevation));
+  task.velocity_mps.setZero();
+  const ClosedLoopResult r = runClosedLoop(p, testConfig(), task, shortSettings());
+  ASSERT_TRUE(r.ok()) << r.message();
+  ASSERT_TRUE(r.position_error_m.has_value());
+  const auto& hit = r.samples[static_cast<std::size_t>(r.hit_sample)].state;
+  std::printf("[ measured ] redundancy: yaw %.1f deg, pitch %.1f deg, roll %.1f deg at t_d, |e_p| = %.2f mm, "
+              "min joint-limit margin %.3f rad\n",
+              hit(2) * 180 / std::numbers::pi, hit(3) * 180 / std::numbers::pi, hit(4) * 180 / std::numbers::pi, 1e3 * r.position_error_m->norm(),
+              r.min_joint_limit_margin_rad);
+  EXPECT_GT(std::abs(hit(2)), 0.5);           // the yaw turned (plant layout: q1 at index 2)
+  EXPECT_GE(r.min_joint_limit_margin_rad, 0.0);  // every joint stayed inside its range
+  EXPECT_LT(r.position_error_m->norm(), 0.02);
 }
 
 }  // namespace
