@@ -20,15 +20,27 @@ double percentile99(const std::vector<double>& v) {
   return s[static_cast<std::size_t>(0.99 * static_cast<double>(s.size() - 1))];
 }
 
-void BM_Tloc(benchmark::State& state) {
-  static const robot::RobotParameters parameters = robot::loadParameters(robot::defaultParameterFile());
+const robot::RobotParameters& parameters() {
+  static const robot::RobotParameters p = robot::loadParameters(robot::defaultParameterFile());
+  return p;
+}
+
+problems::BattingConfig thesisConfig() {
   problems::BattingConfig config = problems::loadBattingConfig(problems::defaultBattingConfigFile());
-  config.horizon_s = 1.0;
+  config.horizon_s = 1.0;  // 250 steps
+  return config;
+}
+
+problems::HitTask thesisTask() {  // Table 5.1
   problems::HitTask task;
   task.hit_time_s = 0.6;
   task.position_m = {0.0, 0.0, 2.023269};
   task.velocity_mps = {1.7629, 1.7629, 0.0};
-  problems::BattingProblem problem(parameters, config, task);
+  return task;
+}
+
+void BM_Tloc(benchmark::State& state) {
+  problems::BattingProblem problem(parameters(), thesisConfig(), thesisTask());
   solvers::TlocSettings settings;
   settings.iterations = static_cast<int>(state.range(0));
   settings.linearisation = state.range(1) != 0 ? solvers::Linearisation::kExact : solvers::Linearisation::kContinuous;
@@ -44,14 +56,7 @@ void BM_Tloc(benchmark::State& state) {
 
 // The improved mode as registered ("tloc-ls": exact Jacobians, line search, up to 20 iterations).
 void BM_TlocImproved(benchmark::State& state) {
-  static const robot::RobotParameters parameters = robot::loadParameters(robot::defaultParameterFile());
-  problems::BattingConfig config = problems::loadBattingConfig(problems::defaultBattingConfigFile());
-  config.horizon_s = 1.0;
-  problems::HitTask task;
-  task.hit_time_s = 0.6;
-  task.position_m = {0.0, 0.0, 2.023269};
-  task.velocity_mps = {1.7629, 1.7629, 0.0};
-  problems::BattingProblem problem(parameters, config, task);
+  problems::BattingProblem problem(parameters(), thesisConfig(), thesisTask());
   const auto solver = solvers::makeSolver("tloc-ls");
   solver->setup(problem);
   int iterations = 0;
