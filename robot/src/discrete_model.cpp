@@ -110,15 +110,17 @@ void DiscreteModel<NL>::linearisedDiscretisation(const State& x, const Input& u,
   const StateMatrix ha = h * ac;
   // Horner: P3 = I + hA/4, P2 = I + hA/3 P3, P1 = I + hA/2 P2; Φ_h = I + hA P1, Γ_h = h P1 B_c.
   StateMatrix p = identity + ha / 4.0;
-  p = identity + (ha / 3.0) * p;
-  p = identity + (ha / 2.0) * p;
-  const StateMatrix phi_h = identity + ha * p;
+  // Small fixed sizes: the coefficient-based product beats Eigen's blocked GEMM kernel here.
+  // (lazyProduct does not guard against aliasing, hence the separate matrices.)
+  const StateMatrix p2 = identity + (ha / 3.0).lazyProduct(p);
+  p = identity + (ha / 2.0).lazyProduct(p2);
+  const StateMatrix phi_h = identity + ha.lazyProduct(p);
   const InputMatrix gamma_h = h * (p * bc);
   a = phi_h;
   b = gamma_h;
   for (int s = 1; s < substeps_; ++s) {  // compose the equal substeps: Φ ← Φ_h Φ, Γ ← Φ_h Γ + Γ_h
     b = phi_h * b + gamma_h;
-    a = phi_h * a;
+    a = StateMatrix(phi_h.lazyProduct(a));
   }
   if (back_emf_Nm_s_per_rad_ != 0.0) {
     // The held part k_mi θ̇_n enters like an input: ∂x_{n+1}/∂θ̇_n gains k_mi Γ.

@@ -110,8 +110,9 @@ bool TlocSolver::backwardPass(double regularisation) {
     const HomogeneousGain k = -llt.solve(g);
     if (!k.allFinite()) return false;
     gains_[i] = k;
-    const ExtendedMatrix pa = p * a_bar;
-    ExtendedMatrix p_next = q_bar + a_bar.transpose() * pa + g.transpose() * k;  // −gᵀh⁻¹g = gᵀK̄
+    // Small fixed sizes: the coefficient-based product beats Eigen's blocked GEMM kernel here.
+    const ExtendedMatrix pa = p.lazyProduct(a_bar);
+    ExtendedMatrix p_next = q_bar + a_bar.transpose().lazyProduct(pa) + g.transpose() * k;  // −gᵀh⁻¹g = gᵀK̄
     p = 0.5 * (p_next + p_next.transpose());
     if (!p.allFinite()) return false;
   }

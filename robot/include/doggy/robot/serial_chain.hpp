@@ -44,8 +44,11 @@ class SerialChain {
     Eigen::Isometry3d head = Eigen::Isometry3d::Identity();
   };
 
-  SerialChain(const FixedTransforms& fixed, std::vector<ChainBody> bodies)
-      : fixed_(fixed), bodies_(std::move(bodies)) {}
+  /// Bodies on the same joint are merged into one equivalent rigid body (total mass, common
+  /// centre of mass, inertia by the parallel-axis theorem): the kinetic energy is the same and
+  /// M(q) costs one body per joint instead of one per part.
+  SerialChain(const FixedTransforms& fixed, const std::vector<ChainBody>& bodies)
+      : fixed_(fixed), bodies_(mergeBodiesPerJoint(bodies)) {}
 
   const std::vector<ChainBody>& bodies() const { return bodies_; }
 
@@ -186,6 +189,30 @@ class SerialChain {
     const JointVector c = m_dot * qd - 0.5 * dm_qd.transpose() * qd;
     if (dc_dqd != nullptr) *dc_dqd = m_dot + dm_qd - dm_qd.transpose();
     return c;
+  }
+
+  static std::vector<ChainBody> mergeBodiesPerJoint(const std::vector<ChainBody>& parts) {
+    std::vector<ChainBody> merged;
+    for (int joint = 0; joint < N; ++joint) {
+      ChainBody body;
+      body.joint = joint;
+      Eigen::Vector3d first_moment = Eigen::Vector3d::Zero();
+      for (const ChainBody& part : parts) {
+        if (part.joint != joint) continue;
+        body.mass_kg += part.mass_kg;
+        first_moment += part.mass_kg * part.com_m;
+      }
+      if (!(body.mass_kg > 0.0)) continue;
+      body.com_m = first_moment / body.mass_kg;
+      for (const ChainBody& part : parts) {
+        if (part.joint != joint) continue;
+        const Eigen::Vector3d r = part.com_m - body.com_m;
+        body.inertia_about_com_kgm2 += part.inertia_about_com_kgm2 +
+                                       part.mass_kg * (r.squaredNorm() * Eigen::Matrix3d::Identity() - r * r.transpose());
+      }
+      merged.push_back(body);
+    }
+    return merged;
   }
 
   static Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
