@@ -125,10 +125,11 @@ class SerialChain {
       const auto& rot = p.rotation[static_cast<std::size_t>(body.joint)];
       const Eigen::Vector3d com = rot * body.com_m + p.origin_m[static_cast<std::size_t>(body.joint)];
       const PointJacobian jv = pointJacobian(p, body.joint, com);
-      const PointJacobian jw = angularJacobian(p, body.joint);
-      const Eigen::Matrix3d inertia_world = rot * body.inertia_about_com_kgm2 * rot.transpose();
-      m.noalias() += body.mass_kg * jv.transpose() * jv;
-      m.noalias() += jw.transpose() * inertia_world * jw;
+      // J_ωᵀ (R I Rᵀ) J_ω with the axes taken into the body frame once: (RᵀJ_ω)ᵀ I (RᵀJ_ω).
+      const PointJacobian jw_body = rot.transpose().lazyProduct(angularJacobian(p, body.joint));
+      const PointJacobian inertia_jw = body.inertia_about_com_kgm2.lazyProduct(jw_body);
+      m.noalias() += body.mass_kg * jv.transpose().lazyProduct(jv);
+      m.noalias() += jw_body.transpose().lazyProduct(inertia_jw);
     }
     return m;
   }
