@@ -27,10 +27,6 @@ std::vector<std::string> trajectoryColumns() {
   return columns;
 }
 
-void addVector(CsvWriter& csv, const Eigen::Vector3d& values) {
-  for (Eigen::Index i = 0; i < 3; ++i) csv.add(values[i]);
-}
-
 }  // namespace
 
 void writeTrajectory(const OutputDirectory& out, const ClosedLoopResult& result, std::string_view name) {
@@ -39,13 +35,13 @@ void writeTrajectory(const OutputDirectory& out, const ClosedLoopResult& result,
   for (const ClosedLoopSample& s : result.samples) {
     csv.add(s.time_s);
     for (Eigen::Index i = 0; i < s.state.size(); ++i) csv.add(s.state[i]);
-    addVector(csv, s.torque_command_Nm);
-    addVector(csv, s.pwm_command);
-    addVector(csv, s.pwm_applied);
-    addVector(csv, s.current_A);
-    addVector(csv, s.motor_torque_Nm);
-    addVector(csv, s.head_position_m);
-    addVector(csv, s.head_velocity_mps);
+    csv.add(s.torque_command_Nm);
+    csv.add(s.pwm_command);
+    csv.add(s.pwm_applied);
+    csv.add(s.current_A);
+    csv.add(s.motor_torque_Nm);
+    csv.add(s.head_position_m);
+    csv.add(s.head_velocity_mps);
     csv.add(static_cast<std::int64_t>(s.policy_solve));
     csv.add(static_cast<std::int64_t>(s.policy_index));
     csv.endRow();

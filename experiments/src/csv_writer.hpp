@@ -8,6 +8,8 @@
 #include <string_view>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "output_directory.hpp"
 
 namespace doggy::experiments {
@@ -20,6 +22,11 @@ class CsvWriter {
   /// Adds one value to the current row.
   CsvWriter& add(double value);
   CsvWriter& add(std::int64_t value);
+  /// Adds the three entries of a vector (x, y, z or joints 1, 2, 3).
+  CsvWriter& add(const Eigen::Vector3d& values) {
+    for (Eigen::Index i = 0; i < 3; ++i) add(values[i]);
+    return *this;
+  }
   /// Ends the row; throws std::logic_error if it does not have one value per column.
   void endRow();
 

@@ -129,22 +129,18 @@ std::vector<std::string> csvColumns() {
   return columns;
 }
 
-void addVector(CsvWriter& csv, const Eigen::Vector3d& values) {
-  for (Eigen::Index i = 0; i < 3; ++i) csv.add(values[i]);
-}
-
 void writeCsvRow(CsvWriter& csv, const PlantSample& sample) {
   csv.add(sample.time_s);
   for (Eigen::Index i = 0; i < sample.state.size(); ++i) csv.add(sample.state[i]);
-  addVector(csv, sample.pwm_command);
-  addVector(csv, sample.pwm_applied);
-  addVector(csv, sample.current_A);
-  addVector(csv, sample.motor_torque_Nm);
+  csv.add(sample.pwm_command);
+  csv.add(sample.pwm_applied);
+  csv.add(sample.current_A);
+  csv.add(sample.motor_torque_Nm);
   csv.add(sample.electrical_power_W);
   csv.add(sample.brake_duty);
   for (const std::int64_t count : sample.sensors.encoder_counts) csv.add(count);
-  addVector(csv, sample.sensors.body_gyro_rad_per_s);
-  addVector(csv, sample.sensors.head_gyro_rad_per_s);
+  csv.add(sample.sensors.body_gyro_rad_per_s);
+  csv.add(sample.sensors.head_gyro_rad_per_s);
   csv.endRow();
 }
 

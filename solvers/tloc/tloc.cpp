@@ -144,15 +144,15 @@ void TlocSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveResu
   const bool thesis = settings_.mode == TlocMode::kThesis;
   double regularisation = thesis ? 0.0 : settings_.initial_regularisation;
   problems::BattingProblem& problem_ref = mutableProblem();
-  problem_ref.setCommandReference(inputs_);
-  double cost = problem().totalCost(states_, inputs_);
+  double cost = 0.0;
   result.status = SolveStatus::kMaxIterations;
 
   for (int iteration = 0; iteration < settings_.iterations; ++iteration) {
-    // The damping term penalises the change against this iteration's prediction; re-evaluate the
-    // current cost under the new reference so the line search compares like with like.
+    // The damping term penalises the change against this iteration's prediction. The line search
+    // compares against the current cost under that reference; the thesis' full steps never
+    // compare, so they skip this extra pass over the horizon.
     problem_ref.setCommandReference(inputs_);
-    cost = problem().totalCost(states_, inputs_);
+    if (!thesis) cost = problem().totalCost(states_, inputs_);
     if (!backwardPass(regularisation)) {
       if (thesis || regularisation > 1e6) {
         result.status = SolveStatus::kNumericalFailure;

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdint>
 #include <limits>
 #include <numbers>
@@ -165,6 +166,9 @@ TEST_P(PlantAgreement, MatchesFineRk4WithTheSameZeroOrderHold) {
   // The trajectories move by tenths of a radian and holding the previous command instead shifts
   // them by ~1e-2 rad within 0.5 s. Observed: ~1e-8 rad and ~3e-7 rad/s (CVODE at rtol 1e-8
   // against RK4, whose own step-halving difference is ~2e-7 here).
+  std::printf("[ figure ] plant vs RK4 at 0.02 ms over 0.5 s (%s): max angle error %.2g rad, velocity error %.2g rad/s\n",
+              GetParam().bearing ? (GetParam().coriolis ? "bearing, Coriolis" : "bearing") : (GetParam().coriolis ? "rigid, Coriolis" : "rigid"),
+              angle_error, velocity_error);
   EXPECT_LT(angle_error, 1e-7);
   EXPECT_LT(velocity_error, 2e-6);
 }
