@@ -264,7 +264,7 @@ BattingProblem::BattingProblem(const robot::RobotParameters& model_parameters, c
   }
 }
 
-BattingProblem::StageTerms BattingProblem::stageTerms(int n) const {
+BattingProblem::StageTerms BattingProblem::stageTerms(int n, CostSelection selection) const {
   if (n < 0 || n >= horizon_steps_) {
     throw std::out_of_range(fmt::format("BattingProblem: stage {} is outside 0..{}", n, horizon_steps_ - 1));
   }
@@ -273,28 +273,31 @@ BattingProblem::StageTerms BattingProblem::stageTerms(int n) const {
     if (term != nullptr) terms.term[terms.count++] = term;
   };
   const bool hitting = hit_step_ >= 0;
-  if (hitting && n == hit_step_) {
+  if (hitting && n == hit_step_ && selection.hit) {
     add(hit_position_.get());
     add(hit_velocity_.get());
   }
   if (!hitting || n >= return_start_step_) add(return_.get());
   add(torque_.get());
   add(vibration_.get());
-  add(joint_barrier_.get());
-  add(torque_barrier_.get());
-  if (!damping_.empty()) add(&damping_[static_cast<std::size_t>(n)]);
+  if (selection.barriers) {
+    add(joint_barrier_.get());
+    add(torque_barrier_.get());
+  }
+  if (selection.command_damping && !damping_.empty()) add(&damping_[static_cast<std::size_t>(n)]);
   return terms;
 }
 
-double BattingProblem::stageCost(int n, const State& x, const Input& u) const {
-  const StageTerms terms = stageTerms(n);
+double BattingProblem::stageCost(int n, const State& x, const Input& u, CostSelection selection) const {
+  const StageTerms terms = stageTerms(n, selection);
   double cost = 0.0;
   for (std::size_t i = 0; i < terms.count; ++i) cost += terms.term[i]->value(x, u);
   return cost;
 }
 
-void BattingProblem::stageExpansion(int n, const State& x, const Input& u, CostExpansion& expansion) const {
-  const StageTerms terms = stageTerms(n);
+void BattingProblem::stageExpansion(int n, const State& x, const Input& u, CostExpansion& expansion,
+                                    CostSelection selection) const {
+  const StageTerms terms = stageTerms(n, selection);
   expansion.setZero();
   for (std::size_t i = 0; i < terms.count; ++i) terms.term[i]->addExpansion(x, u, expansion);
 }
@@ -308,7 +311,8 @@ void BattingProblem::terminalExpansion(const State& x, CostExpansion& expansion)
   if (terminal_) terminal_->addExpansion(x, Input::Zero(), expansion);
 }
 
-double BattingProblem::totalCost(const std::vector<State>& states, const std::vector<Input>& inputs) const {
+double BattingProblem::totalCost(const std::vector<State>& states, const std::vector<Input>& inputs,
+                                 CostSelection selection) const {
   const auto steps = static_cast<std::size_t>(horizon_steps_);
   if (states.size() != steps + 1 || inputs.size() != steps) {
     throw std::invalid_argument(fmt::format(
@@ -316,16 +320,16 @@ double BattingProblem::totalCost(const std::vector<State>& states, const std::ve
         steps, states.size(), inputs.size()));
   }
   double cost = 0.0;
-  for (std::size_t n = 0; n < steps; ++n) cost += stageCost(static_cast<int>(n), states[n], inputs[n]);
+  for (std::size_t n = 0; n < steps; ++n) cost += stageCost(static_cast<int>(n), states[n], inputs[n], selection);
   return cost + terminalCost(states[steps]);
 }
 
-std::vector<const CostTerm*> BattingProblem::activeTerms(int n) const {
+std::vector<const CostTerm*> BattingProblem::activeTerms(int n, CostSelection selection) const {
   if (n == horizon_steps_) {
     if (terminal_) return {terminal_.get()};
     return {};
   }
-  const StageTerms terms = stageTerms(n);
+  const StageTerms terms = stageTerms(n, selection);
   return {terms.term.begin(), terms.term.begin() + static_cast<std::ptrdiff_t>(terms.count)};
 }
 

@@ -64,6 +64,18 @@ struct HardConstraints {
   bool hit_as_equality = false;  ///< f_kin(q(t_d)) = p_d and f_vel = v_d as equalities
 };
 
+/// Which cost terms a solver wants. The soft-constraint iterative LQR takes every term; a
+/// hard-constrained NLP replaces the barriers by bounds, drops the command damping (a property of
+/// the iteration, not of the task) and, with the hit as an equality constraint, the hit terms.
+struct CostSelection {
+  bool hit = true;              ///< hit position and velocity at the hit step
+  bool barriers = true;         ///< joint-limit and torque barriers
+  bool command_damping = true;  ///< δ‖u − u_ref‖²
+  static CostSelection all() { return {}; }
+  /// The smooth task costs of a hard-constrained formulation.
+  static CostSelection smoothTask(bool with_hit) { return {with_hit, false, false}; }
+};
+
 class BattingProblem {
  public:
   /// Validates the task (TaskError) and builds the cost terms. `model_parameters` is the
@@ -85,16 +97,18 @@ class BattingProblem {
   /// Stage cost ℓ_n(x_n, u_n), n = 0..N−1, and its expansion. The expansion functions overwrite
   /// `expansion` (unlike CostTerm::addExpansion, which adds). Neither allocates. n outside the
   /// range throws std::out_of_range.
-  double stageCost(int n, const State& x, const Input& u) const;
-  void stageExpansion(int n, const State& x, const Input& u, CostExpansion& expansion) const;
+  double stageCost(int n, const State& x, const Input& u, CostSelection selection = {}) const;
+  void stageExpansion(int n, const State& x, const Input& u, CostExpansion& expansion,
+                      CostSelection selection = {}) const;
   /// Terminal cost ℓ_N(x_N) (the return cost, scaled), and its expansion (lu, luu, lux zero).
   double terminalCost(const State& x) const;
   void terminalExpansion(const State& x, CostExpansion& expansion) const;
   /// Total cost of a trajectory (x_0..x_N, u_0..u_{N−1}).
-  double totalCost(const std::vector<State>& states, const std::vector<Input>& inputs) const;
+  double totalCost(const std::vector<State>& states, const std::vector<Input>& inputs,
+                   CostSelection selection = {}) const;
 
   /// The terms active at step n (0..N; N is terminal), for reporting and tests.
-  std::vector<const CostTerm*> activeTerms(int n) const;
+  std::vector<const CostTerm*> activeTerms(int n, CostSelection selection = {}) const;
 
   /// Sets the command-damping references u_ref,n (the previous iteration's commands).
   void setCommandReference(const std::vector<Input>& inputs);
@@ -107,7 +121,7 @@ class BattingProblem {
     std::array<const CostTerm*, 8> term{};
     std::size_t count = 0;
   };
-  StageTerms stageTerms(int n) const;
+  StageTerms stageTerms(int n, CostSelection selection) const;
 
   BattingConfig config_;
   Task task_;

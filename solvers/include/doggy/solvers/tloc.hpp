@@ -20,16 +20,11 @@
 //              cost decrease. Status kConverged or kMaxIterations.
 
 #include "doggy/solvers/solver.hpp"
+#include "doggy/solvers/tvlqr.hpp"
 
 namespace doggy::solvers {
 
 enum class TlocMode { kThesis, kImproved };
-
-/// How the dynamics are linearised around the prediction (step 2 above).
-enum class Linearisation {
-  kContinuous,  ///< thesis: linearise f, then discretise over T_s (DiscreteModel::linearisedDiscretisation)
-  kExact,       ///< the exact Jacobians of F (DiscreteModel::stepWithJacobians): ten times dearer
-};
 
 struct TlocSettings {
   TlocMode mode = TlocMode::kThesis;
@@ -47,27 +42,18 @@ class TlocSolver final : public Solver {
   const TlocSettings& settings() const { return settings_; }
 
  private:
-  using ExtendedState = Eigen::Matrix<double, problems::Model::kStates + 1, 1>;
-  using ExtendedMatrix = Eigen::Matrix<double, problems::Model::kStates + 1, problems::Model::kStates + 1>;
-  using ExtendedInputMatrix = Eigen::Matrix<double, problems::Model::kStates + 1, problems::Model::kInputs>;
-
   void doSetup(const problems::BattingProblem& problem) override;
   void doSolve(const State& x0, const WarmStart& warm_start, SolveResult& result) override;
 
   /// Rolls out u_n = u_p,n + α (K̄_n x̄_p,n − u_p,n) + K_n (x_n − x_p,n) from x0 into the
   /// candidate buffers; α = 1 is u_n = K̄_n x̄_n. Returns the cost, or NaN if non-finite.
   double rollout(const State& x0, double step);
-  /// Linearises, quadratises and runs the Riccati recursion around (states_, inputs_).
-  /// Returns false if a factorisation failed or a gain is non-finite.
-  bool backwardPass(double regularisation);
 
   TlocSettings settings_;
   int steps_ = 0;
   std::vector<State> states_, candidate_states_;
   std::vector<Input> inputs_, candidate_inputs_;
-  std::vector<HomogeneousGain> gains_;
-  std::vector<problems::StateMatrix> a_;
-  std::vector<problems::Model::InputMatrix> b_;
+  RiccatiRecursion riccati_;  // steps 2–4, shared with TVLQR
 };
 
 }  // namespace doggy::solvers

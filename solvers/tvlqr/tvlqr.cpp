@@ -1,0 +1,118 @@
+#include "doggy/solvers/tvlqr.hpp"
+
+#include <Eigen/Cholesky>
+
+namespace doggy::solvers {
+namespace {
+constexpr int kX = problems::Model::kStates;
+constexpr int kU = problems::Model::kInputs;
+using InputStateMatrix = Eigen::Matrix<double, kU, kX>;
+}  // namespace
+
+void RiccatiRecursion::resize(int steps) {
+  gains_.assign(static_cast<std::size_t>(std::max(steps, 0)), HomogeneousGain::Zero());
+  scratch_ = gains_;
+}
+
+bool RiccatiRecursion::run(const problems::BattingProblem& problem, const std::vector<State>& states,
+                           const std::vector<Input>& inputs, Linearisation linearisation, double regularisation,
+                           problems::CostSelection selection) {
+  const auto& f = problem.dynamics();
+  const auto last = static_cast<std::size_t>(problem.horizonSteps());
+  if (gains_.size() != last || states.size() != last + 1 || inputs.size() != last) {
+    throw std::logic_error("RiccatiRecursion::run: trajectory or workspace size does not match the horizon");
+  }
+  problems::CostExpansion e;
+
+  // P̄ = [P p; pᵀ π] in absolute coordinates. π never reaches a gain (B̄ has a zero last row), so
+  // it is not carried; the block form below is eq. (5.4) with the structure of Ā = [A c; 0 1]
+  // and B̄ = [B; 0] multiplied out, which saves the products with the constant row.
+  problem.terminalExpansion(states[last], e);
+  problems::StateMatrix p = e.lxx;
+  State p_affine = e.lx - e.lxx * states[last];
+
+  problems::StateMatrix a;
+  problems::Model::InputMatrix b;
+  for (std::size_t i = last; i-- > 0;) {
+    const State& xp = states[i];
+    const Input& up = inputs[i];
+
+    // Linearise and discretise around the trajectory: x⁺ ≈ A x + B u + c.
+    State next;
+    if (linearisation == Linearisation::kExact) {
+      next = f.stepWithJacobians(xp, up, a, b);
+    } else {
+      f.linearisedDiscretisation(xp, up, a, b);
+      next = states[i + 1];  // a rollout already holds F(x_p, u_p)
+    }
+    const State c = next - a * xp - b * up;
+
+    // Quadratise the stage cost in absolute coordinates: ½ x̄ᵀQ̄x̄ + ½ uᵀRu + uᵀS̄x̄ with
+    // Q̄ = [Q q; qᵀ ·], S̄ = [S s].
+    problem.stageExpansion(static_cast<int>(i), xp, up, e, selection);
+    const State q_affine = e.lx - e.lxx * xp - e.lux.transpose() * up;
+    const Input s_affine = e.lu - e.luu * up - e.lux * xp;
+
+    // Small fixed sizes: the coefficient-based product beats Eigen's blocked GEMM kernel here
+    // (lazyProduct does not guard against aliasing: every product has its own destination).
+    const InputStateMatrix bt_p = b.transpose().lazyProduct(p);
+    Eigen::Matrix3d h = e.luu + bt_p.lazyProduct(b);
+    h.diagonal().array() += regularisation;
+    const InputStateMatrix g = e.lux + bt_p.lazyProduct(a);
+    const State p_c = p.lazyProduct(c) + p_affine;  // P c + p
+    const Input g_affine = s_affine + b.transpose() * p_c;
+    const Eigen::LLT<Eigen::Matrix3d> llt(h);
+    if (llt.info() != Eigen::Success) return false;
+    HomogeneousGain& k = scratch_[i];
+    k.leftCols<kX>() = -llt.solve(g);
+    k.col(kX) = -llt.solve(g_affine);
+    if (!k.allFinite()) return false;
+
+    // P̄_n = Q̄ + ĀᵀP̄Ā + gᵀK̄ (−gᵀh⁻¹g = gᵀK̄), block by block.
+    const problems::StateMatrix pa = p.lazyProduct(a);
+    const problems::StateMatrix p_next = e.lxx + a.transpose().lazyProduct(pa) + g.transpose().lazyProduct(k.leftCols<kX>());
+    p = 0.5 * (p_next + p_next.transpose());
+    p_affine = q_affine + a.transpose() * p_c + g.transpose() * k.col(kX);
+    if (!p.allFinite() || !p_affine.allFinite()) return false;
+  }
+  gains_.swap(scratch_);  // a failed run leaves the previous gains untouched
+  return true;
+}
+
+bool tvlqrPolicy(problems::BattingProblem& problem, const std::vector<State>& states, const std::vector<Input>& inputs,
+                 AffinePolicy& policy, std::string* failure) {
+  const int steps = problem.horizonSteps();
+  const auto fail = [&](const std::string& why) {
+    policy.resize(0);
+    if (failure != nullptr) *failure = why;
+    return false;
+  };
+  if (states.size() != static_cast<std::size_t>(steps) + 1 || inputs.size() != static_cast<std::size_t>(steps)) {
+    return fail("tvlqr: the trajectory does not match the horizon");
+  }
+  for (const State& x : states) {
+    if (!x.allFinite()) return fail("tvlqr: the trajectory has a non-finite state");
+  }
+  for (const Input& u : inputs) {
+    if (!u.allFinite()) return fail("tvlqr: the trajectory has a non-finite input");
+  }
+  problem.setCommandReference(inputs);
+  RiccatiRecursion recursion(steps);
+  if (!recursion.run(problem, states, inputs, Linearisation::kExact, 0.0)) {
+    return fail("tvlqr: the Riccati recursion failed (R + BᵀPB not positive definite or a non-finite gain)");
+  }
+  policy.sample_time_s = problem.sampleTime_s();
+  policy.resize(steps);
+  for (std::size_t n = 0; n < static_cast<std::size_t>(steps); ++n) {
+    const HomogeneousGain& k = recursion.gains()[n];
+    policy.gain[n] = k.leftCols<kX>();
+    policy.x_ref[n] = states[n];
+    // On the reference the recursion's affine law gives K x_p + k; that is the input the
+    // linearisation was built around (u_p) up to the trajectory's own optimality.
+    policy.u_ff[n] = inputs[n];
+  }
+  if (!policy.allFinite()) return fail("tvlqr: the policy has a non-finite entry");
+  return true;
+}
+
+}  // namespace doggy::solvers

@@ -1,0 +1,217 @@
+// The affine-extended Riccati recursion (eq. (5.4)) against an independent solution of the same
+// LQ subproblem (one dense KKT system over the whole horizon), and TVLQR policies around a
+// converged trajectory: they reproduce it, reject disturbances better than the open-loop
+// inputs, and fail with a reason (never a non-finite policy) on a broken trajectory.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <limits>
+
+#include "doggy/problems/batting_problem.hpp"
+#include "doggy/solvers/tloc.hpp"
+#include "doggy/solvers/tvlqr.hpp"
+#include "support/test_parameters.hpp"
+
+namespace {
+
+using doggy::problems::BattingConfig;
+using doggy::problems::BattingProblem;
+using doggy::problems::CostExpansion;
+using doggy::problems::HitTask;
+using doggy::problems::Input;
+using doggy::problems::State;
+using doggy::solvers::AffinePolicy;
+using doggy::solvers::Linearisation;
+using doggy::solvers::RiccatiRecursion;
+using doggy::test::shippedParameters;
+constexpr int kX = State::RowsAtCompileTime;
+constexpr int kU = Input::RowsAtCompileTime;
+
+BattingConfig configWithHorizon(double horizon_s) {
+  BattingConfig config = doggy::problems::loadBattingConfig(doggy::problems::defaultBattingConfigFile());
+  config.horizon_s = horizon_s;
+  return config;
+}
+
+std::vector<State> rollOut(const BattingProblem& problem, const State& x0, const std::vector<Input>& inputs) {
+  std::vector<State> states{x0};
+  for (const Input& u : inputs) states.push_back(problem.dynamics().step(states.back(), u));
+  return states;
+}
+
+// The LQ subproblem the recursion solves, posed over all of x_1..x_N, u_0..u_{N−1} at once:
+// minimise Σ ℓ̂_n(x_n, u_n) + ℓ̂_N(x_N) subject to x_{n+1} = A_n x_n + B_n u_n + c_n, x_0 given,
+// where ℓ̂ is the second-order expansion of each cost about the trajectory. Solved as one dense
+// KKT system; returns the optimal inputs.
+std::vector<Input> solveLqByKkt(const BattingProblem& problem, const std::vector<State>& xp,
+                                const std::vector<Input>& up, Linearisation linearisation) {
+  const int n_steps = problem.horizonSteps();
+  const int n_vars = n_steps * (kX + kU);
+  const int n_cons = n_steps * kX;
+  const auto x_index = [&](int n) { return (n - 1) * kX; };  // x_1..x_N
+  const auto u_index = [&](int n) { return n_steps * kX + n * kU; };
+  Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(n_vars + n_cons, n_vars + n_cons);
+  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n_vars + n_cons);
+  CostExpansion e;
+  for (int n = 0; n < n_steps; ++n) {
+    const auto i = static_cast<std::size_t>(n);
+    problem.stageExpansion(n, xp[i], up[i], e);
+    // Gradient of ℓ̂ at the variables' origin (absolute coordinates): lx − lxx x_p − luxᵀ u_p.
+    const State gx = e.lx - e.lxx * xp[i] - e.lux.transpose() * up[i];
+    const Input gu = e.lu - e.luu * up[i] - e.lux * xp[i];
+    const int ui = u_index(n);
+    kkt.block<kU, kU>(ui, ui) += e.luu;
+    rhs.segment<kU>(ui) -= gu;
+    if (n == 0) {
+      rhs.segment<kU>(ui) -= e.lux * xp[0];  // x_0 is fixed
+    } else {
+      const int xi = x_index(n);
+      kkt.block<kX, kX>(xi, xi) += e.lxx;
+      kkt.block<kU, kX>(ui, xi) += e.lux;
+      kkt.block<kX, kU>(xi, ui) += e.lux.transpose();
+      rhs.segment<kX>(xi) -= gx;
+    }
+    // Dynamics row n: x_{n+1} − A x_n − B u_n = c_n.
+    doggy::problems::StateMatrix a;
+    doggy::problems::Model::InputMatrix b;
+    State next;
+    if (linearisation == Linearisation::kExact) {
+      next = problem.dynamics().stepWithJacobians(xp[i], up[i], a, b);
+    } else {
+      problem.dynamics().linearisedDiscretisation(xp[i], up[i], a, b);
+      next = xp[i + 1];
+    }
+    const State c = next - a * xp[i] - b * up[i];
+    const int row = n_vars + n * kX;
+    kkt.block<kX, kX>(row, x_index(n + 1)).setIdentity();
+    kkt.block<kX, kU>(row, ui) = -b;
+    if (n == 0) {
+      rhs.segment<kX>(row) = c + a * xp[0];
+    } else {
+      kkt.block<kX, kX>(row, x_index(n)) = -a;
+      rhs.segment<kX>(row) = c;
+    }
+  }
+  problem.terminalExpansion(xp.back(), e);
+  const int xn = x_index(n_steps);
+  kkt.block<kX, kX>(xn, xn) += e.lxx;
+  rhs.segment<kX>(xn) -= e.lx - e.lxx * xp.back();
+  // Symmetric KKT: constraint Jacobian below, its transpose to the right.
+  kkt.topRightCorner(n_vars, n_cons) = kkt.bottomLeftCorner(n_cons, n_vars).transpose();
+  const Eigen::VectorXd w = kkt.fullPivLu().solve(rhs);
+  std::vector<Input> u(static_cast<std::size_t>(n_steps));
+  for (int n = 0; n < n_steps; ++n) u[static_cast<std::size_t>(n)] = w.segment<kU>(u_index(n));
+  return u;
+}
+
+class RiccatiAgainstKkt : public ::testing::TestWithParam<Linearisation> {};
+
+TEST_P(RiccatiAgainstKkt, GainsReproduceTheLqOptimum) {
+  // A short waiting horizon from a displaced, moving state: the return, torque, vibration and
+  // both barriers are active, with the command damping referenced to the trajectory.
+  const BattingConfig config = configWithHorizon(0.08);  // 20 steps
+  BattingProblem problem(shippedParameters(), config, std::nullopt);
+  State x0 = State::Zero();
+  x0.head<3>() << 0.3, -0.2, 0.25;
+  x0.segment<3>(3) << 0.5, -0.4, 0.2;
+  x0.segment<3>(6) << 0.31, -0.19, 0.26;
+  std::vector<Input> up(static_cast<std::size_t>(problem.horizonSteps()), Input(2.0, -1.0, 0.5));
+  const std::vector<State> xp = rollOut(problem, x0, up);
+  std::vector<Input> reference = up;
+  for (Input& u : reference) u *= 0.5;  // a damping reference away from the trajectory
+  problem.setCommandReference(reference);
+
+  RiccatiRecursion recursion(problem.horizonSteps());
+  ASSERT_TRUE(recursion.run(problem, xp, up, GetParam(), 0.0));
+  const std::vector<Input> u_kkt = solveLqByKkt(problem, xp, up, GetParam());
+
+  // Roll the linear model forward under u = K̄ x̄ and compare with the KKT optimum.
+  State x = x0;
+  double worst = 0.0, scale = 0.0;
+  for (int n = 0; n < problem.horizonSteps(); ++n) {
+    const auto i = static_cast<std::size_t>(n);
+    Eigen::Matrix<double, kX + 1, 1> xbar;
+    xbar << x, 1.0;
+    const Input u = recursion.gains()[i] * xbar;
+    worst = std::max(worst, (u - u_kkt[i]).cwiseAbs().maxCoeff());
+    scale = std::max(scale, u_kkt[i].cwiseAbs().maxCoeff());
+    doggy::problems::StateMatrix a;
+    doggy::problems::Model::InputMatrix b;
+    State next;
+    if (GetParam() == Linearisation::kExact) {
+      next = problem.dynamics().stepWithJacobians(xp[i], up[i], a, b);
+    } else {
+      problem.dynamics().linearisedDiscretisation(xp[i], up[i], a, b);
+      next = xp[i + 1];
+    }
+    x = a * x + b * u + (next - a * xp[i] - b * up[i]);
+  }
+  std::printf("Riccati vs KKT: largest input difference %.3g N m (inputs up to %.3g N m)\n", worst, scale);
+  EXPECT_GT(scale, 1e-3);
+  EXPECT_LT(worst, 1e-7 * std::max(1.0, scale));
+}
+
+INSTANTIATE_TEST_SUITE_P(BothLinearisations, RiccatiAgainstKkt,
+                         ::testing::Values(Linearisation::kExact, Linearisation::kContinuous));
+
+HitTask thesisTask() {  // Table 5.1
+  HitTask task;
+  task.hit_time_s = 0.6;
+  task.position_m = {0.0, 0.0, 2.023269};
+  task.velocity_mps = {1.7629, 1.7629, 0.0};
+  return task;
+}
+
+TEST(Tvlqr, PolicyReproducesTheTrajectoryAndRejectsDisturbances) {
+  BattingProblem problem(shippedParameters(), configWithHorizon(0.8), thesisTask());
+  const auto solver = doggy::solvers::makeSolver("tloc-ls");
+  solver->setup(problem);
+  const auto& result = solver->solve(State::Zero());
+  ASSERT_TRUE(doggy::solvers::hasPolicy(result.status)) << result.message;
+  const std::vector<State> states = result.states;
+  const std::vector<Input> inputs = result.inputs;
+
+  AffinePolicy policy;
+  std::string failure;
+  ASSERT_TRUE(doggy::solvers::tvlqrPolicy(problem, states, inputs, policy, &failure)) << failure;
+  ASSERT_EQ(policy.steps(), problem.horizonSteps());
+
+  // On the reference the policy gives the reference inputs, so its rollout is the trajectory.
+  // Off it, feedback pulls the head towards the hit; the open-loop inputs do not.
+  const auto hitError = [&](const State& x0, bool feedback) {
+    State x = x0;
+    for (int n = 0; n < problem.hitStep(); ++n) {
+      const Input u = feedback ? policy.evaluate(n, x) : inputs[static_cast<std::size_t>(n)];
+      x = problem.dynamics().step(x, u);
+    }
+    return (problem.dynamics().model().chain().headPosition(x.head<3>()) - thesisTask().position_m).norm();
+  };
+  const double nominal = hitError(State::Zero(), true);
+  const double nominal_open = hitError(State::Zero(), false);
+  EXPECT_NEAR(nominal, nominal_open, 1e-9);
+  State disturbed = State::Zero();
+  disturbed.head<3>() << 0.05, -0.04, 0.03;  // link angles off by 2–3°
+  disturbed.segment<3>(6) = disturbed.head<3>();
+  const double closed = hitError(disturbed, true);
+  const double open = hitError(disturbed, false);
+  std::printf("hit error: nominal %.3g m; disturbed: open loop %.3g m, TVLQR %.3g m\n", nominal, open, closed);
+  EXPECT_LT(closed, 0.2 * open);
+}
+
+TEST(Tvlqr, BrokenTrajectoryIsAFailureWithAReason) {
+  BattingProblem problem(shippedParameters(), configWithHorizon(0.08), std::nullopt);
+  std::vector<Input> inputs(static_cast<std::size_t>(problem.horizonSteps()), Input::Zero());
+  std::vector<State> states = rollOut(problem, State::Zero(), inputs);
+  states[3](2) = std::numeric_limits<double>::quiet_NaN();
+  AffinePolicy policy;
+  policy.resize(4);
+  std::string failure;
+  EXPECT_FALSE(doggy::solvers::tvlqrPolicy(problem, states, inputs, policy, &failure));
+  EXPECT_EQ(policy.steps(), 0);
+  EXPECT_NE(failure.find("non-finite"), std::string::npos) << failure;
+  states.pop_back();
+  EXPECT_FALSE(doggy::solvers::tvlqrPolicy(problem, states, inputs, policy, &failure));
+  EXPECT_NE(failure.find("horizon"), std::string::npos) << failure;
+}
+
+}  // namespace
