@@ -2,7 +2,8 @@
 add_library(doggy_solvers
   src/affine_policy.cpp
   src/solver.cpp
-  tloc/tloc.cpp)
+  tloc/tloc.cpp
+  tvlqr/tvlqr.cpp)
 add_library(doggy::solvers ALIAS doggy_solvers)
 target_include_directories(doggy_solvers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(doggy_solvers PUBLIC doggy::problems PRIVATE doggy::warnings)
