@@ -5,6 +5,7 @@ add_library(doggy_robot
   src/parameters.cpp
   src/yaml_schema.cpp
   src/kinematics.cpp
+  src/trigonometric_inertia.cpp
   src/dynamics.cpp
   src/discrete_model.cpp
   src/sensors.cpp)

@@ -26,9 +26,50 @@ double stribeckFriction_Nm(double coulomb_Nm, double static_Nm, double stribeck_
   return level * t;
 }
 
+namespace {
+// Solves with the SPD link inertia. 3 × 3: the explicit inverse from the adjugate (M is far from
+// singular over every configuration — its smallest eigenvalue is a body's inertia about its own
+// axis), a few dozen flops against Eigen's generic LLT loop; larger: LLT.
+template <int NL>
+class InertiaSolver {
+ public:
+  explicit InertiaSolver(const Eigen::Matrix<double, NL, NL>& m) : llt_(m) {}
+  template <typename Rhs>
+  Eigen::Matrix<double, NL, Rhs::ColsAtCompileTime> solve(const Eigen::MatrixBase<Rhs>& rhs) const {
+    return llt_.solve(rhs);
+  }
+
+ private:
+  Eigen::LLT<Eigen::Matrix<double, NL, NL>> llt_;
+};
+
+template <>
+class InertiaSolver<3> {
+ public:
+  explicit InertiaSolver(const Eigen::Matrix3d& m) {
+    const double c00 = m(1, 1) * m(2, 2) - m(1, 2) * m(1, 2);
+    const double c01 = m(0, 2) * m(1, 2) - m(0, 1) * m(2, 2);
+    const double c02 = m(0, 1) * m(1, 2) - m(0, 2) * m(1, 1);
+    const double c11 = m(0, 0) * m(2, 2) - m(0, 2) * m(0, 2);
+    const double c12 = m(0, 1) * m(0, 2) - m(0, 0) * m(1, 2);
+    const double c22 = m(0, 0) * m(1, 1) - m(0, 1) * m(0, 1);
+    const double inv_det = 1.0 / (m(0, 0) * c00 + m(0, 1) * c01 + m(0, 2) * c02);
+    inverse_ << c00, c01, c02, c01, c11, c12, c02, c12, c22;
+    inverse_ *= inv_det;
+  }
+  template <typename Rhs>
+  Eigen::Matrix<double, 3, Rhs::ColsAtCompileTime> solve(const Eigen::MatrixBase<Rhs>& rhs) const {
+    return inverse_.lazyProduct(rhs);
+  }
+
+ private:
+  Eigen::Matrix3d inverse_;
+};
+}  // namespace
+
 template <int NL>
 FlexibleJointModel<NL>::FlexibleJointModel(const RobotParameters& parameters, ModelEffects effects)
-    : parameters_(parameters), effects_(effects), chain_(makeChain<NL>(parameters)) {
+    : parameters_(parameters), effects_(effects), chain_(makeChain<NL>(parameters)), fast_inertia_(chain_) {
   const JointParameters& j = parameters.joints;
   if constexpr (kBearingDof > 0) {
     stiffness_Nm_per_rad_ << parameters.bearing.stiffness_Nm_per_rad, j.belt_stiffness_Nm_per_rad;
@@ -38,6 +79,25 @@ FlexibleJointModel<NL>::FlexibleJointModel(const RobotParameters& parameters, Mo
     damping_Nms_per_rad_ = j.belt_damping_Nms_per_rad;
   }
   motor_inertia_kgm2_ = j.motor_inertia_kgm2;
+}
+
+template <int NL>
+typename FlexibleJointModel<NL>::LinkMatrix FlexibleJointModel<NL>::massMatrix(const LinkVector& q) const {
+  if constexpr (NL == 3) {
+    return fast_inertia_.massMatrix(q);
+  } else {
+    return chain_.massMatrix(q);
+  }
+}
+
+template <int NL>
+void FlexibleJointModel<NL>::massMatrixAndDerivatives(
+    const LinkVector& q, LinkMatrix& m, std::array<LinkMatrix, SerialChain<NL>::kJointCount>& dm_dq) const {
+  if constexpr (NL == 3) {
+    fast_inertia_.massMatrixAndDerivatives(q, m, dm_dq);
+  } else {
+    chain_.massMatrixAndDerivatives(q, m, dm_dq);
+  }
 }
 
 template <int NL>
@@ -79,15 +139,15 @@ typename FlexibleJointModel<NL>::State FlexibleJointModel<NL>::derivative(const 
   LinkMatrix m;
   if (effects_.coriolis) {
     std::array<LinkMatrix, SerialChain<NL>::kJointCount> dm_dq;
-    chain_.massMatrixAndDerivatives(q, m, dm_dq);
+    massMatrixAndDerivatives(q, m, dm_dq);
     link_torque += SerialChain<NL>::coriolis(dm_dq, qd);
   } else {
-    m = chain_.massMatrix(q);
+    m = massMatrix(q);
   }
   const Eigen::Vector3d thetad = x.template segment<kMotors>(kThetad);
   State f;
   f.template segment<NL>(kQ) = qd;
-  f.template segment<NL>(kQd) = -m.llt().solve(link_torque);  // eq. (3.6)/(3.20), 2nd row
+  f.template segment<NL>(kQd) = -InertiaSolver<NL>(m).solve(link_torque);  // eq. (3.6)/(3.20), 2nd row
   f.template segment<kMotors>(kTheta) = thetad;
   // Motor side sees only the belt torques, the last three entries of τ_cfb (§3.3).
   f.template segment<kMotors>(kThetad) =
@@ -103,7 +163,7 @@ void FlexibleJointModel<NL>::derivativeAndJacobians(const State& x, const Input&
   const LinkVector tau_c = couplingTorque_Nm(x);
   LinkMatrix m;
   std::array<LinkMatrix, SerialChain<NL>::kJointCount> dm_dq;
-  chain_.massMatrixAndDerivatives(q, m, dm_dq);
+  massMatrixAndDerivatives(q, m, dm_dq);
 
   LinkVector link_torque = tau_c;
   LinkMatrix dc_dqd = LinkMatrix::Zero();
@@ -118,12 +178,12 @@ void FlexibleJointModel<NL>::derivativeAndJacobians(const State& x, const Input&
       qm(k) -= h;
       LinkMatrix mp, mm;
       std::array<LinkMatrix, SerialChain<NL>::kJointCount> dp, dmi;
-      chain_.massMatrixAndDerivatives(qp, mp, dp);
-      chain_.massMatrixAndDerivatives(qm, mm, dmi);
+      massMatrixAndDerivatives(qp, mp, dp);
+      massMatrixAndDerivatives(qm, mm, dmi);
       dc_dq.col(k) = (SerialChain<NL>::coriolis(dp, qd) - SerialChain<NL>::coriolis(dmi, qd)) / (2.0 * h);
     }
   }
-  const Eigen::LLT<LinkMatrix> llt(m);
+  const InertiaSolver<NL> llt(m);
   const LinkVector qdd = -llt.solve(link_torque);
 
   Eigen::Vector3d friction_slope;
@@ -178,7 +238,7 @@ double FlexibleJointModel<NL>::energy_J(const State& x) const {
   const Eigen::Vector3d thetad = x.template segment<kMotors>(kThetad);
   LinkVector deflection = q;
   deflection.template tail<kMotors>() -= x.template segment<kMotors>(kTheta);
-  return 0.5 * qd.dot(chain_.massMatrix(q) * qd) + 0.5 * thetad.dot(motor_inertia_kgm2_.cwiseProduct(thetad)) +
+  return 0.5 * qd.dot(massMatrix(q) * qd) + 0.5 * thetad.dot(motor_inertia_kgm2_.cwiseProduct(thetad)) +
          0.5 * deflection.dot(stiffness_Nm_per_rad_.cwiseProduct(deflection));
 }
 

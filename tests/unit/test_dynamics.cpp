@@ -161,4 +161,28 @@ TEST(Dynamics, CoriolisModelConservesPowerBalance) {
   expectPowerBalance<BearingModel>(8);
 }
 
+TEST(Dynamics, TrigonometricInertiaEqualsTheChain) {
+  // The rigid model's M(q) and ∂M/∂q come from the trigonometric polynomial; the serial chain
+  // (poses and Jacobians) is the independent reference, over the whole circle of every joint.
+  const RigidModel model(shippedParameters());
+  std::mt19937_64 generator(7);
+  const Eigen::Vector3d pi = Eigen::Vector3d::Constant(3.141592653589793);
+  double worst = 0.0, worst_derivative = 0.0;
+  for (int trial = 0; trial < 500; ++trial) {
+    const Eigen::Vector3d q = uniformVector<Eigen::Vector3d>(generator, -pi, pi);
+    Eigen::Matrix3d m, m_chain;
+    std::array<Eigen::Matrix3d, 3> dm, dm_chain;
+    model.massMatrixAndDerivatives(q, m, dm);
+    model.chain().massMatrixAndDerivatives(q, m_chain, dm_chain);
+    const double scale = m_chain.cwiseAbs().maxCoeff();
+    worst = std::max(worst, (m - m_chain).cwiseAbs().maxCoeff() / scale);
+    worst = std::max(worst, (model.massMatrix(q) - m_chain).cwiseAbs().maxCoeff() / scale);
+    for (std::size_t k = 0; k < 3; ++k) {
+      worst_derivative = std::max(worst_derivative, (dm[k] - dm_chain[k]).cwiseAbs().maxCoeff() / scale);
+    }
+  }
+  EXPECT_LT(worst, 1e-12);
+  EXPECT_LT(worst_derivative, 1e-12);
+}
+
 }  // namespace

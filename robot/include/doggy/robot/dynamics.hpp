@@ -12,12 +12,14 @@
 // allocates nothing per call (fixed-size Eigen types throughout).
 
 #include <array>
+#include <type_traits>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 
 #include "doggy/robot/kinematics.hpp"
 #include "doggy/robot/parameters.hpp"
+#include "doggy/robot/trigonometric_inertia.hpp"
 
 namespace doggy::robot {
 
@@ -85,6 +87,12 @@ class FlexibleJointModel {
   Eigen::Vector3d motorFriction_Nm(const Eigen::Vector3d& thetad,
                                    Eigen::Vector3d* derivative = nullptr) const;
 
+  /// The link inertia M(q) and its partial derivatives, from the fastest exact evaluation: the
+  /// trigonometric polynomial for the rigid robot (trigonometric_inertia.hpp), the chain else.
+  LinkMatrix massMatrix(const LinkVector& q) const;
+  void massMatrixAndDerivatives(const LinkVector& q, LinkMatrix& m,
+                                std::array<LinkMatrix, SerialChain<NL>::kJointCount>& dm_dq) const;
+
   /// Mechanical energy: link and motor kinetic energy plus belt and bearing spring energy, J.
   /// (Gravity is compensated by springs on the robot and is not modelled, thesis §3.2.)
   double energy_J(const State& x) const;
@@ -96,6 +104,10 @@ class FlexibleJointModel {
   RobotParameters parameters_;
   ModelEffects effects_;
   SerialChain<NL> chain_;
+  struct NoFastInertia {
+    explicit NoFastInertia(const SerialChain<NL>&) {}
+  };
+  std::conditional_t<NL == 3, TrigonometricInertia, NoFastInertia> fast_inertia_;
   LinkVector stiffness_Nm_per_rad_;  // (k_b, k_s) on the link coordinates
   LinkVector damping_Nms_per_rad_;   // (d_b, d_s)
   Eigen::Vector3d motor_inertia_kgm2_;
