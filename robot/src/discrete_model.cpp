@@ -93,6 +93,18 @@ typename DiscreteModel<NL>::State DiscreteModel<NL>::stepWithJacobians(const Sta
   return y;
 }
 
+namespace {
+// (Φ, Γ) of one substep composed with itself: x ↦ Φ x + Γ u applied twice is (Φ², Φ Γ + Γ).
+template <typename StateMatrix, typename InputMatrix>
+void composeWith(const StateMatrix& phi_first, const InputMatrix& gamma_first, StateMatrix& phi, InputMatrix& gamma) {
+  // (lazyProduct does not guard against aliasing, hence the temporaries.)
+  const InputMatrix gamma_next = phi.lazyProduct(gamma_first) + gamma;
+  const StateMatrix phi_next = phi.lazyProduct(phi_first);
+  phi = phi_next;
+  gamma = gamma_next;
+}
+}  // namespace
+
 template <int NL>
 void DiscreteModel<NL>::linearisedDiscretisation(const State& x, const Input& u, StateMatrix& a,
                                                  InputMatrix& b) const {
@@ -106,21 +118,56 @@ void DiscreteModel<NL>::linearisedDiscretisation(const State& x, const Input& u,
     ac.template middleCols<3>(Model::kThetad) -= back_emf_Nm_s_per_rad_ * bc;
   }
   const double h = sample_time_s_ / substeps_;
+
+  // hA_c · P, using the structure of the flexible-joint A_c: the q and θ rows only select q̇ and
+  // θ̇ (dq/dt = q̇, dθ/dt = θ̇), each motor row has one entry per block (a motor sees only its own
+  // belt and friction), and only the NL link-acceleration rows are dense. That is NL + 4·3 row
+  // operations instead of a full kStates³ product.
+  constexpr int kMotors = Model::kMotors;
+  constexpr int kBearing = Model::kBearingDof;
+  const auto times_ha = [&](const StateMatrix& p) {
+    StateMatrix out;
+    out.template middleRows<NL>(Model::kQ) = h * p.template middleRows<NL>(Model::kQd);
+    out.template middleRows<kMotors>(Model::kTheta) = h * p.template middleRows<kMotors>(Model::kThetad);
+    out.template middleRows<NL>(Model::kQd).noalias() = (h * ac.template middleRows<NL>(Model::kQd)).lazyProduct(p);
+    for (int i = 0; i < kMotors; ++i) {
+      const int row = Model::kThetad + i, link = kBearing + i;
+      out.row(row) = h * (ac(row, Model::kQ + link) * p.row(Model::kQ + link) +
+                          ac(row, Model::kQd + link) * p.row(Model::kQd + link) +
+                          ac(row, Model::kTheta + i) * p.row(Model::kTheta + i) +
+                          ac(row, Model::kThetad + i) * p.row(Model::kThetad + i));
+    }
+    return out;
+  };
+
+  // One substep by the 4th-order Taylor polynomial (which is what RK4 does to a linear system):
+  // Horner, P3 = I + hA/4, P2 = I + hA P3/3, P1 = I + hA P2/2; Φ_h = I + hA P1, Γ_h = h P1 B_c.
   const StateMatrix identity = StateMatrix::Identity();
-  const StateMatrix ha = h * ac;
-  // Horner: P3 = I + hA/4, P2 = I + hA/3 P3, P1 = I + hA/2 P2; Φ_h = I + hA P1, Γ_h = h P1 B_c.
-  StateMatrix p = identity + ha / 4.0;
-  // Small fixed sizes: the coefficient-based product beats Eigen's blocked GEMM kernel here.
-  // (lazyProduct does not guard against aliasing, hence the separate matrices.)
-  const StateMatrix p2 = identity + (ha / 3.0).lazyProduct(p);
-  p = identity + (ha / 2.0).lazyProduct(p2);
-  const StateMatrix phi_h = identity + ha.lazyProduct(p);
-  const InputMatrix gamma_h = h * (p * bc);
-  a = phi_h;
-  b = gamma_h;
-  for (int s = 1; s < substeps_; ++s) {  // compose the equal substeps: Φ ← Φ_h Φ, Γ ← Φ_h Γ + Γ_h
-    b = phi_h * b + gamma_h;
-    a = StateMatrix(phi_h.lazyProduct(a));
+  StateMatrix p = identity + 0.25 * h * ac;
+  p = identity + times_ha(p) / 3.0;
+  p = identity + times_ha(p) / 2.0;
+  StateMatrix phi = identity + times_ha(p);
+  InputMatrix gamma = h * p.lazyProduct(bc);
+
+  // The equal substeps composed by repeated squaring of (Φ_h, Γ_h): log2(substeps) products for
+  // a power of two (4 substeps: two), one more per set bit otherwise.
+  int remaining = substeps_;
+  StateMatrix phi_power = phi;
+  InputMatrix gamma_power = gamma;
+  bool first = true;
+  while (true) {
+    if ((remaining & 1) != 0) {
+      if (first) {
+        a = phi_power;
+        b = gamma_power;
+        first = false;
+      } else {
+        composeWith(phi_power, gamma_power, a, b);
+      }
+    }
+    remaining >>= 1;
+    if (remaining == 0) break;
+    composeWith(StateMatrix(phi_power), InputMatrix(gamma_power), phi_power, gamma_power);
   }
   if (back_emf_Nm_s_per_rad_ != 0.0) {
     // The held part k_mi θ̇_n enters like an input: ∂x_{n+1}/∂θ̇_n gains k_mi Γ.

@@ -70,6 +70,25 @@ TEST(DiscreteModel, LinearisedDiscretisationApproximatesTheJacobiansOfF) {
     frictionless.linearisedDiscretisation(x, Eigen::Vector3d::Zero(), a_lin, b_lin);
     EXPECT_LT(relativeError(a_lin, a_exact), 1e-6);
     EXPECT_LT(relativeError(b_lin, b_exact), 1e-6);
+    {  // the bearing model's block structure (its motors drive link coordinates 2..4)
+      const BearingDiscreteModel bearing(doggy::robot::BearingModel(p), 0.004, 4, hold);
+      doggy::robot::BearingModel::State xb = doggy::robot::BearingModel::State::Zero();
+      xb.segment<3>(2) << 0.2, -0.3, 0.1;
+      xb.segment<3>(10) = xb.segment<3>(2);
+      doggy::robot::BearingModel::StateMatrix ab_exact, ab_lin;
+      doggy::robot::BearingModel::InputMatrix bb_exact, bb_lin;
+      bearing.stepWithJacobians(xb, Eigen::Vector3d::Zero(), ab_exact, bb_exact);
+      bearing.linearisedDiscretisation(xb, Eigen::Vector3d::Zero(), ab_lin, bb_lin);
+      EXPECT_LT(relativeError(ab_lin, ab_exact), 1e-6);
+      EXPECT_LT(relativeError(bb_lin, bb_exact), 1e-6);
+    }
+    for (const int substeps : {1, 3, 5}) {  // composition by squaring for any substep count
+      const RigidDiscreteModel odd(RigidModel(p), 0.004, substeps, hold);
+      odd.stepWithJacobians(x, Eigen::Vector3d::Zero(), a_exact, b_exact);
+      odd.linearisedDiscretisation(x, Eigen::Vector3d::Zero(), a_lin, b_lin);
+      EXPECT_LT(relativeError(a_lin, a_exact), 1e-5) << substeps;
+      EXPECT_LT(relativeError(b_lin, b_exact), 1e-5) << substeps;
+    }
 
     const RigidDiscreteModel f(RigidModel(shippedParameters()), 0.004, 4, hold);
     x.segment<3>(3) << 1.0, -0.5, 0.8;
