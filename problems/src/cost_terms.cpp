@@ -50,7 +50,20 @@ double Barrier::evaluate(double z, double* first, double* second) const {
     // is still even and twice continuously differentiable (b'' = 2γ(2γ−1)|z|^(2γ−2)).
     const double p = 2.0 * gamma;
     const double a = std::abs(z);
-    const double a_p2 = std::pow(a, p - 2.0);  // one pow for all three; pow(0, 0) = 1 (γ = 1)
+    // One power for all three; pow(0, 0) = 1 (γ = 1). For integer 2γ (the thesis' γ = 8) by
+    // repeated squaring, which is exact and several times cheaper than pow (the barriers are
+    // evaluated at every step of every iteration).
+    double a_p2 = 1.0;
+    const double exponent = p - 2.0;
+    if (exponent == std::floor(exponent) && exponent <= 64.0) {
+      double base = a;
+      for (auto e = static_cast<unsigned>(exponent); e != 0; e >>= 1) {
+        if ((e & 1U) != 0) a_p2 *= base;
+        base *= base;
+      }
+    } else {
+      a_p2 = std::pow(a, exponent);
+    }
     if (first != nullptr) *first = std::copysign(p * a * a_p2, z);
     if (second != nullptr) *second = p * (p - 1.0) * a_p2;
     return a * a * a_p2;

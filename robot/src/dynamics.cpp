@@ -1,14 +1,28 @@
 #include "doggy/robot/dynamics.hpp"
 
 #include <cmath>
+#include <limits>
+
+#include "doggy/robot/small_linear_algebra.hpp"
 
 namespace doggy::robot {
+
+namespace {
+// tanh through one exp of a non-positive argument (no overflow) instead of libm's tanh, which goes
+// through expm1 at about twice the cost; the friction is evaluated 16 times per sample and
+// motor. Accurate to a few ulp in absolute terms (relative accuracy degrades only for |x| below
+// 1e-8, where the friction torque is below 1e-8 μ anyway).
+double fastTanh(double x) {
+  const double e = std::exp(-2.0 * std::abs(x));
+  return std::copysign((1.0 - e) / (1.0 + e), x);
+}
+}  // namespace
 
 double sigmoidFriction_Nm(double coulomb_Nm, double slope_s_per_rad, double velocity_rad_per_s,
                           double* derivative) {
   // 2μ(σ(sθ̇) − ½) = μ tanh(sθ̇/2): the tanh form is the same function without the overflow of
   // exp(−sθ̇) for large negative velocities.
-  const double t = std::tanh(0.5 * slope_s_per_rad * velocity_rad_per_s);
+  const double t = fastTanh(0.5 * slope_s_per_rad * velocity_rad_per_s);
   if (derivative != nullptr) *derivative = coulomb_Nm * 0.5 * slope_s_per_rad * (1.0 - t * t);
   return coulomb_Nm * t;
 }
@@ -18,7 +32,7 @@ double stribeckFriction_Nm(double coulomb_Nm, double static_Nm, double stribeck_
   const double ratio = velocity_rad_per_s / stribeck_velocity_rad_per_s;
   const double bump = std::exp(-ratio * ratio);
   const double level = coulomb_Nm + (static_Nm - coulomb_Nm) * bump;
-  const double t = std::tanh(0.5 * slope_s_per_rad * velocity_rad_per_s);
+  const double t = fastTanh(0.5 * slope_s_per_rad * velocity_rad_per_s);
   if (derivative != nullptr) {
     const double dlevel = (static_Nm - coulomb_Nm) * bump * (-2.0 * ratio / stribeck_velocity_rad_per_s);
     *derivative = dlevel * t + level * 0.5 * slope_s_per_rad * (1.0 - t * t);
@@ -27,9 +41,9 @@ double stribeckFriction_Nm(double coulomb_Nm, double static_Nm, double stribeck_
 }
 
 namespace {
-// Solves with the SPD link inertia. 3 × 3: the explicit inverse from the adjugate (M is far from
-// singular over every configuration — its smallest eigenvalue is a body's inertia about its own
-// axis), a few dozen flops against Eigen's generic LLT loop; larger: LLT.
+// Solves with the SPD link inertia. 3 × 3: the closed-form inverse (small_linear_algebra.hpp; M is
+// far from singular over every configuration, its smallest eigenvalue a body's inertia about its
+// own axis); larger: LLT.
 template <int NL>
 class InertiaSolver {
  public:
@@ -47,15 +61,9 @@ template <>
 class InertiaSolver<3> {
  public:
   explicit InertiaSolver(const Eigen::Matrix3d& m) {
-    const double c00 = m(1, 1) * m(2, 2) - m(1, 2) * m(1, 2);
-    const double c01 = m(0, 2) * m(1, 2) - m(0, 1) * m(2, 2);
-    const double c02 = m(0, 1) * m(1, 2) - m(0, 2) * m(1, 1);
-    const double c11 = m(0, 0) * m(2, 2) - m(0, 2) * m(0, 2);
-    const double c12 = m(0, 1) * m(0, 2) - m(0, 0) * m(1, 2);
-    const double c22 = m(0, 0) * m(1, 1) - m(0, 1) * m(0, 1);
-    const double inv_det = 1.0 / (m(0, 0) * c00 + m(0, 1) * c01 + m(0, 2) * c02);
-    inverse_ << c00, c01, c02, c01, c11, c12, c02, c12, c22;
-    inverse_ *= inv_det;
+    // M(q) is positive definite by construction (a sum of JᵀmJ and JᵀIJ with a full-rank
+    // Jacobian); a failure would mean corrupt parameters and shows up as NaN in the result.
+    if (!invertSymmetricPositiveDefinite3(m, inverse_)) inverse_.setConstant(std::numeric_limits<double>::quiet_NaN());
   }
   template <typename Rhs>
   Eigen::Matrix<double, 3, Rhs::ColsAtCompileTime> solve(const Eigen::MatrixBase<Rhs>& rhs) const {

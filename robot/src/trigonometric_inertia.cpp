@@ -29,6 +29,14 @@ TrigonometricInertia::TrigonometricInertia(const SerialChain<3>& chain) {
     for (int i = 0; i < kBasis; ++i) coefficients_.row(e).segment<kBasis>(i * kBasis) = c.row(i);
   }
 
+  // Coefficients below rounding level are interpolation noise of an exact zero.
+  const double negligible = 1e-14 * coefficients_.cwiseAbs().maxCoeff();
+  for (int e = 0; e < kEntries; ++e) {
+    for (int k = 0; k < kTerms; ++k) {
+      if (std::abs(coefficients_(e, k)) > negligible) terms_[term_count_++] = Term{e, k / kBasis, k % kBasis, coefficients_(e, k)};
+    }
+  }
+
   // The form must reproduce the chain everywhere, q_0 included.
   std::mt19937_64 generator(20161);
   std::uniform_real_distribution<double> angle(-std::numbers::pi, std::numbers::pi);

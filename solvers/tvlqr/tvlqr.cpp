@@ -1,6 +1,6 @@
 #include "doggy/solvers/tvlqr.hpp"
 
-#include <Eigen/Cholesky>
+#include "doggy/robot/small_linear_algebra.hpp"
 
 namespace doggy::solvers {
 namespace {
@@ -61,11 +61,11 @@ bool RiccatiRecursion::run(const problems::BattingProblem& problem, const std::v
     const InputStateMatrix g = e.lux + bt_p.lazyProduct(a);
     const State p_c = p.lazyProduct(c) + p_affine;  // P c + p
     const Input g_affine = s_affine + b.transpose() * p_c;
-    const Eigen::LLT<Eigen::Matrix3d> llt(h);
-    if (llt.info() != Eigen::Success) return false;
+    Eigen::Matrix3d h_inverse;
+    if (!robot::invertSymmetricPositiveDefinite3(h, h_inverse)) return false;
     HomogeneousGain& k = scratch_[i];
-    k.leftCols<kX>() = -llt.solve(g);
-    k.col(kX) = -llt.solve(g_affine);
+    k.leftCols<kX>() = -h_inverse.lazyProduct(g);
+    k.col(kX) = -h_inverse * g_affine;
     if (!k.allFinite()) return false;
 
     // P̄_n = Q̄ + ĀᵀP̄Ā + gᵀK̄ (−gᵀh⁻¹g = gᵀK̄), block by block.

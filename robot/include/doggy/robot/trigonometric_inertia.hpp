@@ -11,8 +11,9 @@
 // 2πk/5 (trigonometric interpolation of degree 2 on five nodes is exact). The constructor checks
 // the form against the chain at random configurations and throws if it does not hold.
 //
-// What it buys: M(q) in 150 multiply-adds and two sincos instead of the chain's poses and
-// Jacobians, the cost that dominated the controller's rollouts (README, "Speed").
+// What it buys: M(q) in at most 150 multiply-adds (only the non-zero coefficients are visited)
+// and two sincos instead of the chain's poses and Jacobians, the cost that dominated the
+// controller's rollouts (README, "Speed").
 
 #include <array>
 #include <cmath>
@@ -36,7 +37,10 @@ class TrigonometricInertia {
   Eigen::Matrix3d massMatrix(const Eigen::Vector3d& q) const {
     const Basis b1 = basis(q(1)), b2 = basis(q(2));
     Entries m = Entries::Zero();
-    for (int i = 0; i < kBasis; ++i) m += b1.value(i) * contract(i, b2.value);
+    for (std::size_t t = 0; t < term_count_; ++t) {
+      const Term& term = terms_[t];
+      m(term.entry) += term.coefficient * b1.value(term.first) * b2.value(term.second);
+    }
     return unpack(m);
   }
 
@@ -45,11 +49,11 @@ class TrigonometricInertia {
                                 std::array<Eigen::Matrix3d, 3>& dm_dq) const {
     const Basis b1 = basis(q(1)), b2 = basis(q(2));
     Entries value = Entries::Zero(), d1 = Entries::Zero(), d2 = Entries::Zero();
-    for (int i = 0; i < kBasis; ++i) {
-      const Entries t = contract(i, b2.value);
-      value += b1.value(i) * t;
-      d1 += b1.derivative(i) * t;
-      d2 += b1.value(i) * contract(i, b2.derivative);
+    for (std::size_t t = 0; t < term_count_; ++t) {
+      const Term& term = terms_[t];
+      value(term.entry) += term.coefficient * b1.value(term.first) * b2.value(term.second);
+      d1(term.entry) += term.coefficient * b1.derivative(term.first) * b2.value(term.second);
+      d2(term.entry) += term.coefficient * b1.value(term.first) * b2.derivative(term.second);
     }
     m = unpack(value);
     dm_dq[0].setZero();
@@ -57,7 +61,11 @@ class TrigonometricInertia {
     dm_dq[2] = unpack(d2);
   }
 
+  /// The coefficients C_rs(i, j) as a 6 × 25 matrix (row: entry 00, 01, 02, 11, 12, 22;
+  /// column 5i + j), and how many of them are non-zero (the evaluation visits only those).
   const Coefficients& coefficients() const { return coefficients_; }
+  int nonZeroTerms() const { return static_cast<int>(term_count_); }
+
 
  private:
   using BasisVector = Eigen::Matrix<double, kBasis, 1>;
@@ -65,7 +73,8 @@ class TrigonometricInertia {
     BasisVector value, derivative;
   };
   static Basis basis(double angle_rad) {
-    const double c = std::cos(angle_rad), s = std::sin(angle_rad);
+    double s = 0.0, c = 0.0;
+    ::sincos(angle_rad, &s, &c);  // glibc: one call for both
     const double c2 = c * c - s * s, s2 = 2.0 * s * c;
     Basis b;
     b.value << 1.0, c, s, c2, s2;
@@ -73,19 +82,20 @@ class TrigonometricInertia {
     return b;
   }
   using Entries = Eigen::Matrix<double, kEntries, 1>;
-  // Σ_j b_j C(:, 5i + j): the six entries' coefficients of b1_i, summed over the second joint.
-  // Column by column, so each step is one contiguous six-vector update.
-  Entries contract(int i, const BasisVector& second) const {
-    Entries t = coefficients_.col(i * kBasis) * second(0);
-    for (int j = 1; j < kBasis; ++j) t += coefficients_.col(i * kBasis + j) * second(j);
-    return t;
-  }
+  // A real robot's bodies are nearly symmetric about their joint axes, so most coefficients
+  // vanish (the shipped estimate has 9 of 150): the evaluation runs over the non-zero ones only.
+  struct Term {
+    int entry = 0, first = 0, second = 0;
+    double coefficient = 0.0;
+  };
   static Eigen::Matrix3d unpack(const Entries& e) {
     Eigen::Matrix3d m;
     m << e(0), e(1), e(2), e(1), e(3), e(4), e(2), e(4), e(5);
     return m;
   }
   Coefficients coefficients_;
+  std::array<Term, kEntries * kTerms> terms_{};
+  std::size_t term_count_ = 0;
 };
 
 }  // namespace doggy::robot
