@@ -5,7 +5,7 @@
 # Every key is required; unknown keys are rejected.
 horizon_s: 1.0                      # T; N = T / T_s = 250 steps at T_s = 4 ms
 model:
-  substeps: 4                       # RK4 substeps of F (1 ms, see robot/discrete_model.hpp)
+  substeps: 2                       # RK4 substeps of F (2 ms; stability and accuracy: README "Discrete model F")
   input_hold: torque                # thesis: the torque is held; "pwm" models the back EMF in the sample
 task_tolerances:
   sphere_distance_m: 0.001          # p_d may be this far off the reachable head sphere

@@ -239,7 +239,7 @@ TEST_F(DoggyBat, BadConfigParametersAndOptionsAreUsageErrors) {
   expectUsageError({"--config", bad_config.string()}, "bad.yaml");
   const fs::path bad_params = writeFile("params.yaml", "geometry: 1\n");
   expectUsageError({"--params", bad_params.string()}, "params.yaml");
-  expectUsageError({"--solver", "ipopt"}, "--solver");
+  expectUsageError({"--solver", "snopt"}, "--solver");
   expectUsageError({"--mode", "closed"}, "--mode");
   expectUsageError({"--plant", "rigid"}, "--plant");
   expectUsageError({"--delay-samples", "-1"}, "--delay-samples");
@@ -253,7 +253,7 @@ TEST_F(DoggyBat, ASolverFailureWritesTheOutputsAndExitsWithOne) {
   // One RK4 step per 4 ms sample is unstable near standstill (the friction sigmoid's eigenvalue,
   // robot/discrete_model.hpp), so the thesis' TLOC reports a diverging prediction.
   std::string text = readFile(doggy::problems::defaultBattingConfigFile());
-  const std::size_t at = text.find("substeps: 4");
+  const std::size_t at = text.find("substeps: 2");
   ASSERT_NE(at, std::string::npos);
   text.replace(at, 11, "substeps: 1");
   const fs::path config = writeFile("diverging.yaml", text);

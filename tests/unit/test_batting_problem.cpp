@@ -121,7 +121,7 @@ TEST(BattingConfig, ShippedFileLoads) {
   const BattingConfig& c = shippedConfig();
   EXPECT_EQ(std::filesystem::canonical(defaultBattingConfigFile()), std::filesystem::canonical(shippedFile()));
   EXPECT_EQ(c.horizon_s, 1.0);
-  EXPECT_EQ(c.model_substeps, 4);
+  EXPECT_EQ(c.model_substeps, 2);
   EXPECT_EQ(c.input_hold, robot::InputHold::kTorque);
   EXPECT_EQ(c.task_tolerances.sphere_distance_m, 0.001);
   EXPECT_EQ(c.task_tolerances.radial_velocity_mps, 0.001);
@@ -175,7 +175,7 @@ TEST(BattingConfig, UnknownKeysAreRejected) {
   expectError(replacedText("weights:\n", "weights:\n  torque_weight: 1.0\n"), "weights.torque_weight",
               "unknown key (expected one of:");
   expectError(shippedText() + "horizon: 2.0\n", "horizon", "unknown key");
-  expectError(replacedText("  substeps: 4", "  substeps: 4\n  substeps: 5"), "model.substeps", "duplicate key");
+  expectError(replacedText("  substeps: 2", "  substeps: 2\n  substeps: 5"), "model.substeps", "duplicate key");
 }
 
 TEST(BattingConfig, BadChoicesAreRejected) {
@@ -194,8 +194,8 @@ TEST(BattingConfig, ValuesOutOfRangeAreRejected) {
               "must be in [1, 100], got 0.5");
   expectError(replacedText("sphere_distance_m: 0.001", "sphere_distance_m: 0"), "task_tolerances.sphere_distance_m",
               "must be greater than 0");
-  expectError(replacedText("substeps: 4", "substeps: 0"), "model.substeps", "must be an integer of at least 1");
-  expectError(replacedText("substeps: 4", "substeps: 2.5"), "model.substeps", "expected an integer, got '2.5'");
+  expectError(replacedText("substeps: 2", "substeps: 0"), "model.substeps", "must be an integer of at least 1");
+  expectError(replacedText("substeps: 2", "substeps: 2.5"), "model.substeps", "expected an integer, got '2.5'");
 }
 
 TEST(BattingConfig, NonFiniteAndNonNumbersAreRejected) {
@@ -269,18 +269,18 @@ TEST(BattingProblem, HorizonAndModelFollowTheConfig) {
   EXPECT_EQ(problem->horizonSteps(), 250);
   EXPECT_EQ(problem->sampleTime_s(), 0.004);
   EXPECT_EQ(problem->hitStep(), 150);
-  EXPECT_EQ(problem->dynamics().substeps(), 4);
+  EXPECT_EQ(problem->dynamics().substeps(), 2);
   EXPECT_EQ(problem->dynamics().hold(), robot::InputHold::kTorque);
   EXPECT_TRUE(problem->task().has_value());
 
   BattingConfig config = shippedConfig();
   config.horizon_s = 0.6;
-  config.model_substeps = 2;
+  config.model_substeps = 4;
   config.input_hold = robot::InputHold::kPwm;
   const auto other = makeProblem(config, std::nullopt);
   EXPECT_EQ(other->horizonSteps(), 150);
   EXPECT_EQ(other->hitStep(), -1);
-  EXPECT_EQ(other->dynamics().substeps(), 2);
+  EXPECT_EQ(other->dynamics().substeps(), 4);
   EXPECT_EQ(other->dynamics().hold(), robot::InputHold::kPwm);
 
   // The controller's model may differ from the plant: its own sample time sets N.

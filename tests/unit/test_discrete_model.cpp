@@ -107,22 +107,30 @@ TEST(DiscreteModel, RejectsBadConfiguration) {
 }
 
 TEST(DiscreteModel, TruncationErrorAgainstAFineIntegration) {
-  // Same ODE and held torque, RK4 at 4 × 1 ms against RK4 at 400 × 10 µs, over 1 s of a varying
-  // torque and through standstill (where the friction sigmoid is steepest).
+  // Same ODE and held torque, RK4 at 2 × 2 ms (the batting config's default) and 4 × 1 ms
+  // against RK4 at 400 × 10 µs, over 1 s of a varying torque and through standstill (where the
+  // friction sigmoid is steepest: λ ≈ −1200 1/s, so 2 ms substeps sit at λh = −2.4, inside
+  // RK4's stability interval down to −2.79, and one 4 ms step at −4.8 is outside it).
   const RigidModel model(shippedParameters());
-  const RigidDiscreteModel coarse(model, 0.004, 4), fine(model, 0.004, 400);
-  RigidModel::State xc = RigidModel::State::Zero(), xf = xc;
-  double worst = 0.0;
-  for (int n = 0; n < 250; ++n) {
-    const double t = n * 0.004;
-    const Eigen::Vector3d u(8 * std::sin(2 * std::numbers::pi * 1.3 * t), 6 * std::sin(2 * std::numbers::pi * 2.1 * t),
-                            4 * std::cos(2 * std::numbers::pi * 0.7 * t));
-    xc = coarse.step(xc, u);
-    xf = fine.step(xf, u);
-    worst = std::max(worst, (xc - xf).cwiseAbs().maxCoeff());
+  const RigidDiscreteModel fine(model, 0.004, 400);
+  for (const auto& [substeps, bound] : {std::pair{2, 5e-3}, std::pair{4, 1e-4}}) {
+    const RigidDiscreteModel coarse(model, 0.004, substeps);
+    RigidModel::State xc = RigidModel::State::Zero(), xf = xc;
+    Eigen::Vector4d worst = Eigen::Vector4d::Zero();  // q, q̇, θ, θ̇
+    for (int n = 0; n < 250; ++n) {
+      const double t = n * 0.004;
+      const Eigen::Vector3d u(8 * std::sin(2 * std::numbers::pi * 1.3 * t), 6 * std::sin(2 * std::numbers::pi * 2.1 * t),
+                              4 * std::cos(2 * std::numbers::pi * 0.7 * t));
+      xc = coarse.step(xc, u);
+      xf = fine.step(xf, u);
+      for (int block = 0; block < 4; ++block) {
+        worst(block) = std::max(worst(block), (xc - xf).segment<3>(3 * block).cwiseAbs().maxCoeff());
+      }
+    }
+    std::printf("[ figure ] F (RK4, %d substeps) vs fine integration over 1 s: max error q %.3g rad, dq %.3g rad/s, "
+                "theta %.3g rad, dtheta %.3g rad/s\n", substeps, worst(0), worst(1), worst(2), worst(3));
+    EXPECT_LT(worst.maxCoeff(), bound) << substeps;
   }
-  std::printf("[ figure ] F (RK4, 4 substeps) vs fine integration over 1 s: max state error %.3g\n", worst);
-  EXPECT_LT(worst, 1e-4);
 }
 
 TEST(DiscreteModel, OneStepErrorAgainstThePlant) {
