@@ -13,6 +13,14 @@ option(DOGGY_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(DOGGY_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(DOGGY_WARNINGS_AS_ERRORS "Treat warnings in doggy's own code as errors" ON)
 option(DOGGY_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(DOGGY_NATIVE "Optimise for the building machine's CPU (-march=native, AVX-512 off)" OFF)
+
+if(DOGGY_NATIVE)
+  # The 12 × 12 products of the Riccati step and the linearisation gain most from AVX2/FMA.
+  # AVX-512 stays off: GCC 12 reports false -Wmaybe-uninitialized in Eigen's AVX-512 kernels,
+  # which -Werror would turn into a failed build, and 12-wide rows gain nothing from 8 lanes.
+  add_compile_options(-march=native -mno-avx512f)
+endif()
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(DoggyWarnings)

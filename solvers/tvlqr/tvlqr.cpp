@@ -69,9 +69,11 @@ bool RiccatiRecursion::run(const problems::BattingProblem& problem, const std::v
     if (!k.allFinite()) return false;
 
     // P̄_n = Q̄ + ĀᵀP̄Ā + gᵀK̄ (−gᵀh⁻¹g = gᵀK̄), block by block.
+    // P̄ is symmetric: form the upper triangle only (each entry one dot product of two
+    // contiguous columns) and mirror it, which also keeps P exactly symmetric.
     const problems::StateMatrix pa = p.lazyProduct(a);
-    const problems::StateMatrix p_next = e.lxx + a.transpose().lazyProduct(pa) + g.transpose().lazyProduct(k.leftCols<kX>());
-    p = 0.5 * (p_next + p_next.transpose());
+    p.triangularView<Eigen::Upper>() = e.lxx + a.transpose().lazyProduct(pa) + g.transpose().lazyProduct(k.leftCols<kX>());
+    p.triangularView<Eigen::StrictlyLower>() = p.transpose();
     p_affine = q_affine + a.transpose() * p_c + g.transpose() * k.col(kX);
     if (!p.allFinite() || !p_affine.allFinite()) return false;
   }

@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <chrono>
 #include <string>
 #include <vector>
 
@@ -53,6 +54,36 @@ void BM_Tloc(benchmark::State& state) {
   state.SetLabel(std::string(settings.iterations == 1 ? "one iteration" : "four iterations") +
                  (state.range(1) != 0 ? ", exact Jacobians" : ", linearise-then-discretise"));
 }
+
+// One TLOC iteration on its own (linearise, quadratise, Riccati, roll out): the four-iteration
+// solve minus the one-iteration solve, over three — both from the same initial prediction, so the
+// difference is exactly three iterations. Manual time, one pair of solves per benchmark iteration.
+void BM_TlocIteration(benchmark::State& state) {
+  problems::BattingProblem problem(parameters(), thesisConfig(), thesisTask());
+  solvers::TlocSettings one, four;
+  one.iterations = 1;
+  four.iterations = 4;
+  solvers::TlocSolver solver_one(one), solver_four(four);
+  solver_one.setup(problem);
+  solver_four.setup(problem);
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(solver_four.solve(problems::State::Zero()).cost);
+    const auto t1 = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(solver_one.solve(problems::State::Zero()).cost);
+    const auto t2 = std::chrono::steady_clock::now();
+    const double four_s = std::chrono::duration<double>(t1 - t0).count();
+    const double one_s = std::chrono::duration<double>(t2 - t1).count();
+    state.SetIterationTime(std::max(0.0, (four_s - one_s) / 3.0));
+  }
+  state.SetLabel("one iteration, linearise-then-discretise ((4 − 1 iterations) / 3)");
+}
+BENCHMARK(BM_TlocIteration)
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond)
+    ->Repetitions(10)
+    ->ComputeStatistics("p99", percentile99)
+    ->ReportAggregatesOnly(true);
 
 // The improved mode as registered ("tloc-ls": exact Jacobians, line search, up to 20 iterations).
 void BM_TlocImproved(benchmark::State& state) {
