@@ -30,11 +30,16 @@ doggy_add_test(test_cost_terms SOURCES unit/test_cost_terms.cpp LIBS doggy::prob
 doggy_add_test(test_batting_problem SOURCES unit/test_batting_problem.cpp LIBS doggy::problems LABELS sanitize)
 doggy_add_test(test_tloc SOURCES unit/test_tloc.cpp LIBS doggy::solvers)
 doggy_add_test(test_tvlqr SOURCES unit/test_tvlqr.cpp LIBS doggy::solvers)
+doggy_add_test(test_nlopt SOURCES unit/test_nlopt.cpp LIBS doggy::solvers)
+doggy_add_test(test_ipopt SOURCES unit/test_ipopt.cpp LIBS doggy::solvers)
 doggy_add_test(test_pwm_profile SOURCES unit/test_pwm_profile.cpp LIBS doggy::experiments LABELS sanitize)
 doggy_add_test(test_cli SOURCES unit/test_cli.cpp LIBS doggy::experiments yaml-cpp LABELS sanitize)
 doggy_add_test(test_closed_loop SOURCES unit/test_closed_loop.cpp LIBS doggy::experiments)
 doggy_add_test(test_bat_command SOURCES unit/test_bat_command.cpp LIBS doggy::experiments yaml-cpp)
 doggy_add_test(test_reproduce SOURCES unit/test_reproduce.cpp LIBS doggy::experiments)
+
+# Every registered solver through the solver interface (issue 4's conformance suite).
+doggy_add_test(test_solver_conformance SOURCES conformance/test_solver_conformance.cpp LIBS doggy::solvers)
 
 if(DOGGY_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)

@@ -4,6 +4,8 @@
 #include <chrono>
 #include <stdexcept>
 
+#include "doggy/solvers/ipopt.hpp"
+#include "doggy/solvers/nlopt.hpp"
 #include "doggy/solvers/tloc.hpp"
 
 namespace doggy::solvers {
@@ -83,13 +85,26 @@ std::unique_ptr<Solver> makeSolver(std::string_view name) {
     settings.mode = TlocMode::kImproved;
     settings.iterations = 20;
     settings.linearisation = Linearisation::kExact;
+    settings.command_damping = false;
     return std::make_unique<TlocSolver>(settings);
+  }
+  if (name == "ipopt") return std::make_unique<IpoptSolver>(IpoptSettings{});
+  if (name == "ipopt-hit") {
+    IpoptSettings settings;
+    settings.hit_as_equality = true;
+    return std::make_unique<IpoptSolver>(settings);
+  }
+  if (name == "nlopt") return std::make_unique<NloptSolver>(NloptSettings{});
+  if (name == "nlopt-hit") {
+    NloptSettings settings;
+    settings.hit_as_equality = true;
+    return std::make_unique<NloptSolver>(settings);
   }
   std::string known;
   for (const auto& n : registeredSolverNames()) known += (known.empty() ? "" : ", ") + n;
   throw std::invalid_argument("unknown solver '" + std::string(name) + "' (known: " + known + ")");
 }
 
-std::vector<std::string> registeredSolverNames() { return {"tloc", "tloc-ls"}; }
+std::vector<std::string> registeredSolverNames() { return {"tloc", "tloc-ls", "ipopt", "ipopt-hit", "nlopt", "nlopt-hit"}; }
 
 }  // namespace doggy::solvers

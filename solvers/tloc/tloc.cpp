@@ -13,6 +13,12 @@ TlocSolver::TlocSolver(TlocSettings settings) : settings_(settings) {
   if (settings_.iterations < 1) throw std::invalid_argument("TlocSolver: need at least one iteration");
 }
 
+problems::CostSelection TlocSolver::costSelection() const {
+  problems::CostSelection selection;
+  selection.command_damping = settings_.command_damping;
+  return selection;
+}
+
 std::string_view TlocSolver::name() const { return settings_.mode == TlocMode::kThesis ? "tloc" : "tloc-ls"; }
 
 void TlocSolver::doSetup(const problems::BattingProblem& problem) {
@@ -36,7 +42,7 @@ double TlocSolver::rollout(const State& x0, double step) {
     const Input on_prediction = k.leftCols<kX>() * states_[n] + k.col(kX);
     const Input u = inputs_[n] + step * (on_prediction - inputs_[n]) + k.leftCols<kX>() * (x - states_[n]);
     candidate_inputs_[n] = u;
-    cost += problem().stageCost(static_cast<int>(n), x, u);
+    cost += problem().stageCost(static_cast<int>(n), x, u, costSelection());
     candidate_states_[n + 1] = f.step(x, u);
     if (!candidate_states_[n + 1].allFinite()) return std::numeric_limits<double>::quiet_NaN();
   }
@@ -76,8 +82,8 @@ void TlocSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveResu
     // compares against the current cost under that reference; the thesis' full steps never
     // compare, so they skip this extra pass over the horizon.
     problem_ref.setCommandReference(inputs_);
-    if (!thesis) cost = problem().totalCost(states_, inputs_);
-    if (!riccati_.run(problem(), states_, inputs_, settings_.linearisation, regularisation)) {
+    if (!thesis) cost = problem().totalCost(states_, inputs_, costSelection());
+    if (!riccati_.run(problem(), states_, inputs_, settings_.linearisation, regularisation, costSelection())) {
       if (thesis || regularisation > 1e6) {
         result.status = SolveStatus::kNumericalFailure;
         result.message = "the Riccati recursion failed (R + BᵀPB not positive definite or non-finite gain)";

@@ -10,6 +10,7 @@
 #include "doggy/problems/batting_problem.hpp"
 #include "doggy/solvers/tloc.hpp"
 #include "doggy/solvers/tvlqr.hpp"
+#include "support/lq_reference.hpp"
 #include "support/test_parameters.hpp"
 
 namespace {
@@ -39,71 +40,6 @@ std::vector<State> rollOut(const BattingProblem& problem, const State& x0, const
   return states;
 }
 
-// The LQ subproblem the recursion solves, posed over all of x_1..x_N, u_0..u_{N−1} at once:
-// minimise Σ ℓ̂_n(x_n, u_n) + ℓ̂_N(x_N) subject to x_{n+1} = A_n x_n + B_n u_n + c_n, x_0 given,
-// where ℓ̂ is the second-order expansion of each cost about the trajectory. Solved as one dense
-// KKT system; returns the optimal inputs.
-std::vector<Input> solveLqByKkt(const BattingProblem& problem, const std::vector<State>& xp,
-                                const std::vector<Input>& up, Linearisation linearisation) {
-  const int n_steps = problem.horizonSteps();
-  const int n_vars = n_steps * (kX + kU);
-  const int n_cons = n_steps * kX;
-  const auto x_index = [&](int n) { return (n - 1) * kX; };  // x_1..x_N
-  const auto u_index = [&](int n) { return n_steps * kX + n * kU; };
-  Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(n_vars + n_cons, n_vars + n_cons);
-  Eigen::VectorXd rhs = Eigen::VectorXd::Zero(n_vars + n_cons);
-  CostExpansion e;
-  for (int n = 0; n < n_steps; ++n) {
-    const auto i = static_cast<std::size_t>(n);
-    problem.stageExpansion(n, xp[i], up[i], e);
-    // Gradient of ℓ̂ at the variables' origin (absolute coordinates): lx − lxx x_p − luxᵀ u_p.
-    const State gx = e.lx - e.lxx * xp[i] - e.lux.transpose() * up[i];
-    const Input gu = e.lu - e.luu * up[i] - e.lux * xp[i];
-    const int ui = u_index(n);
-    kkt.block<kU, kU>(ui, ui) += e.luu;
-    rhs.segment<kU>(ui) -= gu;
-    if (n == 0) {
-      rhs.segment<kU>(ui) -= e.lux * xp[0];  // x_0 is fixed
-    } else {
-      const int xi = x_index(n);
-      kkt.block<kX, kX>(xi, xi) += e.lxx;
-      kkt.block<kU, kX>(ui, xi) += e.lux;
-      kkt.block<kX, kU>(xi, ui) += e.lux.transpose();
-      rhs.segment<kX>(xi) -= gx;
-    }
-    // Dynamics row n: x_{n+1} − A x_n − B u_n = c_n.
-    doggy::problems::StateMatrix a;
-    doggy::problems::Model::InputMatrix b;
-    State next;
-    if (linearisation == Linearisation::kExact) {
-      next = problem.dynamics().stepWithJacobians(xp[i], up[i], a, b);
-    } else {
-      problem.dynamics().linearisedDiscretisation(xp[i], up[i], a, b);
-      next = xp[i + 1];
-    }
-    const State c = next - a * xp[i] - b * up[i];
-    const int row = n_vars + n * kX;
-    kkt.block<kX, kX>(row, x_index(n + 1)).setIdentity();
-    kkt.block<kX, kU>(row, ui) = -b;
-    if (n == 0) {
-      rhs.segment<kX>(row) = c + a * xp[0];
-    } else {
-      kkt.block<kX, kX>(row, x_index(n)) = -a;
-      rhs.segment<kX>(row) = c;
-    }
-  }
-  problem.terminalExpansion(xp.back(), e);
-  const int xn = x_index(n_steps);
-  kkt.block<kX, kX>(xn, xn) += e.lxx;
-  rhs.segment<kX>(xn) -= e.lx - e.lxx * xp.back();
-  // Symmetric KKT: constraint Jacobian below, its transpose to the right.
-  kkt.topRightCorner(n_vars, n_cons) = kkt.bottomLeftCorner(n_cons, n_vars).transpose();
-  const Eigen::VectorXd w = kkt.fullPivLu().solve(rhs);
-  std::vector<Input> u(static_cast<std::size_t>(n_steps));
-  for (int n = 0; n < n_steps; ++n) u[static_cast<std::size_t>(n)] = w.segment<kU>(u_index(n));
-  return u;
-}
-
 class RiccatiAgainstKkt : public ::testing::TestWithParam<Linearisation> {};
 
 TEST_P(RiccatiAgainstKkt, GainsReproduceTheLqOptimum) {
@@ -123,7 +59,7 @@ TEST_P(RiccatiAgainstKkt, GainsReproduceTheLqOptimum) {
 
   RiccatiRecursion recursion(problem.horizonSteps());
   ASSERT_TRUE(recursion.run(problem, xp, up, GetParam(), 0.0));
-  const std::vector<Input> u_kkt = solveLqByKkt(problem, xp, up, GetParam());
+  const std::vector<Input> u_kkt = doggy::test::solveLqByKkt(problem, xp, up, GetParam());
 
   // Roll the linear model forward under u = K̄ x̄ and compare with the KKT optimum.
   State x = x0;

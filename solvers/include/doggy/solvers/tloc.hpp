@@ -33,6 +33,10 @@ struct TlocSettings {
   double relative_tolerance = 1e-4;       ///< improved: stop when the cost falls by less
   double initial_regularisation = 1e-6;   ///< improved: μ added to R + B̄ᵀP̄B̄ (N m)⁻²
   double min_step = 1.0 / 64.0;           ///< improved: smallest line-search step
+  /// Whether the iteration carries the thesis' command damping δ‖u − u_prev‖² (§5.4). The
+  /// improved mode steers its steps by line search and regularisation instead: the damping would
+  /// only cap every step's length (δ = 1 against w_u = 1e-3), so it is off there by default.
+  bool command_damping = true;
 };
 
 class TlocSolver final : public Solver {
@@ -44,6 +48,7 @@ class TlocSolver final : public Solver {
  private:
   void doSetup(const problems::BattingProblem& problem) override;
   void doSolve(const State& x0, const WarmStart& warm_start, SolveResult& result) override;
+  problems::CostSelection costSelection() const;
 
   /// Rolls out u_n = u_p,n + α (K̄_n x̄_p,n − u_p,n) + K_n (x_n − x_p,n) from x0 into the
   /// candidate buffers; α = 1 is u_n = K̄_n x̄_n. Returns the cost, or NaN if non-finite.

@@ -1,0 +1,135 @@
+#pragma once
+// Hard-constrained trajectory optimisation of the batting task with Ipopt (interior point,
+// MUMPS), against which the thesis' soft-constrained TLOC is benchmarked.
+//
+// Transcription: direct multiple shooting on the same discrete model F the TLOC uses
+// (MultipleShootingNlp, doggy/solvers/multiple_shooting_nlp.hpp): the states x_1..x_N and inputs
+// u_0..u_{N−1} are variables, x_{n+1} = F(x_n, u_n) are equality constraints with the exact
+// Jacobians of F, the joint range and |u_i| ≤ τ_lim (eq. (5.7)) are variable bounds (they replace
+// the thesis' barriers of §5.4.2), and the hit is either the task cost of §5.4.1 ("ipopt") or the
+// equalities f_kin(q_{n_d}) = p_d, f_vel(q_{n_d}, q̇_{n_d}) = v_d (eq. (3.1), (5.6); "ipopt-hit").
+//
+// Hessian (IpoptHessian). The friction sigmoid of eq. (3.14) (tanh(200 θ̇)) makes F nearly
+// non-smooth where a motor velocity crosses zero, which the batting motion does twice per joint.
+// Measured on the Table 5.1 task (250 steps, 3750 variables), Ipopt iterations and wall time on
+// the shared 2-core machine, from the warm starts tloc / tloc-ls / zero torques (tests/benchmarks
+// has the default's timing):
+//                                    ipopt                        ipopt-hit
+//   kGaussNewton                    200+ / 200+ / 200+            200+ / 200+ / 200+
+//   kFiniteDifference               200+ / 65 / 200+              44 / 40 / 181
+//   kConvexifiedFiniteDifference    25 / 19 / 21                  32 / 15 / 78
+//   kAdaptiveFiniteDifference       26 / 17 / 31                  17 / 18 / 73
+//     with 10 Gauss–Newton first    21 / 17 / 19  (0.4–0.5 s)     16 / 17 / 55  (0.3–2.8 s)
+//   kLimitedMemory                  200+ (defects 0.1–0.3)        200+
+// (200+: Maximum_Iterations_Exceeded.) Gauss–Newton cycles: near the zero crossings the neglected
+// curvature λᵀ∂²F is larger than the cost Hessian, so its full steps overshoot and the filter
+// accepts them (with Ipopt's monotone barrier it converged in 122 iterations from "tloc", with
+// the adaptive one not at all). The exact curvature is strongly indefinite away from the answer
+// (at the derivative test's point the most negative eigenvalue is −671 against a largest entry
+// of 309), so Ipopt regularises the whole Hessian and creeps; clipping each stage block to positive semidefinite fixes that, but where
+// the clipping stays active at the answer it converges only linearly (a gentle task from TLOC's
+// optimum: 152 iterations against 27 exact). L-BFGS cannot resolve the curvature with a short
+// history. The default, kAdaptiveFiniteDifference after 10 Gauss–Newton iterations (each a
+// fifth of the cost of a finite-difference one: 15 Jacobians of F per stage), converged in every
+// case above and on the gentle task (27). mu_strategy is "adaptive" (from "tloc", convexified:
+// 17 iterations against 23 with the monotone update for ipopt, 20 against 20 for ipopt-hit).
+//
+// Warm start: the policy given (rolled out from x_0 through F), otherwise an internal solve of
+// `warm_start_solver` ("tloc", the thesis' four iterations, 3 ms) on the same problem, or (none
+// or failed) the zero-torque rollout. Only the primal point is passed (no multipliers); Ipopt
+// moves it into the bounds (the thesis' TLOC exceeds τ_lim by up to 29 N m on Table 5.1).
+//
+// Result: states and inputs are Ipopt's answer (a trajectory of F to constraint_tolerance); if
+// Ipopt stopped early with larger defects, the rollout from x_0 of the TVLQR policy about its
+// answer instead. The policy is TVLQR (tvlqr.hpp) about the reported trajectory. `cost` is the
+// problem's full thesis cost (barriers included, the command damping referenced to the answer
+// itself, i.e. zero) so that it compares across solvers; Ipopt's own objective (the smooth task
+// costs) is lastReport().smooth_objective.
+
+#include <memory>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "doggy/solvers/multiple_shooting_nlp.hpp"
+#include "doggy/solvers/solver.hpp"
+
+namespace doggy::solvers {
+
+/// How Ipopt gets the Lagrangian Hessian (see the file comment for the measurements).
+enum class IpoptHessian {
+  kGaussNewton,                  ///< lxx, luu, lux of the costs (Gauss–Newton for the hit terms)
+  kFiniteDifference,             ///< plus Σλᵀ∂²F (and the hit equalities' curvature) by differences
+  kConvexifiedFiniteDifference,  ///< the same, each stage block clipped to positive semidefinite
+  /// convexified until the iterate is nearly feasible (exact_hessian_violation), then the exact
+  /// kFiniteDifference one — back to convexified for a step whenever Ipopt had to correct the
+  /// inertia of the exact one
+  kAdaptiveFiniteDifference,
+  kLimitedMemory,                ///< Ipopt's `hessian_approximation limited-memory` (L-BFGS)
+};
+const char* toString(IpoptHessian hessian);
+
+struct IpoptSettings {
+  bool hit_as_equality = false;   ///< the hit as equalities instead of its cost
+  IpoptHessian hessian = IpoptHessian::kAdaptiveFiniteDifference;
+  /// The first this many iterations take the Gauss–Newton Hessian whatever `hessian` says
+  /// (a fifth of the cost, and as good far from the answer); ignored for kLimitedMemory.
+  int gauss_newton_iterations = 10;
+  /// kAdaptiveFiniteDifference: the largest constraint violation (max |g|, state units) at
+  /// which the exact Hessian is taken.
+  double exact_hessian_violation = 1e-2;
+  int max_iterations = 200;       ///< Ipopt `max_iter`
+  double tolerance = 1e-6;        ///< Ipopt `tol` (scaled KKT error)
+  /// Ipopt `constr_viol_tol` (also its acceptable level): the largest dynamics defect (state
+  /// units) and hit error (m, m/s) a converged answer may keep.
+  double constraint_tolerance = 1e-8;
+  /// Wall-clock budget of a solve from its start, warm start and policy included; 0 = none.
+  /// Ipopt is stopped between iterations as soon as one more iteration plus the TVLQR step
+  /// (the durations last measured) would exceed it.
+  double deadline_s = 0.0;
+  /// Without a warm-start policy, the registered solver whose prediction starts Ipopt ("tloc",
+  /// "tloc-ls"); empty: the zero-torque rollout (also the fall-back if that solver fails).
+  std::string warm_start_solver = "tloc";
+  /// Further Ipopt options, one "name value" per line as in an ipopt.opt file, applied after the
+  /// solver's own (for studies; output options have no effect, Ipopt has no console here).
+  /// setup() throws std::invalid_argument if Ipopt rejects one.
+  std::string ipopt_options;
+};
+
+/// What the last solve did, beyond SolveResult.
+struct IpoptReport {
+  int ipopt_status = 0;              ///< Ipopt's ApplicationReturnStatus
+  std::string ipopt_status_name;     ///< e.g. "Solve_Succeeded"
+  std::string warm_start;            ///< "policy", the warm-start solver's name or "zero torques"
+  double smooth_objective = 0.0;     ///< Ipopt's objective (the smooth task costs) at its answer
+  double max_dynamics_defect = 0.0;  ///< max |x_{n+1} − F(x_n, u_n)| of Ipopt's answer
+  Eigen::Vector3d hit_position_error_m = Eigen::Vector3d::Zero();    ///< of Ipopt's answer
+  Eigen::Vector3d hit_velocity_error_mps = Eigen::Vector3d::Zero();  ///< of Ipopt's answer
+  double warm_start_time_s = 0.0;
+  double ipopt_time_s = 0.0;
+  double policy_time_s = 0.0;        ///< TVLQR and the rollout
+};
+
+class IpoptSolver final : public Solver {
+ public:
+  /// Throws std::invalid_argument for a non-positive iteration count or tolerance, a negative
+  /// Gauss–Newton iteration count or exact_hessian_violation, a negative or non-finite deadline,
+  /// or a warm-start solver that is unknown or Ipopt itself.
+  explicit IpoptSolver(IpoptSettings settings = {});
+  ~IpoptSolver() override;
+  /// "ipopt" (hit as cost) or "ipopt-hit" (hit as equalities).
+  std::string_view name() const override;
+  const IpoptSettings& settings() const { return settings_; }
+  const IpoptReport& lastReport() const { return report_; }
+
+ private:
+  struct Impl;
+  void doSetup(const problems::BattingProblem& problem) override;
+  void doSolve(const State& x0, const WarmStart& warm_start, SolveResult& result) override;
+
+  IpoptSettings settings_;
+  IpoptReport report_;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace doggy::solvers

@@ -1,0 +1,478 @@
+// The Ipopt solver: MultipleShootingNlp behind Ipopt's TNLP interface, the warm start, the
+// deadline, the status mapping and the TVLQR policy about the answer (see ipopt.hpp).
+#include "doggy/solvers/ipopt.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+#include <utility>
+
+#include <IpIpoptApplication.hpp>
+#include <IpSolveStatistics.hpp>
+#include <IpTNLP.hpp>
+
+#include "doggy/solvers/tvlqr.hpp"
+
+namespace doggy::solvers {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double secondsBetween(Clock::time_point from, Clock::time_point to) {
+  return std::chrono::duration<double>(to - from).count();
+}
+
+const char* returnStatusName(Ipopt::ApplicationReturnStatus status) {
+  switch (status) {
+    case Ipopt::Solve_Succeeded: return "Solve_Succeeded";
+    case Ipopt::Solved_To_Acceptable_Level: return "Solved_To_Acceptable_Level";
+    case Ipopt::Infeasible_Problem_Detected: return "Infeasible_Problem_Detected";
+    case Ipopt::Search_Direction_Becomes_Too_Small: return "Search_Direction_Becomes_Too_Small";
+    case Ipopt::Diverging_Iterates: return "Diverging_Iterates";
+    case Ipopt::User_Requested_Stop: return "User_Requested_Stop";
+    case Ipopt::Feasible_Point_Found: return "Feasible_Point_Found";
+    case Ipopt::Maximum_Iterations_Exceeded: return "Maximum_Iterations_Exceeded";
+    case Ipopt::Restoration_Failed: return "Restoration_Failed";
+    case Ipopt::Error_In_Step_Computation: return "Error_In_Step_Computation";
+    case Ipopt::Maximum_CpuTime_Exceeded: return "Maximum_CpuTime_Exceeded";
+    case Ipopt::Not_Enough_Degrees_Of_Freedom: return "Not_Enough_Degrees_Of_Freedom";
+    case Ipopt::Invalid_Problem_Definition: return "Invalid_Problem_Definition";
+    case Ipopt::Invalid_Option: return "Invalid_Option";
+    case Ipopt::Invalid_Number_Detected: return "Invalid_Number_Detected";
+    case Ipopt::Unrecoverable_Exception: return "Unrecoverable_Exception";
+    case Ipopt::NonIpopt_Exception_Thrown: return "NonIpopt_Exception_Thrown";
+    case Ipopt::Insufficient_Memory: return "Insufficient_Memory";
+    case Ipopt::Internal_Error: return "Internal_Error";
+  }
+  return "unknown Ipopt status";
+}
+
+// Ipopt's TNLP over the transcription. Ipopt passes new_x = true whenever the point differs from
+// the one of the previous evaluation call, so setPoint (which clears the caches) runs once per
+// point and F and its Jacobians are evaluated once per point.
+class ShootingTnlp final : public Ipopt::TNLP {
+ public:
+  ShootingTnlp(MultipleShootingNlp& nlp, const IpoptSettings& settings) : nlp_(nlp), settings_(settings) {}
+
+  /// Per solve: the starting point z, and when Ipopt must stop (nullopt: never). `reserve_s` is
+  /// the time to keep after the last iteration for the policy.
+  void prepare(const std::vector<double>* start, std::optional<Clock::time_point> deadline, double reserve_s) {
+    start_ = start;
+    deadline_ = deadline;
+    reserve_s_ = reserve_s;
+    objective_per_iteration_.clear();
+    stopped_for_deadline_ = false;
+    exact_next_ = false;
+    last_mode_ = ShootingHessian::kGaussNewton;
+    have_solution_ = false;
+    last_callback_ = Clock::now();
+  }
+  const std::vector<double>& solution() const { return solution_; }
+  bool haveSolution() const { return have_solution_; }
+  const std::vector<double>& objectivePerIteration() const { return objective_per_iteration_; }
+  bool stoppedForDeadline() const { return stopped_for_deadline_; }
+
+  bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac_g, Ipopt::Index& nnz_h_lag,
+                    IndexStyleEnum& index_style) override {
+    n = nlp_.variableCount();
+    m = nlp_.constraintCount();
+    nnz_jac_g = nlp_.jacobianNonZeros();
+    nnz_h_lag = settings_.hessian == IpoptHessian::kLimitedMemory ? 0 : nlp_.hessianNonZeros();
+    index_style = C_STYLE;
+    return true;
+  }
+
+  bool get_bounds_info(Ipopt::Index /*n*/, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index /*m*/,
+                       Ipopt::Number* g_l, Ipopt::Number* g_u) override {
+    nlp_.variableBounds(x_l, x_u, kInfinity);
+    nlp_.constraintBounds(g_l, g_u);
+    return true;
+  }
+
+  bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool init_z, Ipopt::Number* /*z_L*/,
+                          Ipopt::Number* /*z_U*/, Ipopt::Index /*m*/, bool init_lambda,
+                          Ipopt::Number* /*lambda*/) override {
+    // Only the primal point is known (warm_start_init_point stays "no").
+    if (init_z || init_lambda || !init_x || start_ == nullptr) return false;
+    std::copy(start_->begin(), start_->begin() + n, x);
+    return true;
+  }
+
+  bool eval_f(Ipopt::Index /*n*/, const Ipopt::Number* x, bool new_x, Ipopt::Number& obj_value) override {
+    if (new_x) nlp_.setPoint(x);
+    obj_value = nlp_.objective();
+    return std::isfinite(obj_value);
+  }
+
+  bool eval_grad_f(Ipopt::Index /*n*/, const Ipopt::Number* x, bool new_x, Ipopt::Number* grad_f) override {
+    if (new_x) nlp_.setPoint(x);
+    return nlp_.objectiveGradient(grad_f);
+  }
+
+  bool eval_g(Ipopt::Index /*n*/, const Ipopt::Number* x, bool new_x, Ipopt::Index /*m*/,
+              Ipopt::Number* g) override {
+    if (new_x) nlp_.setPoint(x);
+    return nlp_.constraints(g);
+  }
+
+  bool eval_jac_g(Ipopt::Index /*n*/, const Ipopt::Number* x, bool new_x, Ipopt::Index /*m*/,
+                  Ipopt::Index /*nele_jac*/, Ipopt::Index* i_row, Ipopt::Index* j_col,
+                  Ipopt::Number* values) override {
+    if (values == nullptr) {
+      nlp_.jacobianStructure(i_row, j_col);
+      return true;
+    }
+    if (new_x) nlp_.setPoint(x);
+    return nlp_.jacobianValues(values);
+  }
+
+  bool eval_h(Ipopt::Index /*n*/, const Ipopt::Number* x, bool new_x, Ipopt::Number obj_factor,
+              Ipopt::Index /*m*/, const Ipopt::Number* lambda, bool /*new_lambda*/, Ipopt::Index /*nele_hess*/,
+              Ipopt::Index* i_row, Ipopt::Index* j_col, Ipopt::Number* values) override {
+    if (settings_.hessian == IpoptHessian::kLimitedMemory) return false;
+    if (values == nullptr) {
+      nlp_.hessianStructure(i_row, j_col);
+      return true;
+    }
+    if (new_x) nlp_.setPoint(x);
+    const ShootingHessian mode = nextHessian();
+    last_mode_ = mode;
+    return nlp_.hessianValues(mode, obj_factor, lambda, values);
+  }
+
+  void finalize_solution(Ipopt::SolverReturn /*status*/, Ipopt::Index n, const Ipopt::Number* x,
+                         const Ipopt::Number* /*z_L*/, const Ipopt::Number* /*z_U*/, Ipopt::Index /*m*/,
+                         const Ipopt::Number* /*g*/, const Ipopt::Number* /*lambda*/, Ipopt::Number /*obj_value*/,
+                         const Ipopt::IpoptData* /*ip_data*/, Ipopt::IpoptCalculatedQuantities* /*ip_cq*/) override {
+    solution_.assign(x, x + n);
+    have_solution_ = true;
+  }
+
+  bool intermediate_callback(Ipopt::AlgorithmMode /*mode*/, Ipopt::Index iter, Ipopt::Number obj_value,
+                             Ipopt::Number inf_pr, Ipopt::Number /*inf_du*/, Ipopt::Number /*mu*/,
+                             Ipopt::Number /*d_norm*/, Ipopt::Number regularization_size,
+                             Ipopt::Number /*alpha_du*/, Ipopt::Number /*alpha_pr*/, Ipopt::Index /*ls_trials*/,
+                             const Ipopt::IpoptData* /*ip_data*/,
+                             Ipopt::IpoptCalculatedQuantities* /*ip_cq*/) override {
+    // Iteration 0 is the starting point; SolveResult keeps the objective after each iteration.
+    if (iter > 0) objective_per_iteration_.push_back(obj_value);
+    // The adaptive Hessian takes the exact (unconvexified) curvature for the next step once the
+    // iterate is nearly feasible, unless Ipopt had to correct the inertia of the last exact one
+    // (regularization_size is the δ_w added to the Hessian for the step that led here).
+    exact_next_ = inf_pr <= settings_.exact_hessian_violation &&
+                  !(last_mode_ == ShootingHessian::kFiniteDifference && regularization_size > 0.0);
+    const Clock::time_point now = Clock::now();
+    const double iteration_s = secondsBetween(last_callback_, now);
+    last_callback_ = now;
+    // Debian's Ipopt 3.11 has no wall-time limit: stop when one more iteration (as long as the
+    // last) and the policy would not fit before the deadline.
+    if (deadline_ && secondsBetween(now, *deadline_) < iteration_s + reserve_s_) {
+      stopped_for_deadline_ = true;
+      return false;
+    }
+    return true;
+  }
+
+ private:
+  static constexpr double kInfinity = 1e20;  // beyond Ipopt's nlp_{lower,upper}_bound_inf (1e19)
+
+  // The Hessian for the step from the current iterate (IpoptHessian).
+  ShootingHessian nextHessian() const {
+    // The step from iterate k follows the callback of iteration k: k iterations are done.
+    const int done = static_cast<int>(objective_per_iteration_.size());
+    if (done < settings_.gauss_newton_iterations) return ShootingHessian::kGaussNewton;
+    switch (settings_.hessian) {
+      case IpoptHessian::kFiniteDifference: return ShootingHessian::kFiniteDifference;
+      case IpoptHessian::kConvexifiedFiniteDifference: return ShootingHessian::kConvexifiedFiniteDifference;
+      case IpoptHessian::kAdaptiveFiniteDifference:
+        return exact_next_ ? ShootingHessian::kFiniteDifference : ShootingHessian::kConvexifiedFiniteDifference;
+      case IpoptHessian::kGaussNewton:
+      case IpoptHessian::kLimitedMemory: break;
+    }
+    return ShootingHessian::kGaussNewton;
+  }
+
+  MultipleShootingNlp& nlp_;
+  const IpoptSettings& settings_;
+  bool exact_next_ = false;
+  ShootingHessian last_mode_ = ShootingHessian::kGaussNewton;
+  const std::vector<double>* start_ = nullptr;
+  std::optional<Clock::time_point> deadline_;
+  double reserve_s_ = 0.0;
+  Clock::time_point last_callback_;
+  std::vector<double> objective_per_iteration_;
+  std::vector<double> solution_;
+  bool have_solution_ = false;
+  bool stopped_for_deadline_ = false;
+};
+
+// x_0..x_N under u_n = π_m(x_n), m = min(n, steps − 1) (a policy shorter than the horizon holds
+// its last gain, as TLOC's warm start does). False if the rollout is non-finite.
+bool rollOut(const problems::BattingProblem& problem, const State& x0, const AffinePolicy& policy,
+             std::vector<State>& states, std::vector<Input>& inputs) {
+  const auto steps = static_cast<std::size_t>(problem.horizonSteps());
+  states.resize(steps + 1);
+  inputs.resize(steps);
+  states[0] = x0;
+  for (std::size_t n = 0; n < steps; ++n) {
+    const int m = std::min(static_cast<int>(n), policy.steps() - 1);
+    inputs[n] = policy.evaluate(m, states[n]);
+    states[n + 1] = problem.dynamics().step(states[n], inputs[n]);
+    if (!inputs[n].allFinite() || !states[n + 1].allFinite()) return false;
+  }
+  return true;
+}
+
+bool rollOutZeroTorque(const problems::BattingProblem& problem, const State& x0, std::vector<State>& states,
+                       std::vector<Input>& inputs) {
+  const auto steps = static_cast<std::size_t>(problem.horizonSteps());
+  states.resize(steps + 1);
+  inputs.assign(steps, Input::Zero());
+  states[0] = x0;
+  for (std::size_t n = 0; n < steps; ++n) {
+    states[n + 1] = problem.dynamics().step(states[n], inputs[n]);
+    if (!states[n + 1].allFinite()) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+const char* toString(IpoptHessian hessian) {
+  switch (hessian) {
+    case IpoptHessian::kGaussNewton: return "gauss-newton";
+    case IpoptHessian::kFiniteDifference: return "finite-difference";
+    case IpoptHessian::kConvexifiedFiniteDifference: return "convexified-finite-difference";
+    case IpoptHessian::kAdaptiveFiniteDifference: return "adaptive-finite-difference";
+    case IpoptHessian::kLimitedMemory: return "limited-memory";
+  }
+  return "unknown";
+}
+
+struct IpoptSolver::Impl {
+  std::unique_ptr<MultipleShootingNlp> nlp;
+  Ipopt::SmartPtr<ShootingTnlp> tnlp;
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  std::unique_ptr<Solver> warm_start_solver;
+  std::vector<double> start;          // z of the starting point
+  std::vector<State> states, iterate_states;
+  std::vector<Input> inputs, iterate_inputs;
+  double policy_time_estimate_s = 0.0;  // reserve for the deadline (the last measured TVLQR step)
+};
+
+IpoptSolver::IpoptSolver(IpoptSettings settings) : settings_(std::move(settings)) {
+  if (settings_.max_iterations < 1) throw std::invalid_argument("IpoptSolver: max_iterations must be at least 1");
+  if (!(settings_.tolerance > 0.0) || !(settings_.constraint_tolerance > 0.0) ||
+      !std::isfinite(settings_.tolerance) || !std::isfinite(settings_.constraint_tolerance)) {
+    throw std::invalid_argument("IpoptSolver: the tolerances must be positive and finite");
+  }
+  if (!(settings_.exact_hessian_violation >= 0.0)) {
+    throw std::invalid_argument("IpoptSolver: exact_hessian_violation must not be negative");
+  }
+  if (settings_.gauss_newton_iterations < 0) {
+    throw std::invalid_argument("IpoptSolver: gauss_newton_iterations must not be negative");
+  }
+  if (!(settings_.deadline_s >= 0.0) || !std::isfinite(settings_.deadline_s)) {
+    throw std::invalid_argument("IpoptSolver: deadline_s must be finite and non-negative (0 = none)");
+  }
+  if (settings_.warm_start_solver.starts_with("ipopt")) {
+    throw std::invalid_argument("IpoptSolver: the warm-start solver must not be Ipopt itself");
+  }
+  impl_ = std::make_unique<Impl>();
+  if (!settings_.warm_start_solver.empty()) impl_->warm_start_solver = makeSolver(settings_.warm_start_solver);
+}
+
+IpoptSolver::~IpoptSolver() = default;
+
+std::string_view IpoptSolver::name() const { return settings_.hit_as_equality ? "ipopt-hit" : "ipopt"; }
+
+void IpoptSolver::doSetup(const problems::BattingProblem& problem) {
+  Impl& d = *impl_;
+  d.nlp = std::make_unique<MultipleShootingNlp>(problem, settings_.hit_as_equality);
+  d.start.assign(static_cast<std::size_t>(d.nlp->variableCount()), 0.0);
+  d.tnlp = new ShootingTnlp(*d.nlp, settings_);
+
+  // No console journal at all: Ipopt stays silent whatever the options say.
+  d.app = new Ipopt::IpoptApplication(/*create_console_out=*/false);
+  Ipopt::OptionsList& options = *d.app->Options();
+  options.SetIntegerValue("print_level", 0);
+  options.SetStringValue("sb", "yes");
+  options.SetIntegerValue("max_iter", settings_.max_iterations);
+  options.SetNumericValue("tol", settings_.tolerance);
+  options.SetNumericValue("constr_viol_tol", settings_.constraint_tolerance);
+  // Ipopt's acceptable level would otherwise stop with defects up to 1e-2.
+  options.SetNumericValue("acceptable_constr_viol_tol", settings_.constraint_tolerance);
+  options.SetStringValue("hessian_approximation",
+                         settings_.hessian == IpoptHessian::kLimitedMemory ? "limited-memory" : "exact");
+  // The adaptive barrier update: fewer iterations from a warm start (measured in ipopt.hpp).
+  options.SetStringValue("mu_strategy", "adaptive");
+  // The starting point is a warm start: keep it close rather than 1 % of the range inside.
+  options.SetNumericValue("bound_push", 1e-6);
+  options.SetNumericValue("bound_frac", 1e-6);
+  if (!settings_.ipopt_options.empty()) {
+    std::istringstream extra(settings_.ipopt_options);
+    bool accepted = false;
+    std::string why;
+    try {
+      accepted = options.ReadFromStream(*d.app->Jnlst(), extra);
+    } catch (const Ipopt::IpoptException& error) {  // an unknown option name
+      why = ": " + error.Message();
+    }
+    if (!accepted) {
+      throw std::invalid_argument("IpoptSolver: Ipopt rejected ipopt_options '" + settings_.ipopt_options + "'" + why);
+    }
+  }
+  // An empty stream instead of Initialize()'s default, which would read ./ipopt.opt.
+  std::istringstream no_options_file;
+  if (d.app->Initialize(no_options_file) != Ipopt::Solve_Succeeded) {
+    throw std::runtime_error("IpoptSolver: Ipopt failed to initialise");
+  }
+
+  if (d.warm_start_solver != nullptr) d.warm_start_solver->setup(mutableProblem());
+
+  // The deadline keeps back the time of the TVLQR step; measure it once on the rest trajectory.
+  const Clock::time_point start = Clock::now();
+  AffinePolicy policy;
+  if (rollOutZeroTorque(problem, State::Zero(), d.states, d.inputs)) {
+    tvlqrPolicy(mutableProblem(), d.states, d.inputs, policy);
+  }
+  d.policy_time_estimate_s = secondsBetween(start, Clock::now());
+}
+
+void IpoptSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveResult& result) {
+  Impl& d = *impl_;
+  report_ = IpoptReport{};
+  const Clock::time_point solve_start = Clock::now();
+  std::optional<Clock::time_point> deadline;
+  if (settings_.deadline_s > 0.0) {
+    deadline = solve_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(settings_.deadline_s));
+  }
+  problems::BattingProblem& problem = mutableProblem();
+
+  // The starting point: the policy's rollout, else the warm-start solver's prediction, else zero
+  // torques.
+  bool have_start = false;
+  if (warm_start.policy != nullptr && warm_start.policy->steps() > 0) {
+    have_start = rollOut(problem, x0, *warm_start.policy, d.states, d.inputs);
+    if (have_start) report_.warm_start = "policy";
+  }
+  if (!have_start && d.warm_start_solver != nullptr) {
+    const SolveResult& guess = d.warm_start_solver->solve(x0);
+    if (hasPolicy(guess.status)) {
+      d.states = guess.states;
+      d.inputs = guess.inputs;
+      have_start = true;
+      report_.warm_start = settings_.warm_start_solver;
+    }
+  }
+  if (!have_start) {
+    if (!rollOutZeroTorque(problem, x0, d.states, d.inputs)) {
+      result.status = SolveStatus::kNumericalFailure;
+      result.message = "the zero-torque rollout from x0 is not finite";
+      return;
+    }
+    report_.warm_start = "zero torques";
+  }
+  d.nlp->setInitialState(x0);
+  d.nlp->pack(d.states, d.inputs, d.start.data());
+  const Clock::time_point ipopt_start = Clock::now();
+  report_.warm_start_time_s = secondsBetween(solve_start, ipopt_start);
+
+  // Twice the TVLQR time: a policy about an infeasible iterate is recomputed about its rollout.
+  d.tnlp->prepare(&d.start, deadline, 2.0 * d.policy_time_estimate_s);
+  const Ipopt::ApplicationReturnStatus status = d.app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(d.tnlp)));
+  const Clock::time_point ipopt_end = Clock::now();
+  report_.ipopt_time_s = secondsBetween(ipopt_start, ipopt_end);
+  report_.ipopt_status = static_cast<int>(status);
+  report_.ipopt_status_name = returnStatusName(status);
+  result.cost_per_iteration = d.tnlp->objectivePerIteration();
+  result.iterations = static_cast<int>(result.cost_per_iteration.size());
+
+  switch (status) {
+    case Ipopt::Solve_Succeeded:
+      result.status = SolveStatus::kConverged;
+      break;
+    case Ipopt::Solved_To_Acceptable_Level:
+      result.status = SolveStatus::kConverged;
+      result.message = "Ipopt: Solved_To_Acceptable_Level";
+      break;
+    case Ipopt::Maximum_Iterations_Exceeded:
+      result.status = SolveStatus::kMaxIterations;
+      break;
+    case Ipopt::Infeasible_Problem_Detected:
+      result.status = SolveStatus::kInfeasible;
+      result.message = "Ipopt: Infeasible_Problem_Detected (converged to a point of local infeasibility)";
+      break;
+    case Ipopt::User_Requested_Stop:
+      if (d.tnlp->stoppedForDeadline()) {
+        result.status = SolveStatus::kDeadline;
+        break;
+      }
+      [[fallthrough]];
+    default:
+      result.status = SolveStatus::kNumericalFailure;
+      result.message = std::string("Ipopt: ") + report_.ipopt_status_name;
+      break;
+  }
+  if (!d.tnlp->haveSolution()) {
+    // Ipopt stopped before it had an iterate (an evaluation failed at the start or setup failed).
+    if (hasPolicy(result.status)) result.status = SolveStatus::kNumericalFailure;
+    if (result.message.empty()) result.message = std::string("Ipopt: ") + report_.ipopt_status_name;
+    result.message += " (no iterate)";
+    result.states = d.states;
+    result.inputs = d.inputs;
+    return;
+  }
+
+  // Ipopt's answer, measured on its own terms.
+  d.nlp->setPoint(d.tnlp->solution().data());
+  report_.smooth_objective = d.nlp->objective();
+  report_.max_dynamics_defect = d.nlp->maxDynamicsDefect();
+  report_.hit_position_error_m = d.nlp->hitPositionError_m();
+  report_.hit_velocity_error_mps = d.nlp->hitVelocityError_mps();
+  d.nlp->unpack(d.tnlp->solution().data(), d.iterate_states, d.iterate_inputs);
+  if (result.status == SolveStatus::kMaxIterations || result.status == SolveStatus::kDeadline) {
+    char detail[160];
+    std::snprintf(detail, sizeof detail, "Ipopt: %s after %d iterations, largest dynamics defect %.3g",
+                  report_.ipopt_status_name.c_str(), result.iterations, report_.max_dynamics_defect);
+    result.message = detail;
+  }
+
+  result.states = d.iterate_states;
+  result.inputs = d.iterate_inputs;
+  if (hasPolicy(result.status)) {
+    // The policy: TVLQR about the answer. Where the answer still has defects (Ipopt stopped
+    // early) a prediction would not be a trajectory of F: the reported prediction is then the
+    // policy's rollout from x0 and the gains are recomputed about it.
+    std::string failure;
+    bool ok = tvlqrPolicy(problem, d.iterate_states, d.iterate_inputs, result.policy, &failure);
+    d.policy_time_estimate_s = secondsBetween(ipopt_end, Clock::now());
+    if (ok && report_.max_dynamics_defect > settings_.constraint_tolerance) {
+      ok = rollOut(problem, x0, result.policy, result.states, result.inputs);
+      if (!ok) failure = "the policy's rollout from x0 is not finite";
+      if (ok) ok = tvlqrPolicy(problem, result.states, result.inputs, result.policy, &failure);
+      if (!ok) {
+        result.states = d.iterate_states;
+        result.inputs = d.iterate_inputs;
+      }
+    }
+    if (!ok) {
+      result.status = SolveStatus::kNumericalFailure;
+      result.message = "TVLQR about Ipopt's answer: " + failure;
+    }
+  }
+  report_.policy_time_s = secondsBetween(ipopt_end, Clock::now());
+
+  // The full thesis cost, as every solver reports it, so that costs compare across solvers. The
+  // command damping is a property of an iteration, not of a trajectory: referenced to the
+  // answer's own inputs it is zero.
+  problem.setCommandReference(result.inputs);
+  result.cost = problem.totalCost(result.states, result.inputs);
+}
+
+}  // namespace doggy::solvers
