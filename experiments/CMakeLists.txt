@@ -4,6 +4,7 @@
 add_library(doggy_experiments
   src/bat_command.cpp
   src/bat_outputs.cpp
+  src/bench_command.cpp
   src/cli.cpp
   src/closed_loop.cpp
   src/command_support.cpp
@@ -13,12 +14,14 @@ add_library(doggy_experiments
   src/json_summary.cpp
   src/logging.cpp
   src/output_directory.cpp
+  src/plant_variant.cpp
   src/plot.cpp
   src/pwm_input.cpp
   src/pwm_profile.cpp
   src/reproduce_command.cpp
   src/simulate_command.cpp
   src/task_options.cpp
+  src/tasks_command.cpp
   src/version.cpp
   src/yaml_text.cpp)
 add_library(doggy::experiments ALIAS doggy_experiments)
@@ -27,7 +30,9 @@ target_link_libraries(doggy_experiments
   PUBLIC doggy::solvers doggy::robot doggy::plant CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
          fmt::fmt Eigen3::Eigen
   PRIVATE doggy::warnings)
-target_compile_definitions(doggy_experiments PRIVATE DOGGY_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(doggy_experiments PRIVATE DOGGY_VERSION="${PROJECT_VERSION}"
+  # The built-in task set of `doggy bench` (written by `doggy tasks generate --n 10 --seed 1`).
+  DOGGY_DEFAULT_TASK_SET_FILE="${CMAKE_CURRENT_SOURCE_DIR}/tasks/default.csv")
 
 # The program itself, built into <build>/bin/doggy.
 add_executable(doggy src/main.cpp)

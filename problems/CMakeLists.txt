@@ -1,8 +1,11 @@
-# doggy_problems: the batting task, its cost terms and hard constraints, the batting config file.
+# doggy_problems: the batting task, its cost terms and hard constraints, the batting config file,
+# task-set files and the random feasible tasks.
 add_library(doggy_problems
   src/task.cpp
   src/cost_terms.cpp
-  src/batting_problem.cpp)
+  src/batting_problem.cpp
+  src/task_set.cpp
+  src/random_tasks.cpp)
 add_library(doggy::problems ALIAS doggy_problems)
 target_include_directories(doggy_problems PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(doggy_problems

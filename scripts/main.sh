@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Installs the dependencies, builds doggy and runs the main job on its built-in defaults.
-# Until the solver benchmark lands, the main job is the plant simulation: `doggy simulate`
-# writes config.yaml, simulation.csv, summary.json and simulation.png into doggy-out/simulate.
+# The main job is the solver benchmark: `doggy bench` runs tloc, tloc-ls, ipopt and nlopt on the 10
+# built-in tasks (experiments/tasks/default.csv), each solve's policy in closed loop in the
+# plant, and writes results.csv, summary.md, summary.json, tasks.csv, the plots and config.yaml
+# into doggy-out/bench. Arguments are passed on to it (e.g. --solvers tloc,nlopt --random 50).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -9,4 +11,4 @@ bash scripts/install-deps.sh
 
 cmake --preset release
 cmake --build --preset release -j "$(nproc)" --target doggy
-./build/release/bin/doggy simulate "$@"
+./build/release/bin/doggy bench "$@"

@@ -26,6 +26,7 @@ doggy_add_test(test_discrete_model SOURCES unit/test_discrete_model.cpp LIBS dog
 doggy_add_test(test_sensors SOURCES unit/test_sensors.cpp LIBS doggy::robot)
 doggy_add_test(test_plant SOURCES unit/test_plant.cpp LIBS doggy::plant)
 doggy_add_test(test_task SOURCES unit/test_task.cpp LIBS doggy::problems)
+doggy_add_test(test_task_set SOURCES unit/test_task_set.cpp LIBS doggy::problems LABELS sanitize)
 doggy_add_test(test_cost_terms SOURCES unit/test_cost_terms.cpp LIBS doggy::problems)
 doggy_add_test(test_batting_problem SOURCES unit/test_batting_problem.cpp LIBS doggy::problems LABELS sanitize)
 doggy_add_test(test_tloc SOURCES unit/test_tloc.cpp LIBS doggy::solvers)
@@ -36,6 +37,7 @@ doggy_add_test(test_pwm_profile SOURCES unit/test_pwm_profile.cpp LIBS doggy::ex
 doggy_add_test(test_cli SOURCES unit/test_cli.cpp LIBS doggy::experiments yaml-cpp LABELS sanitize)
 doggy_add_test(test_closed_loop SOURCES unit/test_closed_loop.cpp LIBS doggy::experiments)
 doggy_add_test(test_bat_command SOURCES unit/test_bat_command.cpp LIBS doggy::experiments yaml-cpp)
+doggy_add_test(test_bench_command SOURCES unit/test_bench_command.cpp LIBS doggy::experiments yaml-cpp)
 doggy_add_test(test_reproduce SOURCES unit/test_reproduce.cpp LIBS doggy::experiments)
 
 # Every registered solver through the solver interface (issue 4's conformance suite).

@@ -23,6 +23,7 @@
 #include "json_summary.hpp"
 #include "logging.hpp"
 #include "output_directory.hpp"
+#include "plant_variant.hpp"
 #include "plot.hpp"
 #include "version.hpp"
 #include "yaml_text.hpp"
@@ -31,7 +32,7 @@ namespace doggy::experiments {
 namespace {
 
 const std::vector<std::string> kModes = {"mpc", "open-loop"};
-const std::vector<std::string> kPlants = {"nominal", "bearing", "coriolis", "bearing+coriolis"};
+const std::vector<std::string>& kPlants = plantVariantNames();
 
 /// Everything a run needs, validated before anything is written.
 struct ResolvedBat {
@@ -48,14 +49,6 @@ struct ResolvedBat {
 
 std::filesystem::path configFile(const BatOptions& options) {
   return options.config_file.empty() ? problems::defaultBattingConfigFile() : options.config_file;
-}
-
-robot::PlantOptions plantOptions(const std::string& plant, std::uint64_t seed) {
-  robot::PlantOptions options = nominalPlantOptions();
-  options.bearing = plant == "bearing" || plant == "bearing+coriolis";
-  options.effects.coriolis = plant == "coriolis" || plant == "bearing+coriolis";
-  options.seed = seed;
-  return options;
 }
 
 ResolvedBat resolveBat(const BatOptions& options) {
@@ -95,7 +88,7 @@ ResolvedBat resolveBat(const BatOptions& options) {
   settings.mode = options.mode == "mpc" ? ClosedLoopMode::kMpc : ClosedLoopMode::kOpenLoop;
   settings.computation_delay_samples = options.delay_samples;
   settings.duration_s = options.duration_s;
-  settings.plant = plantOptions(options.plant, options.seed);
+  settings.plant = plantVariantOptions(options.plant, options.seed);
   settings.model = ModelVariant{options.model_damping, options.model_friction};
 
   if (options.duration_s) {
@@ -326,9 +319,11 @@ Subcommand addBatCommand(CLI::App& parent) {
                                problems::defaultBattingConfigFile().string()))
       ->type_name("FILE");
   addChoiceOption(*command, "--solver", options->solver, solvers::registeredSolverNames(),
-                  "solver: tloc (the thesis' TLOC, 4 full iterations per solve, Pseudo Code 2) or tloc-ls "
-                  "(TLOC with regularisation, line search and a convergence test, up to 20 iterations); "
-                  "default: tloc");
+                  "solver: tloc (the thesis' TLOC, 4 full iterations per solve, Pseudo Code 2), tloc-ls "
+                  "(TLOC with regularisation, line search and a convergence test, up to 20 iterations), "
+                  "ipopt / ipopt-hit (Ipopt multiple shooting, hard limits; the hit as cost / as equalities), "
+                  "nlopt / nlopt-hit (NLopt SLSQP over torque knots, hard limits); Ipopt and NLopt take "
+                  "0.1-2 s per solve, far from real time in MPC; default: tloc");
   addChoiceOption(*command, "--mode", options->mode, kModes,
                   "mpc: re-solve every camera period (20 ms = 5 samples) from the measured state, warm-started "
                   "with the shifted previous policy (Pseudo Code 1); open-loop: solve once at t = 0 and run "

@@ -7,9 +7,11 @@
 #include <fmt/format.h>
 
 #include "bat_command.hpp"
+#include "bench_command.hpp"
 #include "command.hpp"
 #include "reproduce_command.hpp"
 #include "simulate_command.hpp"
+#include "tasks_command.hpp"
 #include "version.hpp"
 
 namespace doggy::experiments {
@@ -44,6 +46,8 @@ int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream&
   subcommands.push_back(addSimulateCommand(app));
   subcommands.push_back(addBatCommand(app));
   subcommands.push_back(addReproduceCommand(app));
+  subcommands.push_back(addTasksCommand(app));
+  subcommands.push_back(addBenchCommand(app));
 
   try {
     // Catch an unknown subcommand here: CLI11 would only say that one is required.
@@ -67,11 +71,14 @@ int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream&
   } catch (const CLI::CallForVersion& request) {
     return app.exit(request, out, err);
   } catch (const CLI::ParseError& error) {
-    // One line, named after the subcommand being parsed, instead of CLI11's two-line message.
+    // One line, named after the (nested) subcommand being parsed, instead of CLI11's two-line
+    // message.
     const std::vector<CLI::App*> parsed = app.get_subcommands();
-    const std::string prefix =
-        parsed.empty() ? std::string("doggy") : fmt::format("doggy {}", parsed.front()->get_name());
-    const std::string help = parsed.empty() ? std::string("doggy --help") : prefix + " --help";
+    std::string prefix = "doggy";
+    for (std::vector<CLI::App*> level = parsed; !level.empty(); level = level.front()->get_subcommands()) {
+      prefix += " " + level.front()->get_name();
+    }
+    const std::string help = prefix + " --help";
     if (parsed.empty() && dynamic_cast<const CLI::RequiredError*>(&error) != nullptr && argc <= 1) {
       err << fmt::format("doggy: a subcommand is required ({}); see 'doggy --help'\n",
                          subcommandList(subcommands));

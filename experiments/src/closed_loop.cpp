@@ -189,6 +189,9 @@ void validateClosedLoop(const robot::RobotParameters& plant_parameters,
     throw std::invalid_argument(fmt::format("the computation delay must be 0 or more samples, got {}",
                                             settings.computation_delay_samples));
   }
+  if (settings.initial_state && !settings.initial_state->allFinite()) {
+    throw std::invalid_argument("the initial state is not finite");
+  }
   const double duration_s = closedLoopDuration_s(task, config, settings);
   if (!std::isfinite(duration_s) || duration_s <= 0.0 || duration_s > kMaxClosedLoopDuration_s) {
     throw std::invalid_argument(
@@ -212,7 +215,8 @@ struct ActiveTask {
   int hit_sample = -1;
 };
 
-/// Pseudo Code 1/2 over `samples` sample periods from rest at the zero pose: `task_at(k, now)`
+/// Pseudo Code 1/2 over `samples` sample periods from settings.initial_state (default rest at
+/// the zero pose): `task_at(k, now)`
 /// names the task at every sample k (before the solve of k), `observe(k, sample)` sees every
 /// recorded sample. Fills everything of the result but the hit fields.
 template <typename TaskAt, typename Observe>
@@ -236,7 +240,9 @@ ClosedLoopResult runSamples(const robot::RobotParameters& plant_parameters, cons
   result.min_joint_limit_margin_rad = std::numeric_limits<double>::infinity();
 
   robot::Plant plant(plant_parameters, settings.plant);
-  result.plant_status = plant.reset(PlantState::Zero(), 0.0);
+  const PlantState initial =
+      settings.initial_state ? robot::fromRigidState(*settings.initial_state) : PlantState::Zero();
+  result.plant_status = plant.reset(initial, 0.0);
   if (result.plantFailed()) {
     result.plant_message = plant.message();
     result.min_joint_limit_margin_rad = 0.0;

@@ -79,6 +79,9 @@ struct ClosedLoopSettings {
   std::optional<double> duration_s;
   robot::PlantOptions plant = nominalPlantOptions();
   ModelVariant model;
+  /// The controller's rigid state x = (q, q̇, θ, θ̇) at t = 0 (eq. (3.4)); the plant starts there
+  /// with its bearing coordinates zero (robot::fromRigidState). Empty: rest at the zero pose.
+  std::optional<robot::RigidModel::State> initial_state;
 };
 
 /// PC1 line 7: drops the first `steps` entries of `policy` and appends its last entry `steps`
@@ -169,13 +172,14 @@ double closedLoopDuration_s(const problems::Task& task, const problems::BattingC
 /// Checks the settings and the task before anything runs: throws problems::TaskError for a task
 /// problems::validateTask rejects, std::invalid_argument for settings that cannot be used (unknown
 /// solver, negative delay, non-positive update period, a duration that is not positive and
-/// finite or does not reach past t_d).
+/// finite or does not reach past t_d, a non-finite initial state).
 void validateClosedLoop(const robot::RobotParameters& plant_parameters,
                         const problems::BattingConfig& config, const problems::Task& task,
                         const ClosedLoopSettings& settings);
 
-/// Runs one task from rest at the zero pose (validateClosedLoop first; its exceptions pass
-/// through). Numerical trouble of the solver or the plant is reported in the result.
+/// Runs one task from settings.initial_state, by default rest at the zero pose
+/// (validateClosedLoop first; its exceptions pass through). Numerical trouble of the solver or
+/// the plant is reported in the result.
 ClosedLoopResult runClosedLoop(const robot::RobotParameters& plant_parameters,
                                const problems::BattingConfig& config, const problems::Task& task,
                                const ClosedLoopSettings& settings);
@@ -216,7 +220,8 @@ struct GoalSequenceResult {
   std::vector<GoalOutcome> goals;
 };
 
-/// Runs goals one after the other in one continuous plant simulation from rest (the same
+/// Runs goals one after the other in one continuous plant simulation from
+/// settings.loop.initial_state, by default rest (the same
 /// per-sample loop as runClosedLoop): the first goal is issued at t = 0, each further one at the
 /// first camera sample after the previous hit at which the robot has returned (or
 /// max_wait_after_hit_s has passed); after each hit the controller solves "wait" until the next

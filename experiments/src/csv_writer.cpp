@@ -39,6 +39,15 @@ CsvWriter& CsvWriter::add(std::int64_t value) {
   return *this;
 }
 
+CsvWriter& CsvWriter::addText(std::string_view text) {
+  if (text.find_first_of(",\"\r\n") != std::string_view::npos) {
+    throw std::logic_error(fmt::format("CsvWriter: text value with a separator or quote: {}", text));
+  }
+  separate();
+  line_ += text;
+  return *this;
+}
+
 void CsvWriter::endRow() {
   if (values_in_row_ != columns_.size()) {
     throw std::logic_error(fmt::format("CsvWriter: row {} has {} values for {} columns", rows_ + 1,

@@ -1,7 +1,8 @@
 #pragma once
 // CSV result files: one header line of column names (each naming its unit), then one line per
-// row. Doubles are printed with 9 significant digits (%.9g), integers exactly; the separator is
-// a comma and the line ending "\n". Rows are streamed, so long runs do not pile up in memory.
+// row. Doubles are printed with 9 significant digits (%.9g), integers exactly, text as it is
+// (never quoted, so it may not hold a separator); the separator is a comma and the line ending
+// "\n". Rows are streamed, so long runs do not pile up in memory.
 
 #include <cstdint>
 #include <string>
@@ -22,6 +23,9 @@ class CsvWriter {
   /// Adds one value to the current row.
   CsvWriter& add(double value);
   CsvWriter& add(std::int64_t value);
+  /// Adds a text value as it is (names, statuses); throws std::logic_error if it contains a
+  /// comma, a double quote or a line break, which would need CSV quoting.
+  CsvWriter& addText(std::string_view text);
   /// Adds the three entries of a vector (x, y, z or joints 1, 2, 3).
   CsvWriter& add(const Eigen::Vector3d& values) {
     for (Eigen::Index i = 0; i < 3; ++i) add(values[i]);

@@ -133,6 +133,14 @@ void PlotData::addRow(std::initializer_list<double> values) {
   values_.insert(values_.end(), values.begin(), values.end());
 }
 
+void PlotData::addRow(const std::vector<double>& values) {
+  if (values.size() != columns_.size()) {
+    throw std::logic_error(
+        fmt::format("PlotData: row of {} values for {} columns", values.size(), columns_.size()));
+  }
+  values_.insert(values_.end(), values.begin(), values.end());
+}
+
 std::string PlotData::format() const {
   std::string text = "#";
   for (const std::string& column : columns_) {

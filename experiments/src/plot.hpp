@@ -31,6 +31,8 @@ class PlotData {
   explicit PlotData(std::vector<std::string> columns);
   /// Appends a row; throws std::logic_error unless it has one value per column.
   void addRow(std::initializer_list<double> values);
+  /// The same for a row whose width is known only at run time (a column per solver).
+  void addRow(const std::vector<double>& values);
 
   const std::vector<std::string>& columns() const { return columns_; }
   std::size_t rows() const { return values_.size() / columns_.size(); }

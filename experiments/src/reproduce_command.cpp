@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <random>
 #include <stdexcept>
 
 #include <CLI/CLI.hpp>
@@ -13,7 +12,7 @@
 #include "closed_loop.hpp"
 #include "command_support.hpp"
 #include "doggy/problems/batting_problem.hpp"
-#include "doggy/robot/kinematics.hpp"
+#include "doggy/problems/random_tasks.hpp"
 #include "doggy/robot/parameters.hpp"
 #include "json_summary.hpp"
 #include "logging.hpp"
@@ -29,12 +28,9 @@ namespace {
 const std::filesystem::path kReproduceDefaultOutRoot = "doggy-out/reproduce";
 constexpr double kDefaultRandomGoalsDuration_s = 14.0;
 
-// random-goals (thesis §5.5.1): the documented choices of the goal generator.
-constexpr double kJointRangeFraction = 0.7;
-constexpr double kMinHitTime_s = 0.3;
-constexpr double kMaxHitTime_s = 0.7;
-constexpr double kMinSpeed_mps = 0.5;
-constexpr double kMaxSpeed_mps = 2.0;
+// random-goals (thesis §5.5.1): the documented choices of the goal generator
+// (problems/random_tasks.hpp).
+const problems::RandomTaskRanges kGoalRanges{};
 
 // Thesis §5.5.1: mean absolute errors over the 8 goals of Fig. 5.4.
 const Eigen::Vector3d kThesisMeanPositionError_m(0.0043, 0.0031, 0.0032);
@@ -203,7 +199,8 @@ std::string configYaml(const ReproduceOptions& options, const ResolvedReproduce&
         "  return_position_rad: {}\n"
         "  return_velocity_rad_per_s: {}\n"
         "  max_wait_after_hit_s: {}\n",
-        kJointRangeFraction, kMinHitTime_s, kMaxHitTime_s, kMinSpeed_mps, kMaxSpeed_mps,
+        kGoalRanges.joint_range_fraction, kGoalRanges.min_hit_time_s, kGoalRanges.max_hit_time_s,
+        kGoalRanges.min_speed_mps, kGoalRanges.max_speed_mps,
         GoalSequenceSettings{}.return_position_rad, GoalSequenceSettings{}.return_velocity_rad_per_s,
         GoalSequenceSettings{}.max_wait_after_hit_s);
   }
@@ -296,41 +293,6 @@ bool reproduceTable(const ReproduceOptions& options, const ResolvedReproduce& ru
 
 // --- random goals -----------------------------------------------------------------------------
 
-/// Goals of thesis §5.5.1 (see reproduce_command.hpp for the choices).
-class RandomGoals {
- public:
-  RandomGoals(const robot::RobotParameters& parameters, std::uint64_t seed)
-      : chain_(robot::makeRigidChain(parameters)),
-        pivot_m_(robot::pitchRollPivot(parameters.geometry)),
-        lower_rad_(kJointRangeFraction * parameters.joints.lower_limit_rad),
-        upper_rad_(kJointRangeFraction * parameters.joints.upper_limit_rad),
-        random_(seed) {}
-
-  problems::HitTask next() {
-    robot::RigidChain::JointVector q;
-    for (Eigen::Index i = 0; i < 3; ++i) q[i] = std::uniform_real_distribution<double>(lower_rad_[i], upper_rad_[i])(random_);
-    const Eigen::Vector3d p = chain_.headPosition(q);
-    const Eigen::Vector3d n = (p - pivot_m_).normalized();
-    Eigen::Vector3d direction = Eigen::Vector3d::Zero();
-    while (direction.norm() < 1e-6) {
-      Eigen::Vector3d g;
-      for (Eigen::Index i = 0; i < 3; ++i) g[i] = normal_(random_);
-      direction = g - g.dot(n) * n;
-    }
-    const double speed = std::uniform_real_distribution<double>(kMinSpeed_mps, kMaxSpeed_mps)(random_);
-    const double t_d = std::uniform_real_distribution<double>(kMinHitTime_s, kMaxHitTime_s)(random_);
-    return problems::HitTask{t_d, p, speed * direction.normalized()};
-  }
-
- private:
-  robot::RigidChain chain_;
-  Eigen::Vector3d pivot_m_;
-  Eigen::Vector3d lower_rad_;
-  Eigen::Vector3d upper_rad_;
-  std::mt19937_64 random_;
-  std::normal_distribution<double> normal_{0.0, 1.0};
-};
-
 bool reproduceRandomGoals(const ReproduceOptions& options, const ResolvedReproduce& run,
                           const std::filesystem::path& out_dir, spdlog::logger& log) {
   const std::string name = "random-goals";
@@ -341,7 +303,7 @@ bool reproduceRandomGoals(const ReproduceOptions& options, const ResolvedReprodu
   GoalSequenceSettings settings;
   settings.loop = mpcSettings(true, true, false);
   settings.loop.duration_s = run.duration_s;
-  RandomGoals goals(run.parameters, options.seed);
+  problems::RandomTaskGenerator goals(run.parameters, options.seed, kGoalRanges);
   log.info("reproduce {}: {} s of random goals (seed {}), mpc tloc, nominal plant", name, run.duration_s,
            options.seed);
   const GoalSequenceResult sequence =
@@ -417,9 +379,9 @@ bool reproduceRandomGoals(const ReproduceOptions& options, const ResolvedReprodu
       "| mean \\|Δv\\| / m s⁻¹ | {} | {} |\n\n"
       "Per goal: goals.csv; the whole run: random-goals.csv and random-goals.png (hit times marked).\n\n"
       "![random goals](random-goals.png)\n",
-      run.duration_s, options.seed, 100.0 * kJointRangeFraction, kMinSpeed_mps, kMaxSpeed_mps, kMinHitTime_s,
-      kMaxHitTime_s, settings.return_position_rad, settings.return_velocity_rad_per_s,
-      settings.max_wait_after_hit_s, kEstimateNote, reached, kThesisGoals, fmtVector(mean_p),
+      run.duration_s, options.seed, 100.0 * kGoalRanges.joint_range_fraction, kGoalRanges.min_speed_mps,
+      kGoalRanges.max_speed_mps, kGoalRanges.min_hit_time_s, kGoalRanges.max_hit_time_s,
+      settings.return_position_rad, settings.return_velocity_rad_per_s, settings.max_wait_after_hit_s, kEstimateNote, reached, kThesisGoals, fmtVector(mean_p),
       fmtVector(kThesisMeanPositionError_m), fmtVector(mean_v), fmtVector(kThesisMeanVelocityError_mps));
   out.writeFile("report.md", markdown);
 
