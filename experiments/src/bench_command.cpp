@@ -1,14 +1,17 @@
 #include "bench_command.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -41,6 +44,7 @@ namespace {
 
 const std::vector<std::string> kModes = {"open-loop", "mpc"};
 constexpr int kMaxRepeats = 100;
+constexpr int kMaxJobs = 256;
 constexpr int kMaxRandomTasks = 10000;
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 
@@ -50,6 +54,8 @@ struct ResolvedBench {
   problems::BattingConfig config;
   problems::TaskSet tasks;
   std::string task_source;  // how the tasks were given, for the logs and outputs
+  std::vector<std::string> skipped_rows;  // --on-bad-row skip: one message per skipped row
+  int jobs = 1;
   std::vector<std::string> solvers;
   ClosedLoopSettings settings;  // solver and initial state are set per run
   std::size_t plot_task = 0;
@@ -141,7 +147,14 @@ ResolvedBench resolveBench(const BenchOptions& options) {
   const std::filesystem::path config_file = configFile(options);
   problems::BattingConfig config = problems::loadBattingConfig(config_file);
 
+  if (options.on_bad_row != "reject" && options.on_bad_row != "skip") {
+    throw UsageError(fmt::format("--on-bad-row: expected reject or skip, got '{}'", options.on_bad_row));
+  }
+  if (options.jobs < 0 || options.jobs > kMaxJobs) {
+    throw UsageError(fmt::format("--jobs: must be in [0, {}] (0: one per core), got {}", kMaxJobs, options.jobs));
+  }
   problems::TaskSet tasks;
+  std::vector<std::string> skipped_rows;
   std::string task_source;
   if (options.random_tasks) {
     tasks = problems::randomTaskSet(parameters, *options.random_tasks, options.seed);
@@ -157,7 +170,7 @@ ResolvedBench resolveBench(const BenchOptions& options) {
     }
   } else {
     const std::filesystem::path file = options.tasks_file.empty() ? defaultTaskSetFile() : options.tasks_file;
-    tasks = problems::loadTaskSet(file, parameters, config);
+    tasks = problems::loadTaskSet(file, parameters, config, options.on_bad_row == "skip" ? &skipped_rows : nullptr);
     task_source = absoluteOrAsGiven(file).string();
   }
 
@@ -194,10 +207,14 @@ ResolvedBench resolveBench(const BenchOptions& options) {
     }
   }
   requireGnuplot();
+  const int cores = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
+  const int jobs = options.jobs == 0 ? cores : options.jobs;
   return ResolvedBench{std::move(parameters),
                        std::move(config),
                        std::move(tasks),
                        std::move(task_source),
+                       std::move(skipped_rows),
+                       jobs,
                        std::move(solver_names),
                        std::move(settings),
                        plot_task,
@@ -555,6 +572,8 @@ Summary makeSummary(const BenchOptions& options, const ResolvedBench& run, const
     }
   }
   summary["failures"] = std::move(failures);
+  summary["skipped_rows"] = run.skipped_rows;
+  summary["jobs"] = run.jobs;
   summary["wall_time_s"] = wall_time_s;
   return summary;
 }
@@ -832,20 +851,37 @@ std::string describeRow(const BenchRow& r, int repeats) {
 }
 
 int bench(const BenchOptions& options, const ResolvedBench& run, spdlog::logger& log, Clock::time_point started) {
-  log.info("bench: {} tasks ({}) x {} solvers ({}), {}, plant {}, {} repeats; parameters {}, config {}, output {}",
+  log.info("bench: {} tasks ({}) x {} solvers ({}), {}, plant {}, {} repeats, {} jobs; parameters {}, config {}, "
+           "output {}",
            run.tasks.size(), run.task_source, run.solvers.size(), joinNames(run.solvers), options.mode, options.plant,
-           options.repeats, run.params_file.string(), run.config_file.string(), run.out_dir.string());
+           options.repeats, run.jobs, run.params_file.string(), run.config_file.string(), run.out_dir.string());
   const robot::RobotParameters model_parameters = controllerParameters(run.parameters, run.settings.model);
   const std::size_t total = run.tasks.size() * run.solvers.size();
   std::vector<std::vector<BenchRow>> rows(run.tasks.size());
   std::vector<std::optional<ClosedLoopResult>> plot_runs(run.solvers.size());
+  for (const std::string& skipped : run.skipped_rows) log.warn("bench: skipped task row (--on-bad-row skip): {}", skipped);
+  for (auto& task_rows : rows) task_rows.resize(run.solvers.size());
+  // A pool of `jobs` threads takes the (task, solver) runs in order. Each run builds its own
+  // problem, solver and plant, so they share nothing but the read-only inputs; Ipopt serialises
+  // its own solves (MUMPS is not thread-safe, solvers/ipopt). Solve times measured while the
+  // other core works are a little longer: --jobs 1 gives the undisturbed figures.
+  std::mutex progress_mutex;
+  std::mutex ipopt_mutex;
+  std::atomic<std::size_t> next{0};
   std::size_t done = 0;
   int failed = 0;
   const Clock::time_point loop_started = Clock::now();
-  for (std::size_t t = 0; t < run.tasks.size(); ++t) {
-    for (std::size_t s = 0; s < run.solvers.size(); ++s) {
+  const auto worker = [&] {
+    for (std::size_t job = next++; job < total; job = next++) {
+      const std::size_t t = job / run.solvers.size(), s = job % run.solvers.size();
       std::optional<ClosedLoopResult>* keep = t == run.plot_task ? &plot_runs[s] : nullptr;
+      // Ipopt runs one at a time (its solver holds a lock around MUMPS); taking the turn here,
+      // before the run starts, keeps the wait out of the measured solve times.
+      std::unique_lock<std::mutex> ipopt_turn(ipopt_mutex, std::defer_lock);
+      if (run.solvers[s].rfind("ipopt", 0) == 0) ipopt_turn.lock();
       BenchRow row = benchOne(run, model_parameters, run.tasks[t], run.solvers[s], options.repeats, keep);
+      if (ipopt_turn.owns_lock()) ipopt_turn.unlock();
+      const std::lock_guard<std::mutex> lock(progress_mutex);
       ++done;
       const double elapsed_s = secondsSince(loop_started);
       const double eta_s = elapsed_s / static_cast<double>(done) * static_cast<double>(total - done);
@@ -860,8 +896,14 @@ int bench(const BenchOptions& options, const ResolvedBench& run, spdlog::logger&
       if (!row.repeats_identical) {
         log.warn("bench: {} {}: the repeated solves differ; results.csv reports the first", row.task, row.solver);
       }
-      rows[t].push_back(std::move(row));
+      rows[t][s] = std::move(row);
     }
+  };
+  {
+    const std::size_t threads = std::min<std::size_t>(static_cast<std::size_t>(run.jobs), total);
+    std::vector<std::jthread> pool;
+    for (std::size_t i = 1; i < threads; ++i) pool.emplace_back(worker);
+    worker();
   }
   const std::vector<SolverStats> stats = solverStats(run, rows);
   const double wall_time_s = secondsSince(started);
@@ -952,6 +994,16 @@ Subcommand addBenchCommand(CLI::App& parent) {
   addChoiceOption(*command, "--plant", options->plant, plantVariantNames(),
                   "simulated plant: nominal (rigid, no Coriolis), bearing (flexible yaw bearing), coriolis, "
                   "bearing+coriolis; default: nominal");
+  addChoiceOption(*command, "--on-bad-row", options->on_bad_row, {"reject", "skip"},
+                  "a malformed or unreachable task row of --tasks: reject (exit 2, nothing written) or skip it (a "
+                  "warning naming its line; listed in summary.json's skipped_rows); default: reject");
+  command
+      ->add_option("--jobs", options->jobs,
+                   fmt::format("(task, solver) runs in parallel, in [0, {}]; 0: one per core; solve times are a "
+                               "little longer while the other core works, --jobs 1 for undisturbed timing; "
+                               "default: 0",
+                               kMaxJobs))
+      ->type_name("N");
   command
       ->add_option("--plot-task", options->plot_task,
                    "id of the task whose trajectories (every solver overlaid) go into trajectories.png; default: "

@@ -54,7 +54,7 @@
 //                 over the runs), max_predicted_torque_violation_nm,
 //                 max_predicted_joint_limit_violation_rad, time_ratio_to_tloc (null without
 //                 tloc), repeats_identical}}, failures [{task, solver, status, plant_status,
-//                 message}], wall_time_s. Figures without data (no successful run) are null.
+//                 message}], skipped_rows [one line per task row skipped by --on-bad-row skip], jobs, wall_time_s. Figures without data (no successful run) are null.
 // - tasks.csv     the task set that was run (problems/task_set.hpp format).
 // - errors.png    the distribution (empirical CDF) of |Δp| (mm) and |Δv| (m/s) at t_d per
 //                 solver over its successful runs, log scale; not drawn when no run succeeded.
@@ -100,6 +100,8 @@ struct BenchOptions {
   std::string mode = "open-loop";      ///< "open-loop" (Pseudo Code 2) or "mpc" (Pseudo Code 1)
   std::string plant = "nominal";       ///< plant_variant.hpp
   std::string plot_task;               ///< id of the task whose trajectories are plotted; empty = the first
+  std::string on_bad_row = "reject";   ///< a malformed task row: "reject" (exit 2) or "skip" (logged, listed)
+  int jobs = 0;                        ///< parallel (task, solver) runs; 0 = one per core
 };
 
 /// Declares `bench` on `parent` and returns how to run it.

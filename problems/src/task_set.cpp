@@ -201,7 +201,7 @@ bool isValidTaskId(std::string_view id) {
 }
 
 TaskSet parseTaskSet(std::string_view text, const std::string& source_name, const robot::RobotParameters& parameters,
-                     const BattingConfig& config) {
+                     const BattingConfig& config, std::vector<std::string>* skipped_rows) {
   constexpr std::string_view kByteOrderMark = "\xEF\xBB\xBF";
   if (text.substr(0, kByteOrderMark.size()) == kByteOrderMark) text.remove_prefix(kByteOrderMark.size());
 
@@ -229,50 +229,57 @@ TaskSet parseTaskSet(std::string_view text, const std::string& source_name, cons
       header_line = line_number;
       continue;
     }
-    if (fields.size() != header.size()) {
-      error.fail(fmt::format("expected {} values (one per header column), got {}", header.size(), fields.size()));
-    }
-
-    TaskSetEntry entry;
-    const std::string_view id = fields[map.task[0]];
-    if (!isValidTaskId(id)) {
-      error.fail(fmt::format("{}: '{}' is not a task id (1 to {} characters from A-Z a-z 0-9 . _ -)",
-                             columnName(header, map.task[0]), excerpt(id), kMaxIdLength));
-    }
-    if (const auto seen = id_lines.find(id); seen != id_lines.end()) {
-      error.fail(fmt::format("{}: duplicate id '{}' (also on line {})", columnName(header, map.task[0]), id,
-                             seen->second));
-    }
-    entry.id = std::string(id);
-    std::array<double, kTaskColumnCount - 1> values{};
-    for (std::size_t c = 1; c < kTaskColumnCount; ++c) {
-      values[c - 1] = parseNumber(fields[map.task[c]], columnName(header, map.task[c]), error);
-    }
-    entry.task.hit_time_s = values[0];
-    entry.task.position_m = Eigen::Vector3d(values[1], values[2], values[3]);
-    entry.task.velocity_mps = Eigen::Vector3d(values[4], values[5], values[6]);
-
-    if (!map.state.empty()) {
-      const bool all_empty = std::all_of(map.state.begin(), map.state.end(),
-                                         [&fields](std::size_t index) { return fields[index].empty(); });
-      if (!all_empty) {
-        InitialState x;
-        for (std::size_t c = 0; c < kStateColumnCount; ++c) {
-          x[static_cast<Eigen::Index>(c)] = parseNumber(fields[map.state[c]], columnName(header, map.state[c]), error);
-        }
-        checkInitialState(x, header, map, parameters, error);
-        entry.initial_state = x;
-      }
-    }
-
+    // A row's problem either ends the parse or, with `skipped_rows`, skips that row (the
+    // message kept): the header's problems always end it.
     try {
-      validateTask(entry.task, parameters.geometry, config.horizon_s, parameters.sample_time_s,
-                   config.task_tolerances);
-    } catch (const TaskError& problem) {
-      error.fail(fmt::format("task '{}': {}", entry.id, problem.what()));
+      if (fields.size() != header.size()) {
+        error.fail(fmt::format("expected {} values (one per header column), got {}", header.size(), fields.size()));
+      }
+
+      TaskSetEntry entry;
+      const std::string_view id = fields[map.task[0]];
+      if (!isValidTaskId(id)) {
+        error.fail(fmt::format("{}: '{}' is not a task id (1 to {} characters from A-Z a-z 0-9 . _ -)",
+                               columnName(header, map.task[0]), excerpt(id), kMaxIdLength));
+      }
+      if (const auto seen = id_lines.find(id); seen != id_lines.end()) {
+        error.fail(fmt::format("{}: duplicate id '{}' (also on line {})", columnName(header, map.task[0]), id,
+                               seen->second));
+      }
+      entry.id = std::string(id);
+      std::array<double, kTaskColumnCount - 1> values{};
+      for (std::size_t c = 1; c < kTaskColumnCount; ++c) {
+        values[c - 1] = parseNumber(fields[map.task[c]], columnName(header, map.task[c]), error);
+      }
+      entry.task.hit_time_s = values[0];
+      entry.task.position_m = Eigen::Vector3d(values[1], values[2], values[3]);
+      entry.task.velocity_mps = Eigen::Vector3d(values[4], values[5], values[6]);
+
+      if (!map.state.empty()) {
+        const bool all_empty = std::all_of(map.state.begin(), map.state.end(),
+                                           [&fields](std::size_t index) { return fields[index].empty(); });
+        if (!all_empty) {
+          InitialState x;
+          for (std::size_t c = 0; c < kStateColumnCount; ++c) {
+            x[static_cast<Eigen::Index>(c)] = parseNumber(fields[map.state[c]], columnName(header, map.state[c]), error);
+          }
+          checkInitialState(x, header, map, parameters, error);
+          entry.initial_state = x;
+        }
+      }
+
+      try {
+        validateTask(entry.task, parameters.geometry, config.horizon_s, parameters.sample_time_s,
+                     config.task_tolerances);
+      } catch (const TaskError& problem) {
+        error.fail(fmt::format("task '{}': {}", entry.id, problem.what()));
+      }
+      id_lines.emplace(entry.id, line_number);
+      tasks.push_back(std::move(entry));
+    } catch (const TaskSetError& problem) {
+      if (skipped_rows == nullptr) throw;
+      skipped_rows->emplace_back(problem.what());
     }
-    id_lines.emplace(entry.id, line_number);
-    tasks.push_back(std::move(entry));
   }
 
   if (header.empty()) {
@@ -280,12 +287,18 @@ TaskSet parseTaskSet(std::string_view text, const std::string& source_name, cons
         .fail(fmt::format("{}: expected a header line starting {}",
                           line_number == 0 ? "empty file" : "only comments or blank lines", joined(taskSetTaskColumns())));
   }
-  if (tasks.empty()) LineError(source_name, header_line).fail("no tasks after the header");
+  if (tasks.empty()) {
+    LineError(source_name, header_line)
+        .fail(skipped_rows != nullptr && !skipped_rows->empty()
+                  ? fmt::format("no usable tasks after the header (all {} rows skipped; the first: {})",
+                                skipped_rows->size(), skipped_rows->front())
+                  : std::string("no tasks after the header"));
+  }
   return tasks;
 }
 
 TaskSet loadTaskSet(const std::filesystem::path& file, const robot::RobotParameters& parameters,
-                    const BattingConfig& config) {
+                    const BattingConfig& config, std::vector<std::string>* skipped_rows) {
   const std::string source_name = file.string();
   std::error_code ignored;
   if (std::filesystem::is_directory(file, ignored)) {
@@ -296,7 +309,7 @@ TaskSet loadTaskSet(const std::filesystem::path& file, const robot::RobotParamet
   std::ostringstream contents;
   contents << stream.rdbuf();
   if (stream.bad()) throw TaskSetError(fmt::format("{}: cannot read task-set file", source_name));
-  return parseTaskSet(contents.view(), source_name, parameters, config);
+  return parseTaskSet(contents.view(), source_name, parameters, config, skipped_rows);
 }
 
 std::string formatTaskSet(const TaskSet& tasks, std::string_view comment) {

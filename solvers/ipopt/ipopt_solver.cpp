@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <mutex>
 #include <optional>
 #include <sstream>
 #include <stdexcept>
@@ -20,6 +21,14 @@
 
 namespace doggy::solvers {
 namespace {
+
+// MUMPS, the linear solver of Debian's Ipopt 3.11, is not thread-safe and Ipopt 3.11 does not
+// guard it (coin-or/Ipopt#733: only 3.14 tries to): solves in parallel threads crash. One solve
+// at a time per process, whoever calls.
+std::mutex& mumpsMutex() {
+  static std::mutex mutex;
+  return mutex;
+}
 
 using Clock = std::chrono::steady_clock;
 
@@ -385,7 +394,9 @@ void IpoptSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveRes
 
   // Twice the TVLQR time: a policy about an infeasible iterate is recomputed about its rollout.
   d.tnlp->prepare(&d.start, deadline, 2.0 * d.policy_time_estimate_s);
+  std::unique_lock<std::mutex> mumps_lock(mumpsMutex());
   const Ipopt::ApplicationReturnStatus status = d.app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(d.tnlp)));
+  mumps_lock.unlock();
   const Clock::time_point ipopt_end = Clock::now();
   report_.ipopt_time_s = secondsBetween(ipopt_start, ipopt_end);
   report_.ipopt_status = static_cast<int>(status);

@@ -353,6 +353,49 @@ TEST_F(DoggyBench, AMalformedOrMissingTaskFileWritesNothing) {
   expectUsageError({"--tasks", late.string()}, "late.csv:2: task 'a': task: t_d = 0.85 s is outside the horizon");
 }
 
+TEST_F(DoggyBench, SkippedRowsAreLoggedAndListedAndTheRestRuns) {
+  const fs::path mixed = writeFile("mixed.csv", "id,t_d_s,p_d_x_m,p_d_y_m,p_d_z_m,v_d_x_mps,v_d_y_mps,v_d_z_mps\n"
+                                                "a,0.6,0,0,2.0233,1.7629,1.7629,0\n"
+                                                "b,0.6,zero,0,2.0233,1.7629,1.7629,0\n"
+                                                "c,0.6,0,0,2.0233\n");
+  const fs::path out = path("skipped");
+  const CliResult result =
+      runBench(out, {"--tasks", mixed.string(), "--on-bad-row", "skip", "--solvers", "tloc", "--repeats", "1"});
+  EXPECT_EQ(result.status, doggy::experiments::kExitOk) << result.err;
+  EXPECT_NE(result.err.find("skipped task row (--on-bad-row skip): " + mixed.string() + ":3: p_d_x_m"),
+            std::string::npos) << result.err;
+  EXPECT_NE(result.err.find(mixed.string() + ":4: expected 8 values"), std::string::npos) << result.err;
+  const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  ASSERT_EQ(summary["skipped_rows"].size(), 2u);
+  EXPECT_EQ(summary["tasks"], 1);
+  EXPECT_EQ(readResults(out / "results.csv").size(), 1u);
+  // All rows bad: nothing to run is a usage error, as is an unknown policy.
+  const fs::path bad = writeFile("all-bad.csv", "id,t_d_s,p_d_x_m,p_d_y_m,p_d_z_m,v_d_x_mps,v_d_y_mps,v_d_z_mps\n"
+                                                "b,0.6,zero,0,2.0233,1.7629,1.7629,0\n");
+  expectUsageError({"--tasks", bad.string(), "--on-bad-row", "skip"}, "no usable tasks after the header (all 1 rows skipped");
+  expectUsageError({"--on-bad-row", "ignore"}, "--on-bad-row");
+}
+
+TEST_F(DoggyBench, ParallelJobsGiveTheSameResultsAsOne) {
+  const auto run = [&](const char* jobs) {
+    const fs::path out = path(std::string("jobs-") + jobs);
+    const CliResult result = runBench(out, {"--solvers", "tloc,tloc-ls", "--repeats", "1", "--jobs", jobs});
+    EXPECT_EQ(result.status, doggy::experiments::kExitOk) << result.err;
+    return readResults(out / "results.csv");
+  };
+  const auto serial = run("1");
+  const auto parallel = run("2");
+  ASSERT_EQ(serial.size(), 4u);
+  ASSERT_EQ(parallel.size(), serial.size());
+  for (std::size_t i = 0; i < serial.size(); ++i) {
+    for (const auto& [column, value] : serial[i]) {
+      if (column.find("time") != std::string::npos) continue;  // wall-clock figures differ
+      EXPECT_EQ(parallel[i].at(column), value) << "row " << i << ", " << column;
+    }
+  }
+  expectUsageError({"--jobs", "-1"}, "--jobs: must be in [0, 256]");
+}
+
 TEST_F(DoggyBench, BadNumbersAndCombinationsAreUsageErrors) {
   expectUsageError({"--repeats", "0"}, "--repeats: must be in [1, 100], got 0");
   expectUsageError({"--repeats", "x"}, "--repeats");

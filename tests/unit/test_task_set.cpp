@@ -156,6 +156,27 @@ TEST_F(TaskSetTest, AnInitialStateIsReadAndARowMayLeaveItEmpty) {
 
 // --- rejections -------------------------------------------------------------------------------
 
+TEST_F(TaskSetTest, SkippingKeepsTheGoodRowsAndEveryBadRowsMessage) {
+  const std::string text =
+      "id,t_d_s,p_d_x_m,p_d_y_m,p_d_z_m,v_d_x_mps,v_d_y_mps,v_d_z_mps\n"
+      "a,0.6,0,0,2.0233,1.7629,1.7629,0\n"
+      "a,0.6,0,0,2.0233,1.7629,1.7629,0\n"   // duplicate id
+      "b,0.6,0,0,2.5,0,0,0\n"                // off the head sphere
+      "c,0.5,0,0,2.0233,1.7629,1.7629,0\n";
+  std::vector<std::string> skipped;
+  const TaskSet tasks = doggy::problems::parseTaskSet(text, "tasks.csv", parameters_, config_, &skipped);
+  ASSERT_EQ(tasks.size(), 2u);
+  EXPECT_EQ(tasks[0].id, "a");
+  EXPECT_EQ(tasks[1].id, "c");
+  ASSERT_EQ(skipped.size(), 2u);
+  EXPECT_EQ(skipped[0].rfind("tasks.csv:3: id (column 1): duplicate id 'a' (also on line 2)", 0), 0u) << skipped[0];
+  EXPECT_EQ(skipped[1].rfind("tasks.csv:4: task 'b'", 0), 0u) << skipped[1];
+  // Without the list the first bad row ends the parse; a bad header always does.
+  EXPECT_THROW(parse(text), TaskSetError);
+  EXPECT_THROW(doggy::problems::parseTaskSet("id,t_d_s\na,0.6\n", "tasks.csv", parameters_, config_, &skipped),
+               TaskSetError);
+}
+
 TEST_F(TaskSetTest, RejectsEmptyFilesAndFilesWithoutTasks) {
   expectRejected("", 1, "empty file: expected a header line starting id,t_d_s");
   expectRejected("# only a comment\n\n", 2, "only comments or blank lines");

@@ -77,13 +77,16 @@ bool isValidTaskId(std::string_view id);
 
 /// Parses task-set text; `source_name` names it in error messages. Every task is checked
 /// against `parameters` (geometry, sample time, joint limits) and `config` (horizon, task
-/// tolerances). Throws TaskSetError.
+/// tolerances). Throws TaskSetError. With `skipped_rows`, a bad row (wrong field count, bad id
+/// or number, unreachable task, …) is skipped and its one-line message appended there instead;
+/// a bad header, no header, or no usable row still throws.
 TaskSet parseTaskSet(std::string_view text, const std::string& source_name,
-                     const robot::RobotParameters& parameters, const BattingConfig& config);
+                     const robot::RobotParameters& parameters, const BattingConfig& config,
+                     std::vector<std::string>* skipped_rows = nullptr);
 
 /// Reads and parses a task-set file. Throws TaskSetError (also for a missing or unreadable file).
 TaskSet loadTaskSet(const std::filesystem::path& file, const robot::RobotParameters& parameters,
-                    const BattingConfig& config);
+                    const BattingConfig& config, std::vector<std::string>* skipped_rows = nullptr);
 
 /// The file text of `tasks`: each line of `comment` as a "# " comment line (none if empty), the
 /// header, one row per task. The initial-state columns are written when any task has an initial
