@@ -294,7 +294,7 @@ TEST(Ipopt, HitAsCostConvergesOnTheThesisTask) {
               result.iterations, result.solve_time_s, report.ipopt_time_s, report.max_dynamics_defect,
               1e3 * report.hit_position_error_m.norm(), report.hit_velocity_error_mps.norm(), report.smooth_objective,
               result.cost);
-  EXPECT_EQ(report.warm_start, "tloc");
+  EXPECT_EQ(report.warm_start, "tloc-ls");
   // The hit is a cost here: met to the accuracy its weights buy (TLOC's MPC gets 0.3 mm).
   EXPECT_LT(report.hit_position_error_m.norm(), 1e-3);
   EXPECT_LT(report.hit_velocity_error_mps.norm(), 1e-2);

@@ -35,9 +35,12 @@
 // 17 iterations against 23 with the monotone update for ipopt, 20 against 20 for ipopt-hit).
 //
 // Warm start: the policy given (rolled out from x_0 through F), otherwise an internal solve of
-// `warm_start_solver` ("tloc", the thesis' four iterations, 3 ms) on the same problem, or (none
-// or failed) the zero-torque rollout. Only the primal point is passed (no multipliers); Ipopt
-// moves it into the bounds (the thesis' TLOC exceeds τ_lim by up to 29 N m on Table 5.1).
+// `warm_start_solver` ("tloc-ls", 40 ms) on the same problem, or (none or failed) the
+// zero-torque rollout. Only the primal point is passed (no multipliers); Ipopt moves it into the
+// bounds. Why tloc-ls: on 100 random tasks (`doggy bench --random 100 --seed 2`) Ipopt converged
+// on 97 from the thesis' "tloc" (whose four steps leave the joint range by up to 1.1 rad and
+// τ_lim by 300 N m on such tasks: two Restoration_Failed, one iteration cap), on more from
+// tloc-ls's answer, which is inside every limit (README, `doggy bench`).
 //
 // Result: states and inputs are Ipopt's answer (a trajectory of F to constraint_tolerance); if
 // Ipopt stopped early with larger defects, the rollout from x_0 of the TVLQR policy about its
@@ -89,7 +92,7 @@ struct IpoptSettings {
   double deadline_s = 0.0;
   /// Without a warm-start policy, the registered solver whose prediction starts Ipopt ("tloc",
   /// "tloc-ls"); empty: the zero-torque rollout (also the fall-back if that solver fails).
-  std::string warm_start_solver = "tloc";
+  std::string warm_start_solver = "tloc-ls";
   /// Further Ipopt options, one "name value" per line as in an ipopt.opt file, applied after the
   /// solver's own (for studies; output options have no effect, Ipopt has no console here).
   /// setup() throws std::invalid_argument if Ipopt rejects one.
