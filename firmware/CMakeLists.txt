@@ -4,3 +4,12 @@ add_library(doggy_fw_motor INTERFACE)
 add_library(doggy::fw_motor ALIAS doggy_fw_motor)
 target_include_directories(doggy_fw_motor INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/core/include)
 target_compile_features(doggy_fw_motor INTERFACE cxx_std_17)
+
+# doggy_fw_core: the firmware core shared by the host (tests, software in the loop) and the
+# Cortex-M4 target — no heap, no exceptions, no RTTI (the flags keep it honest on the host too).
+add_library(doggy_fw_core STATIC core/src/link_frame.cpp)
+add_library(doggy::fw_core ALIAS doggy_fw_core)
+target_include_directories(doggy_fw_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core/include)
+target_compile_features(doggy_fw_core PUBLIC cxx_std_17)
+target_compile_options(doggy_fw_core PRIVATE -fno-exceptions -fno-rtti)
+target_link_libraries(doggy_fw_core PUBLIC doggy::fw_motor PRIVATE doggy::warnings)

@@ -19,6 +19,7 @@ endfunction()
 add_custom_target(doggy_sanitize_tests)
 
 doggy_add_test(test_motor_driver SOURCES unit/test_motor_driver.cpp LIBS doggy::robot)
+doggy_add_test(test_link_frame SOURCES unit/test_link_frame.cpp LIBS doggy::fw_core LABELS sanitize)
 doggy_add_test(test_parameters SOURCES unit/test_parameters.cpp LIBS doggy::robot LABELS sanitize)
 doggy_add_test(test_kinematics SOURCES unit/test_kinematics.cpp LIBS doggy::robot)
 doggy_add_test(test_dynamics SOURCES unit/test_dynamics.cpp LIBS doggy::robot)
