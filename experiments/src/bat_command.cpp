@@ -305,7 +305,7 @@ int runBat(const BatOptions& options, const CommandStreams& streams) {
 Subcommand addBatCommand(CLI::App& parent) {
   CLI::App* command = parent.add_subcommand(
       "bat",
-      "Run one batting task in closed loop (thesis §5.5): the TLOC solver drives the simulated plant "
+      "Run one batting task in closed loop (thesis §5.5): a solver (--solver, the thesis' TLOC by default) drives the simulated plant "
       "(current-limited, zero-order hold at 250 Hz) by MPC (Pseudo Code 1) or a precomputed open-loop "
       "policy (Pseudo Code 2), and write config.yaml, trajectory.csv, solves.csv, summary.json and "
       "bat.png into --out.");
