@@ -11,43 +11,17 @@
 
 #include <fmt/format.h>
 
+#include "doggy/robot/csv_text.hpp"
+
 namespace doggy::experiments {
 namespace {
 
+using csv::excerpt;
+using csv::isCommentOrBlank;
+using csv::splitFields;
+using csv::trim;
+
 constexpr std::array<std::string_view, 4> kColumns = {"time_s", "pwm_1", "pwm_2", "pwm_3"};
-
-std::string_view trim(std::string_view text) {
-  const auto is_space = [](char c) { return c == ' ' || c == '\t'; };
-  while (!text.empty() && is_space(text.front())) text.remove_prefix(1);
-  while (!text.empty() && is_space(text.back())) text.remove_suffix(1);
-  return text;
-}
-
-std::vector<std::string_view> splitFields(std::string_view line) {
-  std::vector<std::string_view> fields;
-  std::size_t start = 0;
-  for (;;) {
-    const std::size_t comma = line.find(',', start);
-    if (comma == std::string_view::npos) {
-      fields.push_back(trim(line.substr(start)));
-      return fields;
-    }
-    fields.push_back(trim(line.substr(start, comma - start)));
-    start = comma + 1;
-  }
-}
-
-/// A short, printable excerpt of user text for an error message.
-std::string excerpt(std::string_view text) {
-  constexpr std::size_t kMaxLength = 60;
-  std::string shown;
-  for (const char c : text.substr(0, kMaxLength)) {
-    const auto byte = static_cast<unsigned char>(c);
-    shown += (byte < 0x20 || byte == 0x7f) ? '?' : c;
-  }
-  if (text.size() > kMaxLength) shown += "...";
-  return shown;
-}
 
 class LineError {
  public:
@@ -81,11 +55,6 @@ double parseNumber(std::string_view field, std::string_view column, const LineEr
     error.fail(fmt::format("{}: must be finite, got {}", column, excerpt(field)));
   }
   return value;
-}
-
-bool isCommentOrBlank(std::string_view line) {
-  const std::string_view content = trim(line);
-  return content.empty() || content.front() == '#';
 }
 
 }  // namespace

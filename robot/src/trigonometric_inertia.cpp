@@ -24,16 +24,18 @@ TrigonometricInertia::TrigonometricInertia(const SerialChain<3>& chain) {
       for (int e = 0; e < kEntries; ++e) grid[static_cast<std::size_t>(e)](a, b) = entries[e];
     }
   }
+  // Row e: entry 00, 01, 02, 11, 12, 22 of M; column 5i + j: the coefficient of b_i(q_1) b_j(q_2).
+  Eigen::Matrix<double, kEntries, kTerms> coefficients;
   for (int e = 0; e < kEntries; ++e) {
     const Eigen::Matrix<double, kBasis, kBasis> c = v_inv * grid[static_cast<std::size_t>(e)] * v_inv.transpose();
-    for (int i = 0; i < kBasis; ++i) coefficients_.row(e).segment<kBasis>(i * kBasis) = c.row(i);
+    for (int i = 0; i < kBasis; ++i) coefficients.row(e).segment<kBasis>(i * kBasis) = c.row(i);
   }
 
   // Coefficients below rounding level are interpolation noise of an exact zero.
-  const double negligible = 1e-14 * coefficients_.cwiseAbs().maxCoeff();
+  const double negligible = 1e-14 * coefficients.cwiseAbs().maxCoeff();
   for (int e = 0; e < kEntries; ++e) {
     for (int k = 0; k < kTerms; ++k) {
-      if (std::abs(coefficients_(e, k)) > negligible) terms_[term_count_++] = Term{e, k / kBasis, k % kBasis, coefficients_(e, k)};
+      if (std::abs(coefficients(e, k)) > negligible) terms_[term_count_++] = Term{e, k / kBasis, k % kBasis, coefficients(e, k)};
     }
   }
 

@@ -9,33 +9,16 @@
 
 #include "doggy/problems/batting_problem.hpp"
 #include "doggy/solvers/nlopt.hpp"
+#include "support/test_parameters.hpp"
+#include "support/thesis_task.hpp"
 
 namespace {
 
 using namespace doggy;
 
-const robot::RobotParameters& parameters() {
-  static const robot::RobotParameters p = robot::loadParameters(robot::defaultParameterFile());
-  return p;
-}
-
-problems::BattingConfig thesisConfig() {
-  problems::BattingConfig config = problems::loadBattingConfig(problems::defaultBattingConfigFile());
-  config.horizon_s = 1.0;  // 250 steps
-  return config;
-}
-
-problems::HitTask thesisTask() {  // Table 5.1
-  problems::HitTask task;
-  task.hit_time_s = 0.6;
-  task.position_m = {0.0, 0.0, 2.023269};
-  task.velocity_mps = {1.7629, 1.7629, 0.0};
-  return task;
-}
-
 // "nlopt" (hit as cost) and "nlopt-hit" (hit as equalities), as registered.
 void BM_Nlopt(benchmark::State& state) {
-  problems::BattingProblem problem(parameters(), thesisConfig(), thesisTask());
+  problems::BattingProblem problem(test::shippedParameters(), test::configWithHorizon(1.0), test::thesisTask());
   const char* name = state.range(0) != 0 ? "nlopt-hit" : "nlopt";
   const auto solver = solvers::makeSolver(name);
   solver->setup(problem);

@@ -10,6 +10,8 @@
 
 #include "doggy/problems/batting_problem.hpp"
 #include "doggy/solvers/tloc.hpp"
+#include "support/test_parameters.hpp"
+#include "support/thesis_task.hpp"
 
 namespace {
 
@@ -21,27 +23,8 @@ double percentile99(const std::vector<double>& v) {
   return s[static_cast<std::size_t>(0.99 * static_cast<double>(s.size() - 1))];
 }
 
-const robot::RobotParameters& parameters() {
-  static const robot::RobotParameters p = robot::loadParameters(robot::defaultParameterFile());
-  return p;
-}
-
-problems::BattingConfig thesisConfig() {
-  problems::BattingConfig config = problems::loadBattingConfig(problems::defaultBattingConfigFile());
-  config.horizon_s = 1.0;  // 250 steps
-  return config;
-}
-
-problems::HitTask thesisTask() {  // Table 5.1
-  problems::HitTask task;
-  task.hit_time_s = 0.6;
-  task.position_m = {0.0, 0.0, 2.023269};
-  task.velocity_mps = {1.7629, 1.7629, 0.0};
-  return task;
-}
-
 void BM_Tloc(benchmark::State& state) {
-  problems::BattingProblem problem(parameters(), thesisConfig(), thesisTask());
+  problems::BattingProblem problem(test::shippedParameters(), test::configWithHorizon(1.0), test::thesisTask());
   solvers::TlocSettings settings;
   settings.iterations = static_cast<int>(state.range(0));
   settings.linearisation = state.range(1) != 0 ? solvers::Linearisation::kExact : solvers::Linearisation::kContinuous;
@@ -59,7 +42,7 @@ void BM_Tloc(benchmark::State& state) {
 // solve minus the one-iteration solve, over three — both from the same initial prediction, so the
 // difference is exactly three iterations. Manual time, one pair of solves per benchmark iteration.
 void BM_TlocIteration(benchmark::State& state) {
-  problems::BattingProblem problem(parameters(), thesisConfig(), thesisTask());
+  problems::BattingProblem problem(test::shippedParameters(), test::configWithHorizon(1.0), test::thesisTask());
   solvers::TlocSettings one, four;
   one.iterations = 1;
   four.iterations = 4;
@@ -87,7 +70,7 @@ BENCHMARK(BM_TlocIteration)
 
 // The improved mode as registered ("tloc-ls": exact Jacobians, line search, up to 20 iterations).
 void BM_TlocImproved(benchmark::State& state) {
-  problems::BattingProblem problem(parameters(), thesisConfig(), thesisTask());
+  problems::BattingProblem problem(test::shippedParameters(), test::configWithHorizon(1.0), test::thesisTask());
   const auto solver = solvers::makeSolver("tloc-ls");
   solver->setup(problem);
   int iterations = 0;

@@ -25,6 +25,7 @@
 #include "doggy/solvers/solver.hpp"
 #include "support/lq_reference.hpp"
 #include "support/test_parameters.hpp"
+#include "support/thesis_task.hpp"
 
 namespace {
 
@@ -35,22 +36,17 @@ using doggy::problems::HitTask;
 using doggy::problems::Input;
 using doggy::problems::State;
 using doggy::solvers::SolveResult;
+using doggy::test::configWithHorizon;
 
 bool hitIsEquality(const std::string& name) { return name.size() > 4 && name.substr(name.size() - 4) == "-hit"; }
 bool knotParameterised(const std::string& name) { return name.rfind("nlopt", 0) == 0; }
-
-BattingConfig config(double horizon_s) {
-  BattingConfig c = doggy::problems::loadBattingConfig(doggy::problems::defaultBattingConfigFile());
-  c.horizon_s = horizon_s;
-  return c;
-}
 
 // The same task for every solver: without the barriers TLOC's cost is the smooth task cost the
 // NLP solvers minimise, and where no hard limit is active at the optimum the problems coincide.
 // The command damping stays unless asked otherwise: it shapes TLOC's path (without it the
 // thesis' full steps diverge on the batting task) but not its fixed point, where u = u_ref.
 BattingConfig coincidingConfig(double horizon_s, bool command_damping = true) {
-  BattingConfig c = config(horizon_s);
+  BattingConfig c = configWithHorizon(horizon_s);
   c.weights.joint_barrier_weight = 0.0;
   c.weights.torque_barrier_weight = 0.0;
   if (!command_damping) c.weights.command_damping_per_Nm2 = 0.0;
@@ -118,7 +114,7 @@ TEST(SolverConformance, UnconstrainedLqProblemMatchesTheKktSolution) {
 TEST(SolverConformance, SingleElasticJointAgreesAcrossSolvers) {
   // A hit 0.4 rad forward about the pitch axis at zero yaw and roll: only pitch has to move.
   const auto& parameters = doggy::test::shippedParameters();
-  BattingProblem reference_problem(parameters, config(0.6), std::nullopt);
+  BattingProblem reference_problem(parameters, configWithHorizon(0.6), std::nullopt);
   const auto& chain = reference_problem.dynamics().model().chain();
   const Eigen::Vector3d q_hit(0.0, 0.4, 0.0);
   HitTask task;
@@ -159,7 +155,7 @@ TEST_P(BattingTaskConformance, EverySolverAnswersAndTheyAgree) {
   task.hit_time_s = 0.6;
   task.position_m = {0.0, 0.0, 2.023269};
   task.velocity_mps = {1.7629, 1.7629, 0.0};
-  BattingProblem problem(doggy::test::shippedParameters(), coinciding ? coincidingConfig(1.0) : config(1.0), task);
+  BattingProblem problem(doggy::test::shippedParameters(), coinciding ? coincidingConfig(1.0) : configWithHorizon(1.0), task);
   std::map<std::string, double> costs;
   for (const std::string& name : doggy::solvers::registeredSolverNames()) {
     const auto solver = doggy::solvers::makeSolver(name);

@@ -16,6 +16,7 @@
 #include "doggy/solvers/multiple_shooting_nlp.hpp"
 #include "support/finite_difference.hpp"
 #include "support/test_parameters.hpp"
+#include "support/thesis_task.hpp"
 
 namespace {
 
@@ -31,20 +32,8 @@ using doggy::solvers::ShootingHessian;
 using doggy::solvers::SolveStatus;
 using doggy::test::relativeError;
 using doggy::test::shippedParameters;
-
-BattingConfig configWithHorizon(double horizon_s) {
-  BattingConfig config = doggy::problems::loadBattingConfig(doggy::problems::defaultBattingConfigFile());
-  config.horizon_s = horizon_s;
-  return config;
-}
-
-HitTask thesisTask() {  // Table 5.1
-  HitTask task;
-  task.hit_time_s = 0.6;
-  task.position_m = {0.0, 0.0, 2.023269};
-  task.velocity_mps = {1.7629, 1.7629, 0.0};
-  return task;
-}
+using doggy::test::configWithHorizon;
+using doggy::test::thesisTask;
 
 // A hit made from joint angles and velocities, so it lies on the head sphere with a tangent
 // velocity by construction.

@@ -14,6 +14,7 @@
 #include "doggy/solvers/nlopt.hpp"
 #include "support/finite_difference.hpp"
 #include "support/test_parameters.hpp"
+#include "support/thesis_task.hpp"
 
 namespace {
 
@@ -28,26 +29,13 @@ using doggy::solvers::NloptSolver;
 using doggy::solvers::NloptWarmStart;
 using doggy::solvers::SolveStatus;
 using doggy::test::shippedParameters;
+using doggy::test::thesisTask;
+using doggy::test::configWithHorizon;
 
-BattingConfig thesisConfig() {
-  BattingConfig config = doggy::problems::loadBattingConfig(doggy::problems::defaultBattingConfigFile());
-  config.horizon_s = 1.0;  // 250 steps, as the thesis' Table 5.1 runs
-  return config;
-}
-
-BattingConfig shortConfig() {
-  BattingConfig config = thesisConfig();
-  config.horizon_s = 0.8;  // keeps the derivative checks fast; the hit at 0.6 s stays inside
-  return config;
-}
-
-HitTask thesisTask() {  // Table 5.1
-  HitTask task;
-  task.hit_time_s = 0.6;
-  task.position_m = {0.0, 0.0, 2.023269};
-  task.velocity_mps = {1.7629, 1.7629, 0.0};
-  return task;
-}
+// 250 steps, as the thesis' Table 5.1 runs; shorter keeps the derivative checks fast (the hit at
+// 0.6 s stays inside).
+BattingConfig thesisConfig() { return configWithHorizon(1.0); }
+BattingConfig shortConfig() { return configWithHorizon(0.8); }
 
 // p_d 50° from the vertical, 70° round from +x: the roll alone would need 46° (limit 35°), so the
 // answer must turn the yaw and runs the roll into its limit (the TLOC test's redundancy task).

@@ -11,6 +11,7 @@
 #include "doggy/problems/batting_problem.hpp"
 #include "doggy/solvers/tloc.hpp"
 #include "support/test_parameters.hpp"
+#include "support/thesis_task.hpp"
 
 namespace {
 
@@ -22,20 +23,10 @@ using doggy::problems::State;
 using doggy::solvers::AffinePolicy;
 using doggy::solvers::SolveStatus;
 using doggy::test::shippedParameters;
+using doggy::test::thesisTask;
+using doggy::test::configWithHorizon;
 
-BattingConfig shortConfig() {
-  BattingConfig config = doggy::problems::loadBattingConfig(doggy::problems::defaultBattingConfigFile());
-  config.horizon_s = 0.8;  // keeps the test fast; the thesis task hits at 0.6 s
-  return config;
-}
-
-HitTask thesisTask() {  // Table 5.1
-  HitTask task;
-  task.hit_time_s = 0.6;
-  task.position_m = {0.0, 0.0, 2.023269};
-  task.velocity_mps = {1.7629, 1.7629, 0.0};
-  return task;
-}
+BattingConfig shortConfig() { return configWithHorizon(0.8); }  // fast; the thesis task hits at 0.6 s
 
 std::vector<State> rollOut(const BattingProblem& problem, const State& x0, const std::vector<Input>& inputs) {
   std::vector<State> states{x0};

@@ -12,6 +12,7 @@
 #include "doggy/solvers/tvlqr.hpp"
 #include "support/lq_reference.hpp"
 #include "support/test_parameters.hpp"
+#include "support/thesis_task.hpp"
 
 namespace {
 
@@ -25,14 +26,10 @@ using doggy::solvers::AffinePolicy;
 using doggy::solvers::Linearisation;
 using doggy::solvers::RiccatiRecursion;
 using doggy::test::shippedParameters;
+using doggy::test::configWithHorizon;
+using doggy::test::thesisTask;
 constexpr int kX = State::RowsAtCompileTime;
 constexpr int kU = Input::RowsAtCompileTime;
-
-BattingConfig configWithHorizon(double horizon_s) {
-  BattingConfig config = doggy::problems::loadBattingConfig(doggy::problems::defaultBattingConfigFile());
-  config.horizon_s = horizon_s;
-  return config;
-}
 
 std::vector<State> rollOut(const BattingProblem& problem, const State& x0, const std::vector<Input>& inputs) {
   std::vector<State> states{x0};
@@ -89,14 +86,6 @@ TEST_P(RiccatiAgainstKkt, GainsReproduceTheLqOptimum) {
 
 INSTANTIATE_TEST_SUITE_P(BothLinearisations, RiccatiAgainstKkt,
                          ::testing::Values(Linearisation::kExact, Linearisation::kContinuous));
-
-HitTask thesisTask() {  // Table 5.1
-  HitTask task;
-  task.hit_time_s = 0.6;
-  task.position_m = {0.0, 0.0, 2.023269};
-  task.velocity_mps = {1.7629, 1.7629, 0.0};
-  return task;
-}
 
 TEST(Tvlqr, PolicyReproducesTheTrajectoryAndRejectsDisturbances) {
   BattingProblem problem(shippedParameters(), configWithHorizon(0.8), thesisTask());

@@ -29,7 +29,6 @@ class TrigonometricInertia {
   static constexpr int kBasis = 5;                    // per joint
   static constexpr int kTerms = kBasis * kBasis;      // per entry
   static constexpr int kEntries = 6;                  // upper triangle of the symmetric 3 × 3 M
-  using Coefficients = Eigen::Matrix<double, kEntries, kTerms>;
 
   /// Throws std::logic_error if the chain's M(q) is not of the form above (to 1e-10 relative).
   explicit TrigonometricInertia(const SerialChain<3>& chain);
@@ -61,9 +60,7 @@ class TrigonometricInertia {
     dm_dq[2] = unpack(d2);
   }
 
-  /// The coefficients C_rs(i, j) as a 6 × 25 matrix (row: entry 00, 01, 02, 11, 12, 22;
-  /// column 5i + j), and how many of them are non-zero (the evaluation visits only those).
-  const Coefficients& coefficients() const { return coefficients_; }
+  /// How many coefficients C_rs(i, j) are non-zero (the evaluation visits only those).
   int nonZeroTerms() const { return static_cast<int>(term_count_); }
 
 
@@ -93,7 +90,6 @@ class TrigonometricInertia {
     m << e(0), e(1), e(2), e(1), e(3), e(4), e(2), e(4), e(5);
     return m;
   }
-  Coefficients coefficients_;
   std::array<Term, kEntries * kTerms> terms_{};
   std::size_t term_count_ = 0;
 };

@@ -1,0 +1,54 @@
+#pragma once
+// The small text pieces every CSV reader of the project shares (pwm profiles, task sets, later
+// logs): field splitting, trimming, comment lines, and a printable excerpt of user text for an
+// error message. Header-only; no allocation beyond the returned containers.
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace doggy::csv {
+
+/// `text` without leading and trailing spaces and tabs.
+inline std::string_view trim(std::string_view text) {
+  const auto is_space = [](char c) { return c == ' ' || c == '\t'; };
+  while (!text.empty() && is_space(text.front())) text.remove_prefix(1);
+  while (!text.empty() && is_space(text.back())) text.remove_suffix(1);
+  return text;
+}
+
+/// The comma-separated fields of `line`, each trimmed (no quoting: our files have none).
+inline std::vector<std::string_view> splitFields(std::string_view line) {
+  std::vector<std::string_view> fields;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t comma = line.find(',', start);
+    if (comma == std::string_view::npos) {
+      fields.push_back(trim(line.substr(start)));
+      return fields;
+    }
+    fields.push_back(trim(line.substr(start, comma - start)));
+    start = comma + 1;
+  }
+}
+
+/// A line that is blank or whose first non-space character is '#'.
+inline bool isCommentOrBlank(std::string_view line) {
+  const std::string_view content = trim(line);
+  return content.empty() || content.front() == '#';
+}
+
+/// A short, printable excerpt of user text for an error message (control bytes as '?', at
+/// most 60 characters and "...").
+inline std::string excerpt(std::string_view text) {
+  constexpr std::size_t kMaxLength = 60;
+  std::string shown;
+  for (const char c : text.substr(0, kMaxLength)) {
+    const auto byte = static_cast<unsigned char>(c);
+    shown += (byte < 0x20 || byte == 0x7f) ? '?' : c;
+  }
+  if (text.size() > kMaxLength) shown += "...";
+  return shown;
+}
+
+}  // namespace doggy::csv
