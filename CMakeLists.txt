@@ -14,6 +14,10 @@ option(DOGGY_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(DOGGY_WARNINGS_AS_ERRORS "Treat warnings in doggy's own code as errors" ON)
 option(DOGGY_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(DOGGY_NATIVE "Optimise for the building machine's CPU (-march=native, AVX-512 off)" OFF)
+# The firmware alone: the Cortex-M4 cross build (preset m4) and the fuzzers (preset fuzz) need
+# none of the host libraries, so they neither look for them nor build anything that uses them.
+option(DOGGY_FIRMWARE_ONLY "Build only firmware/ (cross builds, fuzzing)" OFF)
+option(DOGGY_FUZZ "Build the libFuzzer harnesses (clang; with DOGGY_FIRMWARE_ONLY)" OFF)
 
 if(DOGGY_NATIVE)
   # The 12 × 12 products of the Riccati step and the linearisation gain most from AVX2/FMA.
@@ -24,6 +28,15 @@ endif()
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(DoggyWarnings)
+
+if(DOGGY_FIRMWARE_ONLY)
+  add_subdirectory(firmware)
+  if(DOGGY_FUZZ)
+    add_subdirectory(tests/fuzz)
+  endif()
+  return()
+endif()
+
 include(DoggyDependencies)
 
 # The directory that holds the shipped robot parameter file; compiled into the

@@ -65,7 +65,7 @@ std::size_t cobsDecode(const std::uint8_t* in, std::size_t size, std::uint8_t* o
   return written;
 }
 
-bool isMessageType(std::uint8_t value) { return value >= 1 && value <= 6; }
+bool isMessageType(std::uint8_t value) { return value >= 1 && value <= 7; }
 
 namespace detail {
 void writeLe16(std::uint8_t* out, std::uint16_t value) {

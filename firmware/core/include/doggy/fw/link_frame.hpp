@@ -43,6 +43,7 @@ enum class MessageType : std::uint8_t {
   kHeartbeat = 4,  ///< both ways: liveness
   kSensors = 5,    ///< PC -> MCU, processor in the loop: simulated sensor readings
   kActuation = 6,  ///< MCU -> PC, processor in the loop: the commanded pwm
+  kConfig = 7,     ///< PC -> MCU, in idle mode only: the robot model (firmware_config.hpp)
 };
 /// Whether `value` is one of MessageType's values.
 bool isMessageType(std::uint8_t value);
