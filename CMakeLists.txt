@@ -42,6 +42,9 @@ include(DoggyDependencies)
 # The directory that holds the shipped robot parameter file; compiled into the
 # binaries as the default for --params so `doggy simulate` works from anywhere.
 set(DOGGY_SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
+# The Cortex-M4 build (preset m4) that processor in the loop and its tests run in QEMU; its
+# images are in <this>/firmware/*.elf.
+set(DOGGY_M4_BUILD_DIR "${DOGGY_SOURCE_DIR}/build/m4" CACHE PATH "The m4 preset's build folder (firmware images for QEMU)")
 
 # Dependencies point one way: firmware <- robot <- problems <- solvers <- experiments.
 add_subdirectory(firmware)

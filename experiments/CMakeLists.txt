@@ -10,15 +10,21 @@ add_library(doggy_experiments
   src/command_support.cpp
   src/common_options.cpp
   src/csv_writer.cpp
+  src/deploy_command.cpp
   src/excitation.cpp
+  src/export_command.cpp
+  src/firmware_session.cpp
   src/json_summary.cpp
   src/logging.cpp
   src/output_directory.cpp
   src/plant_variant.cpp
   src/plot.cpp
+  src/policy_frames.cpp
   src/pwm_input.cpp
   src/pwm_profile.cpp
+  src/qemu_link.cpp
   src/reproduce_command.cpp
+  src/serial_port.cpp
   src/simulate_command.cpp
   src/task_options.cpp
   src/tasks_command.cpp
@@ -33,6 +39,10 @@ target_link_libraries(doggy_experiments
 target_compile_definitions(doggy_experiments PRIVATE DOGGY_VERSION="${PROJECT_VERSION}"
   # The built-in task set of `doggy bench` (written by `doggy tasks generate --n 10 --seed 1`).
   DOGGY_DEFAULT_TASK_SET_FILE="${CMAKE_CURRENT_SOURCE_DIR}/tasks/default.csv")
+# Where QemuLink finds the Cortex-M4 images (processor in the loop); DOGGY_M4_ELF_DIR in the
+# environment overrides it at run time.
+set_property(SOURCE src/qemu_link.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+  DOGGY_M4_ELF_DIR="${DOGGY_M4_BUILD_DIR}/firmware")
 
 # The program itself, built into <build>/bin/doggy.
 add_executable(doggy src/main.cpp)

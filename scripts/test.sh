@@ -1,8 +1,13 @@
 #!/usr/bin/env bash
 # Installs the dependencies, builds doggy and runs the test suite:
-#   1. the release build and every default test (ctest --preset release, label `slow` excluded);
+#   0. the Cortex-M4 firmware images (cmake --preset m4) and their static checks (no heap,
+#      bounded stack: scripts/check-firmware-elf.sh);
+#   1. the release build and every default test (ctest --preset release, label `slow` excluded),
+#      among them the images in QEMU (label m4: test_qemu_link), which must run here
+#      (DOGGY_REQUIRE_M4=1: a missing QEMU or image fails instead of skipping);
 #   2. the suites that parse input and manage memory again under AddressSanitizer and
 #      UndefinedBehaviorSanitizer (ctest --preset asan: label `sanitize`).
+#   3. the link's receive path under libFuzzer for 60 s (scripts/fuzz.sh: preset fuzz, clang).
 # Slow experiments are not part of this; run them with: ctest --preset slow
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -10,10 +15,22 @@ cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 
 jobs=$(nproc)
+
+# --- 0. the Cortex-M4 build ----------------------------------------------------------------------
+cmake --preset m4
+cmake --build --preset m4 -j "$jobs"
+bash scripts/check-firmware-elf.sh build/m4
+export DOGGY_REQUIRE_M4=1
+
+# --- 1. release ----------------------------------------------------------------------------------
 cmake --preset release
 cmake --build --preset release -j "$jobs"
 ctest --preset release
 
+# --- 2. sanitizers -------------------------------------------------------------------------------
 cmake --preset asan
 cmake --build --preset asan -j "$jobs" --target doggy_sanitize_tests
 ctest --preset asan
+
+# --- 3. fuzzing ----------------------------------------------------------------------------------
+bash scripts/fuzz.sh 60

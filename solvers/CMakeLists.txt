@@ -6,10 +6,11 @@ add_library(doggy_solvers
   tvlqr/tvlqr.cpp
   ipopt/multiple_shooting_nlp.cpp
   ipopt/ipopt_solver.cpp
-  nlopt/nlopt_solver.cpp)
+  nlopt/nlopt_solver.cpp
+  export/firmware_export.cpp)
 add_library(doggy::solvers ALIAS doggy_solvers)
 target_include_directories(doggy_solvers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(doggy_solvers PUBLIC doggy::problems PRIVATE doggy::warnings)
+target_link_libraries(doggy_solvers PUBLIC doggy::problems doggy::fw_core PRIVATE doggy::warnings)
 # Ipopt stays an implementation detail: no public header includes it.
 target_link_libraries(doggy_solvers PRIVATE PkgConfig::IPOPT)
 # NLopt likewise: only solvers/nlopt/ includes <nlopt.hpp>.

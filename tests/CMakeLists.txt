@@ -20,6 +20,9 @@ add_custom_target(doggy_sanitize_tests)
 
 doggy_add_test(test_motor_driver SOURCES unit/test_motor_driver.cpp LIBS doggy::robot)
 doggy_add_test(test_link_frame SOURCES unit/test_link_frame.cpp LIBS doggy::fw_core LABELS sanitize)
+doggy_add_test(test_link_messages SOURCES unit/test_link_messages.cpp LIBS doggy::fw_core LABELS sanitize)
+doggy_add_test(test_link_corruption SOURCES unit/test_link_corruption.cpp LIBS doggy::fw_core LABELS sanitize)
+doggy_add_test(test_firmware_core SOURCES unit/test_firmware_core.cpp LIBS doggy::fw_core LABELS sanitize)
 doggy_add_test(test_parameters SOURCES unit/test_parameters.cpp LIBS doggy::robot LABELS sanitize)
 doggy_add_test(test_kinematics SOURCES unit/test_kinematics.cpp LIBS doggy::robot)
 doggy_add_test(test_dynamics SOURCES unit/test_dynamics.cpp LIBS doggy::robot)
@@ -31,6 +34,7 @@ doggy_add_test(test_task_set SOURCES unit/test_task_set.cpp LIBS doggy::problems
 doggy_add_test(test_cost_terms SOURCES unit/test_cost_terms.cpp LIBS doggy::problems)
 doggy_add_test(test_batting_problem SOURCES unit/test_batting_problem.cpp LIBS doggy::problems LABELS sanitize)
 doggy_add_test(test_tloc SOURCES unit/test_tloc.cpp LIBS doggy::solvers)
+doggy_add_test(test_firmware_model SOURCES unit/test_firmware_model.cpp LIBS doggy::solvers doggy::plant)
 doggy_add_test(test_tvlqr SOURCES unit/test_tvlqr.cpp LIBS doggy::solvers)
 doggy_add_test(test_nlopt SOURCES unit/test_nlopt.cpp LIBS doggy::solvers)
 doggy_add_test(test_ipopt SOURCES unit/test_ipopt.cpp LIBS doggy::solvers)
@@ -40,6 +44,18 @@ doggy_add_test(test_closed_loop SOURCES unit/test_closed_loop.cpp LIBS doggy::ex
 doggy_add_test(test_bat_command SOURCES unit/test_bat_command.cpp LIBS doggy::experiments yaml-cpp)
 doggy_add_test(test_bench_command SOURCES unit/test_bench_command.cpp LIBS doggy::experiments yaml-cpp)
 doggy_add_test(test_reproduce SOURCES unit/test_reproduce.cpp LIBS doggy::experiments)
+doggy_add_test(test_export_deploy SOURCES unit/test_export_deploy.cpp LIBS doggy::experiments util)
+
+# Processor in the loop: the m4 preset's firmware images in QEMU (label m4). The QEMU tests skip
+# when qemu-system-arm or the images are missing, and fail instead with DOGGY_REQUIRE_M4=1
+# (scripts/test.sh, which builds the m4 preset first).
+doggy_add_test(test_qemu_link SOURCES unit/test_qemu_link.cpp LIBS doggy::experiments LABELS m4)
+target_include_directories(test_qemu_link PRIVATE ${DOGGY_SOURCE_DIR}/firmware/app)
+target_compile_definitions(test_qemu_link PRIVATE DOGGY_M4_ELF_DIR="${DOGGY_M4_BUILD_DIR}/firmware")
+# The images' static checks: no heap, bounded stack frames and depth (scripts/check-firmware-elf.sh; it
+# exits 77, a skip, when the m4 build is missing, unless DOGGY_REQUIRE_M4=1).
+add_test(NAME firmware_elf_checks COMMAND bash ${DOGGY_SOURCE_DIR}/scripts/check-firmware-elf.sh ${DOGGY_M4_BUILD_DIR})
+set_tests_properties(firmware_elf_checks PROPERTIES LABELS m4 SKIP_RETURN_CODE 77)
 
 # Every registered solver through the solver interface (issue 4's conformance suite).
 doggy_add_test(test_solver_conformance SOURCES conformance/test_solver_conformance.cpp LIBS doggy::solvers)

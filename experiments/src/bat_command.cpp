@@ -24,6 +24,7 @@
 #include "logging.hpp"
 #include "output_directory.hpp"
 #include "plant_variant.hpp"
+#include "qemu_link.hpp"
 #include "plot.hpp"
 #include "version.hpp"
 #include "yaml_text.hpp"
@@ -32,6 +33,7 @@ namespace doggy::experiments {
 namespace {
 
 const std::vector<std::string> kModes = {"mpc", "open-loop"};
+const std::vector<std::string> kFirmwareLoops = {"ideal", "sil"};
 const std::vector<std::string>& kPlants = plantVariantNames();
 
 /// Everything a run needs, validated before anything is written.
@@ -89,7 +91,30 @@ ResolvedBat resolveBat(const BatOptions& options) {
   settings.computation_delay_samples = options.delay_samples;
   settings.duration_s = options.duration_s;
   settings.plant = plantVariantOptions(options.plant, options.seed);
+  settings.plant.sensor_noise = options.sensor_noise;
   settings.model = ModelVariant{options.model_damping, options.model_friction};
+  if (options.firmware == "pil") {
+    // doggy pil: the Cortex-M4 image in QEMU; fail here, before anything runs, if it cannot start.
+    settings.firmware = FirmwareLoop::kPil;
+    QemuLinkOptions qemu;
+    qemu.image = options.pil_image.empty() ? m4FirmwareImage("doggy_fw_mps2_an386") : options.pil_image;
+    qemu.qemu = options.qemu;
+    if (findQemu(qemu.qemu).empty()) {
+      throw UsageError(fmt::format("{}: not found; install the Debian package qemu-system-arm", qemu.qemu));
+    }
+    std::error_code ignored;
+    if (!std::filesystem::is_regular_file(qemu.image, ignored)) {
+      throw UsageError(fmt::format("the firmware image {} does not exist; build it with 'cmake --preset m4 && "
+                                   "cmake --build --preset m4' (or name one with --image)",
+                                   qemu.image.string()));
+    }
+    settings.firmware_transport = [qemu] { return std::make_unique<QemuLink>(qemu); };
+  } else if (std::find(kFirmwareLoops.begin(), kFirmwareLoops.end(), options.firmware) != kFirmwareLoops.end()) {
+    settings.firmware = options.firmware == "sil" ? FirmwareLoop::kSil : FirmwareLoop::kIdeal;
+  } else {
+    throw UsageError(fmt::format("--firmware: must be ideal or sil, got '{}' (processor in the loop: doggy pil)",
+                                 options.firmware));
+  }
 
   if (options.duration_s) {
     const double duration_s = *options.duration_s;
@@ -158,6 +183,8 @@ std::string configYaml(const BatOptions& options, const ResolvedBat& run, int ho
       "  model_friction: \"{}\"\n"
       "  duration_s: {}{}\n"
       "  seed: {}\n"
+      "  firmware: {}\n"
+      "  sensor_noise: \"{}\"\n"
       "run:\n"
       "  sample_time_s: {}\n"
       "  samples: {}               # CSV rows, the initial state at t = 0 included\n"
@@ -173,6 +200,7 @@ std::string configYaml(const BatOptions& options, const ResolvedBat& run, int ho
       yamlString(options.solver), options.mode, options.delay_samples, yamlString(options.plant),
       onOff(options.model_damping), onOff(options.model_friction), run.duration_s,
       options.duration_s ? "" : (task ? "  # default: t_d + 1 s" : "  # default: the horizon"), options.seed,
+      options.firmware, onOff(options.sensor_noise),
       run.parameters.sample_time_s, run.samples + 1, static_cast<double>(run.samples) * run.parameters.sample_time_s,
       run.settings.update_period_samples, horizon_steps,
       task ? fmt::format("{}", problems::hitStep(*task, run.parameters.sample_time_s)) : std::string("null"),
@@ -191,7 +219,7 @@ Summary makeSummary(const BatOptions& options, const ResolvedBat& run, const Clo
                     double wall_time_s) {
   const problems::Task& task = run.task;
   Summary summary;
-  summary["command"] = "bat";
+  summary["command"] = options.firmware == "pil" ? "pil" : "bat";
   summary["doggy_version"] = std::string(doggyVersion());
   summary["status"] = result.status();
   summary["message"] = result.message();
@@ -233,6 +261,13 @@ Summary makeSummary(const BatOptions& options, const ResolvedBat& run, const Clo
   for (const ClosedLoopSolve& s : result.solves) iterations += s.iterations;
   summary["iterations_total"] = iterations;
   summary["wall_time_s"] = wall_time_s;
+  summary["firmware"] = options.firmware;
+  summary["sensor_noise"] = options.sensor_noise;
+  if (result.firmware) summary["firmware_report"] = firmwareReportJson(*result.firmware);
+  if (result.firmware && options.firmware == "pil") {
+    summary["max_instructions_per_step"] = result.firmware->max_instructions_per_step;
+    summary["median_instructions_per_step"] = result.firmware->median_instructions_per_step;
+  }
   return summary;
 }
 
@@ -302,15 +337,11 @@ int runBat(const BatOptions& options, const CommandStreams& streams) {
       });
 }
 
-Subcommand addBatCommand(CLI::App& parent) {
-  CLI::App* command = parent.add_subcommand(
-      "bat",
-      "Run one batting task in closed loop (thesis §5.5): a solver (--solver, the thesis' TLOC by default) drives the simulated plant "
-      "(current-limited, zero-order hold at 250 Hz) by MPC (Pseudo Code 1) or a precomputed open-loop "
-      "policy (Pseudo Code 2), and write config.yaml, trajectory.csv, solves.csv, summary.json and "
-      "bat.png into --out.");
-  auto options = std::make_shared<BatOptions>();
-  addCommonOptions(*command, options->common, kBatDefaultOutDir);
+namespace {
+// The options doggy bat and doggy pil share (pil: the task flags and --out as bat).
+void addBatOptions(CLI::App* command, const std::shared_ptr<BatOptions>& options, const std::filesystem::path& out_dir,
+                   bool firmware_choice) {
+  addCommonOptions(*command, options->common, out_dir);
   addTaskOptions(*command, options->task);
   command
       ->add_option("--config", options->config_file,
@@ -351,10 +382,32 @@ Subcommand addBatCommand(CLI::App& parent) {
       ->type_name("SECONDS");
   command
       ->add_option("--seed", options->seed,
-                   "seed of the plant's sensor noise (the controller reads the ideal state, so it does not "
-                   "change the run yet), a non-negative integer; default: 1")
+                   "seed of the plant's sensor noise (matters with --sensor-noise on and --firmware sil), a "
+                   "non-negative integer; default: 1")
       ->type_name("N")
       ->check(nonNegativeInteger());
+  if (firmware_choice) {
+    addChoiceOption(*command, "--firmware", options->firmware, kFirmwareLoops,
+                    "who runs the 250 Hz loop: ideal (the thesis' simulations: the policy on the true plant state), "
+                    "sil (software in the loop: the firmware core with its Kalman filter, gain schedule, current "
+                    "limit and fallback, fed by the plant's encoders and gyros over the link protocol; the solver "
+                    "starts from the firmware's estimate and its gains apply from the next sample); processor in "
+                    "the loop is 'doggy pil'; default: ideal");
+  }
+  addOnOffOption(*command, "--sensor-noise", options->sensor_noise,
+                 "white noise on the plant's gyros (bias and encoder quantisation are always there); default: off");
+}
+}  // namespace
+
+Subcommand addBatCommand(CLI::App& parent) {
+  CLI::App* command = parent.add_subcommand(
+      "bat",
+      "Run one batting task in closed loop (thesis §5.5): a solver (--solver, the thesis' TLOC by default) drives the simulated plant "
+      "(current-limited, zero-order hold at 250 Hz) by MPC (Pseudo Code 1) or a precomputed open-loop "
+      "policy (Pseudo Code 2), and write config.yaml, trajectory.csv, solves.csv, summary.json and "
+      "bat.png into --out. With --firmware sil the firmware core runs the 250 Hz loop.");
+  auto options = std::make_shared<BatOptions>();
+  addBatOptions(command, options, kBatDefaultOutDir, true);
   command->footer(
       "Outputs in --out: config.yaml (every option, the robot parameters and the batting config), "
       "trajectory.csv (one row per 4 ms sample from t = 0: plant state, commanded torque u and pwm, applied "
@@ -368,6 +421,31 @@ Subcommand addBatCommand(CLI::App& parent) {
       "status names the failure) or an output could not be written; 2 bad option value, parameter file, "
       "batting config or task, or gnuplot missing (nothing is written, the output folder is not created).");
 
+  return Subcommand{command, [options](const CommandStreams& streams) { return runBat(*options, streams); }};
+}
+
+Subcommand addPilCommand(CLI::App& parent) {
+  CLI::App* command = parent.add_subcommand(
+      "pil",
+      "Processor in the loop: doggy bat with the Cortex-M4 firmware image running in QEMU (mps2-an386) as the "
+      "microcontroller. Each 4 ms sample the PC plays the plant's sensors to it over its UART (SENSORS) and applies "
+      "the pwm it answers (ACTUATION), in lockstep, and sends gains every 20 ms as doggy bat --firmware sil does. "
+      "QEMU counts instructions (-icount): summary.json gives max_instructions_per_step and "
+      "median_instructions_per_step.");
+  auto options = std::make_shared<BatOptions>();
+  options->firmware = "pil";
+  options->common.out_dir = kPilDefaultOutDir;
+  addBatOptions(command, options, kPilDefaultOutDir, false);
+  command->add_option("--image", options->pil_image,
+                      fmt::format("the firmware ELF; default: {}", m4FirmwareImage("doggy_fw_mps2_an386").string()))
+      ->type_name("FILE");
+  command->add_option("--qemu", options->qemu, "the QEMU program (a path or a name in PATH); default: qemu-system-arm")
+      ->type_name("PROGRAM");
+  command->footer(
+      "Outputs in --out as doggy bat (config.yaml, trajectory.csv, solves.csv, summary.json, bat.png), with the "
+      "firmware's report and the instruction counts in summary.json.\n"
+      "Exit status: 0 success; 1 a solve, the plant or the link to QEMU failed; 2 bad option value, parameter "
+      "file, batting config or task, QEMU or the image missing (nothing is written).");
   return Subcommand{command, [options](const CommandStreams& streams) { return runBat(*options, streams); }};
 }
 

@@ -16,7 +16,10 @@
 //                   motor_torque_1..3_Nm (τ_m produced); the true head centre head_x/y/z_m and
 //                   velocity head_vx/vy/vz_mps (bearing chain when the plant has the bearing);
 //                   policy_solve (row of solves.csv whose policy produced u_k, −1 = the initial
-//                   zero policy) and policy_index (its step j). The last row's command is issued
+//                   zero policy) and policy_index (its step j); the controller's view of the
+//                   rigid state ctrl_q1_rad…ctrl_dtheta3_rad_per_s (the firmware's Kalman
+//                   estimate with --firmware sil, else the true state) and firmware_mode (0 idle,
+//                   1 schedule, 2 fallback; 1 without firmware). The last row's command is issued
 //                   but not simulated (the run ends). Index 1, 2, 3 = yaw, pitch, roll.
 // - solves.csv      one row per solve: solve, sample, time_s, task (hit|wait), hit_time_s
 //                   (remaining t_d, 0 when waiting), status (solvers::toString), applied (1 if
@@ -37,7 +40,15 @@
 //                   |u| − τ_lim, 0 if never over), torque_limit_nm, min_joint_limit_margin_rad
 //                   (min over samples and joints of the distance to the nearest limit, negative
 //                   outside), solve_time_s (median per solve), solve_time_max_s,
-//                   solve_time_total_s, solves, failed_solves, iterations_total, wall_time_s.
+//                   solve_time_total_s, solves, failed_solves, iterations_total, wall_time_s,
+//                   firmware ("ideal"|"sil"|"pil"), sensor_noise (boolean), and with the firmware
+//                   in the loop firmware_report {samples_in_fallback, samples_idle, fallbacks,
+//                   estimation_rms_error and estimation_max_error {q_rad, dq_rad_per_s, theta_rad,
+//                   dtheta_rad_per_s}, bytes_to_firmware, bytes_from_firmware, counters {every
+//                   FirmwareCounters field}, max_instructions_per_step,
+//                   median_instructions_per_step (PIL; 0 when not measured)}; `doggy pil`
+//                   (command "pil") adds max_instructions_per_step and
+//                   median_instructions_per_step at the top level too.
 // - bat.png         3×3 panels in the style of thesis Fig. 5.4–5.6: rows joint positions (link q
 //                   solid, motor θ dashed, deg), joint velocities (deg/s), torques (commanded u
 //                   solid, produced τ_m dashed, ±τ_lim dotted; N m); columns yaw, pitch, roll; a
@@ -61,6 +72,7 @@
 namespace doggy::experiments {
 
 inline const std::filesystem::path kBatDefaultOutDir = "doggy-out/bat";
+inline const std::filesystem::path kPilDefaultOutDir = "doggy-out/pil";
 
 struct BatOptions {
   CommonOptions common{robot::defaultParameterFile(), kBatDefaultOutDir};
@@ -74,10 +86,17 @@ struct BatOptions {
   bool model_friction = true;         ///< Coulomb friction μ_fm in the controller's model
   std::optional<double> duration_s;   ///< default: t_d + 1 s, or the horizon when waiting
   std::uint64_t seed = 1;             ///< plant sensor-noise seed (no effect without noise)
+  std::string firmware = "ideal";     ///< "ideal" (no estimator), "sil" (the firmware core), "pil" (doggy pil)
+  std::filesystem::path pil_image;    ///< pil: the firmware ELF; empty = m4FirmwareImage("doggy_fw_mps2_an386")
+  std::string qemu = "qemu-system-arm";  ///< pil: the QEMU program
+  bool sensor_noise = false;          ///< gyro white noise in the plant's sensors
 };
 
 /// Declares `bat` on `parent` and returns how to run it.
 Subcommand addBatCommand(CLI::App& parent);
+
+/// Declares `pil` (doggy bat with the firmware image in QEMU: firmware "pil") on `parent`.
+Subcommand addPilCommand(CLI::App& parent);
 
 /// Runs the task; errors and the progress log go to `streams.err`. Returns the exit status.
 int runBat(const BatOptions& options, const CommandStreams& streams);

@@ -24,6 +24,13 @@ std::vector<std::string> trajectoryColumns() {
                            "policy_solve", "policy_index"}) {
     columns.emplace_back(name);
   }
+  // The controller's view of the rigid state: the firmware's Kalman filter estimate with
+  // --firmware sil/pil, the true state otherwise; then the firmware's mode (0 idle, 1 schedule,
+  // 2 fallback).
+  for (const char* name : {"ctrl_q{}_rad", "ctrl_dq{}_rad_per_s", "ctrl_theta{}_rad", "ctrl_dtheta{}_rad_per_s"}) {
+    for (int joint = 1; joint <= 3; ++joint) columns.push_back(fmt::format(fmt::runtime(name), joint));
+  }
+  columns.emplace_back("firmware_mode");
   return columns;
 }
 
@@ -44,6 +51,8 @@ void writeTrajectory(const OutputDirectory& out, const ClosedLoopResult& result,
     csv.add(s.head_velocity_mps);
     csv.add(static_cast<std::int64_t>(s.policy_solve));
     csv.add(static_cast<std::int64_t>(s.policy_index));
+    for (Eigen::Index i = 0; i < s.controller_state.size(); ++i) csv.add(s.controller_state[i]);
+    csv.add(static_cast<std::int64_t>(s.firmware_mode));
     csv.endRow();
   }
   file.commit();
@@ -155,6 +164,40 @@ nlohmann::ordered_json toJson(const std::optional<Eigen::Vector3d>& values) {
 
 nlohmann::ordered_json normJson(const std::optional<Eigen::Vector3d>& values) {
   return values ? nlohmann::ordered_json(values->norm()) : nlohmann::ordered_json(nullptr);
+}
+
+}  // namespace doggy::experiments
+
+namespace doggy::experiments {
+
+nlohmann::ordered_json firmwareReportJson(const FirmwareRunReport& report) {
+  const auto errors = [](const Eigen::Vector4d& e) {
+    return nlohmann::ordered_json{{"q_rad", e(0)}, {"dq_rad_per_s", e(1)}, {"theta_rad", e(2)}, {"dtheta_rad_per_s", e(3)}};
+  };
+  const fw::FirmwareCounters& c = report.counters;
+  nlohmann::ordered_json rejected;
+  const char* reasons[] = {"none", "cobs", "too_short", "too_long", "crc", "version", "type"};
+  for (std::size_t i = 1; i < 7; ++i) rejected[reasons[i]] = c.frames_rejected[i];
+  nlohmann::ordered_json counters{{"frames_accepted", c.frames_accepted},
+                                  {"frames_rejected", rejected},
+                                  {"messages_rejected", c.messages_rejected},
+                                  {"gain_steps_accepted", c.gain_steps_accepted},
+                                  {"gain_steps_stale", c.gain_steps_stale},
+                                  {"fallbacks", c.fallbacks},
+                                  {"current_limit_activations", c.current_limit_activations},
+                                  {"clamp_activations", c.clamp_activations},
+                                  {"measurements_gated", c.measurements_gated},
+                                  {"estimator_resets", c.estimator_resets}};
+  return nlohmann::ordered_json{{"samples_in_fallback", report.samples_in_fallback},
+                                {"samples_idle", report.samples_idle},
+                                {"fallbacks", c.fallbacks},
+                                {"estimation_rms_error", errors(report.rms_error)},
+                                {"estimation_max_error", errors(report.max_error)},
+                                {"bytes_to_firmware", report.bytes_to_firmware},
+                                {"bytes_from_firmware", report.bytes_from_firmware},
+                                {"counters", counters},
+                                {"max_instructions_per_step", report.max_instructions_per_step},
+                                {"median_instructions_per_step", report.median_instructions_per_step}};
 }
 
 }  // namespace doggy::experiments

@@ -45,4 +45,7 @@ nlohmann::ordered_json toJson(const std::optional<Eigen::Vector3d>& values);
 /// |v|, or null for an empty optional.
 nlohmann::ordered_json normJson(const std::optional<Eigen::Vector3d>& values);
 
+/// The firmware_report object of summary.json (bat_command.hpp lists its keys).
+nlohmann::ordered_json firmwareReportJson(const FirmwareRunReport& report);
+
 }  // namespace doggy::experiments

@@ -191,6 +191,10 @@ ResolvedBench resolveBench(const BenchOptions& options) {
   ClosedLoopSettings settings;
   settings.mode = options.mode == "mpc" ? ClosedLoopMode::kMpc : ClosedLoopMode::kOpenLoop;
   settings.plant = plantVariantOptions(options.plant, 1);
+  if (options.firmware != "ideal" && options.firmware != "sil") {
+    throw UsageError(fmt::format("--firmware: must be ideal or sil, got '{}'", options.firmware));
+  }
+  settings.firmware = options.firmware == "sil" ? FirmwareLoop::kSil : FirmwareLoop::kIdeal;
   // Open loop, the run covers the horizon the policy was computed for: past it the policy holds
   // its last law and the robot coasts (closed_loop.hpp), which says nothing about the solver.
   if (settings.mode == ClosedLoopMode::kOpenLoop) settings.duration_s = config.horizon_s;
@@ -469,7 +473,7 @@ std::string summaryMarkdown(const BenchOptions& options, const ResolvedBench& ru
   const bool with_tloc = std::find(run.solvers.begin(), run.solvers.end(), "tloc") != run.solvers.end();
   std::string md = fmt::format(
       "# doggy bench\n\n"
-      "{} tasks ({}) × {} solvers ({}); {}; plant {}. Each solve starts from the task's initial state; the "
+      "{} tasks ({}) × {} solvers ({}); {}; plant {}{}. Each solve starts from the task's initial state; the "
       "solve time is the median of {} repeat{}. Robot parameters {}, batting config {}; doggy {}, wall time "
       "{:.1f} s.\n\n"
       "Success: the solver returned a policy and the plant run finished{}. |Δp| and |Δv| are the errors of "
@@ -479,7 +483,9 @@ std::string summaryMarkdown(const BenchOptions& options, const ResolvedBench& ru
       "solve time p50 / p90 / max (s) | time ÷ tloc (median per task) |\n"
       "|---|---|---|---|---|---|---|\n",
       run.tasks.size(), run.task_source, run.solvers.size(), joinNames(run.solvers), describeMode(options.mode),
-      options.plant, options.repeats, options.repeats == 1 ? "" : "s", run.params_file.string(),
+      options.plant,
+      options.firmware == "sil" ? "; the firmware core runs the 250 Hz loop (Kalman filter from encoders and gyros)" : "",
+      options.repeats, options.repeats == 1 ? "" : "s", run.params_file.string(),
       run.config_file.string(), doggyVersion(), wall_time_s,
       options.mode == "mpc" ? " with no failed solve" : "");
   for (std::size_t s = 0; s < run.solvers.size(); ++s) {
@@ -530,6 +536,7 @@ Summary makeSummary(const BenchOptions& options, const ResolvedBench& run, const
       failed == 0 ? std::string() : fmt::format("{} of {} runs did not succeed", failed, run.tasks.size() * run.solvers.size());
   summary["mode"] = options.mode;
   summary["plant"] = options.plant;
+  summary["firmware"] = options.firmware;
   summary["repeats"] = options.repeats;
   summary["task_source"] = run.task_source;
   summary["tasks"] = run.tasks.size();
@@ -595,6 +602,7 @@ std::string configYaml(const BenchOptions& options, const ResolvedBench& run) {
       "  repeats: {}\n"
       "  mode: {}\n"
       "  plant: {}\n"
+      "  firmware: {}\n"
       "  plot_task: {}{}\n"
       "run:\n"
       "  task_source: {}\n"
@@ -613,7 +621,7 @@ std::string configYaml(const BenchOptions& options, const ResolvedBench& run) {
       yamlString(joinNames(run.solvers, ",")),
       options.tasks_file.empty() ? std::string("null") : yamlString(absoluteOrAsGiven(options.tasks_file).string()),
       options.random_tasks ? fmt::format("{}", *options.random_tasks) : std::string("null"), options.seed,
-      options.repeats, options.mode, yamlString(options.plant), yamlString(run.tasks[run.plot_task].id),
+      options.repeats, options.mode, yamlString(options.plant), options.firmware, yamlString(run.tasks[run.plot_task].id),
       options.plot_task.empty() ? "  # default: the first task" : "", yamlString(run.task_source), run.tasks.size(),
       run.parameters.sample_time_s, horizon_steps,
       run.settings.duration_s ? fmt::format("{}  # the horizon", *run.settings.duration_s)
@@ -994,6 +1002,9 @@ Subcommand addBenchCommand(CLI::App& parent) {
   addChoiceOption(*command, "--plant", options->plant, plantVariantNames(),
                   "simulated plant: nominal (rigid, no Coriolis), bearing (flexible yaw bearing), coriolis, "
                   "bearing+coriolis; default: nominal");
+  addChoiceOption(*command, "--firmware", options->firmware, {"ideal", "sil"},
+                  "who runs the 250 Hz loop: ideal (the policy on the true state) or sil (the firmware core with "
+                  "its Kalman filter in the loop, as doggy bat --firmware sil); default: ideal");
   addChoiceOption(*command, "--on-bad-row", options->on_bad_row, {"reject", "skip"},
                   "a malformed or unreachable task row of --tasks: reject (exit 2, nothing written) or skip it (a "
                   "warning naming its line; listed in summary.json's skipped_rows); default: reject");

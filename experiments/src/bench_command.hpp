@@ -44,7 +44,7 @@
 //                 tloc is among the solvers); then the statuses, the limit figures and the
 //                 failed runs.
 // - summary.json  keys, in this order: command ("bench"), doggy_version, status ("ok" or
-//                 "failure"), message ("" when ok), mode, plant, repeats, task_source, tasks
+//                 "failure"), message ("" when ok), mode, plant, firmware ("ideal" or "sil"), repeats, task_source, tasks
 //                 (count), solver_names [in order], solvers {<name>: {tasks, successes,
 //                 success_rate, finite_policy_rate, statuses {<status>: count},
 //                 median_solve_time_s, p90_solve_time_s, max_solve_time_s,
@@ -99,6 +99,7 @@ struct BenchOptions {
   int repeats = 3;                     ///< solves per (task, solver)
   std::string mode = "open-loop";      ///< "open-loop" (Pseudo Code 2) or "mpc" (Pseudo Code 1)
   std::string plant = "nominal";       ///< plant_variant.hpp
+  std::string firmware = "ideal";      ///< "ideal" or "sil" (closed_loop.hpp FirmwareLoop)
   std::string plot_task;               ///< id of the task whose trajectories are plotted; empty = the first
   std::string on_bad_row = "reject";   ///< a malformed task row: "reject" (exit 2) or "skip" (logged, listed)
   int jobs = 0;                        ///< parallel (task, solver) runs; 0 = one per core

@@ -8,6 +8,8 @@
 
 #include "bat_command.hpp"
 #include "bench_command.hpp"
+#include "deploy_command.hpp"
+#include "export_command.hpp"
 #include "command.hpp"
 #include "reproduce_command.hpp"
 #include "simulate_command.hpp"
@@ -45,9 +47,12 @@ int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream&
   std::vector<Subcommand> subcommands;
   subcommands.push_back(addSimulateCommand(app));
   subcommands.push_back(addBatCommand(app));
+  subcommands.push_back(addPilCommand(app));
   subcommands.push_back(addReproduceCommand(app));
   subcommands.push_back(addTasksCommand(app));
   subcommands.push_back(addBenchCommand(app));
+  subcommands.push_back(addExportCommand(app));
+  subcommands.push_back(addDeployCommand(app));
 
   try {
     // Catch an unknown subcommand here: CLI11 would only say that one is required.

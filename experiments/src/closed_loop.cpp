@@ -14,6 +14,7 @@
 #include "doggy/robot/dynamics.hpp"
 #include "doggy/robot/kinematics.hpp"
 #include "doggy/solvers/solver.hpp"
+#include "firmware_session.hpp"
 
 namespace doggy::experiments {
 namespace {
@@ -92,6 +93,15 @@ double median(std::vector<double> values) {
 }
 
 }  // namespace
+
+const char* toString(FirmwareLoop loop) {
+  switch (loop) {
+    case FirmwareLoop::kIdeal: return "ideal";
+    case FirmwareLoop::kSil: return "sil";
+    case FirmwareLoop::kPil: return "pil";
+  }
+  return "unknown";
+}
 
 const char* toString(ClosedLoopMode mode) {
   switch (mode) {
@@ -260,10 +270,66 @@ ClosedLoopResult runSamples(const robot::RobotParameters& plant_parameters, cons
   std::deque<PendingPolicy> pending;
   std::vector<double> solve_times_s;
 
+  // The firmware in the loop: configured with the controller's model, started on the zero
+  // policy (PC1 line 3) for its first frame, then asked to play the schedule.
+  const bool firmware = settings.firmware != FirmwareLoop::kIdeal;
+  std::unique_ptr<FirmwareTransport> transport;
+  std::unique_ptr<FirmwareSession> session;
+  std::vector<std::uint32_t> step_instructions;
+  FirmwareRunReport firmware_report;
+  Eigen::Vector4d squared_error_sum = Eigen::Vector4d::Zero();
+  if (firmware) {
+    constexpr std::uint32_t kFirmwareBootId = 0x5110B007U;
+    if (settings.firmware == FirmwareLoop::kPil) {
+      if (!settings.firmware_transport) throw std::invalid_argument("processor in the loop needs a transport to the board");
+      transport = settings.firmware_transport();
+    } else {
+      transport = std::make_unique<InProcessFirmware>(kFirmwareBootId);
+    }
+    session = std::make_unique<FirmwareSession>(*transport, static_cast<std::uint32_t>(settings.plant.seed) ^ 0x9C0FFEEU);
+    // The configuration and the first frame go out at once: they precede sample 0.
+    session->configure(solvers::firmwareConfig(model_parameters, settings.firmware_tuning));
+    session->sendGains(solvers::gainsMessage(running.policy, 0, fw::kMaxGainStepsPerFrame, 0));
+    session->setMode(fw::Mode::kSchedule);
+    if (settings.link_baud > 0) {
+      session->setBytesPerSample(static_cast<std::size_t>(
+          std::floor(static_cast<double>(settings.link_baud) / 10.0 * plant_parameters.sample_time_s)));
+    }
+  }
+  // The policy the PC plans to run at sample s: the newest one activated by then.
+  const auto policy_at = [&](int s) -> const ScheduledPolicy& {
+    const ScheduledPolicy* chosen = &running;
+    for (const PendingPolicy& p : pending) {
+      if (p.activation_sample <= s) chosen = &p.scheduled;
+    }
+    return *chosen;
+  };
+
   for (int k = 0; k <= samples; ++k) {
     const robot::PlantSample& now = plant.last();
     const PlantState& x_plant = now.state;
-    const robot::RigidModel::State x_ctrl = robot::toRigidState(x_plant);
+    const robot::RigidModel::State x_true = robot::toRigidState(x_plant);
+    robot::RigidModel::State x_ctrl = x_true;
+    FirmwareExchange exchanged;
+    if (firmware) {
+      exchanged = session->exchange(static_cast<std::uint32_t>(k), now.sensors);
+      for (int i = 0; i < 3; ++i) {  // the rigid view of the 16-state estimate (bearing dropped)
+        x_ctrl(robot::RigidModel::kQ + i) = exchanged.state.x_estimate[2 + i];
+        x_ctrl(robot::RigidModel::kQd + i) = exchanged.state.x_estimate[7 + i];
+        x_ctrl(robot::RigidModel::kTheta + i) = exchanged.state.x_estimate[10 + i];
+        x_ctrl(robot::RigidModel::kThetad + i) = exchanged.state.x_estimate[13 + i];
+      }
+      const robot::RigidModel::State error = x_ctrl - x_true;
+      for (int b = 0; b < 4; ++b) {
+        const double block = error.segment<3>(3 * b).cwiseAbs().maxCoeff();
+        squared_error_sum(b) += error.segment<3>(3 * b).squaredNorm() / 3.0;
+        firmware_report.max_error(b) = std::max(firmware_report.max_error(b), block);
+      }
+      firmware_report.counters = exchanged.state.counters;
+      if (exchanged.state.mode == fw::Mode::kFallback) ++firmware_report.samples_in_fallback;
+      if (exchanged.state.mode == fw::Mode::kIdle) ++firmware_report.samples_idle;
+      if (exchanged.actuation.step_instructions > 0 && k > 0) step_instructions.push_back(exchanged.actuation.step_instructions);
+    }
     const ActiveTask active = task_at(k, now);
 
     const bool solve_now = k < samples && (mpc ? k % update_period == 0 : k == 0);
@@ -309,21 +375,40 @@ ClosedLoopResult runSamples(const robot::RobotParameters& plant_parameters, cons
       running = std::move(pending.front().scheduled);
       pending.pop_front();
     }
+    if (firmware && solve_now) {
+      // PC1 line 14: the steps for the next 2·N_up samples, from the one after the sample read.
+      fw::GainsMessage gains;
+      gains.first_sample = static_cast<std::uint32_t>(k + 1);
+      gains.count = static_cast<std::uint8_t>(fw::kMaxGainStepsPerFrame);
+      for (int i = 0; i < fw::kMaxGainStepsPerFrame; ++i) {
+        const int s = k + 1 + i;
+        const ScheduledPolicy& p = policy_at(s);
+        gains.steps[i] = solvers::gainStep(p.policy, std::min(s - p.origin_sample, p.policy.steps() - 1));
+      }
+      session->sendGains(gains);
+    }
 
     // The 250 Hz controller: u_k = u_ff[j] + K[j] (x − x_ref[j]); past the end, the last law.
     ClosedLoopSample sample;
     sample.time_s = now.time_s;
     sample.state = x_plant;
+    sample.controller_state = x_ctrl;
     sample.policy_solve = running.solve;
     if (running.policy.steps() > 0) {
       const int j = std::min(k - running.origin_sample, running.policy.steps() - 1);
       sample.policy_index = j;
-      sample.torque_command_Nm = running.policy.evaluate(j, x_ctrl);
+      if (!firmware) sample.torque_command_Nm = running.policy.evaluate(j, x_ctrl);
+    }
+    if (firmware) {
+      sample.firmware_mode = exchanged.actuation.mode;
+      sample.step_instructions = exchanged.actuation.step_instructions;
+      for (int i = 0; i < 3; ++i) sample.torque_command_Nm[i] = exchanged.actuation.torque_command_Nm[i];
     }
     for (Eigen::Index i = 0; i < 3; ++i) {
       const double thetad = x_plant[kThetad + i];
-      const double pwm = fw::pwmFromTorque(controller_driver, sample.torque_command_Nm[i],
-                                           x_ctrl[robot::RigidModel::kThetad + i]);
+      const double pwm = firmware ? static_cast<double>(exchanged.actuation.pwm[i])
+                                  : fw::pwmFromTorque(controller_driver, sample.torque_command_Nm[i],
+                                                      x_ctrl[robot::RigidModel::kThetad + i]);
       sample.pwm_command[i] = pwm;
       sample.pwm_applied[i] = fw::limitPwm(plant_driver, pwm, thetad);
       sample.current_A[i] = fw::motorCurrent_A(plant_driver, sample.pwm_applied[i], thetad);
@@ -355,6 +440,18 @@ ClosedLoopResult runSamples(const robot::RobotParameters& plant_parameters, cons
     }
   }
 
+  if (firmware) {
+    const auto count = static_cast<double>(std::max<std::size_t>(result.samples.size(), 1));
+    firmware_report.rms_error = (squared_error_sum / count).cwiseSqrt();
+    firmware_report.bytes_to_firmware = session->bytesSent();
+    firmware_report.bytes_from_firmware = session->bytesReceived();
+    if (!step_instructions.empty()) {
+      firmware_report.max_instructions_per_step = *std::max_element(step_instructions.begin(), step_instructions.end());
+      std::vector<double> as_double(step_instructions.begin(), step_instructions.end());
+      firmware_report.median_instructions_per_step = median(as_double);
+    }
+    result.firmware = firmware_report;
+  }
   result.solve_time_median_s = median(solve_times_s);
   result.solve_time_max_s =
       solve_times_s.empty() ? 0.0 : *std::max_element(solve_times_s.begin(), solve_times_s.end());

@@ -29,6 +29,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -40,6 +41,7 @@
 #include "doggy/robot/parameters.hpp"
 #include "doggy/robot/plant.hpp"
 #include "doggy/solvers/affine_policy.hpp"
+#include "doggy/solvers/firmware_export.hpp"
 
 namespace doggy::experiments {
 
@@ -66,6 +68,17 @@ robot::RobotParameters controllerParameters(const robot::RobotParameters& plant_
 /// friction, no sensor noise (the controller reads the ideal state).
 robot::PlantOptions nominalPlantOptions();
 
+class FirmwareTransport;
+
+/// Who runs the 250 Hz loop.
+enum class FirmwareLoop {
+  kIdeal,  ///< the thesis' simulations: the PC's policy on the true plant state (no estimator)
+  kSil,    ///< software in the loop: the firmware core in this process, fed by the plant's sensors
+  kPil,    ///< processor in the loop: the Cortex-M4 image in QEMU, over its UART
+};
+/// "ideal", "sil" or "pil" (the spelling of `doggy bat --firmware`).
+const char* toString(FirmwareLoop loop);
+
 struct ClosedLoopSettings {
   std::string solver = "tloc";  ///< a name of solvers::registeredSolverNames()
   ClosedLoopMode mode = ClosedLoopMode::kMpc;
@@ -82,6 +95,20 @@ struct ClosedLoopSettings {
   /// The controller's rigid state x = (q, q̇, θ, θ̇) at t = 0 (eq. (3.4)); the plant starts there
   /// with its bearing coordinates zero (robot::fromRigidState). Empty: rest at the zero pose.
   std::optional<robot::RigidModel::State> initial_state;
+  /// kSil / kPil: the firmware estimates the state with its Kalman filter from the plant's
+  /// sensors and plays the gains; the PC solves from the firmware's estimate (its STATE message)
+  /// and sends each camera period the steps for the next 2·N_up samples, from the sample after
+  /// the one it read (a computation delay of at least one sample: the firmware has already
+  /// commanded the sample the PC read).
+  FirmwareLoop firmware = FirmwareLoop::kIdeal;
+  solvers::FirmwareTuning firmware_tuning;
+  /// kSil / kPil: the link's baud rate (8N1). Frames to the firmware take baud/10 × T_s bytes of
+  /// wire per sample, so a GAINS frame arrives over several samples and its first steps can be
+  /// late (dropped as stale, thesis ch. 7). 0: an infinitely fast link. Default 2 Mbaud
+  /// (docs/link-protocol.md: 921600 baud cannot carry the gains).
+  int link_baud = 2000000;
+  /// kPil: makes the transport to the board (doggy pil: QEMU). kSil ignores it.
+  std::function<std::unique_ptr<FirmwareTransport>()> firmware_transport;
 };
 
 /// PC1 line 7: drops the first `steps` entries of `policy` and appends its last entry `steps`
@@ -109,6 +136,27 @@ struct ClosedLoopSample {
   Eigen::Vector3d head_velocity_mps = Eigen::Vector3d::Zero();
   int policy_index = 0;    ///< j: the step of the running policy that produced u_k
   int policy_solve = -1;   ///< index into ClosedLoopResult::solves of that policy (−1: zero policy)
+  /// With the firmware in the loop: the controller's view of the state (the Kalman filter's
+  /// rigid part) and the firmware's mode; else the true rigid state and "schedule".
+  robot::RigidModel::State controller_state = robot::RigidModel::State::Zero();
+  fw::Mode firmware_mode = fw::Mode::kSchedule;
+  std::uint32_t step_instructions = 0;  ///< PIL: the board's count for this sample (0: unknown)
+};
+
+/// What the firmware did over a run (kSil / kPil).
+struct FirmwareRunReport {
+  fw::FirmwareCounters counters;      ///< at the end of the run
+  int samples_in_fallback = 0;
+  int samples_idle = 0;
+  /// Estimation error (firmware estimate − true rigid state) over the run: RMS and maximum of
+  /// the link angles q (rad), link rates q̇ (rad/s), motor angles θ (rad), motor rates θ̇ (rad/s).
+  Eigen::Vector4d rms_error = Eigen::Vector4d::Zero();
+  Eigen::Vector4d max_error = Eigen::Vector4d::Zero();
+  std::uint64_t bytes_to_firmware = 0;
+  std::uint64_t bytes_from_firmware = 0;
+  /// PIL: instructions per step as the board counted them (0 when unknown).
+  std::uint32_t max_instructions_per_step = 0;
+  double median_instructions_per_step = 0.0;
 };
 
 /// One solve.
@@ -151,6 +199,8 @@ struct ClosedLoopResult {
   int failed_solves = 0;
   /// "status: message" of the first failed solve, empty if none failed.
   std::string first_solver_failure;
+
+  std::optional<FirmwareRunReport> firmware;  ///< kSil / kPil only
 
   /// The plant's status; not kOk means the run stopped at the last recorded sample.
   robot::PlantStatus plant_status = robot::PlantStatus::kOk;

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "doggy/fw/chain_rotations.hpp"
+
 namespace doggy::robot {
 namespace {
 
@@ -12,27 +14,30 @@ Eigen::Isometry3d makeTransform(const Eigen::Matrix3d& rotation, const Eigen::Ve
   return t;
 }
 
-Eigen::Matrix3d rows(double a, double b, double c, double d, double e, double f, double g,
-                     double h, double i) {
+// A fixed rotation of the chain (firmware/core chain_rotations.hpp: one table for the robot model
+// and the firmware's gyro model).
+Eigen::Matrix3d rows(const fw::FixedRotation& r) {
   Eigen::Matrix3d m;
-  m << a, b, c, d, e, f, g, h, i;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) m(i, j) = r[3 * i + j];
+  }
   return m;
 }
 
 // eq. (A.5): J1 → J2.
 Eigen::Isometry3d yawToPitch(const Geometry& g) {
-  return makeTransform(rows(1, 0, 0, 0, 0, 1, 0, -1, 0),
+  return makeTransform(rows(fw::kYawToPitchRotation),
                        {0.0, -g.yaw_to_pitch_forward_m, g.yaw_to_pitch_up_m});
 }
 // eq. (A.6): J2 → J3.
 Eigen::Isometry3d pitchToRoll(const Geometry& g) {
-  return makeTransform(rows(0, 0, -1, 0, 1, 0, 1, 0, 0),
+  return makeTransform(rows(fw::kPitchToRollRotation),
                        {g.pitch_to_roll_x_m, 0.0, g.pitch_to_roll_z_m});
 }
 // eq. (A.7): J3 → EOF. The z entry (54.9 mm) is the same offset as J2→J3's x entry: it brings the
 // head back onto the pitch axis' plane, so pitch and roll axes meet at one pivot.
 Eigen::Isometry3d rollToHead(const Geometry& g) {
-  return makeTransform(rows(0, 1, 0, 0, 0, -1, -1, 0, 0),
+  return makeTransform(rows(fw::kRollToHeadRotation),
                        {0.0, -g.roll_to_head_m, g.pitch_to_roll_x_m});
 }
 
@@ -64,9 +69,9 @@ RigidChain makeRigidChain(const RobotParameters& parameters) {
 BearingChain makeBearingChain(const RobotParameters& parameters) {
   const Geometry& g = parameters.geometry;
   BearingChain::FixedTransforms fixed = {
-      makeTransform(rows(1, 0, 0, 0, 0, 1, 0, -1, 0), {0.0, 0.0, g.base_to_yaw_m}),  // eq. (A.10)
-      makeTransform(rows(0, 0, -1, 0, 1, 0, 1, 0, 0), Eigen::Vector3d::Zero()),      // eq. (A.11)
-      makeTransform(rows(0, 1, 0, 0, 0, -1, -1, 0, 0), Eigen::Vector3d::Zero()),     // eq. (A.12)
+      makeTransform(rows(fw::kWorldToBearing1Rotation), {0.0, 0.0, g.base_to_yaw_m}),  // eq. (A.10)
+      makeTransform(rows(fw::kBearing1ToBearing2Rotation), Eigen::Vector3d::Zero()),  // eq. (A.11)
+      makeTransform(rows(fw::kBearing2ToYawRotation), Eigen::Vector3d::Zero()),      // eq. (A.12)
       yawToPitch(g), pitchToRoll(g), rollToHead(g)};
   return BearingChain(fixed, chainBodies<5>(parameters));
 }

@@ -78,6 +78,7 @@ struct SensorsMessage {
 /// ACTUATION (MCU → PC, processor in the loop): what the firmware commanded for a sample.
 struct ActuationMessage {
   std::uint32_t sample = 0;
+  float torque_command_Nm[kJoints] = {};  ///< u before the driver's limits (0 when idle)
   float pwm[kJoints] = {};  ///< after current limitation and clamp, eq. (2.6)/(2.7)
   float brake_duty = 0.0F;  ///< eq. (2.8)/(2.9)
   Mode mode = Mode::kIdle;

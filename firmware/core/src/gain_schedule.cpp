@@ -1,0 +1,70 @@
+#include "doggy/fw/gain_schedule.hpp"
+
+namespace doggy::fw {
+
+namespace {
+// Sample indices wrap at 2^32 (after 199 days at 250 Hz); compare them as serial numbers.
+bool before(std::uint32_t a, std::uint32_t b) { return static_cast<std::int32_t>(a - b) < 0; }
+
+// Finite without <cmath>: NaN fails x == x, ±∞ fails the range check.
+bool finite(float value) { return value == value && value <= 3.4e38F && value >= -3.4e38F; }
+}  // namespace
+
+bool allFinite(const GainStep& step) {
+  for (float v : step.u_ff_Nm) {
+    if (!finite(v)) return false;
+  }
+  for (const auto& row : step.gain) {
+    for (float v : row) {
+      if (!finite(v)) return false;
+    }
+  }
+  for (float v : step.x_ref) {
+    if (!finite(v)) return false;
+  }
+  return true;
+}
+
+GainSchedule::InsertResult GainSchedule::insert(std::uint32_t first_sample, const GainStep* steps,
+                                                std::uint32_t count, std::uint32_t now) {
+  InsertResult result;
+  std::uint32_t skip = 0;
+  if (before(first_sample, now)) {  // steps for samples already past: dropped (thesis ch. 7)
+    skip = now - first_sample;
+    if (skip > count) skip = count;
+    result.stale = skip;
+  }
+  const std::uint32_t first = first_sample + skip;
+  std::uint32_t n = count - skip;
+  if (n == 0) return result;
+  if (n > kCapacity) n = kCapacity;  // never more than the ring holds; the rest would be too far ahead
+
+  dropBefore(now);
+  if (empty() || before(end_, first) || before(first, begin_)) {
+    begin_ = first;  // a gap or a restart: the new frame is the schedule
+  }
+  end_ = first;  // the overlapping tail is replaced
+  for (std::uint32_t i = 0; i < n; ++i) {
+    steps_[(first + i) & (kCapacity - 1)] = steps[skip + i];
+  }
+  end_ = first + n;
+  if (end_ - begin_ > kCapacity) begin_ = end_ - kCapacity;  // the oldest steps were overwritten
+  result.accepted = n;
+  return result;
+}
+
+const GainStep* GainSchedule::find(std::uint32_t sample) const {
+  if (before(sample, begin_) || !before(sample, end_)) return nullptr;
+  return &steps_[sample & (kCapacity - 1)];
+}
+
+void GainSchedule::dropBefore(std::uint32_t sample) {
+  if (empty()) return;
+  if (!before(sample, end_)) {
+    begin_ = end_;
+  } else if (before(begin_, sample)) {
+    begin_ = sample;
+  }
+}
+
+}  // namespace doggy::fw

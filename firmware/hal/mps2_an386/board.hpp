@@ -1,0 +1,77 @@
+#pragma once
+// The board layer of the Cortex-M4 build: ARM's MPS2 with the AN386 FPGA image (a Cortex-M4 with
+// FPU), as QEMU models it (`qemu-system-arm -machine mps2-an386`). Everything here touches
+// registers; the firmware core (firmware.hpp) never does. docs/firmware.md has the memory map.
+//
+//   UART0       CMSDK APB UART at 0x40004000: the PC link (QEMU: the first -serial)
+//   TIMER0      CMSDK APB timer at 0x40000000, clocked by the 25 MHz system clock: the
+//               instruction timer
+//
+// The instruction timer. QEMU with `-icount shift=0` advances its virtual clock by exactly
+// 2^0 = 1 ns per guest instruction executed, and drives TIMER0 from that clock at 25 MHz: one
+// timer tick every 40 ns, i.e. every 40 instructions. So
+//
+//   instructions = 40 · ticks   (resolution ±40 instructions per measured interval)
+//
+// calibrateInstructionTimer() checks this against a loop of a known instruction count at boot.
+// On hardware the same timer would count cycles / 25 MHz instead; only QEMU makes it an
+// instruction counter. Instructions are not cycles: a Cortex-M4 needs at least one cycle per
+// instruction, more for loads, taken branches and divisions.
+
+#include <cstddef>
+#include <cstdint>
+
+namespace doggy::fw::board {
+
+/// Timer ticks per guest instruction with `-icount shift=0` (see above).
+inline constexpr std::uint32_t kInstructionsPerTimerTick = 40;
+
+/// Enables UART0 (8N1, 115200 baud on the real board; QEMU ignores the rate) and starts TIMER0
+/// free-running. Call once, first thing in main().
+void init();
+
+// --- UART0, polled ------------------------------------------------------------------------------
+
+/// The received byte, if one is waiting (never blocks).
+bool uartRead(std::uint8_t& byte);
+/// Sleeps (WFI) until a received byte is waiting. A busy-polling wait would keep a host core at
+/// 100 % for QEMU while the PC computes (on a 2-core machine, half of what the solver has);
+/// halted in WFI, QEMU uses 2 % of a core while it waits. On the robot it saves power.
+void uartWaitForInput();
+/// Sends `size` bytes, waiting while the transmit holding register is full.
+void uartWrite(const std::uint8_t* data, std::size_t size);
+/// Bytes lost because a new byte arrived before the previous one was read (receiver overruns).
+std::uint32_t uartRxOverruns();
+
+// --- the instruction timer ----------------------------------------------------------------------
+
+/// The free-running TIMER0 value (it counts down, wrapping at 2^32 ticks = 172 s of virtual time).
+std::uint32_t timerNow();
+/// Ticks from `earlier` to `later` (two timerNow() values, less than 2^32 ticks apart).
+inline std::uint32_t ticksBetween(std::uint32_t earlier, std::uint32_t later) { return earlier - later; }
+
+/// The boot-time check of instructions = kInstructionsPerTimerTick · ticks: two runs of a loop of
+/// exactly 2·n + 1 instructions (doggyCalibrationLoop), timed. Their difference cancels the
+/// constant cost of the call and the timer reads.
+struct TimerCalibration {
+  std::uint32_t short_iterations = 0;
+  std::uint32_t long_iterations = 0;
+  std::uint32_t short_ticks = 0;
+  std::uint32_t long_ticks = 0;
+  /// |kInstructionsPerTimerTick · (long_ticks − short_ticks) − 2 (long − short)| ≤ 2 ticks: the
+  /// timer counts instructions at the assumed rate (false e.g. without -icount, or another shift).
+  bool valid = false;
+};
+TimerCalibration calibrateInstructionTimer();
+
+/// An identifier for this boot: a counter in RAM that is not initialised at reset, hashed. It
+/// differs after a warm reset (the counter survives it) and is arbitrary after power-up; QEMU
+/// zeroes RAM, so under QEMU every run has the same boot id.
+std::uint32_t bootId();
+
+}  // namespace doggy::fw::board
+
+extern "C" {
+/// Runs exactly 2·iterations + 1 instructions for iterations ≥ 1 (startup.S: subs, bne, bx).
+void doggyCalibrationLoop(std::uint32_t iterations);
+}
