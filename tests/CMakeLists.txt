@@ -51,6 +51,7 @@ doggy_add_test(test_export_deploy SOURCES unit/test_export_deploy.cpp LIBS doggy
 # (scripts/test.sh, which builds the m4 preset first).
 doggy_add_test(test_qemu_link SOURCES unit/test_qemu_link.cpp LIBS doggy::experiments LABELS m4)
 target_include_directories(test_qemu_link PRIVATE ${DOGGY_SOURCE_DIR}/firmware/app)
+doggy_add_test(test_pil SOURCES unit/test_pil.cpp LIBS doggy::experiments LABELS m4)
 target_compile_definitions(test_qemu_link PRIVATE DOGGY_M4_ELF_DIR="${DOGGY_M4_BUILD_DIR}/firmware")
 # The images' static checks: no heap, bounded stack frames and depth (scripts/check-firmware-elf.sh; it
 # exits 77, a skip, when the m4 build is missing, unless DOGGY_REQUIRE_M4=1).

@@ -140,7 +140,9 @@ struct ClosedLoopSample {
   /// rigid part) and the firmware's mode; else the true rigid state and "schedule".
   robot::RigidModel::State controller_state = robot::RigidModel::State::Zero();
   fw::Mode firmware_mode = fw::Mode::kSchedule;
-  std::uint32_t step_instructions = 0;  ///< PIL: the board's count for this sample (0: unknown)
+  /// PIL: the board's instruction count as ACTUATION of this sample reports it — the cost of the
+  /// previous sample (the board queues ACTUATION inside the step it measures; 0: unknown).
+  std::uint32_t step_instructions = 0;
 };
 
 /// What the firmware did over a run (kSil / kPil).
