@@ -23,10 +23,16 @@ bool required() {
   return value != nullptr && std::string(value) == "1";
 }
 
+// Empty when QEMU and `image` are there, else what is missing.
+std::string missingFor(const std::filesystem::path& image) {
+  if (doggy::experiments::findQemu().empty()) return "qemu-system-arm missing";
+  if (!std::filesystem::exists(image)) return image.string() + " missing (cmake --preset m4 && cmake --build --preset m4)";
+  return "";
+}
+
 TEST(ProcessorInTheLoop, HitsAsSoftwareInTheLoopDoes) {
   const std::filesystem::path image = doggy::experiments::m4FirmwareImage("doggy_fw_mps2_an386");
-  if (doggy::experiments::findQemu().empty() || !std::filesystem::exists(image)) {
-    const std::string missing = "qemu-system-arm or " + image.string() + " missing";
+  if (const std::string missing = missingFor(image); !missing.empty()) {
     if (required()) FAIL() << missing << " (DOGGY_REQUIRE_M4=1)";
     GTEST_SKIP() << missing;
   }
