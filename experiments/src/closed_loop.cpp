@@ -375,8 +375,10 @@ ClosedLoopResult runSamples(const robot::RobotParameters& plant_parameters, cons
       running = std::move(pending.front().scheduled);
       pending.pop_front();
     }
-    if (firmware && solve_now) {
-      // PC1 line 14: the steps for the next 2·N_up samples, from the one after the sample read.
+    if (firmware && k < samples && k % update_period == 0) {
+      // PC1 line 14: the steps for the next 2·N_up samples, from the one after the sample read —
+      // every camera period, open loop too: the firmware's schedule holds 32 samples, not a
+      // whole policy, so the PC streams even a policy it computed once.
       fw::GainsMessage gains;
       gains.first_sample = static_cast<std::uint32_t>(k + 1);
       gains.count = static_cast<std::uint8_t>(fw::kMaxGainStepsPerFrame);

@@ -331,3 +331,32 @@ TEST(ClosedLoopRedundancy, TurnsTheYawWhenRollAloneCannotReachAndKeepsEveryJoint
 }
 
 }  // namespace
+
+// --- the firmware in the loop (software in the loop) ----------------------------------------------
+
+// The firmware core runs the 250 Hz loop from the plant's sensors: no fallback, every frame and
+// step accepted, the estimate close to the truth, and the hit within a millimetre or two — by MPC
+// and by an open-loop policy, which the PC must stream too (the schedule holds 32 samples).
+TEST(ClosedLoopFirmware, SoftwareInTheLoopHitsByMpcAndOpenLoop) {
+  for (const ClosedLoopMode mode : {ClosedLoopMode::kMpc, ClosedLoopMode::kOpenLoop}) {
+    ClosedLoopSettings settings = shortSettings();
+    settings.mode = mode;
+    settings.solver = mode == ClosedLoopMode::kMpc ? "tloc" : "tloc-ls";
+    settings.firmware = doggy::experiments::FirmwareLoop::kSil;
+    const ClosedLoopResult& r = cachedRun(std::string("sil ") + doggy::experiments::toString(mode), settings);
+    ASSERT_TRUE(r.ok()) << r.message();
+    ASSERT_TRUE(r.firmware.has_value());
+    const doggy::experiments::FirmwareRunReport& f = *r.firmware;
+    EXPECT_EQ(f.counters.fallbacks, 0U);
+    EXPECT_EQ(f.samples_in_fallback, 0);
+    EXPECT_EQ(f.samples_idle, 0);
+    EXPECT_EQ(f.counters.messages_rejected, 0U);
+    EXPECT_EQ(f.counters.estimator_resets, 0U);
+    EXPECT_GT(f.counters.gain_steps_accepted, 0U);
+    EXPECT_LT(f.rms_error(0), 2e-3);   // link angles, rad
+    EXPECT_LT(f.rms_error(2), 1e-4);   // motor angles, rad: the encoders
+    EXPECT_LT(r.position_error_m->norm(), 2e-3) << doggy::experiments::toString(mode);
+    // Every sample's controller state is the firmware's estimate, not the truth.
+    EXPECT_NE(r.samples[100].controller_state, doggy::robot::toRigidState(r.samples[100].state));
+  }
+}
