@@ -35,6 +35,7 @@ doggy_add_test(test_cost_terms SOURCES unit/test_cost_terms.cpp LIBS doggy::prob
 doggy_add_test(test_batting_problem SOURCES unit/test_batting_problem.cpp LIBS doggy::problems LABELS sanitize)
 doggy_add_test(test_tloc SOURCES unit/test_tloc.cpp LIBS doggy::solvers)
 doggy_add_test(test_firmware_model SOURCES unit/test_firmware_model.cpp LIBS doggy::solvers doggy::plant)
+doggy_add_test(test_firmware_estimator SOURCES unit/test_firmware_estimator.cpp LIBS doggy::solvers)
 doggy_add_test(test_tvlqr SOURCES unit/test_tvlqr.cpp LIBS doggy::solvers)
 doggy_add_test(test_nlopt SOURCES unit/test_nlopt.cpp LIBS doggy::solvers)
 doggy_add_test(test_ipopt SOURCES unit/test_ipopt.cpp LIBS doggy::solvers)
@@ -53,6 +54,9 @@ doggy_add_test(test_qemu_link SOURCES unit/test_qemu_link.cpp LIBS doggy::experi
 target_include_directories(test_qemu_link PRIVATE ${DOGGY_SOURCE_DIR}/firmware/app)
 doggy_add_test(test_pil SOURCES unit/test_pil.cpp LIBS doggy::experiments LABELS m4)
 target_compile_definitions(test_qemu_link PRIVATE DOGGY_M4_ELF_DIR="${DOGGY_M4_BUILD_DIR}/firmware")
+# The Cortex-M4 benchmark image in QEMU: instructions per part of the 250 Hz step (label m4).
+doggy_add_test(test_m4_bench SOURCES unit/test_m4_bench.cpp LIBS doggy::experiments LABELS m4)
+target_include_directories(test_m4_bench PRIVATE ${DOGGY_SOURCE_DIR}/firmware/app)
 # The images' static checks: no heap, bounded stack frames and depth (scripts/check-firmware-elf.sh; it
 # exits 77, a skip, when the m4 build is missing, unless DOGGY_REQUIRE_M4=1).
 add_test(NAME firmware_elf_checks COMMAND bash ${DOGGY_SOURCE_DIR}/scripts/check-firmware-elf.sh ${DOGGY_M4_BUILD_DIR})

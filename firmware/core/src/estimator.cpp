@@ -10,6 +10,7 @@ constexpr int kL = kBearingLinkCoordinates;
 constexpr int kBearing = kL - kJoints;  // the two bearing coordinates come first in q_fb
 
 bool finite(float value) { return value == value && value <= 3.4e38F && value >= -3.4e38F; }
+}  // namespace
 
 // out = A v, the transition of eq. (4.15)/(4.16), applied without forming A:
 //   q̇ ← q̇ − T M_0⁻¹ (K (q − θ̄) + D (q̇ − θ̄̇));   q ← q + T (q̇ + q̇⁺)/2;   θ ← θ + T θ̇;   θ̇ ← θ̇,
@@ -17,35 +18,66 @@ bool finite(float value) { return value == value && value <= 3.4e38F && value >=
 // (explicit Euler) moves q with the old rate and lags half a sample; the trapezoid rule for the
 // angle rows costs nothing more and removes that lag: on the bearing plant under a batting-like
 // excitation the link-angle error falls from 9.6e-4 to 1.7e-4 rad RMS (test_firmware_model).
-void applyTransition(const float v[kN], float out[kN], const float t_minv[kL][kL],
-                     const float stiffness[kL], const float damping[kL], float t_s) {
-  constexpr int q = KalmanFilter::kQ, qd = KalmanFilter::kQd, th = KalmanFilter::kTheta,
-                thd = KalmanFilter::kThetad;
+// kPairwise: T M_0⁻¹ has at most one non-zero entry off its diagonal per row (configure), as the
+// shipped model's M_0⁻¹ has: each bearing coordinate couples with one joint (b1 with q2, b2 with
+// q3) and q1 with nothing, 9 of 25 entries. Then each row costs two multiply-adds instead of five.
+// out[k · kStride] receives (A v)_k: a stride of kN writes A v as a column of a row-major matrix,
+// which lets predict() transpose for free. v and out never overlap (__restrict, a GCC/Clang
+// extension): without it every store would force the compiler to load v again.
+template <int kStride, bool kPairwise>
+void KalmanFilter::transition(const float* __restrict v, float* __restrict out) const {
+  const float* const stiffness = config_.stiffness_Nm_per_rad;
+  const float* const damping = config_.damping_Nms_per_rad;
+  const float t_s = sample_time_s_;
+  const float half_t_s = 0.5F * t_s;
   float coupling[kL];  // τ_cfb = K (q − θ̄) + D (q̇ − θ̄̇), eq. (3.18)
-  for (int i = 0; i < kL; ++i) {
-    const float motor = i >= kBearing ? v[th + i - kBearing] : 0.0F;
-    const float motor_rate = i >= kBearing ? v[thd + i - kBearing] : 0.0F;
-    coupling[i] = stiffness[i] * (v[q + i] - motor) + damping[i] * (v[qd + i] - motor_rate);
+  for (int i = 0; i < kBearing; ++i) coupling[i] = stiffness[i] * v[kQ + i] + damping[i] * v[kQd + i];
+  for (int i = kBearing; i < kL; ++i) {
+    coupling[i] = stiffness[i] * (v[kQ + i] - v[kTheta + i - kBearing]) +
+                  damping[i] * (v[kQd + i] - v[kThetad + i - kBearing]);
   }
+#pragma GCC unroll 5
   for (int i = 0; i < kL; ++i) {
     float acceleration_step = 0.0F;
-    for (int j = 0; j < kL; ++j) acceleration_step += t_minv[i][j] * coupling[j];
-    out[qd + i] = v[qd + i] - acceleration_step;
-    out[q + i] = v[q + i] + 0.5F * t_s * (v[qd + i] + out[qd + i]);
+    if (kPairwise) {  // T M_0⁻¹ couples i with partner_[i] at most (configure)
+      acceleration_step = t_minv_diagonal_[i] * coupling[i] + t_minv_partner_[i] * coupling[partner_[i]];
+    } else {
+#pragma GCC unroll 5
+      for (int j = 0; j < kL; ++j) acceleration_step += t_minv_[i][j] * coupling[j];
+    }
+    const float rate = v[kQd + i] - acceleration_step;
+    out[(kQd + i) * kStride] = rate;
+    out[(kQ + i) * kStride] = v[kQ + i] + half_t_s * (v[kQd + i] + rate);
   }
   for (int i = 0; i < kJoints; ++i) {
-    out[th + i] = v[th + i] + t_s * v[thd + i];
-    out[thd + i] = v[thd + i];
+    out[(kTheta + i) * kStride] = v[kTheta + i] + t_s * v[kThetad + i];
+    out[(kThetad + i) * kStride] = v[kThetad + i];
   }
 }
-}  // namespace
 
 void KalmanFilter::configure(const EstimatorConfig& config, float sample_time_s) {
   config_ = config;
   sample_time_s_ = sample_time_s;
-  // Keep T_s M_0⁻¹ in the config copy: the prediction needs only that product.
-  for (auto& row : config_.link_inertia_inverse_per_kgm2) {
-    for (float& v : row) v *= sample_time_s;
+  // Keep T_s M_0⁻¹, the only form the prediction needs, and see whether it is pairwise (at most
+  // one non-zero entry off the diagonal per row): exact zeros contribute nothing to a finite sum,
+  // so the pairwise form computes the same numbers with fewer operations.
+  pairwise_ = true;
+  for (int i = 0; i < kL; ++i) {
+    partner_[i] = static_cast<std::uint8_t>(i);
+    t_minv_partner_[i] = 0.0F;
+    int off_diagonal = 0;
+    for (int j = 0; j < kL; ++j) {
+      const float value = config.link_inertia_inverse_per_kgm2[i][j] * sample_time_s;
+      t_minv_[i][j] = value;
+      if (j == i) {
+        t_minv_diagonal_[i] = value;
+      } else if (value != 0.0F) {
+        ++off_diagonal;
+        partner_[i] = static_cast<std::uint8_t>(j);
+        t_minv_partner_[i] = value;
+      }
+    }
+    if (off_diagonal > 1) pairwise_ = false;
   }
   initialised_ = false;
   predict_next_ = false;
@@ -66,54 +98,70 @@ void KalmanFilter::initialise(const float motor_angle_rad[kJoints]) {
 }
 
 void KalmanFilter::predict() {
-  const auto& t_minv = config_.link_inertia_inverse_per_kgm2;  // T_s M_0⁻¹ (configure)
-  float next[kN];
-  applyTransition(x_, next, t_minv, config_.stiffness_Nm_per_rad, config_.damping_Nms_per_rad, sample_time_s_);
-  for (int i = 0; i < kN; ++i) x_[i] = next[i];
-
-  // Σ ← A Σ Aᵀ + Σ_x, eq. (4.9): B = A Σ column by column (Σ's columns are its rows), then
-  // A Bᵀ column by column, which is A Σ Aᵀ since Σ is symmetric.
-  float b[kN][kN];  // b[c] = A Σ[:, c], i.e. B's column c
-  for (int c = 0; c < kN; ++c) {
-    applyTransition(p_[c], b[c], t_minv, config_.stiffness_Nm_per_rad, config_.damping_Nms_per_rad, sample_time_s_);
-  }
-  float row_of_b[kN];
-  for (int r = 0; r < kN; ++r) {
-    for (int c = 0; c < kN; ++c) row_of_b[c] = b[c][r];
-    applyTransition(row_of_b, p_[r], t_minv, config_.stiffness_Nm_per_rad, config_.damping_Nms_per_rad, sample_time_s_);
-  }
-  // Symmetric up to rounding: keep the upper triangle, add Σ_x.
-  for (int i = 0; i < kN; ++i) {
-    for (int j = i + 1; j < kN; ++j) p_[j][i] = p_[i][j];
-    p_[i][i] += config_.process_noise_std[i] * config_.process_noise_std[i];
+  if (pairwise_) {
+    predictWith<true>();
+  } else {
+    predictWith<false>();
   }
 }
 
-bool KalmanFilter::updateScalar(const float* h, int first, int count, float z, float offset,
-                                float noise_variance) {
-  float ph[kN];  // Σ hᵀ
+template <bool kPairwise>
+void KalmanFilter::predictWith() {
+  float next[kN];
+  transition<1, kPairwise>(x_, next);  // eq. (4.8)
+  for (int i = 0; i < kN; ++i) x_[i] = next[i];
+
+  // Σ ← A Σ Aᵀ + Σ_x, eq. (4.9), as two passes of A over vectors, none of A formed.
+  // The updates keep the upper triangle only: complete Σ's rows first.
   for (int i = 0; i < kN; ++i) {
-    float sum = 0.0F;
-    for (int k = 0; k < count; ++k) sum += p_[i][first + k] * h[k];
-    ph[i] = sum;
+    for (int j = i + 1; j < kN; ++j) p_[j][i] = p_[i][j];
   }
+  // Pass 1: B = A Σ, column by column (Σ's column r is its row r), each written as a column.
+  float b[kN][kN];
+  for (int r = 0; r < kN; ++r) transition<kN, kPairwise>(p_[r], &b[0][r]);
+  // Pass 2: Σ⁺ = A Bᵀ, column by column (Bᵀ's column c is B's row c): A Σ Aᵀ.
+  for (int c = 0; c < kN; ++c) transition<kN, kPairwise>(b[c], &p_[0][c]);
+  for (int i = 0; i < kN; ++i) p_[i][i] += config_.process_noise_std[i] * config_.process_noise_std[i];
+}
+
+template <int kFirst, int kCount>
+void KalmanFilter::covarianceTimes(const float* h, float ph[kN]) const {
+  // Unrolled for the measurement's columns (kFirst, kCount known at compile time): no index
+  // arithmetic, Σ read from its upper triangle.
+  for (int i = 0; i < kN; ++i) ph[i] = 0.0F;
+#pragma GCC unroll 5
+  for (int k = 0; k < kCount; ++k) {
+    const int j = kFirst + k;
+    const float hk = h[k];
+#pragma GCC unroll 16
+    for (int i = 0; i < j; ++i) ph[i] += p_[i][j] * hk;   // Σ_ij, i < j: column j of the upper triangle
+#pragma GCC unroll 16
+    for (int i = j; i < kN; ++i) ph[i] += p_[j][i] * hk;  // Σ_ij = Σ_ji, i ≥ j: row j
+  }
+}
+
+template <int kFirst, int kCount>
+bool KalmanFilter::updateScalar(const float* h, float z, float offset, float noise_variance) {
+  float ph[kN];  // Σ hᵀ
+  covarianceTimes<kFirst, kCount>(h, ph);
   float predicted = offset;
   float innovation_variance = noise_variance;
-  for (int k = 0; k < count; ++k) {
-    predicted += h[k] * x_[first + k];
-    innovation_variance += h[k] * ph[first + k];
+  for (int k = 0; k < kCount; ++k) {
+    predicted += h[k] * x_[kFirst + k];
+    innovation_variance += h[k] * ph[kFirst + k];
   }
   const float innovation = z - predicted;  // eq. (4.10)
   const float gate = config_.gate_sigma;
   if (!(innovation * innovation <= gate * gate * innovation_variance)) return false;
   const float inverse = 1.0F / innovation_variance;
+  // Unrolled completely (136 entries), so that no index arithmetic is left: each entry is a
+  // load, a multiply-subtract and a store on the Cortex-M4, plus what the compiler spills.
+#pragma GCC unroll 16
   for (int i = 0; i < kN; ++i) {
     const float kalman_gain = ph[i] * inverse;  // eq. (4.12)
     x_[i] += kalman_gain * innovation;          // eq. (4.13)
-    for (int j = i; j < kN; ++j) p_[i][j] -= kalman_gain * ph[j];  // eq. (4.14)
-  }
-  for (int i = 0; i < kN; ++i) {
-    for (int j = i + 1; j < kN; ++j) p_[j][i] = p_[i][j];
+#pragma GCC unroll 16
+    for (int j = i; j < kN; ++j) p_[i][j] -= kalman_gain * ph[j];  // eq. (4.14), upper triangle
   }
   return true;
 }
@@ -128,10 +176,14 @@ bool KalmanFilter::healthy() const {
 }
 
 KalmanFilter::StepReport KalmanFilter::step(const Measurement& z) {
-  StepReport report;
   if (!initialised_) initialise(z.motor_angle_rad);
   if (predict_next_) predict();
   predict_next_ = true;
+  return update(z);
+}
+
+KalmanFilter::StepReport KalmanFilter::update(const Measurement& z) {
+  StepReport report;
 
   // H_n at the predicted state (eq. (4.17)): the gyro rows R_k G_k(q̂) on the q̇_fb block.
   const GyroMaps maps = gyroMaps(x_ + kQ);
@@ -150,18 +202,22 @@ KalmanFilter::StepReport KalmanFilter::step(const Measurement& z) {
 
   const float one = 1.0F;
   const float encoder_variance = config_.encoder_noise_std_rad * config_.encoder_noise_std_rad;
-  for (int i = 0; i < kJoints; ++i) {
-    if (!updateScalar(&one, kTheta + i, 1, z.motor_angle_rad[i], 0.0F, encoder_variance)) ++report.gated;
-  }
+  // One instance per measured column: each update unrolled for its h (updateScalar).
+  if (!updateScalar<kTheta, 1>(&one, z.motor_angle_rad[0], 0.0F, encoder_variance)) ++report.gated;
+  if (!updateScalar<kTheta + 1, 1>(&one, z.motor_angle_rad[1], 0.0F, encoder_variance)) ++report.gated;
+  if (!updateScalar<kTheta + 2, 1>(&one, z.motor_angle_rad[2], 0.0F, encoder_variance)) ++report.gated;
   const float body_variance = config_.body_gyro_noise_std_rad_per_s * config_.body_gyro_noise_std_rad_per_s;
   const float head_variance = config_.head_gyro_noise_std_rad_per_s * config_.head_gyro_noise_std_rad_per_s;
+  // The yaw body's map G_1 has zero columns for the pitch and roll rates (gyroMaps: those joints
+  // do not move the body the IMU I1 sits on), so the body gyro's rows act on q̇_b1, q̇_b2, q̇1 only.
+  constexpr int kBodyRateColumns = kBearing + 1;
   for (int i = 0; i < 3; ++i) {
-    if (!updateScalar(body_rows[i], kQd, kL, z.body_gyro_rad_per_s[i], config_.body_gyro_bias_rad_per_s[i],
-                      body_variance)) {
+    if (!updateScalar<kQd, kBodyRateColumns>(body_rows[i], z.body_gyro_rad_per_s[i],
+                                             config_.body_gyro_bias_rad_per_s[i], body_variance)) {
       ++report.gated;
     }
-    if (!updateScalar(head_rows[i], kQd, kL, z.head_gyro_rad_per_s[i], config_.head_gyro_bias_rad_per_s[i],
-                      head_variance)) {
+    if (!updateScalar<kQd, kL>(head_rows[i], z.head_gyro_rad_per_s[i], config_.head_gyro_bias_rad_per_s[i],
+                               head_variance)) {
       ++report.gated;
     }
   }

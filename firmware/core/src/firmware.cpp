@@ -23,7 +23,7 @@ void Firmware::configure(const FirmwareConfig& config) {
 }
 
 void Firmware::receive(const std::uint8_t* data, std::size_t size) {
-  // The buffer form of push: ~7 instructions a byte against ~29 byte by byte (docs/firmware.md).
+  // The buffer form of push: ~5–6 instructions a byte against ~29 byte by byte (docs/firmware.md).
   while (size > 0) {
     FrameDecoder<kMaxPayload>::Result result = FrameDecoder<kMaxPayload>::Result::kNeedMore;
     const std::size_t used = decoder_.push(data, size, result);
@@ -52,20 +52,27 @@ void Firmware::handleFrame() {
   bool accepted = false;
   switch (header.type) {
     case MessageType::kGains: {
-      if (!decodePayload(payload, size, gains_in_)) break;
+      // Straight from the frame buffer into the schedule: the form and every float checked on
+      // the bytes first (a frame is taken whole or not at all), then each kept step decoded into
+      // its ring slot — no GainsMessage (2 kB) in between.
+      std::uint32_t first_sample = 0;
+      std::uint8_t count = 0;
+      if (!decodeGainsHeader(payload, size, first_sample, count)) break;
       accepted = true;
-      bool all_finite = true;
-      for (std::uint8_t i = 0; i < gains_in_.count; ++i) all_finite = all_finite && allFinite(gains_in_.steps[i]);
-      if (!all_finite) {  // never played: the frame is refused and the firmware falls back
+      if (!encodedGainStepsFinite(payload + gainStepOffset(0), count)) {
+        // Never played: the frame is refused and the firmware falls back.
         consecutive_valid_gain_frames_ = 0;
         pending_fallback_ = FallbackReason::kNonFinite;
         ++counters_.messages_rejected;
         break;
       }
-      const GainSchedule::InsertResult r = schedule_.insert(gains_in_.first_sample, gains_in_.steps, gains_in_.count, sample_);
-      counters_.gain_steps_accepted += r.accepted;
-      counters_.gain_steps_stale += r.stale;
-      if (r.accepted > 0) ++consecutive_valid_gain_frames_;
+      const GainSchedule::Reservation r = schedule_.reserve(first_sample, count, sample_);
+      for (std::uint32_t i = 0; i < r.result.accepted; ++i) {
+        decodeGainStep(payload + gainStepOffset(r.skip + i), schedule_.slot(r.first + i));
+      }
+      counters_.gain_steps_accepted += r.result.accepted;
+      counters_.gain_steps_stale += r.result.stale;
+      if (r.result.accepted > 0) ++consecutive_valid_gain_frames_;
       break;
     }
     case MessageType::kMode: {
@@ -266,12 +273,15 @@ StepOutput Firmware::step(const SensorSample& sensors) {
 
 template <class Message>
 void Firmware::queueMessage(MessageType type, const Message& message) {
-  std::uint8_t payload[256];
-  const std::size_t size = encodePayload(message, payload, sizeof(payload));
-  if (size == 0) return;
-  if (kTxCapacity - tx_size_ < maxEncodedFrameSize(size)) return;  // the board is not draining: drop
+  // STATE and ACTUATION have fixed sizes: the payload is written straight to where encodeFrame
+  // assembles the frame in the transmit queue, and nothing is copied.
+  constexpr std::size_t kSize = MessageTraits<Message>::kMaxPayloadSize;
+  if (kTxCapacity - tx_size_ < maxEncodedFrameSize(kSize)) return;  // the board is not draining: drop
+  std::uint8_t* const out = tx_ + tx_size_;
+  std::uint8_t* const payload = out + framePayloadOffset(kSize);
+  if (encodePayload(message, payload, kSize) != kSize) return;
   const FrameHeader header{type, tx_sequence_[static_cast<std::size_t>(type)]++, boot_id_};  // per type
-  tx_size_ += encodeFrame<256>(header, payload, size, tx_ + tx_size_, kTxCapacity - tx_size_);
+  tx_size_ += encodeFrame<kSize>(header, payload, kSize, out, kTxCapacity - tx_size_);
 }
 
 void Firmware::queueReports(const StepOutput& out) {

@@ -25,32 +25,35 @@ bool allFinite(const GainStep& step) {
   return true;
 }
 
-GainSchedule::InsertResult GainSchedule::insert(std::uint32_t first_sample, const GainStep* steps,
-                                                std::uint32_t count, std::uint32_t now) {
-  InsertResult result;
+GainSchedule::Reservation GainSchedule::reserve(std::uint32_t first_sample, std::uint32_t count, std::uint32_t now) {
+  Reservation r;
   std::uint32_t skip = 0;
   if (before(first_sample, now)) {  // steps for samples already past: dropped (thesis ch. 7)
     skip = now - first_sample;
     if (skip > count) skip = count;
-    result.stale = skip;
+    r.result.stale = skip;
   }
-  const std::uint32_t first = first_sample + skip;
+  r.skip = skip;
+  r.first = first_sample + skip;
   std::uint32_t n = count - skip;
-  if (n == 0) return result;
+  if (n == 0) return r;
   if (n > kCapacity) n = kCapacity;  // never more than the ring holds; the rest would be too far ahead
 
   dropBefore(now);
-  if (empty() || before(end_, first) || before(first, begin_)) {
-    begin_ = first;  // a gap or a restart: the new frame is the schedule
+  if (empty() || before(end_, r.first) || before(r.first, begin_)) {
+    begin_ = r.first;  // a gap or a restart: the new frame is the schedule
   }
-  end_ = first;  // the overlapping tail is replaced
-  for (std::uint32_t i = 0; i < n; ++i) {
-    steps_[(first + i) & (kCapacity - 1)] = steps[skip + i];
-  }
-  end_ = first + n;
+  end_ = r.first + n;  // the overlapping tail is replaced
   if (end_ - begin_ > kCapacity) begin_ = end_ - kCapacity;  // the oldest steps were overwritten
-  result.accepted = n;
-  return result;
+  r.result.accepted = n;
+  return r;
+}
+
+GainSchedule::InsertResult GainSchedule::insert(std::uint32_t first_sample, const GainStep* steps,
+                                                std::uint32_t count, std::uint32_t now) {
+  const Reservation r = reserve(first_sample, count, now);
+  for (std::uint32_t i = 0; i < r.result.accepted; ++i) slot(r.first + i) = steps[r.skip + i];
+  return r.result;
 }
 
 const GainStep* GainSchedule::find(std::uint32_t sample) const {

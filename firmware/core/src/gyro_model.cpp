@@ -27,14 +27,35 @@ void sinCos(float angle_rad, float& sine, float& cosine) {
 
 namespace {
 
-// r ← r · F for a fixed rotation F (row-major integers).
-void multiplyFixed(float r[3][3], const FixedRotation& f) {
-  float out[3][3];
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < 3; ++j) {
-      out[i][j] = r[i][0] * static_cast<float>(f[j]) + r[i][1] * static_cast<float>(f[3 + j]) +
-                  r[i][2] * static_cast<float>(f[6 + j]);
+// The fixed rotations are signed permutations (one ±1 per column, Appendix A): column j of F
+// takes column sourceRow(F, j) of r, negated if that entry is −1. Found at compile time, so
+// r ← r · F is nine moves, no multiplication by 0 or ±1 (the same numbers as the product).
+constexpr int sourceRow(const FixedRotation& f, int j) {
+  return f[j] != 0 ? 0 : (f[3 + j] != 0 ? 1 : 2);
+}
+constexpr bool isSignedPermutation(const FixedRotation& f) {
+  for (int j = 0; j < 3; ++j) {
+    int nonzero = 0;
+    for (int k = 0; k < 3; ++k) {
+      if (f[3 * k + j] != 0) {
+        ++nonzero;
+        if (f[3 * k + j] != 1 && f[3 * k + j] != -1) return false;
+      }
     }
+    if (nonzero != 1) return false;
+  }
+  return true;
+}
+
+// r ← r · F for a fixed rotation F.
+template <const FixedRotation& kF>
+void multiplyFixed(float r[3][3]) {
+  static_assert(isSignedPermutation(kF), "the chain's fixed rotations are signed permutations");
+  float out[3][3];
+  for (int j = 0; j < 3; ++j) {
+    const int k = sourceRow(kF, j);
+    const bool negative = kF[3 * k + j] < 0;
+    for (int i = 0; i < 3; ++i) out[i][j] = negative ? -r[i][k] : r[i][k];
   }
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) r[i][j] = out[i][j];
@@ -55,24 +76,29 @@ void turnAboutZ(float r[3][3], float angle_rad) {
 }  // namespace
 
 GyroMaps gyroMaps(const float q_fb_rad[kBearingLinkCoordinates]) {
-  static constexpr const FixedRotation* kFixed[kBearingLinkCoordinates] = {
-      &kWorldToBearing1Rotation, &kBearing1ToBearing2Rotation, &kBearing2ToYawRotation,
-      &kYawToPitchRotation, &kPitchToRollRotation};
   constexpr int kYaw = 2;
   float r[3][3] = {{1.0F, 0.0F, 0.0F}, {0.0F, 1.0F, 0.0F}, {0.0F, 0.0F, 1.0F}};
   float axis[kBearingLinkCoordinates][3];  // z_j in world coordinates
   float yaw_body[3][3] = {};
-  for (int j = 0; j < kBearingLinkCoordinates; ++j) {
-    multiplyFixed(r, *kFixed[j]);
+  // Joint j: the fixed rotation to its frame, its axis z_j, then its own turn q_j.
+  const auto joint = [&](int j) {
     for (int i = 0; i < 3; ++i) axis[j][i] = r[i][2];
     turnAboutZ(r, q_fb_rad[j]);
-    if (j == kYaw) {
-      for (int i = 0; i < 3; ++i) {
-        for (int k = 0; k < 3; ++k) yaw_body[i][k] = r[i][k];
-      }
-    }
+  };
+  multiplyFixed<kWorldToBearing1Rotation>(r);
+  joint(0);
+  multiplyFixed<kBearing1ToBearing2Rotation>(r);
+  joint(1);
+  multiplyFixed<kBearing2ToYawRotation>(r);
+  joint(kYaw);
+  for (int i = 0; i < 3; ++i) {
+    for (int k = 0; k < 3; ++k) yaw_body[i][k] = r[i][k];
   }
-  multiplyFixed(r, kRollToHeadRotation);  // the head frame EOF
+  multiplyFixed<kYawToPitchRotation>(r);
+  joint(3);
+  multiplyFixed<kPitchToRollRotation>(r);
+  joint(4);
+  multiplyFixed<kRollToHeadRotation>(r);  // the head frame EOF
 
   GyroMaps maps{};
   for (int j = 0; j < kBearingLinkCoordinates; ++j) {

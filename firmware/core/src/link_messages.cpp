@@ -106,11 +106,6 @@ void writeStep(PayloadWriter& w, const GainStep& step) {
   w.f32(step.gain);
   w.f32(step.x_ref);
 }
-void readStep(PayloadReader& r, GainStep& step) {
-  r.f32(step.u_ff_Nm);
-  r.f32(step.gain);
-  r.f32(step.x_ref);
-}
 
 void writeCounters(PayloadWriter& w, const FirmwareCounters& c) {
   w.u32(c.frames_accepted);
@@ -193,14 +188,49 @@ std::size_t encodePayload(const GainsMessage& message, std::uint8_t* out, std::s
   return w.written(out);
 }
 
-bool decodePayload(const std::uint8_t* in, std::size_t size, GainsMessage& out) {
+bool decodeGainsHeader(const std::uint8_t* in, std::size_t size, std::uint32_t& first_sample, std::uint8_t& count) {
   if (in == nullptr || size < kGainsHeaderPayloadSize) return false;
-  const std::uint8_t count = in[4];
-  if (count > kMaxGainStepsPerFrame || size != gainsPayloadSize(count)) return false;
+  const std::uint8_t n = in[4];
+  if (n > kMaxGainStepsPerFrame || size != gainsPayloadSize(n)) return false;
+  first_sample = detail::readLe32(in);
+  count = n;
+  return true;
+}
+
+void decodeGainStep(const std::uint8_t* in, GainStep& out) {
+  // Unrolled: one (unaligned) word load and one store per float on the Cortex-M4.
   PayloadReader r(in);
-  out.first_sample = r.u32();
-  out.count = r.u8();
-  for (std::size_t i = 0; i < count; ++i) readStep(r, out.steps[i]);
+#pragma GCC unroll 3
+  for (float& v : out.u_ff_Nm) v = r.f32();
+#pragma GCC unroll 3
+  for (auto& row : out.gain) {
+#pragma GCC unroll 12
+    for (float& v : row) v = r.f32();
+  }
+#pragma GCC unroll 12
+  for (float& v : out.x_ref) v = r.f32();
+}
+
+bool encodedGainStepsFinite(const std::uint8_t* in, std::size_t count) {
+  // A binary32 is non-finite iff its exponent bits are all ones: then (bits & 0x7F800000) +
+  // 0x00800000 carries into bit 31, which no finite value's sum reaches. OR-ing the sums of all
+  // words and testing bit 31 once costs three instructions a float on the Cortex-M4, no branch.
+  constexpr std::size_t kWordsPerStep = kGainStepPayloadSize / 4;  // 51
+  std::uint32_t any = 0;
+  for (std::size_t i = 0; i < count; ++i, in += kGainStepPayloadSize) {
+#pragma GCC unroll 51
+    for (std::size_t k = 0; k < kWordsPerStep; ++k) any |= (detail::readLe32(in + 4 * k) & 0x7F800000U) + 0x00800000U;
+  }
+  return (any & 0x80000000U) == 0;
+}
+
+bool decodePayload(const std::uint8_t* in, std::size_t size, GainsMessage& out) {
+  std::uint32_t first_sample = 0;
+  std::uint8_t count = 0;
+  if (!decodeGainsHeader(in, size, first_sample, count)) return false;
+  out.first_sample = first_sample;
+  out.count = count;
+  for (std::size_t i = 0; i < count; ++i) decodeGainStep(in + gainStepOffset(i), out.steps[i]);
   return true;
 }
 

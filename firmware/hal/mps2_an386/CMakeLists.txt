@@ -3,6 +3,8 @@
 #
 #   doggy_fw_mps2_an386   the firmware for processor in the loop (app/main.cpp)
 #   doggy_fw_link_echo    the link self-test: echoes frames and times the codec (app/link_echo.cpp)
+#   doggy_fw_bench        the benchmark: instructions per part of the 250 Hz step (app/bench.cpp,
+#                         run by tests/unit/test_m4_bench.cpp)
 #
 # Both land in <build>/firmware/<name>.elf, where the host's QemuLink looks for them
 # (DOGGY_M4_BUILD_DIR in the top-level CMakeLists.txt).
@@ -39,3 +41,4 @@ endfunction()
 
 doggy_add_mps2_an386_image(doggy_fw_link_echo ${DOGGY_FIRMWARE_APP_DIR}/link_echo.cpp)
 doggy_add_mps2_an386_image(doggy_fw_mps2_an386 ${DOGGY_FIRMWARE_APP_DIR}/main.cpp)
+doggy_add_mps2_an386_image(doggy_fw_bench ${DOGGY_FIRMWARE_APP_DIR}/bench.cpp)

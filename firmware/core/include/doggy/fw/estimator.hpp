@@ -7,11 +7,17 @@
 // half-sample lag of explicit Euler; estimator.cpp says what it gains) and the measurements Z = (θ, ω_1, ω_2) of the encoders and the two gyroscopes are linear in
 // the state with H_n taken at the predicted state (eq. (4.17)).
 //
-// Prediction (4.8)/(4.9) exploits A's structure: A_c has identity blocks and one dense 5 × 16
-// row block M_0⁻¹ [K, D, −K̄, −D̄], so A P Aᵀ costs about 1 500 multiply-adds instead of 8 200.
+// Prediction (4.8)/(4.9) exploits A's structure: A_c has identity blocks and one 5 × 16 row
+// block M_0⁻¹ [K, D, −K̄, −D̄] with K, D diagonal, and M_0⁻¹ itself is sparse (the shipped model:
+// 9 of 25 entries, each bearing coordinate coupled to one joint), which configure() detects, so
+// A P Aᵀ is 32 applications of A to a vector, about 1 400 floating-point operations in all
+// (1 900 for a dense M_0⁻¹), instead of the 8 200 multiply-adds of a dense A.
 // The update (4.10)–(4.14) processes the nine measurement components one at a time, which is
 // exact for the diagonal Σ_meas (each gyro's noise is independent per axis) and needs no matrix
 // inverse; each component passes an innovation gate |y| ≤ gate √s first.
+// Σ is symmetric, and only its upper triangle (j ≥ i) is kept up to date: the updates touch 136
+// entries each instead of 256, and Σ is mirrored once per sample (at the start of the
+// prediction) instead of after each of the nine updates.
 // A finite/positive-definiteness guard checks the result; a filter that fails it re-initialises
 // from the encoders and says so.
 
@@ -51,22 +57,46 @@ class KalmanFilter {
   /// initialise) and update with this sample's measurement.
   StepReport step(const Measurement& z);
 
+  // The two halves of step(), public for the Cortex-M4 benchmark (firmware/app/bench.cpp), which
+  // times them apart: step() = [initialise on the first sample] + predict() + update(z).
+  /// The time update, eq. (4.8)/(4.9).
+  void predict();
+  /// The measurement update, eq. (4.10)–(4.14), with the divergence guard.
+  StepReport update(const Measurement& z);
+
   bool initialised() const { return initialised_; }
   const float* state() const { return x_; }
   float variance(int i) const { return p_[i][i]; }
+  /// Σ_ij (either triangle).
+  float covariance(int i, int j) const { return i <= j ? p_[i][j] : p_[j][i]; }
   /// The controller's rigid view x = (q, q̇, θ, θ̇) (the bearing coordinates dropped).
   void controlState(float x[kControlStates]) const;
 
  private:
-  void predict();
-  // One scalar measurement z = h x + offset with h nonzero on `count` entries from `first`.
-  bool updateScalar(const float* h, int first, int count, float z, float offset, float noise_variance);
+  // out = A v (eq. (4.15)/(4.16) with the trapezoid angle rows), (A v)_k at out[k · kStride].
+  template <int kStride, bool kPairwise>
+  void transition(const float* __restrict v, float* __restrict out) const;
+  template <bool kPairwise>
+  void predictWith();
+  // One scalar measurement z = h x + offset with h nonzero on kCount entries from kFirst.
+  template <int kFirst, int kCount>
+  bool updateScalar(const float* h, float z, float offset, float noise_variance);
+  // Σ hᵀ for that h, from the upper triangle.
+  template <int kFirst, int kCount>
+  void covarianceTimes(const float* h, float ph[kN]) const;
   bool healthy() const;
 
   EstimatorConfig config_{};
   float sample_time_s_ = 0.0F;
+  float t_minv_[kBearingLinkCoordinates][kBearingLinkCoordinates] = {};  ///< T_s M_0⁻¹ (configure)
+  // The same when pairwise_: row i has t_minv_diagonal_[i] at i and t_minv_partner_[i] at
+  // partner_[i] (partner_[i] = i and 0 for a row without off-diagonal entry), nothing else.
+  bool pairwise_ = false;
+  std::uint8_t partner_[kBearingLinkCoordinates] = {};
+  float t_minv_diagonal_[kBearingLinkCoordinates] = {};
+  float t_minv_partner_[kBearingLinkCoordinates] = {};
   float x_[kN] = {};
-  float p_[kN][kN] = {};
+  float p_[kN][kN] = {};  ///< Σ; only the upper triangle j ≥ i is current
   bool initialised_ = false;
   bool predict_next_ = false;
 };

@@ -113,7 +113,6 @@ class Firmware {
   float last_command_Nm_[kJoints] = {};
   float bumpless_offset_Nm_[kJoints] = {};
   FallbackReason pending_fallback_ = FallbackReason::kNone;  // a bad frame, acted on next step
-  GainsMessage gains_in_{};  // decoded here, not on the stack: 2 kB
 
   bool sensors_pending_ = false;
   SensorSample pending_sensors_{};

@@ -29,6 +29,18 @@ class GainSchedule {
   /// Inserts `count` steps valid from `first_sample` on, at the current sample `now`.
   InsertResult insert(std::uint32_t first_sample, const GainStep* steps, std::uint32_t count, std::uint32_t now);
 
+  /// insert() in two halves, for a caller that decodes the steps straight into the ring (the
+  /// firmware's GAINS path: no 2 kB GainsMessage in between). reserve() takes the range as
+  /// insert() does and says which steps to write: step `skip + i` of the frame goes to
+  /// slot(first + i) for i < accepted. The slots hold stale steps until written.
+  struct Reservation {
+    std::uint32_t first = 0;  ///< the sample of the first step kept
+    std::uint32_t skip = 0;   ///< the frame's steps dropped in front (stale)
+    InsertResult result;
+  };
+  Reservation reserve(std::uint32_t first_sample, std::uint32_t count, std::uint32_t now);
+  GainStep& slot(std::uint32_t sample) { return steps_[sample & (kCapacity - 1)]; }
+
   /// The step for `sample`, or nullptr if the schedule has none.
   const GainStep* find(std::uint32_t sample) const;
 

@@ -21,18 +21,26 @@
 namespace doggy::fw {
 
 namespace detail {
-/// The byte-wise CRC-32 table (reflected polynomial 0xEDB88320), generated at compile time: one
-/// table step per byte (about 5 Cortex-M4 instructions) where a nibble table needs two. 1 KiB of
-/// constants, in flash on the microcontroller.
+/// The CRC-32 tables for slicing by four (reflected polynomial 0xEDB88320; Kounavis & Berry
+/// 2005), generated at compile time: entry[0] is the byte-wise table, entry[k][b] the register
+/// after byte b followed by k zero bytes. A word of four bytes then costs four independent table
+/// look-ups instead of four dependent byte steps: about 3 Cortex-M4 instructions per byte
+/// (extract, load, XOR). 4 KiB of constants, in flash on the microcontroller.
 struct Crc32Table {
-  std::uint32_t entry[256];
+  std::uint32_t entry[4][256];
 };
 constexpr Crc32Table makeCrc32Table() {
   Crc32Table table{};
   for (std::uint32_t i = 0; i < 256; ++i) {
     std::uint32_t value = i;
     for (int bit = 0; bit < 8; ++bit) value = (value & 1U) != 0 ? (value >> 1) ^ 0xEDB88320U : value >> 1;
-    table.entry[i] = value;
+    table.entry[0][i] = value;
+  }
+  for (int k = 1; k < 4; ++k) {
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      const std::uint32_t previous = table.entry[k - 1][i];
+      table.entry[k][i] = (previous >> 8) ^ table.entry[0][previous & 0xFFU];
+    }
   }
   return table;
 }
@@ -40,17 +48,29 @@ inline constexpr Crc32Table kCrc32Table = makeCrc32Table();
 
 /// One byte into the CRC register (the register before the final XOR).
 constexpr std::uint32_t crc32Step(std::uint32_t reg, std::uint8_t byte) {
-  return (reg >> 8) ^ kCrc32Table.entry[(reg ^ byte) & 0xFFU];
+  return (reg >> 8) ^ kCrc32Table.entry[0][(reg ^ byte) & 0xFFU];
 }
 /// Four bytes (`word`, the first byte in the low 8 bits: readLe32) into the CRC register: one XOR
-/// for the four, then four table steps — about 3 instructions per byte on the Cortex-M4.
+/// for the four, then one look-up per byte in its slice (the byte at position p still passes
+/// 3 − p bytes' worth of shifts).
 constexpr std::uint32_t crc32Word(std::uint32_t reg, std::uint32_t word) {
   reg ^= word;
-  reg = (reg >> 8) ^ kCrc32Table.entry[reg & 0xFFU];
-  reg = (reg >> 8) ^ kCrc32Table.entry[reg & 0xFFU];
-  reg = (reg >> 8) ^ kCrc32Table.entry[reg & 0xFFU];
-  return (reg >> 8) ^ kCrc32Table.entry[reg & 0xFFU];
+  return kCrc32Table.entry[3][reg & 0xFFU] ^ kCrc32Table.entry[2][(reg >> 8) & 0xFFU] ^
+         kCrc32Table.entry[1][(reg >> 16) & 0xFFU] ^ kCrc32Table.entry[0][reg >> 24];
 }
+/// The CRC register after running `size` bytes through it (no initial or final inversion; crc32()
+/// is ~crc32Register(~crc, …)). Word by word through the slices: about 15 Cortex-M4 instructions
+/// per four bytes.
+std::uint32_t crc32Register(std::uint32_t reg, const std::uint8_t* data, std::size_t size);
+/// The decoder's word loops (link_frame.cpp), out of line so that they get all the registers,
+/// each running what it writes through the CRC register `reg` as it goes (about 19 Cortex-M4
+/// instructions per four bytes). copyNonZeroWordsWithCrc copies whole words of four bytes from
+/// `in` to `out` as long as none of their bytes is 0x00, at most `words`, and returns how many;
+/// decodeZeroCodeWordsWithCrc consumes whole words 0x01010101 of `in` (runs of 0x01 code bytes
+/// while a block's zero is pending: each one a 0x00 of the frame; the zero policy's payload is
+/// nothing else), at most `words`, writes four zeros to `out` for each and returns how many.
+std::size_t copyNonZeroWordsWithCrc(const std::uint8_t* in, std::uint8_t* out, std::size_t words, std::uint32_t& reg);
+std::size_t decodeZeroCodeWordsWithCrc(const std::uint8_t* in, std::uint8_t* out, std::size_t words, std::uint32_t& reg);
 /// Whether one of the four bytes of `word` is 0x00 (exact; the bit trick of Mycroft 1987).
 constexpr bool hasZeroByte(std::uint32_t word) { return ((word - 0x01010101U) & ~word & 0x80808080U) != 0; }
 /// The register after a frame body followed by its own CRC (little-endian): the CRC-32's
@@ -109,11 +129,19 @@ constexpr std::size_t maxEncodedFrameSize(std::size_t payload_size) {
   return cobsMaxEncodedSize(kFrameHeaderSize + payload_size + kFrameTrailerSize) + 1;
 }
 
+/// Where encodeFrame assembles the payload inside `out`: a sender may write the payload there
+/// itself (then pass out + framePayloadOffset(payload_size) as `payload`) and save the copy.
+constexpr std::size_t framePayloadOffset(std::size_t payload_size) {
+  return cobsMaxEncodedSize(kFrameHeaderSize + payload_size + kFrameTrailerSize) -
+         (kFrameHeaderSize + payload_size + kFrameTrailerSize) + kFrameHeaderSize;
+}
+
 /// Builds a frame (header, payload, CRC), COBS-encodes it into `out` and appends the 0x00
 /// delimiter. Returns the bytes written, or 0 if the payload exceeds `kMaxPayload` or
 /// `out_capacity` is less than maxEncodedFrameSize(payload_size). It needs no buffer besides
 /// `out`: the frame is assembled at the end of that room and COBS-encoded in place. `payload`
-/// must not overlap `out`.
+/// must not overlap `out`, unless it is exactly out + framePayloadOffset(payload_size) (written
+/// in place: nothing is copied).
 template <std::size_t kMaxPayload>
 std::size_t encodeFrame(const FrameHeader& header, const std::uint8_t* payload, std::size_t payload_size,
                         std::uint8_t* out, std::size_t out_capacity);
@@ -158,11 +186,13 @@ class FrameDecoder {
   /// rejects (kRejected) a frame, and returns how many it consumed; `result` is that byte's
   /// result, or kNeedMore when all `size` bytes were consumed without either. The same decoder
   /// as push(byte) — the same frames, errors and counters for the same bytes, however they are
-  /// split — but the data bytes inside a COBS block go through a tight loop with the state in
-  /// registers, four at a time. Measured on the Cortex-M4 (QEMU, -icount): 6.7 instructions per
-  /// byte in chunks of a few hundred bytes (7.9 in chunks of 64), against 29 for push(byte)
-  /// called in a loop — so the board should hand over what arrived since the last sample in one
-  /// call. Call it again with the rest:
+  /// split — but the data bytes inside a COBS block and the runs of 0x01 code bytes go through
+  /// tight loops with the state in registers, four bytes at a time. Measured on the Cortex-M4
+  /// (QEMU, -icount, doggy_fw_bench): a 10-step GAINS frame (2064 bytes on the wire) costs 6.1
+  /// instructions per byte with dense gains, 4.8 for the zero policy (all zeros) and 15 for gains
+  /// holding the rest pose (two thirds of the floats zero: short COBS blocks), a CONFIG frame 13,
+  /// against about 29 for push(byte) called in a loop — so the board should hand over what
+  /// arrived since the last sample in one call. Call it again with the rest:
   ///
   ///   while (size > 0) { n = decoder.push(data, size, result); data += n; size -= n; … }
   std::size_t push(const std::uint8_t* data, std::size_t size, Result& result);
@@ -296,48 +326,102 @@ typename FrameDecoder<kMaxPayload>::Result FrameDecoder<kMaxPayload>::push(std::
 
 template <std::size_t kMaxPayload>
 std::size_t FrameDecoder<kMaxPayload>::push(const std::uint8_t* data, std::size_t size, Result& result) {
-  std::size_t consumed = 0;
-  while (consumed < size) {
-    // The data bytes of the current block that fit the buffer: copied and run through the CRC
-    // with the state in locals. A zero among them is a delimiter and ends the run.
-    std::size_t run = size - consumed;
-    if (run > block_remaining_) run = block_remaining_;
-    if (run > kMaxFrame - frame_size_) run = kMaxFrame - frame_size_;
-    if (run > 0) {
-      const std::uint8_t* in = data + consumed;
-      std::uint8_t* out = frame_ + frame_size_;
-      std::uint32_t crc_register = crc_register_;
+  // The decoder's state in locals (registers). Long runs — data bytes inside a block, runs of
+  // 0x01 codes — go four bytes at a time through word loops that run the CRC as they copy.
+  // Short blocks and code bytes go through byte loops without the CRC, which catches up a word
+  // at a time (crc32Register) before the next word loop and when this call returns: a payload
+  // with many zero floats, whose COBS blocks are a few bytes long, then costs about 15
+  // instructions a byte instead of 20 with the CRC in the byte loops. Everything else —
+  // a delimiter, a zero inside a block, a byte past the capacity — takes the one-byte path
+  // push(byte), with the CRC caught up and the state written back first and read again after:
+  // the same decoder as push(byte) byte by byte.
+  const std::uint8_t* in = data;
+  const std::uint8_t* const end = data + size;
+  std::size_t frame_size = frame_size_;
+  std::uint32_t crc_register = crc_register_;
+  std::size_t crc_done = frame_size;  // frame_[0, crc_done) is in crc_register
+  std::size_t block_remaining = block_remaining_;
+  bool zero_pending = zero_pending_;
+  while (in != end) {
+    if (block_remaining > 0) {
+      // The data bytes of the current block that fit the buffer, copied.
+      auto run = static_cast<std::size_t>(end - in);
+      if (run > block_remaining) run = block_remaining;
+      if (run > kMaxFrame - frame_size) run = kMaxFrame - frame_size;
+      std::uint8_t* const out = frame_ + frame_size;
       std::size_t i = 0;
-      // Four bytes at a time while none is a delimiter (the loads and stores merge into one
-      // unaligned word access each on the Cortex-M4: about 6 instructions per byte in all) …
-      for (; i + 4 <= run; i += 4) {
-        const std::uint32_t word = detail::readLe32(in + i);
-        if (detail::hasZeroByte(word)) break;
-        detail::writeLe32(out + i, word);
-        crc_register = detail::crc32Word(crc_register, word);
+      // Four bytes at a time while none is a delimiter (out of line, so only for runs long
+      // enough to repay the call) …
+      if (run >= 16) {
+        crc_register = detail::crc32Register(crc_register, frame_ + crc_done, frame_size - crc_done);
+        i = 4 * detail::copyNonZeroWordsWithCrc(in, out, run / 4, crc_register);
+        crc_done = frame_size + i;
       }
       // … then byte by byte up to the end of the run or the delimiter.
       for (; i < run; ++i) {
         const std::uint8_t byte = in[i];
         if (byte == 0x00) break;
         out[i] = byte;
-        crc_register = detail::crc32Step(crc_register, byte);
       }
-      crc_register_ = crc_register;
-      frame_size_ += i;
-      block_remaining_ -= i;
-      consumed += i;
-      if (consumed == size) break;
+      frame_size += i;
+      block_remaining -= i;
+      in += i;
+      if (block_remaining == 0 || in == end) continue;
+      // A zero inside the block (a delimiter: the frame is cut) or a full buffer: one-byte path.
+    } else {
+      // Code bytes, in a loop of their own: a payload with many zero floats has nearly as many
+      // code bytes as data bytes. While a block's zero is pending, each code first adds that
+      // 0x00 to the frame; a 0x01 code opens an empty block (its zero pending again), any other
+      // code a block with data, which ends this loop.
+      if (zero_pending && end - in >= 8 && detail::readLe32(in) == 0x01010101U &&
+          detail::readLe32(in + 4) == 0x01010101U) {
+        std::size_t words = static_cast<std::size_t>(end - in) / 4;
+        if (words > (kMaxFrame - frame_size) / 4) words = (kMaxFrame - frame_size) / 4;
+        crc_register = detail::crc32Register(crc_register, frame_ + crc_done, frame_size - crc_done);
+        const std::size_t decoded = 4 * detail::decodeZeroCodeWordsWithCrc(in, frame_ + frame_size, words, crc_register);
+        frame_size += decoded;
+        crc_done = frame_size;
+        in += decoded;
+      }
+      bool slow = false;
+      while (in != end) {
+        const std::uint8_t code = *in;
+        if (code == 0x00 || (zero_pending && frame_size >= kMaxFrame)) {
+          slow = true;  // a delimiter, or the pending zero does not fit: the one-byte path
+          break;
+        }
+        if (zero_pending) frame_[frame_size++] = 0x00;
+        ++in;
+        zero_pending = code != 0xFF;
+        if (code != 0x01) {
+          block_remaining = static_cast<std::size_t>(code) - 1;
+          break;
+        }
+      }
+      if (!slow) continue;
     }
-    // A code byte, a delimiter, or a byte past the capacity: the one-byte path.
-    const Result one = push(data[consumed++]);
+    // The one-byte path: a delimiter, a zero inside a block, or a byte past the capacity.
+    crc_register_ = detail::crc32Register(crc_register, frame_ + crc_done, frame_size - crc_done);
+    frame_size_ = frame_size;
+    block_remaining_ = block_remaining;
+    zero_pending_ = zero_pending;
+    const Result one = push(*in++);
     if (one != Result::kNeedMore) {
       result = one;
-      return consumed;
+      return static_cast<std::size_t>(in - data);
     }
+    frame_size = frame_size_;
+    crc_register = crc_register_;
+    crc_done = frame_size;
+    block_remaining = block_remaining_;
+    zero_pending = zero_pending_;
   }
+  crc_register_ = detail::crc32Register(crc_register, frame_ + crc_done, frame_size - crc_done);
+  frame_size_ = frame_size;
+  block_remaining_ = block_remaining;
+  zero_pending_ = zero_pending;
   result = Result::kNeedMore;
-  return consumed;
+  return size;
 }
 
 }  // namespace doggy::fw

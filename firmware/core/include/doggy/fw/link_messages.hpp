@@ -110,6 +110,17 @@ bool decodePayload(const std::uint8_t* in, std::size_t size, ActuationMessage& o
 bool decodePayload(const std::uint8_t* in, std::size_t size, StateMessage& out);
 bool decodePayload(const std::uint8_t* in, std::size_t size, FirmwareConfig& out);
 
+/// The GAINS payload in pieces, for a receiver that decodes the steps straight into its gain
+/// schedule (Firmware: no GainsMessage copy). decodeGainsHeader checks the form as
+/// decodePayload(…, GainsMessage&) does and reads first_sample and count; step i then starts at
+/// in + gainStepOffset(i).
+bool decodeGainsHeader(const std::uint8_t* in, std::size_t size, std::uint32_t& first_sample, std::uint8_t& count);
+constexpr std::size_t gainStepOffset(std::size_t i) { return kGainsHeaderPayloadSize + i * kGainStepPayloadSize; }
+/// Decodes one step's kGainStepPayloadSize bytes.
+void decodeGainStep(const std::uint8_t* in, GainStep& out);
+/// Whether every float of `count` encoded steps is finite, read from the bytes (no decode).
+bool encodedGainStepsFinite(const std::uint8_t* in, std::size_t count);
+
 /// Whether `value` is one of Mode's / FallbackReason's values (the decoders' enum checks).
 bool isMode(std::uint8_t value);
 bool isFallbackReason(std::uint8_t value);
