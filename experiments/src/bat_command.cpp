@@ -329,10 +329,11 @@ int bat(const BatOptions& options, const ResolvedBat& run, spdlog::logger& log, 
 
 int runBat(const BatOptions& options, const CommandStreams& streams) {
   const Clock::time_point started = Clock::now();
+  const char* name = options.firmware == "pil" ? "pil" : "bat";  // doggy pil shares this run
   return runCommand<robot::ParameterError, problems::ConfigError, problems::TaskError, UsageError, PlotError>(
-      "bat", streams, [&options] { return resolveBat(options); },
+      name, streams, [&options] { return resolveBat(options); },
       [&](const ResolvedBat& run) {
-        const std::shared_ptr<spdlog::logger> log = makeCommandLogger("bat", streams.err);
+        const std::shared_ptr<spdlog::logger> log = makeCommandLogger(name, streams.err);
         return bat(options, run, *log, started);
       });
 }

@@ -73,6 +73,14 @@ TEST_F(ExportDeploy, DeployRefusesAMissingDevice) {
   EXPECT_FALSE(std::filesystem::exists(path("d")));
 }
 
+TEST_F(ExportDeploy, PilRefusesAMissingImageBeforeRunning) {
+  const auto r = runCli({"pil", "--image", path("no-such.elf").string(), "--out", path("pil").string()});
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("doggy pil: the firmware image"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("cmake --preset m4"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(path("pil")));
+}
+
 // The firmware on the far end of a pseudo-terminal, stepping every 4 ms by its own clock.
 class FreeRunningFirmware {
  public:
