@@ -5,7 +5,6 @@
 namespace doggy::fw {
 
 namespace {
-constexpr int kN = KalmanFilter::kN;
 constexpr int kL = kBearingLinkCoordinates;
 constexpr int kBearing = kL - kJoints;  // the two bearing coordinates come first in q_fb
 
