@@ -36,6 +36,18 @@ TEST(FirmwareSinCos, MatchesTheLibraryToFloatPrecision) {
   EXPECT_LT(worst, 4e-7);
 }
 
+TEST(FirmwareIsFinite, AcceptsEveryFiniteFloatAndNothingElse) {
+  // The largest floats are finite too (a range check at 3.4e38 got them wrong).
+  for (float v : {0.0F, -0.0F, 1e-45F, 1.0F, -2.5e30F, std::numeric_limits<float>::max(),
+                  std::numeric_limits<float>::lowest(), std::numeric_limits<float>::denorm_min()}) {
+    EXPECT_TRUE(isFinite(v)) << v;
+  }
+  for (float v : {std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity(),
+                  std::numeric_limits<float>::quiet_NaN(), -std::numeric_limits<float>::quiet_NaN()}) {
+    EXPECT_FALSE(isFinite(v)) << v;
+  }
+}
+
 GainStep constantStep(float u_ff) {
   GainStep step{};
   for (float& u : step.u_ff_Nm) u = u_ff;

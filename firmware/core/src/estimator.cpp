@@ -8,7 +8,6 @@ namespace {
 constexpr int kL = kBearingLinkCoordinates;
 constexpr int kBearing = kL - kJoints;  // the two bearing coordinates come first in q_fb
 
-bool finite(float value) { return value == value && value <= 3.4e38F && value >= -3.4e38F; }
 }  // namespace
 
 // out = A v, the transition of eq. (4.15)/(4.16), applied without forming A:
@@ -167,7 +166,7 @@ bool KalmanFilter::updateScalar(const float* h, float z, float offset, float noi
 
 bool KalmanFilter::healthy() const {
   for (int i = 0; i < kN; ++i) {
-    if (!finite(x_[i])) return false;
+    if (!isFinite(x_[i])) return false;
     const float variance = p_[i][i];
     if (!(variance > 0.0F && variance <= config_.max_variance)) return false;
   }

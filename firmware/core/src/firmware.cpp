@@ -3,7 +3,6 @@
 namespace doggy::fw {
 
 namespace {
-bool finite(float value) { return value == value && value <= 3.4e38F && value >= -3.4e38F; }
 
 // Sample distances as serial numbers (the counter wraps after 199 days at 250 Hz).
 std::uint32_t samplesSince(std::uint32_t now, std::uint32_t then) { return now - then; }
@@ -227,7 +226,7 @@ StepOutput Firmware::step(const SensorSample& sensors) {
       float value = g.u_ff_Nm[i];
       for (int j = 0; j < kControlStates; ++j) value += g.gain[i][j] * (x[j] - g.x_ref[j]);
       u[i] = value;
-      all_finite = all_finite && finite(value);
+      all_finite = all_finite && isFinite(value);
     }
     if (!all_finite) enterFallback(FallbackReason::kNonFinite, x);  // e.g. an overflow: same step
   }
@@ -249,12 +248,12 @@ StepOutput Firmware::step(const SensorSample& sensors) {
       const float wanted = pwmFromTorque(motor_, u[i], motor_rate);
       const float p0 = pwmZero(motor_, motor_rate);
       // A non-finite command (an overflow in the fallback law) commands zero current.
-      const float set = finite(wanted) ? wanted : p0;
+      const float set = isFinite(wanted) ? wanted : p0;
       pwm = limitPwm(motor_, set, motor_rate);  // eq. (2.6), (2.7)
       const float banded = clampScalar(set, p0 - motor_.pwm_band, p0 + motor_.pwm_band);
       current_limited = current_limited || banded != set;
       clamped = clamped || pwm != banded;
-      last_command_Nm_[i] = finite(u[i]) ? u[i] : 0.0F;
+      last_command_Nm_[i] = isFinite(u[i]) ? u[i] : 0.0F;
     } else {
       last_command_Nm_[i] = 0.0F;
     }

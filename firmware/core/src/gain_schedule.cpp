@@ -6,21 +6,19 @@ namespace {
 // Sample indices wrap at 2^32 (after 199 days at 250 Hz); compare them as serial numbers.
 bool before(std::uint32_t a, std::uint32_t b) { return static_cast<std::int32_t>(a - b) < 0; }
 
-// Finite without <cmath>: NaN fails x == x, ±∞ fails the range check.
-bool finite(float value) { return value == value && value <= 3.4e38F && value >= -3.4e38F; }
 }  // namespace
 
 bool allFinite(const GainStep& step) {
   for (float v : step.u_ff_Nm) {
-    if (!finite(v)) return false;
+    if (!isFinite(v)) return false;
   }
   for (const auto& row : step.gain) {
     for (float v : row) {
-      if (!finite(v)) return false;
+      if (!isFinite(v)) return false;
     }
   }
   for (float v : step.x_ref) {
-    if (!finite(v)) return false;
+    if (!isFinite(v)) return false;
   }
   return true;
 }

@@ -14,6 +14,10 @@
 
 namespace doggy::fw {
 
+/// Whether `value` is finite, without <cmath> (freestanding): x − x is 0 for every finite x and
+/// NaN for NaN and ±∞. The one test the firmware uses before a number may reach the motors.
+inline bool isFinite(float value) { return value - value == 0.0F; }
+
 inline constexpr int kJoints = 3;
 inline constexpr int kControlStates = 12;
 inline constexpr int kEstimatorStates = 16;
