@@ -30,6 +30,12 @@
 #include "yaml_text.hpp"
 
 namespace doggy::experiments {
+
+namespace {
+// The m4 preset's images doggy pil runs (firmware/hal/mps2_an386/CMakeLists.txt).
+constexpr const char* kPilImage = "doggy_fw_mps2_an386";
+constexpr const char* kHardCodedImage = "doggy_fw_hardcoded";
+}  // namespace
 namespace {
 
 const std::vector<std::string> kModes = {"mpc", "open-loop"};
@@ -73,6 +79,16 @@ ResolvedBat resolveBat(const BatOptions& options) {
   if (options.delay_samples > 0 && options.mode != "mpc") {
     throw UsageError("--delay-samples: only with --mode mpc (the open-loop policy is computed before t = 0)");
   }
+  const bool compiled_in = options.gains == "compiled-in";
+  if (!compiled_in && options.gains != "stream") {
+    throw UsageError(fmt::format("--gains: must be stream or compiled-in, got '{}'", options.gains));
+  }
+  if (compiled_in && options.firmware == "ideal") {
+    throw UsageError("--gains compiled-in: the gains are compiled into the firmware; use --firmware sil or doggy pil");
+  }
+  if (compiled_in && options.mode != "open-loop") {
+    throw UsageError("--gains compiled-in: the firmware plays one policy solved before t = 0; use --mode open-loop");
+  }
   if (std::string problem = OutputDirectory::problemWith(options.common.out_dir); !problem.empty()) {
     throw UsageError(problem);
   }
@@ -93,20 +109,25 @@ ResolvedBat resolveBat(const BatOptions& options) {
   settings.plant = plantVariantOptions(options.plant, options.seed);
   settings.plant.sensor_noise = options.sensor_noise;
   settings.model = ModelVariant{options.model_damping, options.model_friction};
+  settings.compiled_in_policy = compiled_in;
   if (options.firmware == "pil") {
     // doggy pil: the Cortex-M4 image in QEMU; fail here, before anything runs, if it cannot start.
     settings.firmware = FirmwareLoop::kPil;
     QemuLinkOptions qemu;
-    qemu.image = options.pil_image.empty() ? m4FirmwareImage("doggy_fw_mps2_an386") : options.pil_image;
+    qemu.image = !options.pil_image.empty() ? options.pil_image
+                 : compiled_in              ? m4FirmwareImage(kHardCodedImage)
+                                            : m4FirmwareImage(kPilImage);
     qemu.qemu = options.qemu;
     if (findQemu(qemu.qemu).empty()) {
       throw UsageError(fmt::format("{}: not found; install the Debian package qemu-system-arm", qemu.qemu));
     }
     std::error_code ignored;
     if (!std::filesystem::is_regular_file(qemu.image, ignored)) {
-      throw UsageError(fmt::format("the firmware image {} does not exist; build it with 'cmake --preset m4 && "
-                                   "cmake --build --preset m4' (or name one with --image)",
-                                   qemu.image.string()));
+      throw UsageError(fmt::format(
+          "the firmware image {} does not exist; build it with {} (or name one with --image)", qemu.image.string(),
+          compiled_in ? "'doggy export --format header --out DIR' (same task flags) and 'cmake --preset m4 "
+                        "-DDOGGY_POLICY_HEADER_DIR=DIR && cmake --build --preset m4' (docs/firmware.md)"
+                      : "'cmake --preset m4 && cmake --build --preset m4'"));
     }
     settings.firmware_transport = [qemu] { return std::make_unique<QemuLink>(qemu); };
   } else if (std::find(kFirmwareLoops.begin(), kFirmwareLoops.end(), options.firmware) != kFirmwareLoops.end()) {
@@ -184,6 +205,7 @@ std::string configYaml(const BatOptions& options, const ResolvedBat& run, int ho
       "  duration_s: {}{}\n"
       "  seed: {}\n"
       "  firmware: {}\n"
+      "  gains: {}\n"
       "  sensor_noise: \"{}\"\n"
       "run:\n"
       "  sample_time_s: {}\n"
@@ -200,7 +222,7 @@ std::string configYaml(const BatOptions& options, const ResolvedBat& run, int ho
       yamlString(options.solver), options.mode, options.delay_samples, yamlString(options.plant),
       onOff(options.model_damping), onOff(options.model_friction), run.duration_s,
       options.duration_s ? "" : (task ? "  # default: t_d + 1 s" : "  # default: the horizon"), options.seed,
-      options.firmware, onOff(options.sensor_noise),
+      options.firmware, options.gains, onOff(options.sensor_noise),
       run.parameters.sample_time_s, run.samples + 1, static_cast<double>(run.samples) * run.parameters.sample_time_s,
       run.settings.update_period_samples, horizon_steps,
       task ? fmt::format("{}", problems::hitStep(*task, run.parameters.sample_time_s)) : std::string("null"),
@@ -262,6 +284,7 @@ Summary makeSummary(const BatOptions& options, const ResolvedBat& run, const Clo
   summary["iterations_total"] = iterations;
   summary["wall_time_s"] = wall_time_s;
   summary["firmware"] = options.firmware;
+  summary["gains"] = options.gains;
   summary["sensor_noise"] = options.sensor_noise;
   if (result.firmware) summary["firmware_report"] = firmwareReportJson(*result.firmware);
   if (result.firmware && options.firmware == "pil") {
@@ -395,6 +418,12 @@ void addBatOptions(CLI::App* command, const std::shared_ptr<BatOptions>& options
                     "starts from the firmware's estimate and its gains apply from the next sample); processor in "
                     "the loop is 'doggy pil'; default: ideal");
   }
+  addChoiceOption(*command, "--gains", options->gains, {"stream", "compiled-in"},
+                  "with the firmware in the loop: stream (the PC sends the next 2 N_up steps every 20 ms) or "
+                  "compiled-in (the thesis' hard-coded gains, §5.5.4: the open-loop policy from rest, solved before "
+                  "t = 0 as doggy export solves it, played from the firmware's memory, then its position "
+                  "controller; needs --mode open-loop; doggy pil runs the image built with doggy export --format "
+                  "header, docs/firmware.md); default: stream");
   addOnOffOption(*command, "--sensor-noise", options->sensor_noise,
                  "white noise on the plant's gyros (bias and encoder quantisation are always there); default: off");
 }
@@ -438,7 +467,8 @@ Subcommand addPilCommand(CLI::App& parent) {
   options->common.out_dir = kPilDefaultOutDir;
   addBatOptions(command, options, kPilDefaultOutDir, false);
   command->add_option("--image", options->pil_image,
-                      fmt::format("the firmware ELF; default: {}", m4FirmwareImage("doggy_fw_mps2_an386").string()))
+                      fmt::format("the firmware ELF; default: {} ({} with --gains compiled-in)",
+                                  m4FirmwareImage(kPilImage).string(), m4FirmwareImage(kHardCodedImage).string()))
       ->type_name("FILE");
   command->add_option("--qemu", options->qemu, "the QEMU program (a path or a name in PATH); default: qemu-system-arm")
       ->type_name("PROGRAM");

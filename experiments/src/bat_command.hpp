@@ -90,6 +90,9 @@ struct BatOptions {
   std::filesystem::path pil_image;    ///< pil: the firmware ELF; empty = m4FirmwareImage("doggy_fw_mps2_an386")
   std::string qemu = "qemu-system-arm";  ///< pil: the QEMU program
   bool sensor_noise = false;          ///< gyro white noise in the plant's sensors
+  /// sil / pil: "stream" (GAINS every 20 ms) or "compiled-in" (the thesis' hard-coded gains,
+  /// §5.5.4: ClosedLoopSettings::compiled_in_policy; pil default image doggy_fw_hardcoded)
+  std::string gains = "stream";
 };
 
 /// Declares `bat` on `parent` and returns how to run it.

@@ -197,7 +197,8 @@ nlohmann::ordered_json firmwareReportJson(const FirmwareRunReport& report) {
                                 {"bytes_from_firmware", report.bytes_from_firmware},
                                 {"counters", counters},
                                 {"max_instructions_per_step", report.max_instructions_per_step},
-                                {"median_instructions_per_step", report.median_instructions_per_step}};
+                                {"median_instructions_per_step", report.median_instructions_per_step},
+                                {"max_policy_mismatch_Nm", report.max_policy_mismatch_Nm}};
 }
 
 }  // namespace doggy::experiments

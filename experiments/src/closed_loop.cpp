@@ -158,6 +158,7 @@ AffinePolicy zeroPolicy(int steps, double sample_time_s) {
 std::string ClosedLoopResult::status() const {
   if (plantFailed()) return "plant failure";
   if (failed_solves > 0) return "solver failure";
+  if (policyMismatch()) return "policy mismatch";
   return "ok";
 }
 
@@ -172,6 +173,13 @@ std::string ClosedLoopResult::message() const {
     if (!text.empty()) text += "; ";
     text += fmt::format("{} of {} solves failed (their previous shifted policy kept running); first: {}",
                         failed_solves, solves.size(), first_solver_failure);
+  }
+  if (policyMismatch()) {
+    if (!text.empty()) text += "; ";
+    text += fmt::format("the firmware's compiled-in policy differs from this run's by up to {:.3g} N m (> {} N m): "
+                        "build the image from 'doggy export --format header' with the same task, solver, "
+                        "parameters and config",
+                        firmware->max_policy_mismatch_Nm, kCompiledInPolicyTolerance_Nm);
   }
   return text;
 }
@@ -198,6 +206,17 @@ void validateClosedLoop(const robot::RobotParameters& plant_parameters,
   if (settings.computation_delay_samples < 0) {
     throw std::invalid_argument(fmt::format("the computation delay must be 0 or more samples, got {}",
                                             settings.computation_delay_samples));
+  }
+  if (settings.compiled_in_policy) {
+    if (settings.firmware == FirmwareLoop::kIdeal) {
+      throw std::invalid_argument("a compiled-in policy needs the firmware in the loop (sil or pil)");
+    }
+    if (settings.mode != ClosedLoopMode::kOpenLoop) {
+      throw std::invalid_argument("a compiled-in policy is one open-loop policy: use the open-loop mode");
+    }
+    if (settings.initial_state && !settings.initial_state->isZero()) {
+      throw std::invalid_argument("a compiled-in policy starts from rest at the zero pose, as doggy export solves it");
+    }
   }
   if (settings.initial_state && !settings.initial_state->allFinite()) {
     throw std::invalid_argument("the initial state is not finite");
@@ -274,6 +293,7 @@ ClosedLoopResult runSamples(const robot::RobotParameters& plant_parameters, cons
   // policy (PC1 line 3) for its first frame, then asked to play the schedule.
   const bool firmware = settings.firmware != FirmwareLoop::kIdeal;
   std::unique_ptr<FirmwareTransport> transport;
+  InProcessFirmware* in_process = nullptr;  // kSil: the transport, for compileIn
   std::unique_ptr<FirmwareSession> session;
   std::vector<std::uint32_t> step_instructions;
   FirmwareRunReport firmware_report;
@@ -284,12 +304,19 @@ ClosedLoopResult runSamples(const robot::RobotParameters& plant_parameters, cons
       if (!settings.firmware_transport) throw std::invalid_argument("processor in the loop needs a transport to the board");
       transport = settings.firmware_transport();
     } else {
-      transport = std::make_unique<InProcessFirmware>(kFirmwareBootId);
+      auto core = std::make_unique<InProcessFirmware>(kFirmwareBootId);
+      in_process = core.get();
+      transport = std::move(core);
     }
     session = std::make_unique<FirmwareSession>(*transport, static_cast<std::uint32_t>(settings.plant.seed) ^ 0x9C0FFEEU);
-    // The configuration and the first frame go out at once: they precede sample 0.
-    session->configure(solvers::firmwareConfig(model_parameters, settings.firmware_tuning));
-    session->sendGains(solvers::gainsMessage(running.policy, 0, fw::kMaxGainStepsPerFrame, 0));
+    if (!settings.compiled_in_policy) {
+      // The configuration and the first frame go out at once: they precede sample 0.
+      session->configure(solvers::firmwareConfig(model_parameters, settings.firmware_tuning));
+      session->sendGains(solvers::gainsMessage(running.policy, 0, fw::kMaxGainStepsPerFrame, 0));
+    } else if (settings.firmware == FirmwareLoop::kSil) {
+      // Compiled in: the model as doggy export writes doggy_config.h (in-process: in a CONFIG).
+      session->configure(solvers::firmwareConfig(model_parameters, settings.firmware_tuning));
+    }
     session->setMode(fw::Mode::kSchedule);
     if (settings.link_baud > 0) {
       session->setBytesPerSample(static_cast<std::size_t>(
@@ -305,11 +332,64 @@ ClosedLoopResult runSamples(const robot::RobotParameters& plant_parameters, cons
     return *chosen;
   };
 
+  // One solve at sample k from state x_from (the controller's view; PC1 lines 7-13).
+  const auto solve = [&](int k, double time_s, const robot::RigidModel::State& x_from, const ActiveTask& active) {
+    // PC1 line 7: the previous gains shifted by the samples run since they were computed.
+    const AffinePolicy warm = shiftPolicy(latest.policy, k - latest.origin_sample);
+    const problems::Task task_now = remainingTask(active.task, active.hit_sample, k, sample_time_s);
+    problems::BattingProblem problem(model_parameters, config, task_now);
+    solver->setup(problem);
+    const solvers::WarmStart warm_start{latest.solve >= 0 ? &warm : nullptr};
+    const solvers::SolveResult& solved = solver->solve(x_from, warm_start);
+
+    ClosedLoopSolve record;
+    record.time_s = time_s;
+    record.sample = k;
+    record.status = solvers::toString(solved.status);
+    record.message = solved.message;
+    record.applied = solvers::hasPolicy(solved.status);
+    record.hit_task = task_now.has_value();
+    record.hit_time_s = task_now ? task_now->hit_time_s : 0.0;
+    record.iterations = solved.iterations;
+    record.solve_time_s = solved.solve_time_s;
+    record.cost = solved.cost;
+    record.predicted_max_torque_violation_Nm = solved.max_torque_violation_Nm;
+    record.predicted_max_joint_limit_violation_rad = solved.max_joint_limit_violation_rad;
+    const int solve_index = static_cast<int>(result.solves.size());
+    result.solves.push_back(record);
+    solve_times_s.push_back(solved.solve_time_s);
+
+    if (record.applied) {
+      latest = ScheduledPolicy{solved.policy, k, solve_index};
+      pending.push_back(PendingPolicy{latest, k + delay});
+    } else {
+      // The running policy goes on (its index keeps advancing: the shifted previous policy).
+      ++result.failed_solves;
+      if (result.first_solver_failure.empty()) {
+        result.first_solver_failure = fmt::format("t = {} s: {}{}{}", time_s, record.status,
+                                                  record.message.empty() ? "" : ": ", record.message);
+      }
+    }
+  };
+
   for (int k = 0; k <= samples; ++k) {
     const robot::PlantSample& now = plant.last();
     const PlantState& x_plant = now.state;
     const robot::RigidModel::State x_true = robot::toRigidState(x_plant);
     robot::RigidModel::State x_ctrl = x_true;
+    const ActiveTask active = task_at(k, now);
+    // A compiled-in policy is solved before sample 0 from the initial state (doggy export's
+    // solve), since the firmware plays its first step at sample 0.
+    const bool solve_before_firmware = settings.compiled_in_policy && k == 0;
+    if (solve_before_firmware) solve(k, now.time_s, x_true, active);
+    if (solve_before_firmware && in_process != nullptr && latest.solve >= 0) {
+      std::vector<fw::GainStep> steps;
+      steps.reserve(static_cast<std::size_t>(latest.policy.steps()));
+      for (int n = 0; n < latest.policy.steps(); ++n) steps.push_back(solvers::gainStep(latest.policy, n));
+      if (!in_process->compileIn(std::move(steps))) {
+        throw std::runtime_error("the compiled-in policy has a non-finite number");  // a solver bug: hasPolicy checked it
+      }
+    }
     FirmwareExchange exchanged;
     if (firmware) {
       exchanged = session->exchange(static_cast<std::uint32_t>(k), now.sensors);
@@ -330,52 +410,14 @@ ClosedLoopResult runSamples(const robot::RobotParameters& plant_parameters, cons
       if (exchanged.state.mode == fw::Mode::kIdle) ++firmware_report.samples_idle;
       if (exchanged.actuation.step_instructions > 0 && k > 0) step_instructions.push_back(exchanged.actuation.step_instructions);
     }
-    const ActiveTask active = task_at(k, now);
-
-    const bool solve_now = k < samples && (mpc ? k % update_period == 0 : k == 0);
-    if (solve_now) {
-      // PC1 line 7: the previous gains shifted by the samples run since they were computed.
-      const AffinePolicy warm = shiftPolicy(latest.policy, k - latest.origin_sample);
-      const problems::Task task_now = remainingTask(active.task, active.hit_sample, k, sample_time_s);
-      problems::BattingProblem problem(model_parameters, config, task_now);
-      solver->setup(problem);
-      const solvers::WarmStart warm_start{latest.solve >= 0 ? &warm : nullptr};
-      const solvers::SolveResult& solved = solver->solve(x_ctrl, warm_start);
-
-      ClosedLoopSolve record;
-      record.time_s = now.time_s;
-      record.sample = k;
-      record.status = solvers::toString(solved.status);
-      record.message = solved.message;
-      record.applied = solvers::hasPolicy(solved.status);
-      record.hit_task = task_now.has_value();
-      record.hit_time_s = task_now ? task_now->hit_time_s : 0.0;
-      record.iterations = solved.iterations;
-      record.solve_time_s = solved.solve_time_s;
-      record.cost = solved.cost;
-      record.predicted_max_torque_violation_Nm = solved.max_torque_violation_Nm;
-      record.predicted_max_joint_limit_violation_rad = solved.max_joint_limit_violation_rad;
-      const int solve_index = static_cast<int>(result.solves.size());
-      result.solves.push_back(record);
-      solve_times_s.push_back(solved.solve_time_s);
-
-      if (record.applied) {
-        latest = ScheduledPolicy{solved.policy, k, solve_index};
-        pending.push_back(PendingPolicy{latest, k + delay});
-      } else {
-        // The running policy goes on (its index keeps advancing: the shifted previous policy).
-        ++result.failed_solves;
-        if (result.first_solver_failure.empty()) {
-          result.first_solver_failure = fmt::format("t = {} s: {}{}{}", now.time_s, record.status,
-                                                    record.message.empty() ? "" : ": ", record.message);
-        }
-      }
-    }
+    const bool solve_now =
+        !settings.compiled_in_policy && k < samples && (mpc ? k % update_period == 0 : k == 0);
+    if (solve_now) solve(k, now.time_s, x_ctrl, active);
     while (!pending.empty() && pending.front().activation_sample <= k) {
       running = std::move(pending.front().scheduled);
       pending.pop_front();
     }
-    if (firmware && k < samples && k % update_period == 0) {
+    if (firmware && !settings.compiled_in_policy && k < samples && k % update_period == 0) {
       // PC1 line 14: the steps for the next 2·N_up samples, from the one after the sample read —
       // every camera period, open loop too: the firmware's schedule holds 32 samples, not a
       // whole policy, so the PC streams even a policy it computed once.
@@ -403,6 +445,17 @@ ClosedLoopResult runSamples(const robot::RobotParameters& plant_parameters, cons
     }
     if (firmware) {
       sample.firmware_mode = exchanged.actuation.mode;
+      if (settings.compiled_in_policy && exchanged.actuation.mode == fw::Mode::kSchedule && running.solve >= 0) {
+        // Is the image's policy this run's? The PC's law at the firmware's own estimate.
+        const Eigen::Vector3d expected = running.policy.evaluate(sample.policy_index, x_ctrl);
+        for (int i = 0; i < 3; ++i) {
+          const double difference =
+              std::abs(static_cast<double>(exchanged.actuation.torque_command_Nm[i]) - expected[i]);
+          firmware_report.max_policy_mismatch_Nm =
+              std::isfinite(difference) ? std::max(firmware_report.max_policy_mismatch_Nm, difference)
+                                        : std::numeric_limits<double>::infinity();
+        }
+      }
       sample.step_instructions = exchanged.actuation.step_instructions;
       for (int i = 0; i < 3; ++i) sample.torque_command_Nm[i] = exchanged.actuation.torque_command_Nm[i];
     }

@@ -107,6 +107,14 @@ struct ClosedLoopSettings {
   /// late (dropped as stale, thesis ch. 7). 0: an infinitely fast link. Default 2 Mbaud
   /// (docs/link-protocol.md: 921600 baud cannot carry the gains).
   int link_baud = 2000000;
+  /// kSil / kPil with kOpenLoop from rest: the thesis' hard-coded gains (§5.5.4, Pseudo Code 2).
+  /// The PC solves once, before sample 0, from the initial state as `doggy export` does, and then
+  /// sends no CONFIG and no GAINS, only the MODE request: the firmware plays the whole policy
+  /// from its own memory (Firmware::setCompiledInSchedule) and falls back to its position
+  /// controller after the last step. kPil needs an image built with the `doggy export --format
+  /// header` files of the same task (doggy_fw_hardcoded, docs/firmware.md); kSil hands the steps
+  /// to the in-process core.
+  bool compiled_in_policy = false;
   /// kPil: makes the transport to the board (doggy pil: QEMU). kSil ignores it.
   std::function<std::unique_ptr<FirmwareTransport>()> firmware_transport;
 };
@@ -159,7 +167,16 @@ struct FirmwareRunReport {
   /// PIL: instructions per step as the board counted them (0 when unknown).
   std::uint32_t max_instructions_per_step = 0;
   double median_instructions_per_step = 0.0;
+  /// Compiled-in policy: the largest |u_firmware − u_PC| (N m) over the samples the firmware
+  /// played from its schedule, u_PC the PC's policy at the firmware's estimate (STATE). It tells
+  /// whether the image holds this task's policy: the float32 steps reproduce the double policy
+  /// to 3e-4 N m (test_firmware_model); above kCompiledInPolicyTolerance_Nm it is another policy.
+  double max_policy_mismatch_Nm = 0.0;
 };
+
+/// The bound on FirmwareRunReport::max_policy_mismatch_Nm of a compiled-in policy that is this
+/// run's policy (N m).
+inline constexpr double kCompiledInPolicyTolerance_Nm = 1e-3;
 
 /// One solve.
 struct ClosedLoopSolve {
@@ -209,8 +226,13 @@ struct ClosedLoopResult {
   std::string plant_message;
 
   bool plantFailed() const { return plant_status != robot::PlantStatus::kOk; }
-  bool ok() const { return !plantFailed() && failed_solves == 0; }
-  /// "ok", "plant failure" or "solver failure" (a plant failure wins).
+  /// A compiled-in policy that is not this run's (the image was built for another task or
+  /// solver): FirmwareRunReport::max_policy_mismatch_Nm > kCompiledInPolicyTolerance_Nm.
+  bool policyMismatch() const {
+    return firmware && firmware->max_policy_mismatch_Nm > kCompiledInPolicyTolerance_Nm;
+  }
+  bool ok() const { return !plantFailed() && failed_solves == 0 && !policyMismatch(); }
+  /// "ok", "plant failure", "solver failure" or "policy mismatch" (in that precedence).
   std::string status() const;
   /// One line of detail for a status other than "ok", else "".
   std::string message() const;

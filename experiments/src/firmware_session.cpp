@@ -19,6 +19,11 @@ void InProcessFirmware::write(const std::uint8_t* data, std::size_t size) {
   }
 }
 
+bool InProcessFirmware::compileIn(std::vector<fw::GainStep> steps) {
+  compiled_in_ = std::move(steps);
+  return firmware_->setCompiledInSchedule(compiled_in_.data(), static_cast<std::uint32_t>(compiled_in_.size()));
+}
+
 bool InProcessFirmware::read(std::vector<std::uint8_t>& out, std::chrono::milliseconds) {
   std::uint8_t buffer[fw::Firmware::kTxCapacity];
   const std::size_t n = firmware_->transmit(buffer, sizeof(buffer));

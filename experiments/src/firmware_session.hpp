@@ -46,10 +46,14 @@ class InProcessFirmware final : public FirmwareTransport {
   void write(const std::uint8_t* data, std::size_t size) override;
   bool read(std::vector<std::uint8_t>& out, std::chrono::milliseconds timeout) override;
   std::string describe() const override { return "in-process firmware"; }
+  /// The thesis' hard-coded gains (Firmware::setCompiledInSchedule): the core plays `steps`,
+  /// kept here, as an image built with doggy_gains.h would. False if a step is not finite.
+  bool compileIn(std::vector<fw::GainStep> steps);
   const fw::Firmware& firmware() const { return *firmware_; }
 
  private:
   std::unique_ptr<fw::Firmware> firmware_;  // 12 kB: on the heap, not the caller's stack
+  std::vector<fw::GainStep> compiled_in_;   // the "flash" of compileIn()
 };
 
 /// What the firmware answered for one sample.

@@ -11,6 +11,11 @@
 //   * Firmware::step: Kalman filter, gain schedule or fallback law, current limit and clamp,
 //     brake duty, queueing the STATE and ACTUATION frames;
 //   * Firmware::transmit copying those frames out.
+// Built with DOGGY_COMPILED_IN_POLICY (target doggy_fw_hardcoded, the `doggy export --format
+// header` files on the include path), it is the thesis' hard-coded-gain experiment (§5.5.4): the
+// robot model and a whole policy are in the image, the PC sends only MODE and, in the loop,
+// SENSORS, and the firmware plays the policy from flash, then its position controller.
+//
 // Not counted: the UART driver moving bytes between its data register and RAM (on the robot a
 // DMA channel's work), the idle polling while nothing arrives, and this loop's bookkeeping.
 // ACTUATION is queued inside step(), before the sample's transmit, so it carries the cost of the
@@ -23,6 +28,11 @@
 #include "board.hpp"
 #include "doggy/fw/firmware.hpp"
 #include "doggy/fw/link_frame.hpp"
+
+#ifdef DOGGY_COMPILED_IN_POLICY
+#include "doggy_config.h"  // compiledInConfig(): the robot model
+#include "doggy_gains.h"   // doggy_gains[doggy_gains_steps]: the policy
+#endif
 
 namespace {
 
@@ -71,8 +81,16 @@ std::uint32_t drainTransmit(fw::Firmware& firmware) {
 int main() {
   board::init();
   const bool timer_valid = board::calibrateInstructionTimer().valid;
+#ifdef DOGGY_COMPILED_IN_POLICY
+  static const fw::FirmwareConfig config = compiledInConfig();
+  static fw::Firmware firmware(board::bootId(), &config);
+  // doggy export writes finite steps only; were one not, the image would refuse the schedule and
+  // fall back at once when asked to play it.
+  static_cast<void>(firmware.setCompiledInSchedule(doggy_gains, doggy_gains_steps));
+#else
   // The robot model arrives in a CONFIG frame: processor in the loop runs the model the PC has.
   static fw::Firmware firmware(board::bootId());
+#endif
   firmware.setActuationReports(true);
 
   std::uint32_t sample_ticks = 0;  // the current sample's cost so far

@@ -247,6 +247,9 @@ TEST_F(DoggyBat, BadConfigParametersAndOptionsAreUsageErrors) {
   expectUsageError({"--duration", "0"}, "--duration: must be in (0, 3600] s");
   expectUsageError({"--model-damping", "maybe"}, "--model-damping");
   expectUsageError({"--mode", "open-loop", "--delay-samples", "2"}, "--delay-samples: only with --mode mpc");
+  expectUsageError({"--gains", "flash"}, "--gains");
+  expectUsageError({"--mode", "open-loop", "--gains", "compiled-in"}, "use --firmware sil or doggy pil");
+  expectUsageError({"--firmware", "sil", "--gains", "compiled-in"}, "use --mode open-loop");
 }
 
 TEST_F(DoggyBat, ASolverFailureWritesTheOutputsAndExitsWithOne) {

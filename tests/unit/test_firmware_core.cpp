@@ -197,6 +197,42 @@ TEST(Firmware, WaitsIdleForItsConfigurationAndPlaysTheSchedule) {
   EXPECT_EQ(bench.fw().counters().gain_steps_accepted, 10U);
 }
 
+// Thesis §5.5.4: a whole policy compiled in plays from the sample the schedule is requested at,
+// step i at that sample + i, needs no link, refuses GAINS, ends in the fallback controller, and
+// plays again from step 0 after MODE idle; a non-finite compiled-in step is refused up front.
+TEST(Firmware, PlaysACompiledInScheduleFromTheRequestThenFallsBack) {
+  constexpr std::uint32_t kSteps = 40;  // longer than the ring: played in place, not copied
+  std::vector<GainStep> steps(kSteps);
+  for (std::uint32_t i = 0; i < kSteps; ++i) steps[i] = constantStep(0.1F * static_cast<float>(i + 1));
+  Bench bench;
+  std::vector<GainStep> bad = steps;
+  bad[7].x_ref[3] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_FALSE(bench.fw().setCompiledInSchedule(bad.data(), kSteps));
+  EXPECT_FALSE(bench.fw().hasCompiledInSchedule());
+  ASSERT_TRUE(bench.fw().setCompiledInSchedule(steps.data(), kSteps));
+
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(bench.step().mode, Mode::kIdle);  // not requested yet
+  const std::uint32_t rejected = bench.fw().counters().messages_rejected;
+  bench.gains(bench.fw().sample(), 10, 9.0F);  // refused: the compiled-in schedule is the only one
+  EXPECT_EQ(bench.fw().counters().messages_rejected, rejected + 1);
+  bench.mode(Mode::kSchedule);
+  for (std::uint32_t i = 0; i < kSteps; ++i) {  // no frame at all while it plays: no link timeout
+    const StepOutput out = bench.step();
+    ASSERT_EQ(out.mode, Mode::kSchedule) << "step " << i;
+    EXPECT_FLOAT_EQ(out.torque_command_Nm[0], 0.1F * static_cast<float>(i + 1)) << "step " << i;
+  }
+  EXPECT_EQ(bench.step().mode, Mode::kFallback);
+  EXPECT_EQ(bench.fw().fallbackReason(), FallbackReason::kScheduleEnded);
+  EXPECT_EQ(bench.step().mode, Mode::kFallback);  // stays: no frames can bring it back
+
+  bench.mode(Mode::kIdle);
+  EXPECT_EQ(bench.step().mode, Mode::kIdle);
+  bench.mode(Mode::kSchedule);
+  const StepOutput again = bench.step();
+  EXPECT_EQ(again.mode, Mode::kSchedule);
+  EXPECT_FLOAT_EQ(again.torque_command_Nm[0], 0.1F);  // from step 0 again
+}
+
 TEST(Firmware, RefusesAConfigurationWhileRunning) {
   Bench bench;
   bench.gains(0, 10);

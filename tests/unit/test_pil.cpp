@@ -7,9 +7,12 @@
 #include <cstdlib>
 #include <memory>
 
+#include <nlohmann/json.hpp>
+
 #include "closed_loop.hpp"
 #include "doggy/problems/batting_problem.hpp"
 #include "qemu_link.hpp"
+#include "support/cli_fixture.hpp"
 #include "support/test_parameters.hpp"
 #include "support/thesis_task.hpp"
 
@@ -70,6 +73,58 @@ TEST(ProcessorInTheLoop, HitsAsSoftwareInTheLoopDoes) {
   std::printf("hit error SIL %.9f m, PIL %.9f m; PIL instructions per step: median %.0f, max %u\n",
               sil.position_error_m->norm(), pil.position_error_m->norm(), pil.firmware->median_instructions_per_step,
               pil.firmware->max_instructions_per_step);
+}
+
+// The thesis' hard-coded-gain experiment (§5.5.4): doggy_fw_hardcoded is app/main.cpp with the
+// `doggy export --format header --solver tloc-ls` files (every other option at its default)
+// compiled in — scripts/test.sh builds it. Played in QEMU it hits as the same policy compiled
+// into the in-process core does; the PC sends no gains; and an image holding another policy
+// (here: the PC solving with tloc) is reported as a policy mismatch, not run as if it were right.
+class HardCodedGains : public doggy::test::TempFolderTest {
+ protected:
+  HardCodedGains() : TempFolderTest("doggy-hardcoded") {}
+};
+
+TEST_F(HardCodedGains, PlayInQemuAsInTheCoreAndAWrongImageIsReported) {
+  const std::filesystem::path image = doggy::experiments::m4FirmwareImage("doggy_fw_hardcoded");
+  if (const std::string missing = missingFor(image); !missing.empty()) {
+    if (required()) FAIL() << missing << " (scripts/test.sh builds it; DOGGY_REQUIRE_M4=1)";
+    GTEST_SKIP() << missing;
+  }
+  const std::vector<std::string> task = {"--mode", "open-loop", "--gains", "compiled-in"};
+  const auto run = [&](std::vector<std::string> arguments, const std::string& solver, const std::string& out) {
+    arguments.insert(arguments.end(), task.begin(), task.end());
+    arguments.insert(arguments.end(), {"--solver", solver, "--out", path(out).string()});
+    return doggy::test::runCli(arguments);
+  };
+  const auto pil = run({"pil", "--image", image.string()}, "tloc-ls", "pil");
+  ASSERT_EQ(pil.status, 0) << pil.err;
+  const auto sil = run({"bat", "--firmware", "sil"}, "tloc-ls", "sil");
+  ASSERT_EQ(sil.status, 0) << sil.err;
+
+  const nlohmann::json p = nlohmann::json::parse(doggy::test::readFile(path("pil") / "summary.json"));
+  const nlohmann::json s = nlohmann::json::parse(doggy::test::readFile(path("sil") / "summary.json"));
+  double difference = 0.0;
+  for (std::size_t i = 0; i < 3; ++i) {
+    difference = std::max(difference, std::abs(p["position_error_m"][i].get<double>() - s["position_error_m"][i].get<double>()));
+  }
+  EXPECT_LT(difference, 1e-5);  // the M4's fused multiply-adds over 150 samples of open loop
+  EXPECT_LT(p["firmware_report"]["max_policy_mismatch_Nm"].get<double>(), 1e-3);
+  EXPECT_EQ(p["firmware_report"]["counters"]["gain_steps_accepted"], 0);  // nothing streamed
+  EXPECT_GT(p["firmware_report"]["samples_in_fallback"].get<int>(), 0);   // position control after the motion
+  EXPECT_EQ(p["firmware_report"]["counters"]["fallbacks"], 1);
+  EXPECT_GT(p["max_instructions_per_step"].get<int>(), 0);
+  std::printf("hard-coded gains: |hit error| PIL %.6f m, SIL %.6f m; instructions per step: median %.0f, max %d\n",
+              std::hypot(p["position_error_m"][0].get<double>(), p["position_error_m"][1].get<double>(),
+                         p["position_error_m"][2].get<double>()),
+              std::hypot(s["position_error_m"][0].get<double>(), s["position_error_m"][1].get<double>(),
+                         s["position_error_m"][2].get<double>()),
+              p["median_instructions_per_step"].get<double>(), p["max_instructions_per_step"].get<int>());
+
+  const auto wrong = run({"pil", "--image", image.string()}, "tloc", "wrong");
+  EXPECT_EQ(wrong.status, 1);
+  const nlohmann::json w = nlohmann::json::parse(doggy::test::readFile(path("wrong") / "summary.json"));
+  EXPECT_EQ(w["status"], "policy mismatch");
 }
 
 }  // namespace

@@ -21,6 +21,24 @@ void Firmware::configure(const FirmwareConfig& config) {
   configured_ = true;
 }
 
+bool Firmware::setCompiledInSchedule(const GainStep* steps, std::uint32_t count) {
+  if (steps == nullptr || count == 0) return false;
+  for (std::uint32_t i = 0; i < count; ++i) {
+    if (!allFinite(steps[i])) return false;  // checked once here: the steps never change
+  }
+  compiled_steps_ = steps;
+  compiled_count_ = count;
+  compiled_start_ = sample_;
+  schedule_.clear();
+  return true;
+}
+
+const GainStep* Firmware::currentStep() const {
+  if (compiled_steps_ == nullptr) return schedule_.find(sample_);
+  const std::uint32_t index = samplesSince(sample_, compiled_start_);
+  return index < compiled_count_ ? compiled_steps_ + index : nullptr;
+}
+
 void Firmware::receive(const std::uint8_t* data, std::size_t size) {
   // The buffer form of push: ~5–6 instructions a byte against ~29 byte by byte (docs/firmware.md).
   while (size > 0) {
@@ -51,6 +69,7 @@ void Firmware::handleFrame() {
   bool accepted = false;
   switch (header.type) {
     case MessageType::kGains: {
+      if (compiled_steps_ != nullptr) break;  // the compiled-in schedule is the only one
       // Straight from the frame buffer into the schedule: the form and every float checked on
       // the bytes first (a frame is taken whole or not at all), then each kept step decoded into
       // its ring slot — no GainsMessage (2 kB) in between.
@@ -158,9 +177,13 @@ void Firmware::updateMode(const float x[kControlStates], bool estimator_diverged
     }
     return;
   }
-  // The schedule is requested.
-  const bool link_alive = heard_from_pc_ && samplesSince(sample_, last_valid_frame_sample_) <= config_.link_timeout_samples;
-  const bool have_step = schedule_.find(sample_) != nullptr;
+  // The schedule is requested. A compiled-in one starts over with each request, and needs no
+  // link: its gains are all on board.
+  if (compiled_steps_ != nullptr && mode_ != Mode::kSchedule) compiled_start_ = sample_;
+  const bool link_alive =
+      compiled_steps_ != nullptr ||
+      (heard_from_pc_ && samplesSince(sample_, last_valid_frame_sample_) <= config_.link_timeout_samples);
+  const bool have_step = currentStep() != nullptr;
   if (mode_ == Mode::kSchedule) {
     if (estimator_diverged) {
       enterFallback(FallbackReason::kEstimator, x);
@@ -220,7 +243,7 @@ StepOutput Firmware::step(const SensorSample& sensors) {
 
   float u[kJoints] = {};
   if (mode_ == Mode::kSchedule) {
-    const GainStep& g = *schedule_.find(sample_);
+    const GainStep& g = *currentStep();
     bool all_finite = true;
     for (int i = 0; i < kJoints; ++i) {
       float value = g.u_ff_Nm[i];
@@ -301,7 +324,7 @@ void Firmware::queueReports(const StepOutput& out) {
     s.sample = sample_;
     s.mode = mode_;
     s.fallback_reason = fallback_reason_;
-    s.schedule_end_sample = schedule_.end();
+    s.schedule_end_sample = compiled_steps_ != nullptr ? compiled_start_ + compiled_count_ : schedule_.end();
     for (int i = 0; i < kEstimatorStates; ++i) s.x_estimate[i] = estimator_.state()[i];
     for (int i = 0; i < kJoints; ++i) s.pwm[i] = out.pwm[i];
     s.brake_duty = out.brake_duty;

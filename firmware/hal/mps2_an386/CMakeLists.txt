@@ -3,6 +3,9 @@
 #
 #   doggy_fw_mps2_an386   the firmware for processor in the loop (app/main.cpp)
 #   doggy_fw_link_echo    the link self-test: echoes frames and times the codec (app/link_echo.cpp)
+#   doggy_fw_hardcoded    only with -DDOGGY_POLICY_HEADER_DIR=DIR (the files of `doggy export
+#                         --format header --out DIR`): app/main.cpp with that robot model and
+#                         policy compiled in, the thesis' hard-coded gains (§5.5.4)
 #   doggy_fw_bench        the benchmark: instructions per part of the 250 Hz step (app/bench.cpp,
 #                         run by tests/unit/test_m4_bench.cpp)
 #
@@ -42,3 +45,17 @@ endfunction()
 doggy_add_mps2_an386_image(doggy_fw_link_echo ${DOGGY_FIRMWARE_APP_DIR}/link_echo.cpp)
 doggy_add_mps2_an386_image(doggy_fw_mps2_an386 ${DOGGY_FIRMWARE_APP_DIR}/main.cpp)
 doggy_add_mps2_an386_image(doggy_fw_bench ${DOGGY_FIRMWARE_APP_DIR}/bench.cpp)
+
+set(DOGGY_POLICY_HEADER_DIR "" CACHE PATH
+    "A folder of doggy_config.h and doggy_gains.h from 'doggy export --format header': builds doggy_fw_hardcoded")
+if(DOGGY_POLICY_HEADER_DIR)
+  foreach(header doggy_config.h doggy_gains.h)
+    if(NOT EXISTS "${DOGGY_POLICY_HEADER_DIR}/${header}")
+      message(FATAL_ERROR "DOGGY_POLICY_HEADER_DIR=${DOGGY_POLICY_HEADER_DIR} has no ${header}: "
+                          "write it with 'doggy export --format header --out ${DOGGY_POLICY_HEADER_DIR}'")
+    endif()
+  endforeach()
+  doggy_add_mps2_an386_image(doggy_fw_hardcoded ${DOGGY_FIRMWARE_APP_DIR}/main.cpp)
+  target_include_directories(doggy_fw_hardcoded PRIVATE ${DOGGY_POLICY_HEADER_DIR})
+  target_compile_definitions(doggy_fw_hardcoded PRIVATE DOGGY_COMPILED_IN_POLICY)
+endif()

@@ -57,6 +57,18 @@ class Firmware {
   void receive(std::uint8_t byte);
   void receive(const std::uint8_t* data, std::size_t size);
 
+  /// The thesis' hard-coded gains (§5.5.4, Pseudo Code 2): `count` steps of a whole policy
+  /// compiled into the image (`doggy export --format header`: doggy_gains.h), played in place
+  /// (from flash, nothing copied) from the first sample at which the schedule is requested —
+  /// step i at that sample + i — and then the fallback controller (kScheduleEnded), the
+  /// thesis' "afterwards we switch back to position control". Each new request (MODE schedule
+  /// after MODE idle) plays it again from step 0. While a compiled-in schedule is set
+  /// the link's GAINS frames are refused and the link timeout does not apply: the PC only asks
+  /// for the motion. Returns false (and sets nothing) if a number of a step is not finite.
+  /// `steps` must stay valid for the firmware's lifetime.
+  bool setCompiledInSchedule(const GainStep* steps, std::uint32_t count);
+  bool hasCompiledInSchedule() const { return compiled_steps_ != nullptr; }
+
   /// Processor in the loop: the sensors of the latest SENSORS message not yet taken.
   bool takeSensors(SensorSample& out);
 
@@ -91,6 +103,8 @@ class Firmware {
   void enterFallback(FallbackReason reason, const float x[kControlStates]);
   void fallbackLaw(const float x[kControlStates], float u_Nm[kJoints]) const;
   void queueReports(const StepOutput& out);
+  // The step to play at sample_ (the compiled-in schedule or the received one), or nullptr.
+  const GainStep* currentStep() const;
   template <class Message>
   void queueMessage(MessageType type, const Message& message);
 
@@ -113,6 +127,11 @@ class Firmware {
   float last_command_Nm_[kJoints] = {};
   float bumpless_offset_Nm_[kJoints] = {};
   FallbackReason pending_fallback_ = FallbackReason::kNone;  // a bad frame, acted on next step
+
+  // The compiled-in schedule (setCompiledInSchedule): played from compiled_start_ on.
+  const GainStep* compiled_steps_ = nullptr;
+  std::uint32_t compiled_count_ = 0;
+  std::uint32_t compiled_start_ = 0;
 
   bool sensors_pending_ = false;
   SensorSample pending_sensors_{};
