@@ -98,11 +98,16 @@ QemuLink::QemuLink(QemuLinkOptions options) : options_(std::move(options)) {
               "-machine", "mps2-an386",
               "-nodefaults",                      // no default serial, parallel or monitor devices
               "-display", "none",
-              "-monitor", "none",
-              "-chardev", "stdio,id=link,signal=off",  // UART0 = stdin/stdout; Ctrl-C is a byte
-              "-serial", "chardev:link",
-              "-icount", "shift=" + std::to_string(options_.icount_shift),
-              "-kernel", options_.image.string()};
+              "-monitor", "none"};
+  if (options_.uart_on_pty) {
+    // QEMU names the terminal on its standard output ("char device redirected to …").
+    command_.insert(command_.end(), {"-chardev", "pty,id=link", "-serial", "chardev:link"});
+  } else {
+    command_.insert(command_.end(), {"-chardev", "stdio,id=link,signal=off",  // UART0 = stdin/stdout; Ctrl-C is a byte
+                                     "-serial", "chardev:link",
+                                     "-icount", "shift=" + std::to_string(options_.icount_shift)});
+  }
+  command_.insert(command_.end(), {"-kernel", options_.image.string()});
   std::vector<char*> argv;
   for (std::string& arg : command_) argv.push_back(arg.data());
   argv.push_back(nullptr);
@@ -168,9 +173,32 @@ QemuLink::QemuLink(QemuLinkOptions options) : options_(std::move(options)) {
   try {
     setNonBlocking(stdin_fd_);
     setNonBlocking(stderr_fd_);
+    if (options_.uart_on_pty) awaitPtyDevice();
   } catch (...) {
     shutdown();  // the destructor does not run for a constructor that throws
     throw;
+  }
+}
+
+void QemuLink::awaitPtyDevice() {
+  constexpr std::string_view kPrefix = "char device redirected to ";
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  while (true) {
+    const std::string text(rx_.begin(), rx_.end());
+    if (const std::size_t at = text.find(kPrefix); at != std::string::npos) {
+      const std::size_t start = at + kPrefix.size();
+      const std::size_t end = text.find_first_of(" \n", start);
+      if (end != std::string::npos) {
+        pty_device_ = text.substr(start, end - start);
+        rx_.clear();
+        return;
+      }
+    }
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    if (left.count() <= 0) {
+      failExited("doggy: QEMU did not name the pseudo-terminal of its UART within 10 s");
+    }
+    pump(static_cast<int>(left.count()), false);
   }
 }
 
@@ -248,6 +276,7 @@ QemuLink::PumpResult QemuLink::pump(int timeout_ms, bool want_write) {
 }
 
 void QemuLink::write(const std::uint8_t* data, std::size_t size) {
+  if (options_.uart_on_pty) throw std::logic_error("QemuLink::write: the UART is on " + pty_device_ + ", not on pipes");
   auto stall_deadline = Clock::now() + kWriteStallTimeout;
   while (size > 0) {
     const ssize_t n = ::send(stdin_fd_, data, size, MSG_NOSIGNAL | MSG_DONTWAIT);
@@ -270,6 +299,7 @@ void QemuLink::write(const std::uint8_t* data, std::size_t size) {
 }
 
 bool QemuLink::read(std::vector<std::uint8_t>& out, std::chrono::milliseconds timeout) {
+  if (options_.uart_on_pty) throw std::logic_error("QemuLink::read: the UART is on " + pty_device_ + ", not on pipes");
   const auto deadline = Clock::now() + timeout;
   // Take what is already waiting, so a caller that reads in a loop always sees the newest bytes.
   pump(0, false);

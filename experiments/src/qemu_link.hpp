@@ -6,6 +6,7 @@
 //                   -chardev stdio,id=link,signal=off -serial chardev:link
 //                   -icount shift=0 -kernel IMAGE.elf
 //
+// (With QemuLinkOptions::uart_on_pty, UART0 is a pseudo-terminal instead: `-chardev pty`.)
 // UART0 is QEMU's standard input and output, which are pipes to this process: binary-clean (no
 // terminal, no monitor multiplexer interpreting Ctrl-A), no port or socket path to pick, and
 // QEMU's end closes when QEMU exits. `-icount shift=0` makes QEMU's virtual clock advance 1 ns
@@ -55,6 +56,11 @@ struct QemuLinkOptions {
   int icount_shift = 0;
   /// How long QEMU may take to exit after SIGTERM before it is killed.
   std::chrono::milliseconds shutdown_timeout{2000};
+  /// UART0 on a pseudo-terminal instead of this process's pipes (`-chardev pty`), for programs
+  /// that open a serial device — `doggy deploy --port` with the free-running image. QEMU then
+  /// runs on the host's clock (no -icount: the image keeps real time) and ptyDevice() names the
+  /// terminal; write() and read() are not available.
+  bool uart_on_pty = false;
 };
 
 /// One running QEMU with one firmware image. Starting checks that QEMU and the image exist; the
@@ -83,6 +89,8 @@ class QemuLink final : public FirmwareTransport {
   void shutdown() noexcept;
   bool running() const { return pid_ > 0; }
   pid_t pid() const { return pid_; }
+  /// With uart_on_pty: the pseudo-terminal of UART0 (e.g. /dev/pts/3), else empty.
+  const std::string& ptyDevice() const { return pty_device_; }
   /// The command line QEMU was started with.
   const std::vector<std::string>& commandLine() const { return command_; }
   /// What QEMU wrote to its standard error so far.
@@ -96,6 +104,8 @@ class QemuLink final : public FirmwareTransport {
   // One wait of up to `timeout_ms` for QEMU's output (UART bytes into rx_, messages into
   // stderr_text_) or, if `want_write`, for room in its input. Throws if QEMU has gone.
   PumpResult pump(int timeout_ms, bool want_write);
+  // uart_on_pty: reads QEMU's output until it names the terminal (pty_device_).
+  void awaitPtyDevice();
   // Reaps QEMU, and throws QemuLinkError with `what`, its exit status and its messages.
   [[noreturn]] void failExited(const std::string& what);
 
@@ -107,6 +117,7 @@ class QemuLink final : public FirmwareTransport {
   int stderr_fd_ = -1;
   std::vector<std::uint8_t> rx_;
   std::string stderr_text_;
+  std::string pty_device_;
 };
 
 }  // namespace doggy::experiments

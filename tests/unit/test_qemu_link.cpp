@@ -26,12 +26,16 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "doggy/fw/link_frame.hpp"
 #include "doggy/fw/link_messages.hpp"
+#include "doggy/problems/batting_problem.hpp"
 #include "doggy/solvers/firmware_export.hpp"
 #include "firmware_session.hpp"
 #include "link_echo_report.hpp"
 #include "qemu_link.hpp"
+#include "support/cli_fixture.hpp"
 #include "support/test_parameters.hpp"
 
 namespace {
@@ -421,6 +425,53 @@ TEST_F(FirmwareImage, RunsTheScheduleAndReportsWhatEverySampleCosts) {
 }
 
 // --- QemuLink's own errors (no QEMU needed) -----------------------------------------------------
+
+// doggy deploy against the firmware in QEMU (the firmware issue's "tested against the QEMU
+// firmware"): the free-running image keeps its own sample clock (TIMER1, 4 ms × the m4 build's
+// DOGGY_SAMPLE_CLOCK_SLOWDOWN, 20: QEMU's UART model carries ~15 kB/s, the gains need 103 kB/s), its UART
+// on a pseudo-terminal; deploy opens that terminal as it would the robot's serial adapter,
+// follows the device's STATE clock and streams a 100-step policy just in time. Every step plays
+// in schedule mode, none arrives stale, and the device ends in the fallback deploy asks for.
+TEST(DeployToQemu, PlaysEveryStepOnTheFreeRunningImage) {
+  const fs::path image = doggy::experiments::m4FirmwareImage("doggy_fw_free_running");
+  if (const std::string missing = missingForQemu(image); !missing.empty()) {
+    if (qemuRequired()) FAIL() << missing << " (DOGGY_REQUIRE_M4=1)";
+    GTEST_SKIP() << missing;
+  }
+  char pattern[] = "/tmp/doggy-deploy-qemu-XXXXXX";
+  ASSERT_NE(::mkdtemp(pattern), nullptr);
+  const fs::path dir = pattern;
+  // A 0.4 s horizon (100 steps) and t_d = 0.3 s keep the run short: 125 samples of 80 ms.
+  std::string config = doggy::test::readFile(doggy::problems::defaultBattingConfigFile());
+  const std::size_t at = config.find("horizon_s: 1.0");
+  ASSERT_NE(at, std::string::npos);
+  config.replace(at, 14, "horizon_s: 0.4");
+  std::ofstream(dir / "short.yaml") << config;
+  const auto exported = doggy::test::runCli(
+      {"export", "--config", (dir / "short.yaml").string(), "--t-d", "0.3", "--out", (dir / "export").string()});
+  ASSERT_EQ(exported.status, 0) << exported.err;
+
+  QemuLinkOptions options;
+  options.image = image;
+  options.uart_on_pty = true;
+  QemuLink qemu(options);
+  ASSERT_EQ(qemu.ptyDevice().rfind("/dev/", 0), 0U) << qemu.ptyDevice();
+  const auto deployed = doggy::test::runCli({"deploy", "--port", qemu.ptyDevice(), "--policy",
+                                             (dir / "export" / "policy.frames").string(), "--out",
+                                             (dir / "deploy").string()});
+  ASSERT_EQ(deployed.status, 0) << deployed.err << "\nQEMU said: " << qemu.qemuMessages();
+  const nlohmann::json summary = nlohmann::json::parse(doggy::test::readFile(dir / "deploy" / "summary.json"));
+  EXPECT_EQ(summary["status"], "ok");
+  EXPECT_EQ(summary["steps"], 100);
+  EXPECT_EQ(summary["samples_in_schedule"], 100);
+  EXPECT_EQ(summary["samples_in_fallback"], 0);
+  EXPECT_EQ(summary["counters"]["gain_steps_accepted"], 100);
+  EXPECT_EQ(summary["counters"]["gain_steps_stale"], 0);
+  EXPECT_EQ(summary["counters"]["messages_rejected"], 0);
+  EXPECT_EQ(summary["last_fallback_reason"], static_cast<int>(fw::FallbackReason::kRequested));
+  std::error_code ignored;
+  fs::remove_all(dir, ignored);
+}
 
 TEST(QemuLinkErrors, AMissingImageNamesTheBuildCommand) {
   QemuLinkOptions options;

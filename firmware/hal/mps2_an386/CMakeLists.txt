@@ -6,6 +6,8 @@
 #   doggy_fw_hardcoded    only with -DDOGGY_POLICY_HEADER_DIR=DIR (the files of `doggy export
 #                         --format header --out DIR`): app/main.cpp with that robot model and
 #                         policy compiled in, the thesis' hard-coded gains (§5.5.4)
+#   doggy_fw_free_running the firmware on its own sample clock (TIMER1), as on the robot: what
+#                         `doggy deploy` talks to (app/free_running.cpp)
 #   doggy_fw_bench        the benchmark: instructions per part of the 250 Hz step (app/bench.cpp,
 #                         run by tests/unit/test_m4_bench.cpp)
 #
@@ -45,6 +47,11 @@ endfunction()
 doggy_add_mps2_an386_image(doggy_fw_link_echo ${DOGGY_FIRMWARE_APP_DIR}/link_echo.cpp)
 doggy_add_mps2_an386_image(doggy_fw_mps2_an386 ${DOGGY_FIRMWARE_APP_DIR}/main.cpp)
 doggy_add_mps2_an386_image(doggy_fw_bench ${DOGGY_FIRMWARE_APP_DIR}/bench.cpp)
+# QEMU's CMSDK UART model moves ~15 kB/s, a seventh of what the gains need at 250 Hz: under QEMU the
+# free-running image's clock runs this many times slower (app/free_running.cpp); 1 on a real board.
+set(DOGGY_SAMPLE_CLOCK_SLOWDOWN 20 CACHE STRING "doggy_fw_free_running: sample period = 4 ms times this")
+doggy_add_mps2_an386_image(doggy_fw_free_running ${DOGGY_FIRMWARE_APP_DIR}/free_running.cpp)
+target_compile_definitions(doggy_fw_free_running PRIVATE DOGGY_SAMPLE_CLOCK_SLOWDOWN=${DOGGY_SAMPLE_CLOCK_SLOWDOWN})
 
 set(DOGGY_POLICY_HEADER_DIR "" CACHE PATH
     "A folder of doggy_config.h and doggy_gains.h from 'doggy export --format header': builds doggy_fw_hardcoded")

@@ -8,6 +8,7 @@ namespace {
 // Addresses and the system clock are those of the AN386 image (ARM AN386; QEMU hw/arm/mps2.c).
 constexpr std::uintptr_t kUart0Base = 0x40004000U;
 constexpr std::uintptr_t kTimer0Base = 0x40000000U;
+constexpr std::uintptr_t kTimer1Base = 0x40001000U;
 constexpr std::uint32_t kSystemClock_Hz = 25000000U;
 constexpr std::uint32_t kLinkBaud = 115200U;
 
@@ -32,12 +33,18 @@ constexpr std::uint32_t kUartIntRx = 1U << 1;
 volatile std::uint32_t& nvicIser0() { return reg(0xE000E100U); }
 volatile std::uint32_t& nvicIcpr0() { return reg(0xE000E280U); }
 constexpr std::uint32_t kUart0RxIrq = 1U << 0;
+constexpr std::uint32_t kTimer1Irq = 1U << 9;
 
 // CMSDK APB timer: a 32-bit down-counter reloaded from RELOAD when it reaches zero.
 volatile std::uint32_t& timerCtrl() { return reg(kTimer0Base + 0x00U); }
 volatile std::uint32_t& timerValue() { return reg(kTimer0Base + 0x04U); }
 volatile std::uint32_t& timerReload() { return reg(kTimer0Base + 0x08U); }
 constexpr std::uint32_t kTimerCtrlEnable = 1U << 0;  // counts the system clock (bits 1, 2: external input off)
+constexpr std::uint32_t kTimerCtrlInterruptEnable = 1U << 3;
+volatile std::uint32_t& timer1Ctrl() { return reg(kTimer1Base + 0x00U); }
+volatile std::uint32_t& timer1Value() { return reg(kTimer1Base + 0x04U); }
+volatile std::uint32_t& timer1Reload() { return reg(kTimer1Base + 0x08U); }
+volatile std::uint32_t& timer1IntStatus() { return reg(kTimer1Base + 0x0CU); }  // write 1 to clear
 
 std::uint32_t rx_overruns = 0;
 
@@ -95,6 +102,31 @@ void uartWaitForInput() {
     uartIntClear() = kUartIntRx;
     nvicIcpr0() = kUart0RxIrq;
   }
+}
+
+void startSampleClock(std::uint32_t period_ticks) {
+  timer1Ctrl() = 0;
+  timer1Reload() = period_ticks - 1U;  // reload value n: a tick every n + 1 clocks
+  timer1Value() = period_ticks - 1U;
+  timer1IntStatus() = 1U;
+  timer1Ctrl() = kTimerCtrlEnable | kTimerCtrlInterruptEnable;
+  nvicIser0() = kTimer1Irq;  // wakes WFI only: PRIMASK keeps it from being taken (init)
+}
+
+bool takeSampleTick() {
+  if ((timer1IntStatus() & 1U) == 0U) return false;
+  timer1IntStatus() = 1U;
+  nvicIcpr0() = kTimer1Irq;
+  return true;
+}
+
+void waitForEvent() {
+  // As uartWaitForInput: an interrupt that became pending after these checks makes WFI return at
+  // once. The timer's status stays set until takeSampleTick clears it.
+  if ((uartState() & kUartStateRxFull) != 0U || (timer1IntStatus() & 1U) != 0U) return;
+  asm volatile("wfi" ::: "memory");
+  uartIntClear() = kUartIntRx;
+  nvicIcpr0() = kUart0RxIrq;
 }
 
 void uartWrite(const std::uint8_t* data, std::size_t size) {

@@ -6,6 +6,8 @@
 //   UART0       CMSDK APB UART at 0x40004000: the PC link (QEMU: the first -serial)
 //   TIMER0      CMSDK APB timer at 0x40000000, clocked by the 25 MHz system clock: the
 //               instruction timer
+//   TIMER1      CMSDK APB timer at 0x40001000 (IRQ 9): the sample clock of the free-running
+//               image (startSampleClock)
 //
 // The instruction timer. QEMU with `-icount shift=0` advances its virtual clock by exactly
 // 2^0 = 1 ns per guest instruction executed, and drives TIMER0 from that clock at 25 MHz: one
@@ -42,6 +44,17 @@ void uartWaitForInput();
 void uartWrite(const std::uint8_t* data, std::size_t size);
 /// Bytes lost because a new byte arrived before the previous one was read (receiver overruns).
 std::uint32_t uartRxOverruns();
+
+// --- the sample clock (free-running image) -------------------------------------------------------
+
+/// Starts TIMER1 ticking every `period_ticks` system-clock ticks (25 MHz: 100 000 = 4 ms) and lets
+/// its interrupt wake the core from WFI (waitForEvent). Without -icount QEMU's clock is the host's.
+void startSampleClock(std::uint32_t period_ticks);
+/// Whether a sample tick came since the last call (and consumes it). Ticks that came while the
+/// previous sample ran are not queued: a late sample is one sample, as on the robot's timer.
+bool takeSampleTick();
+/// Sleeps (WFI) until a received byte or a sample tick is pending; returns at once if one is.
+void waitForEvent();
 
 // --- the instruction timer ----------------------------------------------------------------------
 
