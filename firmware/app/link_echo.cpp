@@ -59,22 +59,6 @@ void sendBootReport(const board::TimerCalibration& c) {
   sendReport(r);
 }
 
-// Collects received bytes up to and including the next delimiter, or until `rx` is full (a
-// frame longer than any the decoder accepts: it is pushed on in pieces and rejected as too long).
-std::size_t receiveUpToDelimiter() {
-  std::size_t size = 0;
-  while (size < sizeof(rx)) {
-    std::uint8_t byte = 0;
-    if (!board::uartRead(byte)) {
-      board::uartWaitForInput();
-      continue;
-    }
-    rx[size++] = byte;
-    if (byte == 0x00) break;
-  }
-  return size;
-}
-
 }  // namespace
 
 int main() {
@@ -86,7 +70,7 @@ int main() {
   std::uint32_t wire_bytes = 0;
   std::uint32_t decode_ticks = 0;
   while (true) {
-    const std::size_t size = receiveUpToDelimiter();
+    const std::size_t size = board::uartReceiveUpToDelimiter(rx, sizeof(rx));
     Decoder::Result result = Decoder::Result::kNeedMore;
     const std::uint32_t decode_start = board::timerNow();
     for (std::size_t i = 0; i < size; ++i) result = decoder.push(rx[i]);

@@ -47,23 +47,6 @@ constexpr std::size_t kMaxWire = fw::maxEncodedFrameSize(fw::Firmware::kMaxPaylo
 std::uint8_t rx[kMaxWire];
 std::uint8_t tx[fw::Firmware::kTxCapacity];
 
-// Collects received bytes up to and including the next delimiter, or until `rx` is full. Frames
-// are handed to the firmware whole so each costs one timed receive call (one ±1-tick reading
-// error per frame, not per byte).
-std::size_t receiveUpToDelimiter() {
-  std::size_t size = 0;
-  while (size < sizeof(rx)) {
-    std::uint8_t byte = 0;
-    if (!board::uartRead(byte)) {
-      board::uartWaitForInput();
-      continue;
-    }
-    rx[size++] = byte;
-    if (byte == 0x00) break;
-  }
-  return size;
-}
-
 // Hands everything the firmware queued to the UART; returns the ticks spent in transmit().
 std::uint32_t drainTransmit(fw::Firmware& firmware) {
   std::uint32_t ticks = 0;
@@ -95,7 +78,7 @@ int main() {
 
   std::uint32_t sample_ticks = 0;  // the current sample's cost so far
   while (true) {
-    const std::size_t size = receiveUpToDelimiter();
+    const std::size_t size = board::uartReceiveUpToDelimiter(rx, sizeof(rx));
     const std::uint32_t receive_start = board::timerNow();
     firmware.receive(rx, size);
     sample_ticks += board::ticksBetween(receive_start, board::timerNow());

@@ -104,6 +104,20 @@ void uartWaitForInput() {
   }
 }
 
+std::size_t uartReceiveUpToDelimiter(std::uint8_t* buffer, std::size_t capacity) {
+  std::size_t size = 0;
+  while (size < capacity) {
+    std::uint8_t byte = 0;
+    if (!uartRead(byte)) {
+      uartWaitForInput();
+      continue;
+    }
+    buffer[size++] = byte;
+    if (byte == 0x00) break;
+  }
+  return size;
+}
+
 void startSampleClock(std::uint32_t period_ticks) {
   timer1Ctrl() = 0;
   timer1Reload() = period_ticks - 1U;  // reload value n: a tick every n + 1 clocks

@@ -40,6 +40,12 @@ bool uartRead(std::uint8_t& byte);
 /// 100 % for QEMU while the PC computes (on a 2-core machine, half of what the solver has);
 /// halted in WFI, QEMU uses 2 % of a core while it waits. On the robot it saves power.
 void uartWaitForInput();
+/// Receives into `buffer` up to and including the next 0x00 (a frame's delimiter), or until
+/// `capacity` bytes came (a frame longer than any decoder accepts: the caller pushes it on in
+/// pieces and the decoder rejects it as too long); sleeps while nothing arrives. Returns the
+/// bytes received. Frames handed over whole cost one timed receive call each (one ±1-tick
+/// reading error per frame, not per byte).
+std::size_t uartReceiveUpToDelimiter(std::uint8_t* buffer, std::size_t capacity);
 /// Sends `size` bytes, waiting while the transmit holding register is full.
 void uartWrite(const std::uint8_t* data, std::size_t size);
 /// Bytes lost because a new byte arrived before the previous one was read (receiver overruns).
