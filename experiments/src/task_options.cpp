@@ -8,6 +8,8 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "doggy/robot/csv_text.hpp"
+
 #include "command.hpp"
 
 namespace doggy::experiments {
@@ -22,14 +24,8 @@ std::string trimmed(const std::string& text) {
 
 /// One finite number spelled entirely by `text` (no trailing characters), else empty.
 std::optional<double> parseNumber(const std::string& text) {
-  if (text.empty()) return std::nullopt;
-  // from_chars rejects a leading '+'; accept it as people write it.
-  const char* begin = text.data();
-  const char* end = text.data() + text.size();
-  if (*begin == '+') ++begin;
   double value = 0.0;
-  const auto [stop, error] = std::from_chars(begin, end, value);
-  if (error != std::errc() || stop != end || !std::isfinite(value)) return std::nullopt;
+  if (csv::parseFiniteNumber(text, value)) return std::nullopt;
   return value;
 }
 

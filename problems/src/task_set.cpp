@@ -47,22 +47,10 @@ std::string columnName(const std::vector<std::string>& header, std::size_t index
 }
 
 double parseNumber(std::string_view field, const std::string& column, const LineError& error) {
-  if (field.empty()) error.fail(fmt::format("{}: missing value", column));
-  std::string_view digits = field;
-  // from_chars rejects a leading '+', which spreadsheets sometimes write.
-  if (digits.size() > 1 && digits.front() == '+' && digits[1] != '-' && digits[1] != '+') {
-    digits.remove_prefix(1);
-  }
   double value = 0.0;
-  const char* const end = digits.data() + digits.size();
-  const auto [stop, code] = std::from_chars(digits.data(), end, value);
-  if (code == std::errc::result_out_of_range && stop == end) {
-    error.fail(fmt::format("{}: number out of range: '{}'", column, excerpt(field)));
+  if (const std::optional<std::string> problem = csv::parseFiniteNumber(field, value)) {
+    error.fail(fmt::format("{}: {}", column, *problem));
   }
-  if (code != std::errc() || stop != end) {
-    error.fail(fmt::format("{}: not a number: '{}'", column, excerpt(field)));
-  }
-  if (!std::isfinite(value)) error.fail(fmt::format("{}: must be finite, got '{}'", column, excerpt(field)));
   return value;
 }
 

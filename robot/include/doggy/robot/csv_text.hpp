@@ -3,8 +3,13 @@
 // logs): field splitting, trimming, comment lines, and a printable excerpt of user text for an
 // error message. Header-only; no allocation beyond the returned containers.
 
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <optional>
 #include <string>
 #include <string_view>
+#include <system_error>
 #include <vector>
 
 namespace doggy::csv {
@@ -49,6 +54,34 @@ inline std::string excerpt(std::string_view text) {
   }
   if (text.size() > kMaxLength) shown += "...";
   return shown;
+}
+
+/// Reads one finite number spelled by the whole of `field` into `value` (a leading '+', which
+/// spreadsheets write and std::from_chars refuses, is accepted). Returns why not, or nothing:
+/// "missing value", "not a number: '…'", "number out of range: '…'", "must be finite, got '…'".
+inline std::optional<std::string> parseFiniteNumber(std::string_view field, double& value) {
+  if (field.empty()) return std::string("missing value");
+  std::string_view digits = field;
+  if (digits.size() > 1 && digits.front() == '+' && digits[1] != '-' && digits[1] != '+') digits.remove_prefix(1);
+  const char* const end = digits.data() + digits.size();
+  const auto [stop, code] = std::from_chars(digits.data(), end, value);
+  if (code == std::errc::result_out_of_range && stop == end) return "number out of range: '" + excerpt(field) + "'";
+  if (code != std::errc() || stop != end) return "not a number: '" + excerpt(field) + "'";
+  if (!std::isfinite(value)) return "must be finite, got '" + excerpt(field) + "'";
+  return std::nullopt;
+}
+
+/// Reads one integer spelled by the whole of `field` (decimal, optional sign) into `value`.
+/// Returns why not, or nothing.
+inline std::optional<std::string> parseInteger(std::string_view field, std::int64_t& value) {
+  if (field.empty()) return std::string("missing value");
+  std::string_view digits = field;
+  if (digits.size() > 1 && digits.front() == '+' && digits[1] != '-' && digits[1] != '+') digits.remove_prefix(1);
+  const char* const end = digits.data() + digits.size();
+  const auto [stop, code] = std::from_chars(digits.data(), end, value);
+  if (code == std::errc::result_out_of_range && stop == end) return "integer out of range: '" + excerpt(field) + "'";
+  if (code != std::errc() || stop != end) return "not an integer: '" + excerpt(field) + "'";
+  return std::nullopt;
 }
 
 }  // namespace doggy::csv
