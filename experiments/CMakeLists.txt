@@ -5,6 +5,8 @@ add_library(doggy_experiments
   src/bat_command.cpp
   src/bat_outputs.cpp
   src/bench_command.cpp
+  src/calibrate_command.cpp
+  src/calibration_log_csv.cpp
   src/cli.cpp
   src/closed_loop.cpp
   src/command_support.cpp
@@ -33,7 +35,7 @@ add_library(doggy_experiments
 add_library(doggy::experiments ALIAS doggy_experiments)
 target_include_directories(doggy_experiments PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(doggy_experiments
-  PUBLIC doggy::solvers doggy::robot doggy::plant CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
+  PUBLIC doggy::solvers doggy::robot doggy::plant doggy::calibration CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
          fmt::fmt Eigen3::Eigen
   PRIVATE doggy::warnings)
 target_compile_definitions(doggy_experiments PRIVATE DOGGY_VERSION="${PROJECT_VERSION}"

@@ -25,3 +25,18 @@ target_link_libraries(doggy_plant
   PUBLIC doggy::robot
   PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense
           fmt::fmt doggy::warnings)
+
+# doggy_calibration: the parameter identification of thesis chapter 4 on Ceres Solver
+# (calibration/include/doggy/calibration/calibration.hpp). Ceres is PUBLIC: the residuals and the
+# SO(3) manifold in its headers are Ceres types (the tests evaluate them directly).
+add_library(doggy_calibration
+  calibration/src/calibration_log.cpp
+  calibration/src/calibration_excitation.cpp
+  calibration/src/calibration_model.cpp
+  calibration/src/calibration_residuals.cpp
+  calibration/src/calibration.cpp)
+add_library(doggy::calibration ALIAS doggy_calibration)
+target_include_directories(doggy_calibration PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/calibration/include)
+target_link_libraries(doggy_calibration
+  PUBLIC doggy::robot Ceres::ceres
+  PRIVATE fmt::fmt doggy::warnings)

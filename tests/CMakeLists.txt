@@ -29,6 +29,11 @@ doggy_add_test(test_dynamics SOURCES unit/test_dynamics.cpp LIBS doggy::robot)
 doggy_add_test(test_discrete_model SOURCES unit/test_discrete_model.cpp LIBS doggy::plant)
 doggy_add_test(test_sensors SOURCES unit/test_sensors.cpp LIBS doggy::robot)
 doggy_add_test(test_plant SOURCES unit/test_plant.cpp LIBS doggy::plant)
+# The calibration (robot/calibration, thesis ch. 4); the 60 s / 15 000-sample timing run is the
+# same source built with DOGGY_CALIBRATION_SLOW_TESTS (label slow).
+doggy_add_test(test_calibration SOURCES unit/test_calibration.cpp LIBS doggy::calibration doggy::plant)
+doggy_add_test(test_calibration_slow SOURCES unit/test_calibration.cpp LIBS doggy::calibration doggy::plant LABELS slow)
+target_compile_definitions(test_calibration_slow PRIVATE DOGGY_CALIBRATION_SLOW_TESTS=1)
 doggy_add_test(test_task SOURCES unit/test_task.cpp LIBS doggy::problems)
 doggy_add_test(test_task_set SOURCES unit/test_task_set.cpp LIBS doggy::problems LABELS sanitize)
 doggy_add_test(test_cost_terms SOURCES unit/test_cost_terms.cpp LIBS doggy::problems)
@@ -46,6 +51,8 @@ doggy_add_test(test_bat_command SOURCES unit/test_bat_command.cpp LIBS doggy::ex
 doggy_add_test(test_bench_command SOURCES unit/test_bench_command.cpp LIBS doggy::experiments yaml-cpp)
 doggy_add_test(test_reproduce SOURCES unit/test_reproduce.cpp LIBS doggy::experiments)
 doggy_add_test(test_export_deploy SOURCES unit/test_export_deploy.cpp LIBS doggy::experiments util)
+doggy_add_test(test_calibrate_command SOURCES unit/test_calibrate_command.cpp LIBS doggy::experiments)
+doggy_add_test(test_calibration_log SOURCES unit/test_calibration_log.cpp LIBS doggy::experiments LABELS sanitize)
 
 # Processor in the loop: the m4 preset's firmware images in QEMU (label m4). The QEMU tests skip
 # when qemu-system-arm or the images are missing, and fail instead with DOGGY_REQUIRE_M4=1

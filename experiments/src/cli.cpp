@@ -8,6 +8,7 @@
 
 #include "bat_command.hpp"
 #include "bench_command.hpp"
+#include "calibrate_command.hpp"
 #include "deploy_command.hpp"
 #include "export_command.hpp"
 #include "command.hpp"
@@ -46,6 +47,7 @@ int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream&
   // One line per subcommand; each lives in its own <name>_command.cpp.
   std::vector<Subcommand> subcommands;
   subcommands.push_back(addSimulateCommand(app));
+  subcommands.push_back(addCalibrateCommand(app));
   subcommands.push_back(addBatCommand(app));
   subcommands.push_back(addPilCommand(app));
   subcommands.push_back(addReproduceCommand(app));

@@ -1,5 +1,7 @@
 #include "excitation.hpp"
 
+#include "doggy/calibration/calibration_excitation.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -12,10 +14,11 @@ struct NamedExcitation {
   Excitation excitation;
   const char* name;
 };
-constexpr std::array<NamedExcitation, 3> kNames = {{
+constexpr std::array<NamedExcitation, 4> kNames = {{
     {Excitation::kChirp, "chirp"},
     {Excitation::kSteps, "steps"},
     {Excitation::kZero, "zero"},
+    {Excitation::kCalibration, "calibration"},
 }};
 
 /// Phase of the logarithmic sweep, φ(t) = 2π f0 T / ln(f1/f0) · ((f1/f0)^(t/T) − 1), so that
@@ -102,10 +105,21 @@ Eigen::Vector3d excitationPwm(Excitation excitation, double time_s, double durat
       return chirp(time_s, duration_s, amplitude_pwm);
     case Excitation::kSteps:
       return steps(time_s, duration_s, amplitude_pwm);
+    case Excitation::kCalibration:
+      return calibration::calibrationExcitationPwm(time_s, duration_s, amplitude_pwm);
     case Excitation::kZero:
       break;
   }
   return Eigen::Vector3d::Zero();
+}
+
+double defaultExcitationAmplitude_pwm(Excitation excitation) {
+  return excitation == Excitation::kCalibration ? calibration::kDefaultCalibrationAmplitude_pwm
+                                                : kDefaultExcitationAmplitude_pwm;
+}
+
+double defaultExcitationDuration_s(Excitation excitation) {
+  return excitation == Excitation::kCalibration ? kDefaultCalibrationDuration_s : kDefaultExcitationDuration_s;
 }
 
 }  // namespace doggy::experiments

@@ -15,6 +15,9 @@
 //   then −a for 0.25 s, then 0.5 s of rest; the first starts at 0.25 s and a doublet is only
 //   started if it fits into the duration. Each doublet moves its joint out and back.
 // - zero: no command (the robot stays at rest; shows sensor bias and noise).
+// - calibration: the calibration motion of thesis ch. 4 (calibration::calibrationExcitationPwm:
+//   per joint a multisine from 0.4 to 11.5 Hz, faded in and out), rich enough to identify every
+//   parameter of eq. (4.2); defaults 60 s and amplitude 0.3.
 
 #include <optional>
 #include <string>
@@ -25,10 +28,15 @@
 
 namespace doggy::experiments {
 
-enum class Excitation { kChirp, kSteps, kZero };
+enum class Excitation { kChirp, kSteps, kZero, kCalibration };
 
 inline constexpr double kDefaultExcitationAmplitude_pwm = 0.15;
 inline constexpr double kDefaultExcitationDuration_s = 10.0;
+inline constexpr double kDefaultCalibrationDuration_s = 60.0;  ///< the issue's 15 000-sample log
+
+/// The default amplitude (pwm) and duration (s) of `excitation`.
+double defaultExcitationAmplitude_pwm(Excitation excitation);
+double defaultExcitationDuration_s(Excitation excitation);
 
 inline constexpr double kChirpStartFrequency_Hz = 0.5;
 inline constexpr double kChirpEndFrequency_Hz = 8.0;
@@ -37,7 +45,7 @@ inline constexpr double kStepsLead_s = 0.25;    ///< rest before the first doubl
 inline constexpr double kDoubletHalf_s = 0.25;  ///< length of each half (+a, then −a)
 inline constexpr double kDoubletRest_s = 0.5;   ///< rest after each doublet
 
-/// The excitation called `name` ("chirp", "steps", "zero"), if there is one.
+/// The excitation called `name` ("chirp", "steps", "zero", "calibration"), if there is one.
 std::optional<Excitation> excitationFromName(std::string_view name);
 const char* toString(Excitation excitation);
 /// All names, in declaration order.

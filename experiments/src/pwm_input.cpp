@@ -20,13 +20,13 @@ PwmInput PwmInput::resolve(const PwmInputRequest& request, double sample_time_s)
     }
   }
   if (const std::optional<Excitation> excitation = excitationFromName(request.input)) {
-    const double amplitude_pwm = request.amplitude_pwm.value_or(kDefaultExcitationAmplitude_pwm);
+    const double amplitude_pwm = request.amplitude_pwm.value_or(defaultExcitationAmplitude_pwm(*excitation));
     if (!std::isfinite(amplitude_pwm) || amplitude_pwm <= 0.0 || amplitude_pwm > 1.0) {
       throw UsageError(fmt::format("--amplitude: must be in (0, 1], got {}", amplitude_pwm));
     }
     input.excitation_ = *excitation;
     input.amplitude_pwm_ = amplitude_pwm;
-    input.duration_s_ = request.duration_s.value_or(kDefaultExcitationDuration_s);
+    input.duration_s_ = request.duration_s.value_or(defaultExcitationDuration_s(*excitation));
     return input;
   }
   if (request.amplitude_pwm) {

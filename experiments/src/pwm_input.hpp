@@ -21,11 +21,11 @@ struct PwmInputRequest {
   /// A built-in excitation name (excitationNames()) or the path of a pwm profile file. A name
   /// wins over a file of the same name: write ./chirp for such a file.
   std::string input = "chirp";
-  /// Run length, s, in (0, kMaxDuration_s]. Default: kDefaultExcitationDuration_s for a
+  /// Run length, s, in (0, kMaxDuration_s]. Default: defaultExcitationDuration_s for a
   /// built-in, the profile's own length for a file.
   std::optional<double> duration_s;
   /// Amplitude of a built-in excitation, pwm, in (0, 1]; default
-  /// kDefaultExcitationAmplitude_pwm. Not allowed with a profile file.
+  /// defaultExcitationAmplitude_pwm. Not allowed with a profile file.
   std::optional<double> amplitude_pwm;
 };
 

@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "calibration_log_csv.hpp"
 #include "command_support.hpp"
 #include "csv_writer.hpp"
 #include "doggy/robot/dynamics.hpp"
@@ -297,10 +298,23 @@ int simulate(const SimulateOptions& options, const ResolvedRun& run, spdlog::log
   CsvWriter csv(csv_file, csvColumns());
   RunStatistics statistics(run.parameters.joints);
   PlotData plot_data = makePlotData();
+  // log.csv, the calibration log (docs/calibration.md): row n is the readings at t_n and the
+  // pwm held from t_n on, which the next plant sample reports as its command.
+  calibration::CalibrationLog calibration_log;
+  TrueStates true_states;
   const auto record = [&](const PlantSample& sample) {
     writeCsvRow(csv, sample);
     statistics.add(sample);
     addPlotRow(plot_data, sample);
+    if (!calibration_log.samples.empty()) calibration_log.samples.back().pwm = sample.pwm_command;
+    calibration::CalibrationSample row;
+    row.time_s = sample.time_s;
+    row.encoder_counts = sample.sensors.encoder_counts;
+    row.body_gyro_rad_per_s = sample.sensors.body_gyro_rad_per_s;
+    row.head_gyro_rad_per_s = sample.sensors.head_gyro_rad_per_s;
+    row.current_A = sample.current_A;
+    calibration_log.samples.push_back(row);  // pwm: set by the next sample (0 in the last row)
+    true_states.push_back(sample.state);
   };
 
   const Clock::time_point loop_started = Clock::now();
@@ -326,6 +340,7 @@ int simulate(const SimulateOptions& options, const ResolvedRun& run, spdlog::log
   }
   const double wall_time_s = secondsSince(loop_started);
   csv_file.commit();
+  out.writeFile("log.csv", formatCalibrationLog(calibration_log, &true_states));
 
   const bool ok = status == robot::PlantStatus::kOk;
   if (!ok) {
@@ -375,7 +390,7 @@ int simulate(const SimulateOptions& options, const ResolvedRun& run, spdlog::log
   if (!gnuplot_messages.empty()) log.warn("simulate: gnuplot: {}", distinctLines(gnuplot_messages));
 
   log.info(
-      "simulate: wrote {} (config.yaml, simulation.csv, summary.json, simulation.png) in "
+      "simulate: wrote {} (config.yaml, simulation.csv, log.csv, summary.json, simulation.png) in "
       "{:.2f} s; simulating {} s took {:.2f} s ({:.1f}x real time)",
       out.path().string(), secondsSince(started), duration_s, wall_time_s,
       wall_time_s > 0.0 ? duration_s / wall_time_s : 0.0);
@@ -403,19 +418,28 @@ Subcommand addSimulateCommand(CLI::App& parent) {
   auto options = std::make_shared<SimulateOptions>();
   addCommonOptions(*command, options->common, kSimulateDefaultOutDir);
 
+  CLI::Option* input_option =
+      command
+          ->add_option_function<std::string>(
+              "--input", [options](const std::string& value) { options->input.input = value; },
+              "pwm input: a built-in excitation, chirp (default; 0.5-8 Hz logarithmic sine sweep on "
+              "all joints, phase-shifted), steps (+a/-a doublets of 0.25 s each, one joint at a "
+              "time), zero, or calibration (the calibration motion of thesis ch. 4: per joint a "
+              "multisine of 0.4-11.5 Hz that identifies every parameter; 60 s, amplitude 0.3 by "
+              "default), or the path of a pwm profile CSV (header time_s,pwm_1,pwm_2,pwm_3; "
+              "times in s from 0, strictly increasing; duties in [-1, 1], zero-order held)")
+          ->type_name("NAME|FILE");
   command
       ->add_option_function<std::string>(
-          "--input", [options](const std::string& value) { options->input.input = value; },
-          "pwm input: a built-in excitation, chirp (default; 0.5-8 Hz logarithmic sine sweep on "
-          "all joints, phase-shifted), steps (+a/-a doublets of 0.25 s each, one joint at a "
-          "time) or zero, or the path of a pwm profile CSV (header time_s,pwm_1,pwm_2,pwm_3; "
-          "times in s from 0, strictly increasing; duties in [-1, 1], zero-order held)")
-      ->type_name("NAME|FILE");
+          "--excitation", [options](const std::string& value) { options->input.input = value; },
+          "the same as --input (e.g. --excitation calibration)")
+      ->type_name("NAME|FILE")
+      ->excludes(input_option);
   command
       ->add_option_function<double>(
           "--duration", [options](const double& value) { options->input.duration_s = value; },
-          fmt::format("simulated time in s, in (0, {}]; default: 10 for a built-in excitation, "
-                      "the profile's length (last time + one 4 ms sample) for a file",
+          fmt::format("simulated time in s, in (0, {}]; default: 10 for a built-in excitation (60 for "
+                      "calibration), the profile's length (last time + one 4 ms sample) for a file",
                       kMaxDuration_s))
       ->type_name("SECONDS");
   addChoiceOption(*command, "--model", options->model, {"rigid", "bearing"},
@@ -437,13 +461,14 @@ Subcommand addSimulateCommand(CLI::App& parent) {
   command
       ->add_option_function<double>(
           "--amplitude", [options](const double& value) { options->input.amplitude_pwm = value; },
-          "amplitude of the built-in excitations, pwm duty in (0, 1]; default: 0.15 (keeps the "
-          "joints inside their limits)")
+          "amplitude of the built-in excitations, pwm duty in (0, 1]; default: 0.15 (0.3 for "
+          "calibration; both keep the joints inside their limits)")
       ->type_name("PWM");
   command->footer(
       "Outputs in --out: config.yaml (every option and the robot parameters), simulation.csv "
       "(one row per 4 ms sample from t = 0: state, pwm command and applied pwm, currents, "
-      "torques, power, sensor readings), summary.json (see experiments/src/simulate_command.hpp "
+      "torques, power, sensor readings), log.csv (the encoder and gyro log in the calibration "
+      "format of docs/calibration.md, with the true states: doggy calibrate --log reads it), summary.json (see experiments/src/simulate_command.hpp "
       "for its keys), simulation.png with simulation.dat and simulation.gp (edit the script and "
       "run 'gnuplot simulation.gp' in that folder to restyle).\n"
       "Exit status: 0 success; 1 the plant failed (what was simulated up to the failure is "

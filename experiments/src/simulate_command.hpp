@@ -14,6 +14,9 @@
 //                   (at time_s, after the current limitation); encoder_counts_1..3 and
 //                   gyro_body_x/y/z_rad_per_s, gyro_head_x/y/z_rad_per_s (sensor readings at
 //                   time_s). Joint/motor index 1, 2, 3 = yaw, pitch, roll. Doubles as %.9g.
+// - log.csv         the calibration log (calibration_log_csv.hpp, docs/calibration.md): per
+//                   sample the encoder counts and gyro readings at time_s, the pwm held from
+//                   time_s to the next row (0 in the last), the currents, and the true states.
 // - summary.json    keys, in this order:
 //     command ("simulate"), doggy_version, status ("ok" or the plant status string, e.g. the
 //     text of kSolverFailure), message (the plant's detail when status is not "ok", else ""),

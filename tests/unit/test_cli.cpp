@@ -354,7 +354,7 @@ TEST_F(DoggyCli, BadOptionValues) {
       {{"--duration", "0"}, "--duration: must be in (0, 3600] s"},
       {{"--duration", "ten"}, "--duration"},
       {{"--input", "sweep"},
-       "--input: 'sweep' is neither a built-in excitation (chirp, steps, zero)"},
+       "--input: 'sweep' is neither a built-in excitation (chirp, steps, zero, calibration)"},
       {{"--frequency", "3"}, "--frequency"},
   };
   for (const auto& [options, fragment] : cases) {

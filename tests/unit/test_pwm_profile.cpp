@@ -394,7 +394,7 @@ TEST(PwmInputResolve, RejectsBadValuesWithOneLine) {
   PwmInputRequest missing;
   missing.input = (directory.path() / "nothing.csv").string();
   EXPECT_EQ(message(missing), "--input: '" + missing.input +
-                                  "' is neither a built-in excitation (chirp, steps, zero) nor an "
+                                  "' is neither a built-in excitation (chirp, steps, zero, calibration) nor an "
                                   "existing pwm profile file");
 }
 

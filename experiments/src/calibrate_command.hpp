@@ -1,0 +1,60 @@
+#pragma once
+// `doggy calibrate`: identifies the robot model from an encoder and gyro log (thesis ch. 4,
+// robot/calibration on Ceres) and evaluates the result, into --out:
+//
+// - parameters.yaml  the identified parameter file (robot/doggy.yaml format: `--params` of every
+//                    other command loads it). Written only when the calibration converged.
+// - summary.json     command, doggy_version, status (calibration::toString: "converged", "not
+//                    converged", "numerical failure"), message, log, model, samples, duration_s,
+//                    residuals, unknowns, initial_cost, final_cost, iterations, solve_time_s,
+//                    covariance_time_s, total_time_s, covariance_available, parameters {name:
+//                    {value, standard_deviation, initial_value}}, with --truth relative_error
+//                    {name: |value − true| / |true|} and z_score {name: (value − true) / σ}
+//                    (rotations and biases: the absolute error instead of a relative one, in
+//                    absolute_error, their true values can be 0), validation {rms per signal},
+//                    estimator {vs_calibration, vs_truth: RMS and max of the position and
+//                    velocity errors in deg and deg/s}.
+// - solver_report.txt  Ceres' account of the solve: one line per continuation stage, then the
+//                    final solve's full report (iterations, times per part, the linear solver).
+// - states.csv       the calibrated state of every sample (bearing layout of eq. (3.19); the
+//                    bearing columns are 0 for the rigid model).
+// - validation.csv / validation.png   Fig. 4.2/4.3: from the first calibrated state, the whole
+//                    motion predicted by the identified model under the logged pwm (the plant of
+//                    robot/plant, no noise), against the measured encoders and gyros.
+// - estimator.csv / estimator.png     Fig. 4.5/4.6: the firmware's Kalman filter (the same code
+//                    as on the microcontroller, configured from the identified parameters) run
+//                    over the log, against the calibrated states (and the true ones if the log
+//                    has them).
+//
+// Exit status: kExitOk when the calibration converged; kExitFailure when it did not (summary.json
+// says why; no parameters.yaml is written) or an output cannot be written; kExitUsage for a bad
+// option, an unusable log (named file, line and problem) or parameter file — nothing written.
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "command.hpp"
+#include "common_options.hpp"
+
+namespace doggy::experiments {
+
+inline const std::filesystem::path kCalibrateDefaultOutDir = "doggy-out/calibrate";
+
+struct CalibrateOptions {
+  /// --params: the initial guess, and every constant the calibration does not estimate.
+  CommonOptions common{robot::defaultParameterFile(), kCalibrateDefaultOutDir};
+  std::filesystem::path log_file;  ///< required
+  std::string model = "bearing";   ///< "rigid" (§4.2) or "bearing" (§4.3)
+  std::filesystem::path truth_file;  ///< optional: the parameter file the log was simulated with
+  /// Start each estimated dynamics parameter this fraction off the --params value, alternately
+  /// up and down (×(1 + f), ×(1 − f), …): a synthetic log's truth as a wrong initial guess.
+  double perturb = 0.0;
+  int max_iterations = 100;          ///< of the final Levenberg–Marquardt solve
+  int threads = 0;                   ///< 0: every core
+};
+
+Subcommand addCalibrateCommand(CLI::App& parent);
+int runCalibrate(const CalibrateOptions& options, const CommandStreams& streams);
+
+}  // namespace doggy::experiments

@@ -1,0 +1,227 @@
+#include "calibration_log_csv.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "doggy/robot/csv_text.hpp"
+
+namespace doggy::experiments {
+namespace {
+
+constexpr std::array<const char*, 13> kRequired = {
+    "time_s",   "pwm_1",  "pwm_2", "pwm_3", "encoder_1", "encoder_2", "encoder_3", "body_gyro_x_rad_per_s",
+    "body_gyro_y_rad_per_s", "body_gyro_z_rad_per_s", "head_gyro_x_rad_per_s", "head_gyro_y_rad_per_s",
+    "head_gyro_z_rad_per_s"};
+constexpr std::array<const char*, 3> kCurrents = {"current_1_A", "current_2_A", "current_3_A"};
+// The plant state of eq. (3.19): q = (q_b1, q_b2, q_1, q_2, q_3), q̇, θ, θ̇.
+constexpr std::array<const char*, 16> kTruth = {
+    "true_q_b1_rad",           "true_q_b2_rad",           "true_q_1_rad",           "true_q_2_rad",
+    "true_q_3_rad",            "true_dq_b1_rad_per_s",    "true_dq_b2_rad_per_s",   "true_dq_1_rad_per_s",
+    "true_dq_2_rad_per_s",     "true_dq_3_rad_per_s",     "true_theta_1_rad",       "true_theta_2_rad",
+    "true_theta_3_rad",        "true_dtheta_1_rad_per_s", "true_dtheta_2_rad_per_s", "true_dtheta_3_rad_per_s"};
+
+template <std::size_t N>
+std::string joined(const std::array<const char*, N>& names) {
+  std::string text;
+  for (const char* name : names) {
+    if (!text.empty()) text += ',';
+    text += name;
+  }
+  return text;
+}
+
+[[noreturn]] void fail(const std::string& source, std::size_t line, const std::string& problem) {
+  throw CalibrationLogError(fmt::format("{}:{}: {}", source, line, problem));
+}
+
+}  // namespace
+
+std::vector<std::string> calibrationLogColumns(bool with_currents, bool with_truth) {
+  std::vector<std::string> columns(kRequired.begin(), kRequired.end());
+  if (with_currents) columns.insert(columns.end(), kCurrents.begin(), kCurrents.end());
+  if (with_truth) columns.insert(columns.end(), kTruth.begin(), kTruth.end());
+  return columns;
+}
+
+CalibrationLogFile parseCalibrationLog(std::string_view text, const std::string& source_name, double sample_time_s,
+                                       std::size_t minimum_rows) {
+  constexpr std::string_view kByteOrderMark = "\xEF\xBB\xBF";
+  if (text.substr(0, kByteOrderMark.size()) == kByteOrderMark) text.remove_prefix(kByteOrderMark.size());
+
+  CalibrationLogFile file;
+  std::map<std::string, std::size_t, std::less<>> column_of;  // name → field index
+  std::size_t field_count = 0;
+  bool have_header = false;
+  bool currents = false, truth = false;
+  std::size_t previous_line = 0;
+  std::size_t line_number = 0;
+  for (std::size_t start = 0; start < text.size();) {
+    std::size_t end = text.find('\n', start);
+    if (end == std::string_view::npos) end = text.size();
+    std::string_view line = text.substr(start, end - start);
+    start = end + 1;
+    ++line_number;
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    if (csv::isCommentOrBlank(line)) continue;
+    const std::vector<std::string_view> fields = csv::splitFields(line);
+
+    if (!have_header) {
+      const auto known = [](std::string_view name) {
+        const auto in = [name](const auto& names) {
+          return std::any_of(names.begin(), names.end(), [name](const char* n) { return name == n; });
+        };
+        return in(kRequired) || in(kCurrents) || in(kTruth);
+      };
+      for (std::size_t i = 0; i < fields.size(); ++i) {
+        if (!known(fields[i])) {
+          fail(source_name, line_number,
+               fmt::format("unknown column '{}' (column {}); the columns are {}[,{}][,true_* states] "
+                           "(docs/calibration.md)",
+                           csv::excerpt(fields[i]), i + 1, joined(kRequired), joined(kCurrents)));
+        }
+        if (!column_of.emplace(std::string(fields[i]), i).second) {
+          fail(source_name, line_number, fmt::format("column '{}' appears twice", fields[i]));
+        }
+      }
+      for (const char* name : kRequired) {
+        if (column_of.find(name) == column_of.end()) {
+          fail(source_name, line_number, fmt::format("missing column '{}' (the header needs {})", name, joined(kRequired)));
+        }
+      }
+      const auto group = [&](const auto& names, const char* what) {
+        const auto present = static_cast<std::size_t>(std::count_if(
+            names.begin(), names.end(), [&](const char* n) { return column_of.find(n) != column_of.end(); }));
+        if (present != 0 && present != names.size()) {
+          for (const char* n : names) {
+            if (column_of.find(n) == column_of.end()) {
+              fail(source_name, line_number, fmt::format("missing column '{}': the {} come all or none", n, what));
+            }
+          }
+        }
+        return present == names.size();
+      };
+      currents = group(kCurrents, "currents");
+      truth = group(kTruth, "true states");
+      if (truth) file.true_states.emplace();
+      field_count = fields.size();
+      have_header = true;
+      continue;
+    }
+
+    if (fields.size() != field_count) {
+      fail(source_name, line_number, fmt::format("expected {} values as in the header, got {}", field_count, fields.size()));
+    }
+    const auto number = [&](const char* name) {
+      double value = 0.0;
+      if (const std::optional<std::string> problem = csv::parseFiniteNumber(fields[column_of.find(name)->second], value)) {
+        fail(source_name, line_number, fmt::format("{}: {}", name, *problem));
+      }
+      return value;
+    };
+    calibration::CalibrationSample sample;
+    sample.time_s = number("time_s");
+    for (int j = 0; j < 3; ++j) {
+      const std::string pwm_name = fmt::format("pwm_{}", j + 1);
+      sample.pwm[j] = number(pwm_name.c_str());
+      if (std::abs(sample.pwm[j]) > 1.0) {
+        fail(source_name, line_number, fmt::format("{}: a duty must be in [-1, 1], got {}", pwm_name, sample.pwm[j]));
+      }
+      const std::string encoder_name = fmt::format("encoder_{}", j + 1);
+      if (const std::optional<std::string> problem = csv::parseInteger(
+              fields[column_of.find(encoder_name)->second], sample.encoder_counts[static_cast<std::size_t>(j)])) {
+        fail(source_name, line_number, fmt::format("{}: {} (encoder counts are integers)", encoder_name, *problem));
+      }
+    }
+    const char axes[] = {'x', 'y', 'z'};
+    for (int a = 0; a < 3; ++a) {
+      sample.body_gyro_rad_per_s[a] = number(fmt::format("body_gyro_{}_rad_per_s", axes[a]).c_str());
+      sample.head_gyro_rad_per_s[a] = number(fmt::format("head_gyro_{}_rad_per_s", axes[a]).c_str());
+    }
+    if (currents) {
+      Eigen::Vector3d current;
+      for (int j = 0; j < 3; ++j) current[j] = number(kCurrents[static_cast<std::size_t>(j)]);
+      sample.current_A = current;
+    }
+    if (truth) {
+      Eigen::Matrix<double, 16, 1> x;
+      for (int i = 0; i < 16; ++i) x[i] = number(kTruth[static_cast<std::size_t>(i)]);
+      file.true_states->push_back(x);
+    }
+    if (!file.log.samples.empty()) {
+      const double previous_s = file.log.samples.back().time_s;
+      const double step_s = sample.time_s - previous_s;
+      if (!(step_s > 0.0)) {
+        fail(source_name, line_number,
+             fmt::format("time_s {:.9g} does not increase (line {} has {:.9g})", sample.time_s, previous_line, previous_s));
+      }
+      if (std::abs(step_s - sample_time_s) > calibration::kLogTimeStepTolerance * sample_time_s) {
+        fail(source_name, line_number,
+             fmt::format("time_s {:.9g} is {:.6g} ms after line {}, but the log needs one row every {:.6g} ms (±1 %): a gap or "
+                         "jitter; split the log at the gap and calibrate from the longer part",
+                         sample.time_s, step_s * 1e3, previous_line, sample_time_s * 1e3));
+      }
+    }
+    file.log.samples.push_back(sample);
+    previous_line = line_number;
+  }
+  if (!have_header) fail(source_name, line_number, fmt::format("no header line (the header needs {})", joined(kRequired)));
+  if (file.log.samples.size() < minimum_rows) {
+    fail(source_name, line_number,
+         fmt::format("{} rows; a calibration needs at least {} (a few seconds of motion: doggy simulate "
+                     "--excitation calibration records 60 s)",
+                     file.log.samples.size(), minimum_rows));
+  }
+  // The library's own checks (the same rules; a backstop that names the sample index).
+  if (const std::optional<std::string> problem = calibration::findLogProblem(file.log, sample_time_s, minimum_rows)) {
+    throw CalibrationLogError(fmt::format("{}: {}", source_name, *problem));
+  }
+  return file;
+}
+
+CalibrationLogFile readCalibrationLog(const std::filesystem::path& path, double sample_time_s, std::size_t minimum_rows) {
+  std::ifstream stream(path, std::ios::binary);
+  if (!stream) throw CalibrationLogError(fmt::format("{}: cannot be read", path.string()));
+  std::ostringstream text;
+  text << stream.rdbuf();
+  if (stream.bad()) throw CalibrationLogError(fmt::format("{}: read error", path.string()));
+  return parseCalibrationLog(text.str(), path.string(), sample_time_s, minimum_rows);
+}
+
+std::string formatCalibrationLog(const calibration::CalibrationLog& log, const TrueStates* true_states) {
+  const bool currents = !log.samples.empty() && log.samples.front().current_A.has_value();
+  const bool truth = true_states != nullptr;
+  if (truth && true_states->size() != log.samples.size()) {
+    throw std::invalid_argument("formatCalibrationLog: one true state per sample");
+  }
+  std::string text = "# doggy calibration log (docs/calibration.md): readings at time_s, pwm held until the next row\n";
+  const std::vector<std::string> columns = calibrationLogColumns(currents, truth);
+  for (std::size_t i = 0; i < columns.size(); ++i) {
+    if (i > 0) text += ',';
+    text += columns[i];
+  }
+  text += '\n';
+  for (std::size_t n = 0; n < log.samples.size(); ++n) {
+    const calibration::CalibrationSample& s = log.samples[n];
+    text += fmt::format("{:.17g},{:.17g},{:.17g},{:.17g},{},{},{}", s.time_s, s.pwm[0], s.pwm[1], s.pwm[2],
+                        s.encoder_counts[0], s.encoder_counts[1], s.encoder_counts[2]);
+    for (int a = 0; a < 3; ++a) text += fmt::format(",{:.17g}", s.body_gyro_rad_per_s[a]);
+    for (int a = 0; a < 3; ++a) text += fmt::format(",{:.17g}", s.head_gyro_rad_per_s[a]);
+    if (currents) {
+      if (!s.current_A) throw std::invalid_argument("formatCalibrationLog: currents in every row or in none");
+      for (int j = 0; j < 3; ++j) text += fmt::format(",{:.17g}", (*s.current_A)[j]);
+    }
+    if (truth) {
+      for (int i = 0; i < 16; ++i) text += fmt::format(",{:.17g}", (*true_states)[n][i]);
+    }
+    text += '\n';
+  }
+  return text;
+}
+
+}  // namespace doggy::experiments

@@ -1,0 +1,518 @@
+#include "doggy/calibration/calibration.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <utility>
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Geometry>
+#include <Eigen/QR>
+#include <Eigen/SparseCholesky>
+#include <Eigen/SparseCore>
+
+#include "doggy/calibration/calibration_residuals.hpp"
+#include "doggy/fw/motor_driver.hpp"
+#include "doggy/robot/kinematics.hpp"
+#include "doggy/robot/sensors.hpp"
+
+namespace doggy::calibration {
+
+const char* toString(CalibrationStatus status) {
+  switch (status) {
+    case CalibrationStatus::kConverged:
+      return "converged";
+    case CalibrationStatus::kNotConverged:
+      return "not converged";
+    case CalibrationStatus::kNumericalFailure:
+      return "numerical failure";
+    case CalibrationStatus::kInvalidInput:
+      return "invalid input";
+  }
+  return "invalid";
+}
+
+std::vector<std::pair<std::string, double>> estimatedValues(const robot::RobotParameters& parameters,
+                                                            CalibrationModelKind model) {
+  std::vector<std::pair<std::string, double>> values;
+  const auto add_dynamics = [&](const auto& lambda) {
+    for (Eigen::Index i = 0; i < lambda.size(); ++i) {
+      values.emplace_back(dynamicsParameterName(model, static_cast<int>(i)), std::exp(lambda(i)));
+    }
+  };
+  if (model == CalibrationModelKind::kRigid) {
+    add_dynamics(logDynamicsParameters<3>(parameters));
+  } else {
+    add_dynamics(logDynamicsParameters<5>(parameters));
+  }
+  const auto add3 = [&](const std::string& key, const Eigen::Vector3d& v) {
+    for (int i = 0; i < 3; ++i) values.emplace_back(key + "[" + std::to_string(i) + "]", v(i));
+  };
+  add3("sensors.body_gyro.bias_rad_per_s", parameters.sensors.body_gyro.bias_rad_per_s);
+  add3("sensors.head_gyro.bias_rad_per_s", parameters.sensors.head_gyro.bias_rad_per_s);
+  add3("sensors.body_gyro.mounting_rotation_rad", parameters.sensors.body_gyro.mounting_rotation_rad);
+  add3("sensors.head_gyro.mounting_rotation_rad", parameters.sensors.head_gyro.mounting_rotation_rad);
+  return values;
+}
+
+const ParameterEstimate* CalibrationResult::find(const std::string& name) const {
+  for (const ParameterEstimate& e : estimates) {
+    if (e.name == name) return &e;
+  }
+  return nullptr;
+}
+
+namespace {
+
+/// The covariance of the last `global_size` tangent columns of the Jacobian of `options`'
+/// parameter blocks (see calibrate()): Cov_pp = S⁻¹ from the Cholesky factor of JᵀJ.
+struct GlobalCovariance {
+  bool ok = false;
+  std::string message;
+  Eigen::MatrixXd matrix;
+};
+
+GlobalCovariance globalCovariance(ceres::Problem& problem, const ceres::Problem::EvaluateOptions& options,
+                                  int global_size) {
+  GlobalCovariance result;
+  ceres::CRSMatrix crs;
+  if (!problem.Evaluate(options, nullptr, nullptr, nullptr, &crs)) {
+    result.message = "the Jacobian at the solution could not be evaluated";
+    return result;
+  }
+  const Eigen::Map<const Eigen::SparseMatrix<double, Eigen::RowMajor>> jacobian(
+      crs.num_rows, crs.num_cols, static_cast<Eigen::Index>(crs.values.size()), crs.rows.data(), crs.cols.data(),
+      crs.values.data());
+  // JᵀJ, lower triangle only (what the factorisation reads): half the products of Jᵀ · J.
+  const Eigen::SparseMatrix<double> column_major = jacobian;
+  Eigen::SparseMatrix<double> hessian(crs.num_cols, crs.num_cols);
+  hessian.selfadjointView<Eigen::Lower>().rankUpdate(column_major.transpose());
+  Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::NaturalOrdering<int>> cholesky(hessian);
+
+  if (cholesky.info() != Eigen::Success) {
+    result.message = "JᵀJ at the solution is not positive definite: a parameter the log does not excite";
+    return result;
+  }
+  // The factor's last block (no copy of the whole factor, only of its last columns' rows).
+  const Eigen::SparseMatrix<double>& lower = cholesky.matrixL().nestedExpression();
+  const Eigen::MatrixXd factor = lower.bottomRightCorner(global_size, global_size);  // of S = L_pp L_ppᵀ
+  const Eigen::MatrixXd factor_inverse =
+      factor.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(global_size, global_size));
+  result.matrix = factor_inverse.transpose() * factor_inverse;
+  result.ok = result.matrix.allFinite();
+  if (!result.ok) result.message = "the covariance is not finite: a parameter the log does not excite";
+  return result;
+}
+
+using Clock = std::chrono::steady_clock;
+double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
+
+bool positiveFinite(double v) { return std::isfinite(v) && v > 0.0; }
+
+/// The first problem with the options and initial parameters, or nothing.
+std::optional<std::string> findSetupProblem(const robot::RobotParameters& initial, const CalibrationOptions& o,
+                                            double body_gyro_std, double head_gyro_std) {
+  if (o.substeps < 1) return "options: substeps must be at least 1, got " + std::to_string(o.substeps);
+  if (o.max_iterations < 1) return "options: max_iterations must be at least 1";
+  if (o.threads < 1) return "options: threads must be at least 1";
+  const ProcessNoise& p = o.process_noise;
+  if (!positiveFinite(p.link_angle_rad) || !positiveFinite(p.link_rate_rad_per_s) ||
+      !positiveFinite(p.motor_angle_rad) || !positiveFinite(p.motor_rate_rad_per_s)) {
+    return "options: every process-noise standard deviation must be positive and finite";
+  }
+  if (!positiveFinite(body_gyro_std) || !positiveFinite(head_gyro_std)) {
+    return "gyro noise standard deviation must be positive (set it in the options or in "
+           "sensors.*_gyro.noise_std_rad_per_s)";
+  }
+  if (!positiveFinite(initial.sample_time_s)) return "parameters: sample_time_s must be positive";
+  if (!positiveFinite(initial.encoderResolution_rad())) return "parameters: encoder resolution must be positive";
+  return std::nullopt;
+}
+
+/// Among the mounting rotations the rigid model cannot tell apart, R Rz(α) for every α (the yaw
+/// body turns about its z axis alone), the one closest to `initial`: α maximises
+/// trace(Rᵢᵀ R Rz(α)) = (M00 + M11) cos α + (M01 − M10) sin α + M22 with M = Rᵢᵀ R. The solver's
+/// right perturbations hold the rotation about z only to first order, so without this the held
+/// part would depend on the path the iteration took.
+Eigen::Vector4d closestInYawOrbit(const Eigen::Vector4d& rotation_wxyz, const Eigen::Vector4d& initial_wxyz) {
+  const auto matrix = [](const Eigen::Vector4d& q) { return Eigen::Quaterniond(q(0), q(1), q(2), q(3)).toRotationMatrix(); };
+  const Eigen::Matrix3d m = matrix(initial_wxyz).transpose() * matrix(rotation_wxyz);
+  const double alpha = std::atan2(m(0, 1) - m(1, 0), m(0, 0) + m(1, 1));
+  const Eigen::Quaterniond turned = Eigen::Quaterniond(rotation_wxyz(0), rotation_wxyz(1), rotation_wxyz(2), rotation_wxyz(3)) *
+                                    Eigen::Quaterniond(Eigen::AngleAxisd(alpha, Eigen::Vector3d::UnitZ()));
+  return Eigen::Vector4d(turned.w(), turned.x(), turned.y(), turned.z());
+}
+
+template <int NL>
+CalibrationResult calibrateModel(const CalibrationLog& log, const robot::RobotParameters& initial,
+                                 const CalibrationOptions& options, double body_gyro_std, double head_gyro_std,
+                                 Clock::time_point start) {
+  using Dynamics = CalibrationDynamics<NL>;
+  using Model = typename Dynamics::Model;
+  using State = typename Dynamics::State;
+  constexpr int kStates = Dynamics::kStates;
+  constexpr int kParameters = Dynamics::kParameters;
+  constexpr CalibrationModelKind kKind = NL == 3 ? CalibrationModelKind::kRigid : CalibrationModelKind::kBearing;
+
+  CalibrationResult result;
+  result.parameters = initial;
+  typename Dynamics::LogParameters lambda = logDynamicsParameters<NL>(initial);
+  if (!lambda.allFinite()) {
+    result.message = "parameters: every calibrated dynamics parameter must be positive";
+    return result;
+  }
+  const typename Dynamics::LogParameters initial_lambda = lambda;
+
+  const std::size_t samples = log.samples.size();
+  const double resolution_rad = initial.encoderResolution_rad();
+  const double sample_time_s = initial.sample_time_s;
+
+  // --- initial states: θ from the encoders, θ̇ by central differences, the links where their
+  // motors are (belt undeflected), the bearing at rest.
+  std::vector<double> states(samples * kStates, 0.0);
+  const auto angle = [&](std::size_t n, int i) {
+    return static_cast<double>(log.samples[n].encoder_counts[static_cast<std::size_t>(i)]) * resolution_rad;
+  };
+  for (std::size_t n = 0; n < samples; ++n) {
+    const std::size_t prev = n == 0 ? 0 : n - 1, next = n + 1 == samples ? n : n + 1;
+    const double span_s = static_cast<double>(next - prev) * sample_time_s;
+    Eigen::Map<State> x(&states[n * kStates]);
+    for (int i = 0; i < 3; ++i) {
+      const double theta = angle(n, i), thetad = (angle(next, i) - angle(prev, i)) / span_s;
+      x(Model::kTheta + i) = theta;
+      x(Model::kThetad + i) = thetad;
+      x(Model::kQ + Model::kBearingDof + i) = theta;
+      x(Model::kQd + Model::kBearingDof + i) = thetad;
+    }
+  }
+  Eigen::Vector3d body_bias = initial.sensors.body_gyro.bias_rad_per_s;
+  Eigen::Vector3d head_bias = initial.sensors.head_gyro.bias_rad_per_s;
+  Eigen::Vector4d body_rotation = quaternionFromRotationVector(initial.sensors.body_gyro.mounting_rotation_rad);
+  Eigen::Vector4d head_rotation = quaternionFromRotationVector(initial.sensors.head_gyro.mounting_rotation_rad);
+  const robot::SerialChain<NL> chain = robot::makeChain<NL>(initial);
+
+  // The link rates from the gyros: the least-squares solution of both IMUs' eq. (4.5)/(4.6) with
+  // the initial biases and rotations at q = θ. Starting the links at the motors' rates instead
+  // (an undeflected belt) invites the local minimum of an infinitely stiff belt.
+  {
+    const Eigen::Matrix3d body_mounting = robot::rotationFromVector(initial.sensors.body_gyro.mounting_rotation_rad);
+    const Eigen::Matrix3d head_mounting = robot::rotationFromVector(initial.sensors.head_gyro.mounting_rotation_rad);
+    for (std::size_t n = 0; n < samples; ++n) {
+      Eigen::Map<State> x(&states[n * kStates]);
+      const Eigen::Matrix<double, NL, 1> q = x.template segment<NL>(Model::kQ);
+      Eigen::Matrix<double, 6, NL> maps;
+      maps.template topRows<3>() = body_mounting * robot::bodyAngularVelocityMap(chain, q);
+      maps.template bottomRows<3>() = head_mounting * robot::headAngularVelocityMap(chain, q);
+      Eigen::Matrix<double, 6, 1> rates;
+      rates << log.samples[n].body_gyro_rad_per_s - body_bias, log.samples[n].head_gyro_rad_per_s - head_bias;
+      const Eigen::Matrix<double, NL, 1> qd = maps.colPivHouseholderQr().solve(rates);
+      if (qd.allFinite()) x.template segment<NL>(Model::kQd) = qd;
+    }
+  }
+
+  if (!options.initial_states.empty()) {
+    if (options.initial_states.size() != samples) {
+      result.message = "options: initial_states must have one state per sample";
+      return result;
+    }
+    for (std::size_t n = 0; n < samples; ++n) {
+      if (options.initial_states[n].size() != kStates || !options.initial_states[n].allFinite()) {
+        result.message = "options: initial_states[" + std::to_string(n) + "] must have " + std::to_string(kStates) +
+                         " finite entries";
+        return result;
+      }
+      Eigen::Map<State>{&states[n * kStates]} = options.initial_states[n];
+    }
+  }
+
+  // --- the problem
+  const DynamicsModelCache<NL> cache(initial, options.substeps);
+  State nominal_inverse_process_std;
+  const ProcessNoise& noise = options.process_noise;
+  nominal_inverse_process_std.template segment<NL>(Model::kQ).setConstant(1.0 / noise.link_angle_rad);
+  nominal_inverse_process_std.template segment<NL>(Model::kQd).setConstant(1.0 / noise.link_rate_rad_per_s);
+  nominal_inverse_process_std.template segment<3>(Model::kTheta).setConstant(1.0 / noise.motor_angle_rad);
+  nominal_inverse_process_std.template segment<3>(Model::kThetad).setConstant(1.0 / noise.motor_rate_rad_per_s);
+  State inverse_process_std = nominal_inverse_process_std;  // what the residuals read; the stages scale it
+  const double quantisation_std_rad = resolution_rad / std::sqrt(12.0);
+
+  ceres::Problem problem;
+  for (std::size_t n = 0; n < samples; ++n) {
+    const CalibrationSample& s = log.samples[n];
+    double* x = &states[n * kStates];
+    problem.AddParameterBlock(x, kStates);
+    problem.AddResidualBlock(new EncoderResidual<NL>(Eigen::Vector3d(angle(n, 0), angle(n, 1), angle(n, 2)),
+                                                     quantisation_std_rad),
+                             nullptr, x);
+    problem.AddResidualBlock(new GyroResidual<NL>(chain, Gyro::kBody, s.body_gyro_rad_per_s, body_gyro_std), nullptr,
+                             x, body_bias.data(), body_rotation.data());
+    problem.AddResidualBlock(new GyroResidual<NL>(chain, Gyro::kHead, s.head_gyro_rad_per_s, head_gyro_std), nullptr,
+                             x, head_bias.data(), head_rotation.data());
+    if (n + 1 < samples) {
+      problem.AddResidualBlock(new DynamicsResidual<NL>(cache, s.pwm, inverse_process_std), nullptr, x,
+                               &states[(n + 1) * kStates], lambda.data());
+    }
+  }
+  using BodyYaw = CalibrationOptions::BodyYawRotation;
+  const bool body_about_z = options.body_gyro_rotation_about_yaw == BodyYaw::kEstimate ||
+                            (options.body_gyro_rotation_about_yaw == BodyYaw::kAutomatic && NL == 5);
+  problem.SetManifold(body_rotation.data(), new MountingRotationManifold(body_about_z));
+  problem.SetManifold(head_rotation.data(), new MountingRotationManifold(true));
+
+  result.residuals = static_cast<std::size_t>(problem.NumResiduals());
+  result.unknowns = static_cast<std::size_t>(problem.NumParameters()) - 2 - (body_about_z ? 0 : 1);
+
+  // Solver options for one solve: built afresh each time because Ceres' preprocessor edits the
+  // ordering in place (it drops the blocks that are constant in that solve).
+  const auto solverOptions = [&](int max_iterations, double function_tolerance) {
+    ceres::Solver::Options solver;
+    solver.minimizer_type = ceres::TRUST_REGION;
+    solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    solver.initial_trust_region_radius = 1e10;
+    solver.max_num_iterations = max_iterations;
+    solver.function_tolerance = function_tolerance;
+    solver.gradient_tolerance = options.gradient_tolerance;
+    solver.parameter_tolerance = options.parameter_tolerance;
+    solver.num_threads = options.threads;
+    solver.minimizer_progress_to_stdout = options.progress_to_stdout;
+    solver.logging_type = options.progress_to_stdout ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
+    solver.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+    switch (options.linear_solver) {
+      case LinearSolver::kSparseNormalCholesky:
+        solver.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+        break;
+      case LinearSolver::kSparseNormalCholeskyEigen:
+        solver.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+        solver.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
+        break;
+      case LinearSolver::kSparseSchur: {
+        // The even states form an independent set (a dynamics residual couples n and n + 1
+        // only), so Ceres can eliminate them block by block before factorising the rest.
+        solver.linear_solver_type = ceres::SPARSE_SCHUR;
+        auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+        for (std::size_t n = 0; n < samples; ++n) ordering->AddElementToGroup(&states[n * kStates], n % 2 == 0 ? 0 : 1);
+        for (double* block : {lambda.data(), body_bias.data(), head_bias.data(), body_rotation.data(), head_rotation.data()}) {
+          ordering->AddElementToGroup(block, 1);
+        }
+        solver.linear_solver_ordering = ordering;
+        break;
+      }
+    }
+    return solver;
+  };
+  {
+    std::string solver_problem;
+    if (!solverOptions(options.max_iterations, options.function_tolerance).IsValid(&solver_problem)) {
+      result.message = "solver options: " + solver_problem;
+      return result;
+    }
+  }
+
+  {
+    double cost = 0.0;
+    problem.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
+    result.initial_cost = cost;
+  }
+  const Clock::time_point solve_start = Clock::now();
+  ceres::Solver::Summary summary;
+  bool failed = false;
+  for (const ContinuationStage& stage : options.continuation) {
+    inverse_process_std = nominal_inverse_process_std / stage.process_noise_scale;
+    if (stage.hold_dynamics_parameters) {
+      problem.SetParameterBlockConstant(lambda.data());
+    } else {
+      problem.SetParameterBlockVariable(lambda.data());
+    }
+    // A stage only has to bring the next one into its basin: a loose tolerance.
+    ceres::Solve(solverOptions(stage.max_iterations, 1e-6), &problem, &summary);
+    result.iterations += static_cast<int>(summary.iterations.size()) - 1;  // iteration 0 is the start
+    result.solver_report += "stage (process noise × " + std::to_string(stage.process_noise_scale) +
+                            (stage.hold_dynamics_parameters ? ", dynamics held" : "") + "): " + summary.BriefReport() + " " +
+                            summary.message + "\n";
+    if (summary.termination_type == ceres::FAILURE || summary.termination_type == ceres::USER_FAILURE) {
+      failed = true;
+      break;
+    }
+  }
+  if (!failed) {
+    inverse_process_std = nominal_inverse_process_std;
+    problem.SetParameterBlockVariable(lambda.data());
+    ceres::Solve(solverOptions(options.max_iterations, options.function_tolerance), &problem, &summary);
+    result.iterations += static_cast<int>(summary.iterations.size()) - 1;
+    result.solver_report += summary.FullReport();
+  }
+  result.solve_time_s = secondsSince(solve_start);
+  result.final_cost = summary.final_cost;
+  switch (summary.termination_type) {
+    case ceres::CONVERGENCE:
+      result.status = CalibrationStatus::kConverged;
+      result.message = summary.BriefReport();
+      break;
+    case ceres::NO_CONVERGENCE:
+      result.status = CalibrationStatus::kNotConverged;
+      result.message = "no convergence within " + std::to_string(options.max_iterations) + " iterations: " + summary.message;
+      break;
+    default:
+      result.status = CalibrationStatus::kNumericalFailure;
+      result.message = "Ceres failed: " + summary.message;
+      break;
+  }
+
+  // --- the identified parameters
+  robot::RobotParameters& identified = result.parameters;
+  identified = withLogDynamicsParameters<NL>(initial, lambda);
+  body_rotation.normalize();
+  head_rotation.normalize();
+  const Eigen::Vector4d initial_body_rotation = quaternionFromRotationVector(initial.sensors.body_gyro.mounting_rotation_rad);
+  // The rotation the parameter file gets (and the covariance describes): for a held yaw part,
+  // the representative closest to the initial rotation.
+  const auto reported = [&](const Eigen::Vector4d& rotation, bool is_body, bool about_z) {
+    return is_body && !about_z ? closestInYawOrbit(rotation, initial_body_rotation) : rotation;
+  };
+  identified.sensors.body_gyro.bias_rad_per_s = body_bias;
+  identified.sensors.head_gyro.bias_rad_per_s = head_bias;
+  identified.sensors.body_gyro.mounting_rotation_rad = rotationVectorFromQuaternion(reported(body_rotation, true, body_about_z));
+  identified.sensors.head_gyro.mounting_rotation_rad = rotationVectorFromQuaternion(head_rotation);
+
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const auto add = [&](std::string name, double initial_value, double value) {
+    result.estimates.push_back(ParameterEstimate{std::move(name), initial_value, value, nan});
+  };
+  // Names and order from estimatedValues; the dynamics parameters as exp(λ) exactly.
+  const std::vector<std::pair<std::string, double>> initial_values = estimatedValues(initial, kKind);
+  const std::vector<std::pair<std::string, double>> identified_values = estimatedValues(identified, kKind);
+  for (std::size_t i = 0; i < initial_values.size(); ++i) {
+    const int index = static_cast<int>(i);
+    add(initial_values[i].first, index < kParameters ? std::exp(initial_lambda(index)) : initial_values[i].second,
+        index < kParameters ? std::exp(lambda(index)) : identified_values[i].second);
+  }
+
+  // --- covariance at the solution
+  if (result.status == CalibrationStatus::kConverged && options.compute_covariance) {
+    const Clock::time_point covariance_start = Clock::now();
+    // The marginal covariance of the global unknowns, the states marginalised: the block of
+    // (JᵀJ)⁻¹ at the solution (Gauss–Newton; the residuals are whitened). The states come first
+    // in JᵀJ and the ~30 global unknowns last, so a Cholesky factorisation in that (natural)
+    // order keeps the states' band and ends in the factor of the Schur complement
+    // S = H_pp − H_px H_xx⁻¹ H_xp, and Cov_pp = S⁻¹. ceres::Covariance (a sparse QR of all of
+    // J) took 6–11 s on a 60 s log; this takes about a second.
+    std::vector<double*> global_blocks = {lambda.data(), body_bias.data(), head_bias.data(), body_rotation.data(),
+                                          head_rotation.data()};
+    ceres::Problem::EvaluateOptions evaluate_options;
+    evaluate_options.num_threads = options.threads;
+    for (std::size_t n = 0; n < samples; ++n) evaluate_options.parameter_blocks.push_back(&states[n * kStates]);
+    evaluate_options.parameter_blocks.insert(evaluate_options.parameter_blocks.end(), global_blocks.begin(),
+                                             global_blocks.end());
+    std::vector<int> global_offsets;  // tangent column of each global block within Cov_pp
+    int global_size = 0;
+    for (double* block : global_blocks) {
+      global_offsets.push_back(global_size);
+      global_size += problem.ParameterBlockTangentSize(block);
+    }
+    const GlobalCovariance covariance = globalCovariance(problem, evaluate_options, global_size);
+    const auto block_of = [&](std::size_t index, int size) {
+      return covariance.matrix.block(global_offsets[index], global_offsets[index], size, size);
+    };
+    if (covariance.ok) {
+      result.covariance_available = true;
+      const Eigen::MatrixXd lambda_covariance = block_of(0, kParameters);
+      std::size_t e = 0;
+      for (int i = 0; i < kParameters; ++i, ++e) {
+        // ϑ = e^λ: σ_ϑ = ϑ σ_λ to first order.
+        result.estimates[e].standard_deviation = std::exp(lambda(i)) * std::sqrt(lambda_covariance(i, i));
+      }
+      for (std::size_t bias = 1; bias <= 2; ++bias) {
+        const Eigen::MatrixXd c = block_of(bias, 3);
+        for (int i = 0; i < 3; ++i, ++e) result.estimates[e].standard_deviation = std::sqrt(c(i, i));
+      }
+      struct Rotation {
+        Eigen::Vector4d* value;
+        bool is_body;
+        bool about_z;
+        std::size_t block;
+      };
+      const Rotation rotations[2] = {{&body_rotation, true, body_about_z, 3}, {&head_rotation, false, true, 4}};
+      for (const auto& [rotation, is_body, about_z, block] : rotations) {
+        const MountingRotationManifold manifold(about_z);
+        const int tangent = manifold.TangentSize();
+        const Eigen::MatrixXd tangent_covariance = block_of(block, tangent);
+        // The parameter file stores a rotation vector φ: Cov_φ = J Cov_δ Jᵀ with J = ∂φ/∂δ of
+        // φ(reported(R Exp(δ))) at δ = 0 (central differences; the map is smooth away from π).
+        Eigen::MatrixXd jac(3, tangent);
+        for (int k = 0; k < tangent; ++k) {
+          constexpr double h = 1e-6;
+          double dp[3] = {0.0, 0.0, 0.0}, dm[3] = {0.0, 0.0, 0.0};
+          dp[k] = h;
+          dm[k] = -h;
+          Eigen::Vector4d plus, minus;
+          manifold.Plus(rotation->data(), dp, plus.data());
+          manifold.Plus(rotation->data(), dm, minus.data());
+          jac.col(k) = (rotationVectorFromQuaternion(reported(plus, is_body, about_z)) -
+                        rotationVectorFromQuaternion(reported(minus, is_body, about_z))) /
+                       (2.0 * h);
+        }
+        const Eigen::Matrix3d vector_covariance = jac * tangent_covariance * jac.transpose();
+        for (int i = 0; i < 3; ++i, ++e) result.estimates[e].standard_deviation = std::sqrt(vector_covariance(i, i));
+      }
+    } else {
+      result.covariance_message = covariance.message;
+    }
+    result.covariance_time_s = secondsSince(covariance_start);
+  } else if (options.compute_covariance) {
+    result.covariance_message = "not computed: the calibration did not converge";
+  }
+
+  // --- states and the current-limit diagnostic
+  const fw::MotorDriverConstants<double> driver = identified.driver();
+  result.states.reserve(samples);
+  for (std::size_t n = 0; n < samples; ++n) {
+    const Eigen::Map<const State> x(&states[n * kStates]);
+    result.states.emplace_back(x);
+    bool limited = false;
+    for (int i = 0; i < 3; ++i) {
+      const double pwm = log.samples[n].pwm(i);
+      limited = limited || fw::limitPwm(driver, pwm, x(Model::kThetad + i)) != pwm;
+    }
+    if (limited) ++result.current_limited_samples;
+  }
+  result.total_time_s = secondsSince(start);
+  return result;
+}
+
+}  // namespace
+
+CalibrationResult calibrate(const CalibrationLog& log, const robot::RobotParameters& initial,
+                            const CalibrationOptions& options) {
+  const Clock::time_point start = Clock::now();
+  CalibrationResult invalid;
+  invalid.parameters = initial;
+  invalid.status = CalibrationStatus::kInvalidInput;
+  const double body_gyro_std = options.body_gyro_noise_std_rad_per_s > 0.0
+                                   ? options.body_gyro_noise_std_rad_per_s
+                                   : initial.sensors.body_gyro.noise_std_rad_per_s;
+  const double head_gyro_std = options.head_gyro_noise_std_rad_per_s > 0.0
+                                   ? options.head_gyro_noise_std_rad_per_s
+                                   : initial.sensors.head_gyro.noise_std_rad_per_s;
+  if (auto problem = findSetupProblem(initial, options, body_gyro_std, head_gyro_std)) {
+    invalid.message = *problem;
+    return invalid;
+  }
+  if (auto problem = findLogProblem(log, initial.sample_time_s)) {
+    invalid.message = "log: " + *problem;
+    return invalid;
+  }
+  try {
+    return options.model == CalibrationModelKind::kRigid
+               ? calibrateModel<3>(log, initial, options, body_gyro_std, head_gyro_std, start)
+               : calibrateModel<5>(log, initial, options, body_gyro_std, head_gyro_std, start);
+  } catch (const std::exception& e) {
+    // Only a model that cannot be built from the initial parameters gets here (e.g. a link
+    // inertia that is not positive definite); that is bad input, not a crash.
+    invalid.message = std::string("parameters: ") + e.what();
+    return invalid;
+  }
+}
+
+}  // namespace doggy::calibration
