@@ -105,7 +105,8 @@ struct ParameterEstimate {
   std::string name;
   double initial_value = 0.0;
   double value = 0.0;
-  /// From ceres::Covariance at the solution (dynamics parameters: σ_λ · ϑ, the delta method
+  /// From (JᵀJ)⁻¹ at the solution, the states marginalised (the inverse Schur complement;
+  /// identical to ceres::Covariance, which it replaced for speed) (dynamics parameters: σ_λ · ϑ, the delta method
   /// through ϑ = e^λ; rotation vectors: the tangent covariance mapped through the logarithm
   /// map). NaN when the covariance was not computed or is unavailable.
   double standard_deviation = 0.0;
@@ -124,7 +125,7 @@ struct CalibrationResult {
   double final_cost = 0.0;
   int iterations = 0;  ///< Levenberg–Marquardt iterations, all stages
   double solve_time_s = 0.0;       ///< Ceres' minimisation, wall clock
-  double covariance_time_s = 0.0;  ///< ceres::Covariance, wall clock
+  double covariance_time_s = 0.0;  ///< the covariance, wall clock
   double total_time_s = 0.0;       ///< set-up, solve, covariance and result
   std::size_t residuals = 0;       ///< scalar residuals
   std::size_t unknowns = 0;        ///< scalar unknowns in the tangent spaces
