@@ -10,8 +10,7 @@
 
 #include <Eigen/Geometry>
 #include <Eigen/QR>
-#include <Eigen/SparseCholesky>
-#include <Eigen/SparseCore>
+#include <Eigen/Cholesky>
 
 #include "doggy/calibration/calibration_residuals.hpp"
 #include "doggy/fw/motor_driver.hpp"
@@ -66,8 +65,19 @@ const ParameterEstimate* CalibrationResult::find(const std::string& name) const 
 
 namespace {
 
-/// The covariance of the last `global_size` tangent columns of the Jacobian of `options`'
-/// parameter blocks (see calibrate()): Cov_pp = S⁻¹ from the Cholesky factor of JᵀJ.
+/// The covariance of the global unknowns (the last `global_size` tangent columns of the
+/// Jacobian of `options`' parameter blocks, after `samples` state blocks of `state_size`
+/// columns each): Cov_pp = S⁻¹ with S = H_pp − H_px H_xx⁻¹ H_xp the Schur complement of the
+/// states in H = JᵀJ.
+///
+/// H's state part is block tridiagonal (a residual touches one state, or two neighbours) with
+/// an arrow of global columns, so H is accumulated as blocks — D_n = H_{n,n}, C_n = H_{n,n+1},
+/// B_n = H_{n,p}, G = H_pp — straight from the Jacobian's rows, and the states are eliminated one
+/// after the other (block Gaussian elimination down the chain):
+///   S_0 = D_0,  S_{n+1} = D_{n+1} − C_nᵀ S_n⁻¹ C_n,  B̃_{n+1} = B_{n+1} − C_nᵀ S_n⁻¹ B̃_n,
+///   S = G − Σ_n B̃_nᵀ S_n⁻¹ B̃_n.
+/// About 0.5 G floating-point operations for a 60 s bearing log; a general sparse JᵀJ and
+/// factorisation took 6–12 s, ceres::Covariance (sparse QR of J) 7–11 s, for the same numbers.
 struct GlobalCovariance {
   bool ok = false;
   std::string message;
@@ -75,32 +85,101 @@ struct GlobalCovariance {
 };
 
 GlobalCovariance globalCovariance(ceres::Problem& problem, const ceres::Problem::EvaluateOptions& options,
-                                  int global_size) {
+                                  std::size_t samples, int state_size, int global_size) {
+  using Eigen::MatrixXd;
   GlobalCovariance result;
   ceres::CRSMatrix crs;
   if (!problem.Evaluate(options, nullptr, nullptr, nullptr, &crs)) {
     result.message = "the Jacobian at the solution could not be evaluated";
     return result;
   }
-  const Eigen::Map<const Eigen::SparseMatrix<double, Eigen::RowMajor>> jacobian(
-      crs.num_rows, crs.num_cols, static_cast<Eigen::Index>(crs.values.size()), crs.rows.data(), crs.cols.data(),
-      crs.values.data());
-  // JᵀJ, lower triangle only (what the factorisation reads): half the products of Jᵀ · J.
-  const Eigen::SparseMatrix<double> column_major = jacobian;
-  Eigen::SparseMatrix<double> hessian(crs.num_cols, crs.num_cols);
-  hessian.selfadjointView<Eigen::Lower>().rankUpdate(column_major.transpose());
-  Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower, Eigen::NaturalOrdering<int>> cholesky(hessian);
-
-  if (cholesky.info() != Eigen::Success) {
-    result.message = "JᵀJ at the solution is not positive definite: a parameter the log does not excite";
+  const int k = state_size;
+  const int p = global_size;
+  const int global_first = static_cast<int>(samples) * k;
+  if (crs.num_cols != global_first + p) {
+    result.message = "the Jacobian's columns are not the states and the global unknowns";
     return result;
   }
-  // The factor's last block (no copy of the whole factor, only of its last columns' rows).
-  const Eigen::SparseMatrix<double>& lower = cholesky.matrixL().nestedExpression();
-  const Eigen::MatrixXd factor = lower.bottomRightCorner(global_size, global_size);  // of S = L_pp L_ppᵀ
-  const Eigen::MatrixXd factor_inverse =
-      factor.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(global_size, global_size));
-  result.matrix = factor_inverse.transpose() * factor_inverse;
+  std::vector<MatrixXd> d(samples, MatrixXd::Zero(k, k)), c(samples, MatrixXd::Zero(k, k)),
+      b(samples, MatrixXd::Zero(k, p));
+  MatrixXd g = MatrixXd::Zero(p, p);
+
+  // One row at a time: its state entries (one state n, or n and n + 1) and its global entries.
+  Eigen::VectorXd first_state(k), second_state(k), global(p);
+  for (int row = 0; row < crs.num_rows; ++row) {
+    first_state.setZero();
+    second_state.setZero();
+    global.setZero();
+    int n = -1;
+    bool has_second = false, has_global = false;
+    for (int at = crs.rows[static_cast<std::size_t>(row)]; at < crs.rows[static_cast<std::size_t>(row) + 1]; ++at) {
+      const int column = crs.cols[static_cast<std::size_t>(at)];
+      const double value = crs.values[static_cast<std::size_t>(at)];
+      if (column >= global_first) {
+        global(column - global_first) = value;
+        has_global = true;
+        continue;
+      }
+      const int state = column / k;
+      if (n < 0) n = state;
+      if (state == n) {
+        first_state(column - state * k) = value;
+      } else if (state == n + 1) {
+        second_state(column - state * k) = value;
+        has_second = true;
+      } else if (state == n - 1) {  // the columns of a row need not come in order
+        second_state = first_state;
+        first_state.setZero();
+        first_state(column - state * k) = value;
+        n = state;
+        has_second = true;
+      } else {
+        result.message = "a residual couples states that are not neighbours";
+        return result;
+      }
+    }
+    if (has_global) g.noalias() += global * global.transpose();
+    if (n < 0) continue;
+    const auto index = static_cast<std::size_t>(n);
+    d[index].noalias() += first_state * first_state.transpose();
+    if (has_global) b[index].noalias() += first_state * global.transpose();
+    if (has_second) {
+      if (index + 1 >= samples) {
+        result.message = "a residual couples the last state with a state after it";
+        return result;
+      }
+      d[index + 1].noalias() += second_state * second_state.transpose();
+      c[index].noalias() += first_state * second_state.transpose();
+      if (has_global) b[index + 1].noalias() += second_state * global.transpose();
+    }
+  }
+
+  // Eliminate the states down the chain.
+  MatrixXd schur = g;
+  MatrixXd s = d[0];
+  MatrixXd coupled = b[0];  // B̃_n
+  for (std::size_t n = 0; n < samples; ++n) {
+    const Eigen::LLT<MatrixXd> llt(s);
+    if (llt.info() != Eigen::Success) {
+      result.message = "JᵀJ at the solution is not positive definite: a state or parameter the log does not excite";
+      return result;
+    }
+    const MatrixXd s_inverse_coupled = llt.solve(coupled);
+    schur.noalias() -= coupled.transpose() * s_inverse_coupled;
+    if (n + 1 == samples) break;
+    const MatrixXd s_inverse_c = llt.solve(c[n]);
+    s = d[n + 1];
+    s.noalias() -= c[n].transpose() * s_inverse_c;
+    MatrixXd next = b[n + 1];
+    next.noalias() -= c[n].transpose() * s_inverse_coupled;
+    coupled = std::move(next);
+  }
+  const Eigen::LLT<MatrixXd> schur_llt(schur);
+  if (schur_llt.info() != Eigen::Success) {
+    result.message = "the Schur complement of the states is not positive definite: a parameter the log does not excite";
+    return result;
+  }
+  result.matrix = schur_llt.solve(MatrixXd::Identity(p, p));
   result.ok = result.matrix.allFinite();
   if (!result.ok) result.message = "the covariance is not finite: a parameter the log does not excite";
   return result;
@@ -393,11 +472,8 @@ CalibrationResult calibrateModel(const CalibrationLog& log, const robot::RobotPa
   if (result.status == CalibrationStatus::kConverged && options.compute_covariance) {
     const Clock::time_point covariance_start = Clock::now();
     // The marginal covariance of the global unknowns, the states marginalised: the block of
-    // (JᵀJ)⁻¹ at the solution (Gauss–Newton; the residuals are whitened). The states come first
-    // in JᵀJ and the ~30 global unknowns last, so a Cholesky factorisation in that (natural)
-    // order keeps the states' band and ends in the factor of the Schur complement
-    // S = H_pp − H_px H_xx⁻¹ H_xp, and Cov_pp = S⁻¹. ceres::Covariance (a sparse QR of all of
-    // J) took 6–11 s on a 60 s log; this takes about a second.
+    // (JᵀJ)⁻¹ at the solution (Gauss–Newton; the residuals are whitened), by eliminating the
+    // states down the chain (globalCovariance).
     std::vector<double*> global_blocks = {lambda.data(), body_bias.data(), head_bias.data(), body_rotation.data(),
                                           head_rotation.data()};
     ceres::Problem::EvaluateOptions evaluate_options;
@@ -411,7 +487,7 @@ CalibrationResult calibrateModel(const CalibrationLog& log, const robot::RobotPa
       global_offsets.push_back(global_size);
       global_size += problem.ParameterBlockTangentSize(block);
     }
-    const GlobalCovariance covariance = globalCovariance(problem, evaluate_options, global_size);
+    const GlobalCovariance covariance = globalCovariance(problem, evaluate_options, samples, kStates, global_size);
     const auto block_of = [&](std::size_t index, int size) {
       return covariance.matrix.block(global_offsets[index], global_offsets[index], size, size);
     };

@@ -81,7 +81,10 @@ struct CalibrationOptions {
   /// The stages before the final solve (at Σ itself), in order; empty: the final solve alone.
   std::vector<ContinuationStage> continuation = {{1000.0, true, 20}, {30.0, false, 30}};
   int max_iterations = 100;  ///< of the final solve
-  double function_tolerance = 1e-12;   ///< relative cost change that counts as converged
+  /// Relative cost change that counts as converged. Below 1e-9 the last iterations move no
+  /// estimate by more than 0.01 σ (measured on a 60 s bearing log: 12 iterations at 1e-12,
+  /// 10 at 1e-9, the same estimates to 0.0098 σ).
+  double function_tolerance = 1e-9;
   double gradient_tolerance = 1e-14;
   double parameter_tolerance = 1e-10;  ///< relative step size that counts as converged
   int threads = 2;
