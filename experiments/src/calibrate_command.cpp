@@ -66,6 +66,13 @@ ResolvedCalibration resolveCalibration(const CalibrateOptions& options) {
     run.initial = options.model == "rigid"
                       ? calibration::withLogDynamicsParameters<3>(run.initial, perturbed(calibration::logDynamicsParameters<3>(run.initial)))
                       : calibration::withLogDynamicsParameters<5>(run.initial, perturbed(calibration::logDynamicsParameters<5>(run.initial)));
+    // The sensors as if nothing were known: no bias, the IMUs mounted as drawn. The rigid model
+    // cannot see the body IMU's rotation about the yaw axis (it is held at its start), so there
+    // the body rotation keeps its --params value.
+    run.initial.sensors.body_gyro.bias_rad_per_s.setZero();
+    run.initial.sensors.head_gyro.bias_rad_per_s.setZero();
+    run.initial.sensors.head_gyro.mounting_rotation_rad.setZero();
+    if (options.model == "bearing") run.initial.sensors.body_gyro.mounting_rotation_rad.setZero();
   }
   if (!options.truth_file.empty()) run.truth = robot::loadParameters(options.truth_file);
   run.log = readCalibrationLog(options.log_file, run.initial.sample_time_s);
@@ -359,15 +366,24 @@ int calibrateLog(const CalibrateOptions& options, const ResolvedCalibration& run
   settings.threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
   // The states start from the firmware's Kalman filter run over the log with the initial guess,
   // closer to the solution than the calibration's own start (q = θ, q̇ from the gyros), which
-  // makes its first continuation stage (the states smoothed with the dynamics held: 13–20
-  // iterations on a 60 s log) unnecessary. From 20 % off, the same minimum in half the time
-  // (scripts/calibration-figures.sh; docs/calibration.md).
+  // needs the library's continuation (the states smoothed with the dynamics held, then the
+  // process noise ×30) to reach the minimum. From this start and a guess 20 % off the final solve
+  // alone reaches the same minimum in a third of the time (docs/calibration.md);
+  // --continuation on puts the ×30 stage back for a poorer guess.
   settings.initial_states = kalmanFilterStates(run.initial, run.model, run.log.log);
-  settings.continuation = {{30.0, false, 30}};
+  settings.continuation.clear();
+  if (options.continuation) settings.continuation = {{30.0, false, 30}};
   log.info("calibrate: {} model from {} ({} samples, {:.1f} s); solving...", options.model,
            options.log_file.string(), samples.samples.size(), duration_s);
   const CalibrationResult result = calibration::calibrate(samples, run.initial, settings);
-  const bool converged = result.status == CalibrationStatus::kConverged;
+  // Identified means converged with a finite covariance: a minimum where JᵀJ is singular (a
+  // parameter driven to 0 or infinity, e.g. from a guess 40 % off) is no estimate either.
+  const bool identified = result.status == CalibrationStatus::kConverged && result.covariance_available;
+  const std::string failure = result.status != CalibrationStatus::kConverged
+                                  ? fmt::format("{}: {}", calibration::toString(result.status), result.message)
+                                  : fmt::format("converged, but the estimate is not identified ({}); start from a "
+                                                "better guess or try --continuation on",
+                                                result.covariance_message);
 
   Summary summary;
   summary["command"] = "calibrate";
@@ -405,11 +421,11 @@ int calibrateLog(const CalibrateOptions& options, const ResolvedCalibration& run
     for (const auto& [name, truth] : calibration::estimatedValues(*run.truth, run.model)) {
       const calibration::ParameterEstimate* e = result.find(name);
       if (e == nullptr) continue;
-      if (isRelativeScale(name)) {
-        relative[name] = std::abs(e->value - truth) / std::abs(truth);
-      } else {
-        absolute[name] = std::abs(e->value - truth);
-      }
+      // Relative to a true value of 0 there is none (null); biases and rotations, which can be
+      // 0, also get their absolute error.
+      relative[name] = truth != 0.0 ? nlohmann::ordered_json(std::abs(e->value - truth) / std::abs(truth))
+                                    : nlohmann::ordered_json(nullptr);
+      if (!isRelativeScale(name)) absolute[name] = std::abs(e->value - truth);
       z_score[name] = std::isfinite(e->standard_deviation) && e->standard_deviation > 0.0
                           ? nlohmann::ordered_json((e->value - truth) / e->standard_deviation)
                           : nlohmann::ordered_json(nullptr);
@@ -417,7 +433,7 @@ int calibrateLog(const CalibrateOptions& options, const ResolvedCalibration& run
     std::string worst_relative = "none", worst_z = "none";
     double largest_relative = 0.0, largest_z = 0.0;
     for (const auto& [name, value] : relative.items()) {
-      if (value.get<double>() >= largest_relative) {
+      if (!value.is_null() && value.get<double>() >= largest_relative) {
         largest_relative = value.get<double>();
         worst_relative = name;
       }
@@ -438,10 +454,10 @@ int calibrateLog(const CalibrateOptions& options, const ResolvedCalibration& run
 
   const OutputDirectory out = OutputDirectory::create(run.out_dir);
   out.writeFile("solver_report.txt", result.solver_report);
-  if (!converged) {
+  summary["identified"] = identified;
+  if (!identified) {
     writeSummary(out, summary);
-    log.error("calibrate: {}: {}; no parameters.yaml written (summary.json has the solver's figures)",
-              calibration::toString(result.status), result.message);
+    log.error("calibrate: {}; no parameters.yaml written (summary.json has the solver's figures)", failure);
     std::error_code ignored;
     if (std::filesystem::exists(run.out_dir / "parameters.yaml", ignored)) {
       log.warn("calibrate: {} is from an earlier run, not from this one", (run.out_dir / "parameters.yaml").string());
@@ -536,11 +552,16 @@ Subcommand addCalibrateCommand(CLI::App& parent) {
                       "absolute_error and z_score per parameter")
       ->type_name("FILE");
   command->add_option("--perturb", options->perturb,
-                      "start every estimated dynamics parameter this fraction off its --params value, alternately "
-                      "up and down (to test a synthetic log's recovery from a wrong guess), in [0, 1); default: 0")
+                      "start from a wrong guess (to test a synthetic log's recovery): every estimated dynamics "
+                      "parameter this fraction off its --params value, alternately up and down, the gyro biases "
+                      "at 0 and the mounting rotations at the identity (the rigid model's body IMU excepted: its "
+                      "yaw part is unobservable); in [0, 1); default: 0")
       ->type_name("FRACTION");
+  addOnOffOption(*command, "--continuation", options->continuation,
+                 "a first solve with the process noise 30 times larger (the states may leave the model) before "
+                 "the final one: slower, for a poor initial guess; default: off");
   command->add_option("--max-iterations", options->max_iterations,
-                      "Levenberg-Marquardt iterations of the final solve (after a continuation of 80); default: 100")
+                      "Levenberg-Marquardt iterations of the final solve; default: 100")
       ->type_name("N");
   command->add_option("--threads", options->threads, "threads for Ceres; 0 = every core; default: 0")->type_name("N");
   command->footer(

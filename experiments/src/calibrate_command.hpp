@@ -3,15 +3,16 @@
 // robot/calibration on Ceres) and evaluates the result, into --out:
 //
 // - parameters.yaml  the identified parameter file (robot/doggy.yaml format: `--params` of every
-//                    other command loads it). Written only when the calibration converged.
+//                    other command loads it). Written only when the calibration converged with
+//                    a finite covariance (summary.json: identified).
 // - summary.json     command, doggy_version, status (calibration::toString: "converged", "not
 //                    converged", "numerical failure"), message, log, model, samples, duration_s,
 //                    residuals, unknowns, initial_cost, final_cost, iterations, solve_time_s,
 //                    covariance_time_s, total_time_s, covariance_available, parameters {name:
 //                    {value, standard_deviation, initial_value}}, with --truth relative_error
-//                    {name: |value − true| / |true|} and z_score {name: (value − true) / σ}
-//                    (rotations and biases: the absolute error instead of a relative one, in
-//                    absolute_error, their true values can be 0), validation {rms per signal},
+//                    {name: |value − true| / |true|, null for a true 0}, absolute_error (the
+//                    biases and rotation-vector components, which can be 0) and z_score
+//                    {name: (value − true) / σ}, validation {rms per signal},
 //                    estimator {vs_calibration, vs_truth: RMS and max of the position and
 //                    velocity errors in deg and deg/s}.
 // - solver_report.txt  Ceres' account of the solve: one line per continuation stage, then the
@@ -26,8 +27,9 @@
 //                    over the log, against the calibrated states (and the true ones if the log
 //                    has them).
 //
-// Exit status: kExitOk when the calibration converged; kExitFailure when it did not (summary.json
-// says why; no parameters.yaml is written) or an output cannot be written; kExitUsage for a bad
+// Exit status: kExitOk when the calibration converged and identified every parameter; kExitFailure
+// when it did not converge, or converged where JᵀJ is singular (a parameter at 0 or infinity:
+// not identified) — summary.json says why, no parameters.yaml is written — or an output cannot be written; kExitUsage for a bad
 // option, an unusable log (named file, line and problem) or parameter file — nothing written.
 
 #include <filesystem>
@@ -48,8 +50,10 @@ struct CalibrateOptions {
   std::string model = "bearing";   ///< "rigid" (§4.2) or "bearing" (§4.3)
   std::filesystem::path truth_file;  ///< optional: the parameter file the log was simulated with
   /// Start each estimated dynamics parameter this fraction off the --params value, alternately
-  /// up and down (×(1 + f), ×(1 − f), …): a synthetic log's truth as a wrong initial guess.
+  /// up and down (×(1 + f), ×(1 − f), …), the gyro biases at 0 and the mounting rotations at
+  /// the identity (the rigid model's body IMU excepted): a synthetic log's truth as a wrong guess.
   double perturb = 0.0;
+  bool continuation = false;         ///< a first solve at process noise ×30 (a poor guess)
   int max_iterations = 100;          ///< of the final Levenberg–Marquardt solve
   int threads = 0;                   ///< 0: every core
 };

@@ -34,29 +34,22 @@ class DoggyCalibrate : public doggy::test::TempFolderTest {
     return path("sim") / "log.csv";
   }
 
-  // The shipped parameters with every identified dynamics parameter 20 % off.
-  fs::path wrongGuess() {
-    doggy::robot::RobotParameters p = doggy::robot::loadParameters(doggy::robot::defaultParameterFile());
-    p.joints.motor_inertia_kgm2 *= 1.2;
-    p.joints.belt_stiffness_Nm_per_rad *= 0.8;
-    p.joints.belt_damping_Nms_per_rad *= 1.2;
-    p.joints.coulomb_friction_Nm *= 0.8;
-    p.motor.resistance_ohm *= 1.1;
-    return writeFile("guess.yaml", doggy::robot::formatParameters(p));
-  }
 };
 
 TEST_F(DoggyCalibrate, RecoversTheRigidModelAndTheResultDrivesBat) {
   const fs::path log = simulateLog(8.0);
-  const auto r = runCli({"calibrate", "--log", log.string(), "--model", "rigid", "--params", wrongGuess().string(),
-                         "--truth", doggy::robot::defaultParameterFile().string(), "--out", path("cal").string()});
+  // From a guess 20 % off (the biases at 0, the head IMU's rotation at the identity).
+  const auto r = runCli({"calibrate", "--log", log.string(), "--model", "rigid", "--perturb", "0.2", "--truth",
+                         doggy::robot::defaultParameterFile().string(), "--out", path("cal").string()});
   ASSERT_EQ(r.status, 0) << r.err;
   const nlohmann::json summary = nlohmann::json::parse(readFile(path("cal") / "summary.json"));
   EXPECT_EQ(summary["status"], "converged");
   ASSERT_FALSE(summary["relative_error"].empty());
   for (const auto& [name, error] : summary["relative_error"].items()) {
+    ASSERT_FALSE(error.is_null()) << name;  // no true value of the shipped file is 0
     EXPECT_LT(error.get<double>(), 1e-3) << name;  // the 0.1 % (encoder quantisation is the only noise)
   }
+  EXPECT_EQ(summary["relative_error"].size(), summary["parameters"].size());
   for (const auto& [name, error] : summary["absolute_error"].items()) EXPECT_LT(error.get<double>(), 1e-4) << name;
   for (const auto& [name, z] : summary["z_score"].items()) {
     if (!z.is_null()) {
@@ -80,7 +73,7 @@ TEST_F(DoggyCalibrate, RecoversTheRigidModelAndTheResultDrivesBat) {
 
 TEST_F(DoggyCalibrate, ACalibrationThatDoesNotConvergeWritesNoParameterFile) {
   const fs::path log = simulateLog(2.0);
-  const auto r = runCli({"calibrate", "--log", log.string(), "--model", "rigid", "--params", wrongGuess().string(),
+  const auto r = runCli({"calibrate", "--log", log.string(), "--model", "rigid", "--perturb", "0.2",
                          "--max-iterations", "1", "--out", path("cal").string()});
   EXPECT_EQ(r.status, 1) << r.err;
   EXPECT_FALSE(fs::exists(path("cal") / "parameters.yaml"));
