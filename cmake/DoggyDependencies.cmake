@@ -47,6 +47,9 @@ doggy_require_found(spdlog_FOUND "spdlog" "libspdlog-dev")
 find_package(nlohmann_json 3 QUIET CONFIG)
 doggy_require_found(nlohmann_json_FOUND "nlohmann-json" "nlohmann-json3-dev")
 
+find_package(SQLite3 QUIET)
+doggy_require_found(SQLite3_FOUND "SQLite 3" "libsqlite3-dev")
+
 find_program(DOGGY_GNUPLOT gnuplot)
 if(NOT DOGGY_GNUPLOT)
   message(FATAL_ERROR "doggy: gnuplot was not found (plots are drawn with it). "

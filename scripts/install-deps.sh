@@ -18,6 +18,7 @@ packages=(
   libyaml-cpp-dev          # parameter and config files
   libspdlog-dev libfmt-dev # logging
   nlohmann-json3-dev       # summary.json
+  libsqlite3-dev           # the sweep results database
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # plots (PNG via the pngcairo terminal)

@@ -1,0 +1,85 @@
+#pragma once
+// The results database of a sweep (issue 7): one SQLite file (Debian's libsqlite3), one row per
+// closed-loop evaluation, each written in its own transaction, so that a sweep killed at any point
+// loses no finished row and, restarted, skips every key it finds (none computed twice).
+//
+//   evaluations(key TEXT PRIMARY KEY,   -- the evaluation's identity (its resolved settings, hashed
+//                                       --   or spelled out by the sweep): the resume key
+//               settings TEXT,          -- JSON: every resolved setting of the run
+//               metrics TEXT,           -- JSON: every metric of the run
+//               status TEXT,            -- "ok" or the run's failure
+//               wall_time_s REAL,       -- the evaluation's own wall-clock time
+//               finished_utc TEXT)      -- ISO 8601, when the row was written
+//   meta(name TEXT PRIMARY KEY, value TEXT)  -- the sweep's description (e.g. its config), once
+//
+// The database runs in WAL mode (readers, e.g. a report, never block the writer) with
+// synchronous=FULL: a committed row survives a crash or a kill. Shards of one sweep write one file
+// each; merge() combines them, refusing two rows of one key that disagree.
+
+#include <cstddef>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+struct sqlite3;
+
+namespace doggy::experiments {
+
+/// A database that cannot be opened, is not a sweep database, or failed a statement; the
+/// message names the file and what SQLite said.
+class SweepStoreError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct SweepRow {
+  std::string key;
+  std::string settings_json;
+  std::string metrics_json;
+  std::string status;
+  double wall_time_s = 0.0;
+  std::string finished_utc;  ///< set by insert()
+};
+
+class SweepStore {
+ public:
+  /// Opens `path`, creating the file and its tables if it does not exist. Throws SweepStoreError.
+  explicit SweepStore(const std::filesystem::path& path);
+  ~SweepStore();
+  SweepStore(const SweepStore&) = delete;
+  SweepStore& operator=(const SweepStore&) = delete;
+
+  const std::filesystem::path& path() const { return path_; }
+
+  /// Writes one row in its own transaction (committed when this returns). A key that is already
+  /// there is an error (SweepStoreError): a sweep asks contains()/keys() first.
+  void insert(SweepRow row);
+  bool contains(const std::string& key) const;
+  /// Every key, for resuming.
+  std::set<std::string> keys() const;
+  std::size_t size() const;
+  /// Every row, ordered by key.
+  std::vector<SweepRow> rows() const;
+
+  /// The meta value `name`, if set.
+  std::optional<std::string> meta(const std::string& name) const;
+  /// Sets `name` once: a second, different value for it throws SweepStoreError (a database of
+  /// another sweep must not be resumed by this one); the same value again is fine.
+  void setMetaOnce(const std::string& name, const std::string& value);
+
+  /// Adds every row of `source` to this database in one transaction. Rows whose key is here
+  /// already must agree in settings, metrics and status, else SweepStoreError (nothing added).
+  /// Returns how many rows were added.
+  std::size_t merge(const SweepStore& source);
+
+ private:
+  void execute(const char* sql) const;
+  std::filesystem::path path_;
+  sqlite3* db_ = nullptr;
+};
+
+}  // namespace doggy::experiments

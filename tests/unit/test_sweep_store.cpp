@@ -1,0 +1,135 @@
+// The sweep results database (issue 7, experiments/src/sweep_store.hpp): rows survive reopening
+// and a killed writer, a key is never written twice, a database of another sweep is refused,
+// shards merge into what one writer would have written, and bad files get a clear error.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "support/cli_fixture.hpp"
+#include "sweep_store.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using doggy::experiments::SweepRow;
+using doggy::experiments::SweepStore;
+using doggy::experiments::SweepStoreError;
+
+class SweepStoreTest : public doggy::test::TempFolderTest {
+ protected:
+  SweepStoreTest() : TempFolderTest("doggy-sweep-store") {}
+};
+
+SweepRow row(int i) {
+  return SweepRow{"eval-" + std::to_string(1000 + i), "{\"w_p\": " + std::to_string(i) + "}",
+                  "{\"position_error_m\": " + std::to_string(0.001 * i) + "}", "ok", 0.1 * i, ""};
+}
+
+TEST_F(SweepStoreTest, RowsSurviveReopeningAndAKeyIsWrittenOnce) {
+  {
+    SweepStore store(path("sweep.sqlite"));
+    for (int i = 0; i < 5; ++i) store.insert(row(i));
+    EXPECT_THROW(store.insert(row(2)), SweepStoreError);
+    store.setMetaOnce("config", "grid: w_p");
+    store.setMetaOnce("config", "grid: w_p");  // the same again is fine
+  }
+  SweepStore again(path("sweep.sqlite"));
+  EXPECT_EQ(again.size(), 5U);
+  EXPECT_TRUE(again.contains("eval-1003"));
+  EXPECT_FALSE(again.contains("eval-1005"));
+  const std::vector<SweepRow> rows = again.rows();
+  ASSERT_EQ(rows.size(), 5U);
+  EXPECT_EQ(rows[3].settings_json, row(3).settings_json);
+  EXPECT_EQ(rows[3].metrics_json, row(3).metrics_json);
+  EXPECT_DOUBLE_EQ(rows[3].wall_time_s, 0.3);
+  EXPECT_EQ(rows[3].finished_utc.size(), 20U);  // 2026-12-13T06:00:00Z
+  EXPECT_EQ(again.meta("config"), "grid: w_p");
+  EXPECT_THROW(again.setMetaOnce("config", "random: w_v"), SweepStoreError);  // another sweep's database
+}
+
+// A writer killed at random points: every row it committed is there, intact, and the database
+// opens and takes more rows.
+TEST_F(SweepStoreTest, AKilledWriterLosesNoCommittedRow) {
+  const fs::path file = path("killed.sqlite");
+  for (int attempt = 0; attempt < 5; ++attempt) {
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      try {
+        SweepStore store(file);
+        for (int i = 0;; ++i) {
+          const SweepRow r = row(attempt * 100000 + i);
+          if (!store.contains(r.key)) store.insert(r);
+        }
+      } catch (...) {
+      }
+      std::_Exit(3);
+    }
+    ::usleep(static_cast<useconds_t>(20000 + 15000 * attempt));
+    ::kill(child, SIGKILL);
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    ASSERT_TRUE(WIFSIGNALED(status)) << "the writer stopped by itself";
+  }
+  SweepStore store(file);
+  const std::vector<SweepRow> rows = store.rows();
+  EXPECT_GT(rows.size(), 5U);
+  for (const SweepRow& r : rows) {
+    const int i = std::stoi(r.key.substr(5)) - 1000;
+    EXPECT_EQ(r.settings_json, row(i).settings_json) << r.key;
+    EXPECT_EQ(r.metrics_json, row(i).metrics_json) << r.key;
+  }
+  store.insert(row(-1));
+  EXPECT_EQ(store.size(), rows.size() + 1);
+}
+
+TEST_F(SweepStoreTest, ShardsMergeIntoWhatOneWriterWrites) {
+  SweepStore whole(path("whole.sqlite"));
+  SweepStore first(path("shard-1.sqlite"));
+  SweepStore second(path("shard-2.sqlite"));
+  for (int i = 0; i < 10; ++i) {
+    whole.insert(row(i));
+    (i % 2 == 0 ? first : second).insert(row(i));
+  }
+  SweepStore merged(path("merged.sqlite"));
+  EXPECT_EQ(merged.merge(first), 5U);
+  EXPECT_EQ(merged.merge(second), 5U);
+  EXPECT_EQ(merged.merge(second), 0U);  // merging twice adds nothing
+  const std::vector<SweepRow> a = whole.rows(), b = merged.rows();
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].key, b[i].key);
+    EXPECT_EQ(a[i].settings_json, b[i].settings_json);
+    EXPECT_EQ(a[i].metrics_json, b[i].metrics_json);
+  }
+  // A shard that disagrees about a key is refused whole.
+  SweepStore conflicting(path("conflict.sqlite"));
+  SweepRow changed = row(3);
+  changed.metrics_json = "{\"position_error_m\": 9}";
+  conflicting.insert(changed);
+  conflicting.insert(row(42));
+  EXPECT_THROW(merged.merge(conflicting), SweepStoreError);
+  EXPECT_FALSE(merged.contains(row(42).key));
+}
+
+TEST_F(SweepStoreTest, AFileThatIsNotADatabaseIsAClearError) {
+  std::ofstream(path("notes.sqlite")) << "these are not the rows you are looking for\n";
+  try {
+    SweepStore store(path("notes.sqlite"));
+    FAIL() << "opened a text file";
+  } catch (const SweepStoreError& error) {
+    const std::string message = error.what();
+    EXPECT_NE(message.find("notes.sqlite"), std::string::npos) << message;
+    EXPECT_NE(message.find("not a database"), std::string::npos) << message;
+  }
+  EXPECT_THROW(SweepStore(path("no-such-folder") / "x.sqlite"), SweepStoreError);
+}
+
+}  // namespace
