@@ -67,6 +67,20 @@ class Statement {
   sqlite3_stmt* statement_ = nullptr;
 };
 
+// One row into evaluations, inside the caller's transaction.
+void insertRow(sqlite3* db, const std::filesystem::path& path, const SweepRow& row) {
+  Statement insert(db, path,
+                   "INSERT INTO evaluations (key, settings, metrics, status, wall_time_s, finished_utc) "
+                   "VALUES (?1, ?2, ?3, ?4, ?5, ?6);");
+  insert.bind(1, row.key);
+  insert.bind(2, row.settings_json);
+  insert.bind(3, row.metrics_json);
+  insert.bind(4, row.status);
+  insert.bind(5, row.wall_time_s);
+  insert.bind(6, row.finished_utc);
+  insert.step();
+}
+
 }  // namespace
 
 SweepStore::SweepStore(const std::filesystem::path& path) : path_(path) {
@@ -111,16 +125,7 @@ void SweepStore::insert(SweepRow row) {
   row.finished_utc = utcNow();
   execute("BEGIN IMMEDIATE;");
   try {
-    Statement insert(db_, path_,
-                     "INSERT INTO evaluations (key, settings, metrics, status, wall_time_s, finished_utc) "
-                     "VALUES (?1, ?2, ?3, ?4, ?5, ?6);");
-    insert.bind(1, row.key);
-    insert.bind(2, row.settings_json);
-    insert.bind(3, row.metrics_json);
-    insert.bind(4, row.status);
-    insert.bind(5, row.wall_time_s);
-    insert.bind(6, row.finished_utc);
-    insert.step();
+    insertRow(db_, path_, row);
     execute("COMMIT;");
   } catch (...) {
     sqlite3_exec(db_, "ROLLBACK;", nullptr, nullptr, nullptr);
@@ -193,16 +198,7 @@ std::size_t SweepStore::merge(const SweepStore& source) {
         }
         continue;
       }
-      Statement insert(db_, path_,
-                       "INSERT INTO evaluations (key, settings, metrics, status, wall_time_s, finished_utc) "
-                       "VALUES (?1, ?2, ?3, ?4, ?5, ?6);");
-      insert.bind(1, row.key);
-      insert.bind(2, row.settings_json);
-      insert.bind(3, row.metrics_json);
-      insert.bind(4, row.status);
-      insert.bind(5, row.wall_time_s);
-      insert.bind(6, row.finished_utc);
-      insert.step();
+      insertRow(db_, path_, row);
       ++added;
     }
     execute("COMMIT;");
