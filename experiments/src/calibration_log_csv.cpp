@@ -51,8 +51,6 @@ std::vector<std::string> calibrationLogColumns(bool with_currents, bool with_tru
 
 CalibrationLogFile parseCalibrationLog(std::string_view text, const std::string& source_name, double sample_time_s,
                                        std::size_t minimum_rows) {
-  constexpr std::string_view kByteOrderMark = "\xEF\xBB\xBF";
-  if (text.substr(0, kByteOrderMark.size()) == kByteOrderMark) text.remove_prefix(kByteOrderMark.size());
 
   CalibrationLogFile file;
   std::map<std::string, std::size_t, std::less<>> column_of;  // name → field index
@@ -60,15 +58,9 @@ CalibrationLogFile parseCalibrationLog(std::string_view text, const std::string&
   bool have_header = false;
   bool currents = false, truth = false;
   std::size_t previous_line = 0;
-  std::size_t line_number = 0;
-  for (std::size_t start = 0; start < text.size();) {
-    std::size_t end = text.find('\n', start);
-    if (end == std::string_view::npos) end = text.size();
-    std::string_view line = text.substr(start, end - start);
-    start = end + 1;
-    ++line_number;
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    if (csv::isCommentOrBlank(line)) continue;
+  csv::ContentLines lines(text);
+  for (std::string_view line; lines.next(line);) {
+    const std::size_t line_number = lines.number();
     const std::vector<std::string_view> fields = csv::splitFields(line);
 
     if (!have_header) {
@@ -170,9 +162,9 @@ CalibrationLogFile parseCalibrationLog(std::string_view text, const std::string&
     file.log.samples.push_back(sample);
     previous_line = line_number;
   }
-  if (!have_header) fail(source_name, line_number, fmt::format("no header line (the header needs {})", joined(kRequired)));
+  if (!have_header) fail(source_name, lines.number(), fmt::format("no header line (the header needs {})", joined(kRequired)));
   if (file.log.samples.size() < minimum_rows) {
-    fail(source_name, line_number,
+    fail(source_name, lines.number(),
          fmt::format("{} rows; a calibration needs at least {} (a few seconds of motion: doggy simulate "
                      "--excitation calibration records 60 s)",
                      file.log.samples.size(), minimum_rows));

@@ -17,7 +17,6 @@ namespace doggy::experiments {
 namespace {
 
 using csv::excerpt;
-using csv::isCommentOrBlank;
 using csv::splitFields;
 using csv::trim;
 
@@ -77,25 +76,14 @@ double PwmProfile::minimumRowSpacing_s() const {
 }
 
 PwmProfile parsePwmProfile(std::string_view text, const std::string& source_name) {
-  constexpr std::string_view kByteOrderMark = "\xEF\xBB\xBF";
-  if (text.substr(0, kByteOrderMark.size()) == kByteOrderMark) {
-    text.remove_prefix(kByteOrderMark.size());
-  }
 
   std::vector<double> times_s;
   std::vector<Eigen::Vector3d> pwm;
   bool have_header = false;
   std::size_t header_line = 0;
-  std::size_t line_number = 0;
-  std::size_t start = 0;
-  while (start < text.size()) {
-    std::size_t end = text.find('\n', start);
-    if (end == std::string_view::npos) end = text.size();
-    std::string_view line = text.substr(start, end - start);
-    start = end + 1;
-    ++line_number;
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    if (isCommentOrBlank(line)) continue;
+  csv::ContentLines lines(text);
+  for (std::string_view line; lines.next(line);) {
+    const std::size_t line_number = lines.number();
 
     const LineError error(source_name, line_number);
     const std::vector<std::string_view> fields = splitFields(line);
@@ -136,9 +124,9 @@ PwmProfile parsePwmProfile(std::string_view text, const std::string& source_name
   }
 
   if (!have_header) {
-    const LineError error(source_name, std::max<std::size_t>(line_number, 1));
+    const LineError error(source_name, std::max<std::size_t>(lines.number(), 1));
     error.fail(fmt::format("{}: expected the header line {}",
-                           line_number == 0 ? "empty file" : "only comments or blank lines",
+                           lines.number() == 0 ? "empty file" : "only comments or blank lines",
                            kPwmProfileHeader));
   }
   if (times_s.empty()) LineError(source_name, header_line).fail("no data rows after the header");

@@ -21,7 +21,6 @@ namespace doggy::problems {
 namespace {
 
 using csv::excerpt;
-using csv::isCommentOrBlank;
 using csv::splitFields;
 
 constexpr std::size_t kMaxIdLength = 64;
@@ -158,24 +157,15 @@ bool isValidTaskId(std::string_view id) {
 
 TaskSet parseTaskSet(std::string_view text, const std::string& source_name, const robot::RobotParameters& parameters,
                      const BattingConfig& config, std::vector<std::string>* skipped_rows) {
-  constexpr std::string_view kByteOrderMark = "\xEF\xBB\xBF";
-  if (text.substr(0, kByteOrderMark.size()) == kByteOrderMark) text.remove_prefix(kByteOrderMark.size());
 
   TaskSet tasks;
   std::map<std::string, std::size_t, std::less<>> id_lines;
   std::vector<std::string> header;
   ColumnMap map;
   std::size_t header_line = 0;
-  std::size_t line_number = 0;
-  std::size_t start = 0;
-  while (start < text.size()) {
-    std::size_t end = text.find('\n', start);
-    if (end == std::string_view::npos) end = text.size();
-    std::string_view line = text.substr(start, end - start);
-    start = end + 1;
-    ++line_number;
-    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
-    if (isCommentOrBlank(line)) continue;
+  csv::ContentLines lines(text);
+  for (std::string_view line; lines.next(line);) {
+    const std::size_t line_number = lines.number();
 
     const LineError error(source_name, line_number);
     const std::vector<std::string_view> fields = splitFields(line);
@@ -239,9 +229,9 @@ TaskSet parseTaskSet(std::string_view text, const std::string& source_name, cons
   }
 
   if (header.empty()) {
-    LineError(source_name, std::max<std::size_t>(line_number, 1))
+    LineError(source_name, std::max<std::size_t>(lines.number(), 1))
         .fail(fmt::format("{}: expected a header line starting {}",
-                          line_number == 0 ? "empty file" : "only comments or blank lines", joined(taskSetTaskColumns())));
+                          lines.number() == 0 ? "empty file" : "only comments or blank lines", joined(taskSetTaskColumns())));
   }
   if (tasks.empty()) {
     LineError(source_name, header_line)

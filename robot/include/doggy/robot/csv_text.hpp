@@ -56,6 +56,40 @@ inline std::string excerpt(std::string_view text) {
   return shown;
 }
 
+/// The content lines of a CSV text, one at a time: a UTF-8 byte-order mark at the start is
+/// dropped, a '\r' before each '\n' too, comment and blank lines are skipped, and number()
+/// counts every line from 1 for messages:
+///
+///   ContentLines lines(text);
+///   for (std::string_view line; lines.next(line);) { … "file:" << lines.number() … }
+///
+/// After next() has returned false, number() is the count of all lines.
+class ContentLines {
+ public:
+  explicit ContentLines(std::string_view text) : text_(text) {
+    constexpr std::string_view kByteOrderMark = "\xEF\xBB\xBF";
+    if (text_.substr(0, kByteOrderMark.size()) == kByteOrderMark) text_.remove_prefix(kByteOrderMark.size());
+  }
+  bool next(std::string_view& line) {
+    while (start_ < text_.size()) {
+      std::size_t end = text_.find('\n', start_);
+      if (end == std::string_view::npos) end = text_.size();
+      line = text_.substr(start_, end - start_);
+      start_ = end + 1;
+      ++number_;
+      if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+      if (!isCommentOrBlank(line)) return true;
+    }
+    return false;
+  }
+  std::size_t number() const { return number_; }
+
+ private:
+  std::string_view text_;
+  std::size_t start_ = 0;
+  std::size_t number_ = 0;
+};
+
 /// Reads one finite number spelled by the whole of `field` into `value` (a leading '+', which
 /// spreadsheets write and std::from_chars refuses, is accepted). Returns why not, or nothing:
 /// "missing value", "not a number: '…'", "number out of range: '…'", "must be finite, got '…'".
