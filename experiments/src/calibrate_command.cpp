@@ -219,50 +219,63 @@ fw::KalmanFilter::Measurement kalmanMeasurement(const calibration::CalibrationSa
   return z;
 }
 
-EstimatorEvaluation evaluateEstimator(const robot::RobotParameters& identified, CalibrationModelKind kind,
-                                      const CalibrationResult& result, const CalibrationLogFile& file) {
-  // The firmware's own filter, configured as doggy export configures the microcontroller.
-  const fw::FirmwareConfig config = solvers::firmwareConfig(identified);
+/// The firmware's own Kalman filter, configured from `parameters` as doggy export configures the
+/// microcontroller, over the whole log: its estimate after every sample (plant layout).
+struct FilterRun {
+  std::vector<PlantState> states;
+  std::uint32_t gated = 0;
+  std::uint32_t resets = 0;
+};
+
+FilterRun runKalmanFilter(const robot::RobotParameters& parameters, const calibration::CalibrationLog& log) {
+  const fw::FirmwareConfig config = solvers::firmwareConfig(parameters);
   fw::KalmanFilter filter;
   filter.configure(config.estimator, config.sample_time_s);
+  FilterRun run;
+  run.states.reserve(log.samples.size());
+  for (const calibration::CalibrationSample& s : log.samples) {
+    const fw::KalmanFilter::StepReport report = filter.step(kalmanMeasurement(s, config));
+    run.gated += report.gated;
+    if (report.diverged) ++run.resets;
+    PlantState x;
+    for (int i = 0; i < PlantState::RowsAtCompileTime; ++i) x[i] = static_cast<double>(filter.state()[i]);
+    run.states.push_back(x);
+  }
+  return run;
+}
+
+EstimatorEvaluation evaluateEstimator(const robot::RobotParameters& identified, CalibrationModelKind kind,
+                                      const CalibrationResult& result, const CalibrationLogFile& file) {
+  const FilterRun filter = runKalmanFilter(identified, file.log);
   EstimatorEvaluation evaluation;
+  evaluation.gated = filter.gated;
+  evaluation.resets = filter.resets;
   ErrorAccumulator vs_calibration(kind == CalibrationModelKind::kBearing);
   std::optional<ErrorAccumulator> vs_truth;
   if (file.true_states) vs_truth.emplace(true);
   const double deg = kDegreesPerRadian;
   for (std::size_t n = 0; n < file.log.samples.size(); ++n) {
-    const calibration::CalibrationSample& s = file.log.samples[n];
-    const fw::KalmanFilter::StepReport report = filter.step(kalmanMeasurement(s, config));
-    evaluation.gated += report.gated;
-    if (report.diverged) ++evaluation.resets;
-    PlantState estimate;
-    for (int i = 0; i < PlantState::RowsAtCompileTime; ++i) estimate[i] = static_cast<double>(filter.state()[i]);
+    const PlantState& estimate = filter.states[n];
     const PlantState calibrated = toPlantLayout(result.states[n]);
     vs_calibration.add(estimate, calibrated);
     if (vs_truth) vs_truth->add(estimate, (*file.true_states)[n]);
-    evaluation.data.addRow({s.time_s, deg * estimate[kLinkQ], deg * estimate[kLinkQ + 1], deg * estimate[kLinkQ + 2],
-                            deg * calibrated[kLinkQ], deg * calibrated[kLinkQ + 1], deg * calibrated[kLinkQ + 2],
-                            deg * estimate[kLinkQd], deg * estimate[kLinkQd + 1], deg * estimate[kLinkQd + 2],
-                            deg * calibrated[kLinkQd], deg * calibrated[kLinkQd + 1], deg * calibrated[kLinkQd + 2]});
+    evaluation.data.addRow({file.log.samples[n].time_s, deg * estimate[kLinkQ], deg * estimate[kLinkQ + 1],
+                            deg * estimate[kLinkQ + 2], deg * calibrated[kLinkQ], deg * calibrated[kLinkQ + 1],
+                            deg * calibrated[kLinkQ + 2], deg * estimate[kLinkQd], deg * estimate[kLinkQd + 1],
+                            deg * estimate[kLinkQd + 2], deg * calibrated[kLinkQd], deg * calibrated[kLinkQd + 1],
+                            deg * calibrated[kLinkQd + 2]});
   }
   evaluation.vs_calibration = vs_calibration.result();
   if (vs_truth) evaluation.vs_truth = vs_truth->result();
   return evaluation;
 }
 
-/// The firmware's Kalman filter (configured from `parameters`) over the log: one state per sample
-/// in the layout of `kind` (rigid: the bearing coordinates dropped).
+/// The filter's estimates as the calibration's initial states, in the layout of `kind` (rigid:
+/// the bearing coordinates dropped).
 std::vector<Eigen::VectorXd> kalmanFilterStates(const robot::RobotParameters& parameters, CalibrationModelKind kind,
                                                 const calibration::CalibrationLog& log) {
-  const fw::FirmwareConfig config = solvers::firmwareConfig(parameters);
-  fw::KalmanFilter filter;
-  filter.configure(config.estimator, config.sample_time_s);
   std::vector<Eigen::VectorXd> states;
-  states.reserve(log.samples.size());
-  for (const calibration::CalibrationSample& s : log.samples) {
-    filter.step(kalmanMeasurement(s, config));
-    PlantState x;
-    for (int i = 0; i < PlantState::RowsAtCompileTime; ++i) x[i] = static_cast<double>(filter.state()[i]);
+  for (const PlantState& x : runKalmanFilter(parameters, log).states) {
     if (kind == CalibrationModelKind::kBearing) {
       states.emplace_back(x);
     } else {

@@ -438,8 +438,8 @@ TEST(DeployToQemu, PlaysEveryStepOnTheFreeRunningImage) {
     if (qemuRequired()) FAIL() << missing << " (DOGGY_REQUIRE_M4=1)";
     GTEST_SKIP() << missing;
   }
-  char pattern[] = "/tmp/doggy-deploy-qemu-XXXXXX";
-  ASSERT_NE(::mkdtemp(pattern), nullptr);
+  std::string pattern = (fs::temp_directory_path() / "doggy-deploy-qemu-XXXXXX").string();
+  ASSERT_NE(::mkdtemp(pattern.data()), nullptr);
   const fs::path dir = pattern;
   // A 0.4 s horizon (100 steps) and t_d = 0.3 s keep the run short: 125 samples of 80 ms.
   std::string config = doggy::test::readFile(doggy::problems::defaultBattingConfigFile());
