@@ -20,6 +20,14 @@ target_include_directories(doggy_fw_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core
 target_compile_features(doggy_fw_core PUBLIC cxx_std_17)
 target_compile_options(doggy_fw_core PRIVATE -fno-exceptions -fno-rtti)
 target_link_libraries(doggy_fw_core PUBLIC doggy::fw_motor PRIVATE doggy::warnings)
+# On the Cortex-M4F the Kalman filter's rank-1 covariance update is hand-written assembly (VLDM/
+# VSTM a row at a time: core/src/cortex_m4/kalman_rank1_update.S says why); the host compiles the
+# same computation from estimator.cpp.
+if(CMAKE_CROSSCOMPILING AND CMAKE_SYSTEM_PROCESSOR STREQUAL "arm")
+  enable_language(ASM)
+  target_sources(doggy_fw_core PRIVATE core/src/cortex_m4/kalman_rank1_update.S)
+  target_compile_definitions(doggy_fw_core PRIVATE DOGGY_FW_CORTEX_M4_ASM=1)
+endif()
 
 # The Cortex-M4 board (QEMU mps2-an386): startup, UART, timer and the firmware images. Only in the
 # cross build (preset m4); the host build has no board.

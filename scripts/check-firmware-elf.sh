@@ -85,7 +85,9 @@ fi
 # the static constructors (which run before main on the same stack), searched for its deepest
 # chain; it must fit the stack the linker script reserves (.stack) with an allowance for what the
 # graph does not show: the library leaves (newlib's memcpy and memset push a few registers), the
-# assembly calibration loop (no stack) and one exception entry with the FPU context (104 bytes).
+# assembly leaves (the calibration loop: no stack; the Kalman filter's rank-1 update,
+# firmware/core/src/cortex_m4/kalman_rank1_update.S: 64 bytes, VPUSH of s16-s31) and one exception
+# entry with the FPU context (104 bytes).
 # Recursion or a call through a pointer would make the depth unknowable: both fail the check.
 allowance=256
 read -r -d '' callgraph_awk <<'AWK' || true

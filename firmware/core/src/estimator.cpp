@@ -2,6 +2,12 @@
 
 #include "doggy/fw/gyro_model.hpp"
 
+#if DOGGY_FW_CORTEX_M4_ASM
+// cortex_m4/kalman_rank1_update.S: the loop at the end of updateScalar, one VLDM/VSTM per row.
+extern "C" void doggy_fw_kalman_rank1_update(float* sigma, float* x, const float* sigma_h, float inverse,
+                                             float innovation);
+#endif
+
 namespace doggy::fw {
 
 namespace {
@@ -152,8 +158,11 @@ bool KalmanFilter::updateScalar(const float* h, float z, float offset, float noi
   const float gate = config_.gate_sigma;
   if (!(innovation * innovation <= gate * gate * innovation_variance)) return false;
   const float inverse = 1.0F / innovation_variance;
-  // Unrolled completely (136 entries), so that no index arithmetic is left: each entry is a
-  // load, a multiply-subtract and a store on the Cortex-M4, plus what the compiler spills.
+#if DOGGY_FW_CORTEX_M4_ASM
+  static_assert(kN == 16, "kalman_rank1_update.S is written for 16 states");
+  doggy_fw_kalman_rank1_update(&p_[0][0], x_, ph, inverse, innovation);  // the loop below, in assembly
+#else
+  // Unrolled completely (136 entries), so that no index arithmetic is left.
 #pragma GCC unroll 16
   for (int i = 0; i < kN; ++i) {
     const float kalman_gain = ph[i] * inverse;  // eq. (4.12)
@@ -161,6 +170,7 @@ bool KalmanFilter::updateScalar(const float* h, float z, float offset, float noi
 #pragma GCC unroll 16
     for (int j = i; j < kN; ++j) p_[i][j] -= kalman_gain * ph[j];  // eq. (4.14), upper triangle
   }
+#endif
   return true;
 }
 
