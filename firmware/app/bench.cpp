@@ -20,6 +20,7 @@
 // and ACTUATION. Every figure is one timer interval: ±40 instructions (board.hpp).
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <type_traits>
 
 #include "bench_report.hpp"
@@ -188,6 +189,114 @@ fw::KalmanFilter::Measurement measurementOf(const fw::SensorsMessage& m) {
   return z;
 }
 
+// Floats of Σ and x in which detail::kalmanRank1Update (on the M4 the assembly of
+// core/src/cortex_m4/kalman_rank1_update.S) and the C++ reference differ in any bit, over
+// kRank1Trials random updates (xorshift32: the same numbers every run). The whole of Σ is
+// compared, so a write below the diagonal would count too.
+float sigma_fast[fw::kEstimatorStates][fw::kEstimatorStates];
+float sigma_reference[fw::kEstimatorStates][fw::kEstimatorStates];
+std::uint32_t rank1UpdateMismatches() {
+  constexpr int kN = fw::kEstimatorStates;
+  std::uint32_t random_state = 0x9E3779B9U;
+  const auto uniform = [&random_state]() {  // in [−1, 1)
+    random_state ^= random_state << 13;
+    random_state ^= random_state >> 17;
+    random_state ^= random_state << 5;
+    return static_cast<float>(static_cast<std::int32_t>(random_state)) * (1.0F / 2147483648.0F);
+  };
+  std::uint32_t mismatched = 0;
+  for (std::uint32_t trial = 0; trial < bench::kRank1Trials; ++trial) {
+    float x_fast[kN], x_reference[kN], sigma_h[kN];
+    for (int i = 0; i < kN; ++i) {
+      for (int j = 0; j < kN; ++j) sigma_fast[i][j] = sigma_reference[i][j] = uniform();
+      x_fast[i] = x_reference[i] = uniform();
+      sigma_h[i] = uniform();
+    }
+    const float inverse = 1.0F + uniform();
+    const float innovation = uniform();
+    fw::detail::kalmanRank1Update(sigma_fast, x_fast, sigma_h, inverse, innovation);
+    fw::detail::kalmanRank1UpdateReference(sigma_reference, x_reference, sigma_h, inverse, innovation);
+    mismatched += static_cast<std::uint32_t>(std::memcmp(&sigma_fast[0][0], &sigma_reference[0][0], sizeof sigma_fast) != 0);
+    for (int i = 0; i < kN; ++i) {
+      for (int j = 0; j < kN; ++j) {
+        mismatched += static_cast<std::uint32_t>(std::memcmp(&sigma_fast[i][j], &sigma_reference[i][j], sizeof(float)) != 0);
+      }
+      mismatched += static_cast<std::uint32_t>(std::memcmp(&x_fast[i], &x_reference[i], sizeof(float)) != 0);
+    }
+  }
+  return mismatched;
+}
+
+fw::SensorSample sensorSampleOf(const fw::SensorsMessage& m) {
+  fw::SensorSample sample;
+  for (int i = 0; i < fw::kJoints; ++i) sample.encoder_counts[i] = m.encoder_counts[i];
+  for (int i = 0; i < 3; ++i) {
+    sample.body_gyro_rad_per_s[i] = m.body_gyro_rad_per_s[i];
+    sample.head_gyro_rad_per_s[i] = m.head_gyro_rad_per_s[i];
+  }
+  return sample;
+}
+
+GainsKind gainsKindOf(std::uint32_t frame) {
+  return frame % 4 == 0 ? GainsKind::kZero : (frame % 4 == 1 ? GainsKind::kHolding : GainsKind::kDense);
+}
+
+// The robot's configuration (Part::kRobotSample…): a second firmware object on the same sequence,
+// with the sensors read on the board and the PC's frames coming in at the wire's speed.
+std::uint8_t robot_wire[2 * kMaxWire];  // the bytes sent and not yet arrived
+void runRobotConfiguration() {
+  static fw::Firmware robot(board::bootId() ^ 1U);
+  // Before the first sample (not timed): the robot model, the first frame (the zero policy for
+  // samples 0–9) and the request to play the schedule.
+  std::size_t size = encodeFromPc(fw::MessageType::kConfig, config, robot_wire, sizeof robot_wire);
+  makeGains(0, GainsKind::kZero, gains);
+  size += encodeFromPc(fw::MessageType::kGains, gains, robot_wire + size, sizeof robot_wire - size);
+  fw::ModeMessage mode;
+  mode.requested = fw::Mode::kSchedule;
+  size += encodeFromPc(fw::MessageType::kMode, mode, robot_wire + size, sizeof robot_wire - size);
+  robot.receive(robot_wire, size);
+
+  std::size_t pending = 0;  // bytes of robot_wire still on the wire
+  GainsKind kind = GainsKind::kZero;
+  for (std::uint32_t k = 0; k < kSamples; ++k) {
+    // Every N_up samples the PC sends the steps for samples k … k + 9 (Pseudo Code 1 line 14).
+    // At 800 bytes a sample the 2 064-byte frame is complete two samples later, so its first two
+    // steps arrive stale and are dropped; the rest overlap the previous frame's tail.
+    if (k > 0 && k % fw::kSamplesPerUpdate == 0) {
+      kind = gainsKindOf(k / fw::kSamplesPerUpdate);
+      makeGains(k, kind, gains);
+      pending += encodeFromPc(fw::MessageType::kGains, gains, robot_wire + pending, sizeof robot_wire - pending);
+    }
+    const std::size_t arriving = pending < bench::kWireBytesPerSample ? pending : bench::kWireBytesPerSample;
+    const fw::SensorSample sensors = sensorSampleOf(sensorsAt(k));
+
+    const std::uint32_t start = board::timerNow();
+    if (arriving > 0) robot.receive(robot_wire, arriving);
+    robot.step(sensors);
+    while (robot.transmit(tx, sizeof tx) > 0) {
+    }
+    const std::uint32_t sample = instructionsSince(start);
+
+    if (arriving > 0) std::memmove(robot_wire, robot_wire + arriving, pending - arriving);
+    pending -= arriving;
+    add(Part::kRobotSample, sample);
+    if (arriving == 0) {
+      add(Part::kRobotIdle, sample);
+    } else if (pending == 0) {
+      add(kind == GainsKind::kDense ? Part::kRobotCompletingDense
+                                    : (kind == GainsKind::kZero ? Part::kRobotCompletingZero : Part::kRobotCompletingHolding),
+          sample);
+    } else {
+      add(kind == GainsKind::kDense ? Part::kRobotBytesDense
+                                    : (kind == GainsKind::kZero ? Part::kRobotBytesZero : Part::kRobotBytesHolding),
+          sample);
+    }
+  }
+  const fw::FirmwareCounters counters = robot.counters();
+  report.robot_gain_steps_accepted = counters.gain_steps_accepted;
+  report.robot_fallbacks = counters.fallbacks;
+}
+
 }  // namespace
 
 int main() {
@@ -205,7 +314,7 @@ int main() {
     GainsKind kind = GainsKind::kDense;
     if (k % fw::kSamplesPerUpdate == 0) {
       const std::uint32_t frame = k / fw::kSamplesPerUpdate;
-      kind = frame % 4 == 0 ? GainsKind::kZero : (frame % 4 == 1 ? GainsKind::kHolding : GainsKind::kDense);
+      kind = gainsKindOf(frame);
       makeGains(k, kind, gains);
       gains_size = encodeFromPc(fw::MessageType::kGains, gains, gains_wire, sizeof gains_wire);
     }
@@ -340,6 +449,9 @@ int main() {
       add(Part::kGainsDecode, instructionsSince(start));
     }
   }
+
+  runRobotConfiguration();
+  report.rank1_mismatched_floats = rank1UpdateMismatches();
 
   report.instructions_per_tick = timer_valid ? board::kInstructionsPerTimerTick : 0U;
   report.samples = kSamples;

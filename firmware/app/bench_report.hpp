@@ -17,6 +17,16 @@ namespace doggy::fw::bench {
 
 inline constexpr std::uint32_t kReportMagic = 0x48434E42U;  // "BNCH" in little-endian bytes
 
+/// The wire of the robot's configuration: a UART at 2 Mbaud, 8N1 (10 bit times a byte), the rate
+/// docs/link-protocol.md's link budget settles on and ClosedLoopSettings::link_baud models on the
+/// PC: 200 000 bytes/s, 800 in a 4 ms sample.
+inline constexpr std::uint32_t kWireBaud = 2000000;
+inline constexpr std::uint32_t kWireBytesPerSample = kWireBaud / 10 / 250;
+
+/// Random trials of the Kalman filter's rank-1 update, each run through detail::kalmanRank1Update
+/// (on the M4 the assembly) and detail::kalmanRank1UpdateReference (the C++), compared bit for bit.
+inline constexpr std::uint32_t kRank1Trials = 200;
+
 /// The parts timed. Each is measured as one interval of the instruction timer (±40).
 enum class Part : std::uint32_t {
   // The whole sample, as doggy pil counts it (app/main.cpp): receive + step + transmit.
@@ -48,6 +58,20 @@ enum class Part : std::uint32_t {
   kGainsLinkHolding,     ///< the same for the frame holding the rest pose
   kConfigLink,           ///< FrameDecoder::push of the CONFIG frame
   kGainsDecode,          ///< the firmware's GAINS path after the link layer: checks, decode into the schedule
+  // The robot's configuration (a second Firmware object, the same sequence): the sensors read
+  // on the board (no SENSORS frame) and the PC's frames arriving at the wire's speed, at most
+  // kWireBytesPerSample bytes a sample, so a GAINS frame is un-stuffed and checked over the
+  // samples its bytes arrive in and decoded into the schedule in the one its last byte arrives.
+  // Per kind of GAINS frame (as above), the samples whose bytes complete a frame (decoded into
+  // the schedule in that step) and those with bytes of a frame still incomplete.
+  kRobotSample,               ///< every sample: receive + step + transmit
+  kRobotCompletingDense,
+  kRobotCompletingZero,
+  kRobotCompletingHolding,
+  kRobotBytesDense,
+  kRobotBytesZero,
+  kRobotBytesHolding,
+  kRobotIdle,                 ///< the samples without bytes from the PC
   kCount,
 };
 inline constexpr std::size_t kPartCount = static_cast<std::size_t>(Part::kCount);
@@ -78,6 +102,14 @@ inline const char* partName(Part part) {
     case Part::kGainsLinkHolding: return "GAINS link layer, holding (zeros)";
     case Part::kConfigLink: return "CONFIG link layer";
     case Part::kGainsDecode: return "GAINS checks + decode into the schedule";
+    case Part::kRobotSample: return "robot (on-board sensors, 2 Mbaud): sample";
+    case Part::kRobotCompletingDense: return "  completing + decoding GAINS, dense";
+    case Part::kRobotCompletingZero: return "  completing + decoding GAINS, zero policy";
+    case Part::kRobotCompletingHolding: return "  completing + decoding GAINS, holding";
+    case Part::kRobotBytesDense: return "  GAINS bytes, frame incomplete, dense";
+    case Part::kRobotBytesZero: return "  GAINS bytes, frame incomplete, zero policy";
+    case Part::kRobotBytesHolding: return "  GAINS bytes, frame incomplete, holding";
+    case Part::kRobotIdle: return "  no bytes from the PC";
     case Part::kCount: break;
   }
   return "?";
@@ -104,10 +136,16 @@ struct Report {
   std::uint32_t measurements_gated = 0;
   std::uint32_t fallbacks = 0;
   std::uint32_t gain_steps_accepted = 0;
+  /// The robot configuration's firmware: gain steps accepted, and GAINS frames decoded.
+  std::uint32_t robot_gain_steps_accepted = 0;
+  std::uint32_t robot_fallbacks = 0;
+  /// Floats (of Σ and x, over kRank1Trials) in which the two rank-1 updates differ in any bit.
+  std::uint32_t rank1_mismatched_floats = 0;
   PartStats parts[kPartCount];
 };
 
-inline constexpr std::size_t kReportSize = 4 * (7 + 4 * kPartCount);
+inline constexpr std::size_t kReportHeaderWords = 10;
+inline constexpr std::size_t kReportSize = 4 * (kReportHeaderWords + 4 * kPartCount);
 
 inline std::size_t encodeReport(const Report& r, std::uint8_t* out) {
   std::size_t at = 0;
@@ -122,6 +160,9 @@ inline std::size_t encodeReport(const Report& r, std::uint8_t* out) {
   word(r.measurements_gated);
   word(r.fallbacks);
   word(r.gain_steps_accepted);
+  word(r.robot_gain_steps_accepted);
+  word(r.robot_fallbacks);
+  word(r.rank1_mismatched_floats);
   for (const PartStats& p : r.parts) {
     word(p.count);
     word(p.min);
@@ -142,8 +183,11 @@ inline bool decodeReport(const std::uint8_t* payload, std::size_t size, Report& 
   r.measurements_gated = detail::readLe32(payload + 16);
   r.fallbacks = detail::readLe32(payload + 20);
   r.gain_steps_accepted = detail::readLe32(payload + 24);
+  r.robot_gain_steps_accepted = detail::readLe32(payload + 28);
+  r.robot_fallbacks = detail::readLe32(payload + 32);
+  r.rank1_mismatched_floats = detail::readLe32(payload + 36);
   for (std::size_t i = 0; i < kPartCount; ++i) {
-    const std::uint8_t* p = payload + 28 + 16 * i;
+    const std::uint8_t* p = payload + 4 * kReportHeaderWords + 16 * i;
     r.parts[i].count = detail::readLe32(p);
     r.parts[i].min = detail::readLe32(p + 4);
     r.parts[i].max = detail::readLe32(p + 8);

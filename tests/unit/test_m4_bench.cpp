@@ -87,11 +87,24 @@ TEST(M4Bench, ReportsTheInstructionsOfEveryPartOfTheStep) {
   }
   std::printf("firmware counters: %u measurement components gated, %u fallbacks, %u gain steps accepted\n",
               report.measurements_gated, report.fallbacks, report.gain_steps_accepted);
+  std::printf("robot configuration (frames at %u baud, %u bytes a sample): %u fallbacks, %u gain steps accepted\n",
+              bench::kWireBaud, bench::kWireBytesPerSample, report.robot_fallbacks, report.robot_gain_steps_accepted);
+  std::printf("Kalman rank-1 update, assembly against the C++ reference: %u of %u floats differ\n",
+              report.rank1_mismatched_floats, bench::kRank1Trials * 272U);
   std::fflush(stdout);
+  // The assembly rounds as the C++ does: the same operations in the same order.
+  EXPECT_EQ(report.rank1_mismatched_floats, 0U);
+  // The robot configuration played its schedule throughout: every frame arrived in time (the
+  // first one before sample 0, then 8 fresh steps of each of the 49 frames sent while it ran).
+  EXPECT_EQ(report.robot_fallbacks, 0U);
+  EXPECT_EQ(report.robot_gain_steps_accepted, 10U + 49U * 8U);
   const bench::PartStats& sample = report.parts[static_cast<std::size_t>(bench::Part::kSample)];
   EXPECT_EQ(sample.count, report.samples);
   for (const auto part : {bench::Part::kKalmanPredict, bench::Part::kKalmanUpdate, bench::Part::kReceiveGains,
-                          bench::Part::kReceiveGainsZero, bench::Part::kStateEncode}) {
+                          bench::Part::kReceiveGainsZero, bench::Part::kStateEncode,
+                          bench::Part::kRobotCompletingDense, bench::Part::kRobotCompletingZero,
+                          bench::Part::kRobotCompletingHolding, bench::Part::kRobotBytesDense,
+                          bench::Part::kRobotBytesZero, bench::Part::kRobotBytesHolding, bench::Part::kRobotIdle}) {
     EXPECT_GT(report.parts[static_cast<std::size_t>(part)].count, 0U) << bench::partName(part);
   }
 }

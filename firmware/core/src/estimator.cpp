@@ -3,7 +3,7 @@
 #include "doggy/fw/gyro_model.hpp"
 
 #if DOGGY_FW_CORTEX_M4_ASM
-// cortex_m4/kalman_rank1_update.S: the loop at the end of updateScalar, one VLDM/VSTM per row.
+// cortex_m4/kalman_rank1_update.S: kalmanRank1UpdateReference below, one VLDM/VSTM per row.
 extern "C" void doggy_fw_kalman_rank1_update(float* sigma, float* x, const float* sigma_h, float inverse,
                                              float innovation);
 #endif
@@ -158,21 +158,36 @@ bool KalmanFilter::updateScalar(const float* h, float z, float offset, float noi
   const float gate = config_.gate_sigma;
   if (!(innovation * innovation <= gate * gate * innovation_variance)) return false;
   const float inverse = 1.0F / innovation_variance;
-#if DOGGY_FW_CORTEX_M4_ASM
-  static_assert(kN == 16, "kalman_rank1_update.S is written for 16 states");
-  doggy_fw_kalman_rank1_update(&p_[0][0], x_, ph, inverse, innovation);  // the loop below, in assembly
-#else
+  detail::kalmanRank1Update(p_, x_, ph, inverse, innovation);  // eq. (4.12)-(4.14)
+  return true;
+}
+
+namespace detail {
+
+void kalmanRank1UpdateReference(float sigma[kEstimatorStates][kEstimatorStates], float x[kEstimatorStates],
+                                const float sigma_h[kEstimatorStates], float inverse, float innovation) {
+  constexpr int kN = kEstimatorStates;
   // Unrolled completely (136 entries), so that no index arithmetic is left.
 #pragma GCC unroll 16
   for (int i = 0; i < kN; ++i) {
-    const float kalman_gain = ph[i] * inverse;  // eq. (4.12)
-    x_[i] += kalman_gain * innovation;          // eq. (4.13)
+    const float kalman_gain = sigma_h[i] * inverse;  // eq. (4.12)
+    x[i] += kalman_gain * innovation;                // eq. (4.13)
 #pragma GCC unroll 16
-    for (int j = i; j < kN; ++j) p_[i][j] -= kalman_gain * ph[j];  // eq. (4.14), upper triangle
+    for (int j = i; j < kN; ++j) sigma[i][j] -= kalman_gain * sigma_h[j];  // eq. (4.14), upper triangle
   }
-#endif
-  return true;
 }
+
+void kalmanRank1Update(float sigma[kEstimatorStates][kEstimatorStates], float x[kEstimatorStates],
+                       const float sigma_h[kEstimatorStates], float inverse, float innovation) {
+#if DOGGY_FW_CORTEX_M4_ASM
+  static_assert(kEstimatorStates == 16, "kalman_rank1_update.S is written for 16 states");
+  doggy_fw_kalman_rank1_update(&sigma[0][0], x, sigma_h, inverse, innovation);
+#else
+  kalmanRank1UpdateReference(sigma, x, sigma_h, inverse, innovation);
+#endif
+}
+
+}  // namespace detail
 
 bool KalmanFilter::healthy() const {
   for (int i = 0; i < kN; ++i) {

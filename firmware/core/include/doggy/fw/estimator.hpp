@@ -28,6 +28,20 @@
 
 namespace doggy::fw {
 
+namespace detail {
+/// The scalar measurement update's covariance and state step, eq. (4.12)-(4.14): with
+/// K_i = (Σhᵀ)_i · inverse, x_i += K_i · innovation and Σ_ij −= K_i (Σhᵀ)_j on the upper triangle
+/// (j ≥ i). `sigma_h` must not alias `sigma` or `x`.
+/// kalmanRank1Update is what the filter calls: on the Cortex-M4F the assembly of
+/// core/src/cortex_m4/kalman_rank1_update.S, elsewhere the C++ reference. The two round alike
+/// (the same operations in the same order, multiply-adds fused as GCC contracts them on the M4);
+/// the benchmark image checks them against each other bit for bit (test_m4_bench).
+void kalmanRank1Update(float sigma[kEstimatorStates][kEstimatorStates], float x[kEstimatorStates],
+                       const float sigma_h[kEstimatorStates], float inverse, float innovation);
+void kalmanRank1UpdateReference(float sigma[kEstimatorStates][kEstimatorStates], float x[kEstimatorStates],
+                                const float sigma_h[kEstimatorStates], float inverse, float innovation);
+}  // namespace detail
+
 class KalmanFilter {
  public:
   static constexpr int kN = kEstimatorStates;
