@@ -294,8 +294,19 @@ TEST(LinkFrame, TheIncrementalDecoderAgreesWithTheBufferedReference) {
         continue;
       }
       Bytes payload(static_cast<std::size_t>(length(random)) % (kPayload + 1));
-      const bool sparse = percent(random) < 50;
-      for (auto& b : payload) b = static_cast<std::uint8_t>(sparse && percent(random) < 30 ? 0 : byte(random));
+      const int style = percent(random);
+      if (style < 35) {  // sparse bytes: a zero in three
+        for (auto& b : payload) b = static_cast<std::uint8_t>(percent(random) < 30 ? 0 : byte(random));
+      } else if (style < 70) {  // whole zero and nonzero words, as gains with many zero floats
+        for (std::size_t w = 0; w < payload.size(); w += 4) {
+          const bool zero_word = percent(random) < 65;
+          for (std::size_t i = w; i < std::min(w + 4, payload.size()); ++i) {
+            payload[i] = static_cast<std::uint8_t>(zero_word ? 0 : 1 + byte(random) % 255);
+          }
+        }
+      } else {
+        for (auto& b : payload) b = static_cast<std::uint8_t>(byte(random));
+      }
       Bytes wire = frame(static_cast<MessageType>(1 + percent(random) % 7), static_cast<std::uint16_t>(byte(random)), payload);
       if (kind < 50) {  // damaged: a flip, a drop or an insert anywhere (the delimiter too)
         std::uniform_int_distribution<std::size_t> at(0, wire.size() - 1);

@@ -103,10 +103,10 @@ class KalmanFilter {
   EstimatorConfig config_{};
   float sample_time_s_ = 0.0F;
   float t_minv_[kBearingLinkCoordinates][kBearingLinkCoordinates] = {};  ///< T_s M_0⁻¹ (configure)
-  // The same when pairwise_: row i has t_minv_diagonal_[i] at i and t_minv_partner_[i] at
-  // partner_[i] (partner_[i] = i and 0 for a row without off-diagonal entry), nothing else.
+  // The same when pairwise_ (T_s M_0⁻¹ non-zero only on its diagonal and on the bearing pairs of
+  // kBearingPartner, estimator.cpp): row i has t_minv_diagonal_[i] at i and t_minv_partner_[i]
+  // at kBearingPartner[i], nothing else.
   bool pairwise_ = false;
-  std::uint8_t partner_[kBearingLinkCoordinates] = {};
   float t_minv_diagonal_[kBearingLinkCoordinates] = {};
   float t_minv_partner_[kBearingLinkCoordinates] = {};
   float x_[kN] = {};

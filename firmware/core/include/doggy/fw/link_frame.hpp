@@ -357,6 +357,13 @@ std::size_t FrameDecoder<kMaxPayload>::push(const std::uint8_t* data, std::size_
         i = 4 * detail::copyNonZeroWordsWithCrc(in, out, run / 4, crc_register);
         crc_done = frame_size + i;
       }
+      // … (short blocks: a nonzero float between zero floats is one of 4 or 5 bytes) four at a
+      // time inline, without the CRC, which catches up later …
+      for (; run - i >= 4; i += 4) {
+        const std::uint32_t word = detail::readLe32(in + i);
+        if (detail::hasZeroByte(word)) break;
+        detail::writeLe32(out + i, word);
+      }
       // … then byte by byte up to the end of the run or the delimiter.
       for (; i < run; ++i) {
         const std::uint8_t byte = in[i];
@@ -384,7 +391,29 @@ std::size_t FrameDecoder<kMaxPayload>::push(const std::uint8_t* data, std::size_
         in += decoded;
       }
       bool slow = false;
-      while (in != end) {
+      for (;;) {
+        // Shorter runs of 0x01 codes (a zero float or two between nonzero ones: 4–8 codes) up to
+        // four at a time inline, without the CRC, which catches up later: the codes are the
+        // word's low bytes equal to 0x01, counted as the trailing zero bytes of word ^ 0x01010101.
+        // Four zeros are stored and as many counted (the rest lie past the frame and are
+        // overwritten).
+        // A run of eight or more goes back to the outer loop, whose word loop takes it with the
+        // CRC (the zero policy's payload is one such run).
+        bool long_run = false;
+        while (zero_pending && end - in >= 4 && kMaxFrame - frame_size >= 4) {
+          const std::uint32_t differs = detail::readLe32(in) ^ 0x01010101U;
+          const std::size_t codes = differs == 0 ? 4 : static_cast<std::size_t>(__builtin_ctz(differs)) / 8;
+          if (codes == 0) break;
+          detail::writeLe32(frame_ + frame_size, 0U);
+          frame_size += codes;
+          in += codes;
+          if (codes < 4) break;
+          if (end - in >= 8 && detail::readLe32(in) == 0x01010101U && detail::readLe32(in + 4) == 0x01010101U) {
+            long_run = true;
+            break;
+          }
+        }
+        if (long_run || in == end) break;
         const std::uint8_t code = *in;
         if (code == 0x00 || (zero_pending && frame_size >= kMaxFrame)) {
           slow = true;  // a delimiter, or the pending zero does not fit: the one-byte path
@@ -393,10 +422,24 @@ std::size_t FrameDecoder<kMaxPayload>::push(const std::uint8_t* data, std::size_
         if (zero_pending) frame_[frame_size++] = 0x00;
         ++in;
         zero_pending = code != 0xFF;
-        if (code != 0x01) {
-          block_remaining = static_cast<std::size_t>(code) - 1;
-          break;
+        if (code == 0x01) continue;
+        // A block of one to four data bytes (a nonzero float among zero ones) wholly in this
+        // chunk: one word load, the zero test on its data bytes only, one word store (the bytes
+        // past the block are written but not counted, and overwritten later); then on to the
+        // codes that follow.
+        const std::size_t block_data = static_cast<std::size_t>(code) - 1;
+        if (block_data <= 4 && end - in >= 4 && kMaxFrame - frame_size >= 4) {
+          const std::uint32_t word = detail::readLe32(in);
+          const std::uint32_t outside = block_data == 4 ? 0U : 0xFFFFFFFFU << (8 * block_data);  // bytes not in the block
+          if (!detail::hasZeroByte(word | outside)) {
+            detail::writeLe32(frame_ + frame_size, word);
+            frame_size += block_data;
+            in += block_data;
+            continue;
+          }
         }
+        block_remaining = block_data;  // a longer block: the data path
+        break;
       }
       if (!slow) continue;
     }
