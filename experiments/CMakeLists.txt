@@ -5,6 +5,7 @@ add_library(doggy_experiments
   src/bat_command.cpp
   src/bat_outputs.cpp
   src/bench_command.cpp
+  src/bench_run.cpp
   src/calibrate_command.cpp
   src/calibration_log_csv.cpp
   src/cli.cpp
@@ -28,6 +29,9 @@ add_library(doggy_experiments
   src/reproduce_command.cpp
   src/serial_port.cpp
   src/simulate_command.cpp
+  src/sweep_command.cpp
+  src/sweep_config.cpp
+  src/sweep_report.cpp
   src/sweep_store.cpp
   src/task_options.cpp
   src/tasks_command.cpp

@@ -23,6 +23,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # plots (PNG via the pngcairo terminal)
   gnuplot-nox
+  # sweeps: GNU parallel runs shards side by side (scripts/sweep-shard-check.sh, docs/sweeps.md)
+  parallel
   # the Cortex-M4 firmware (preset m4) and processor in the loop: the cross compiler, its C and
   # C++ libraries (newlib), and QEMU's MPS2 AN386 board to run the images on
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib

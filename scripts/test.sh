@@ -33,6 +33,9 @@ cmake --build --preset m4 -j "$jobs" --target doggy_fw_hardcoded
 bash scripts/check-firmware-elf.sh build/m4
 ctest --preset release
 
+# --- 1b. sweeps: the tiny sweep in two shards through GNU parallel, merged, equal to one run ----
+bash scripts/sweep-shard-check.sh build/release
+
 # --- 2. sanitizers -------------------------------------------------------------------------------
 cmake --preset asan
 cmake --build --preset asan -j "$jobs" --target doggy_sanitize_tests

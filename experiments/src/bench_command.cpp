@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <cstring>
 #include <limits>
 #include <map>
 #include <memory>
@@ -18,6 +17,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include "bench_run.hpp"
 #include "closed_loop.hpp"
 #include "command_support.hpp"
 #include "csv_writer.hpp"
@@ -62,31 +62,6 @@ struct ResolvedBench {
   std::filesystem::path params_file;
   std::filesystem::path config_file;
   std::filesystem::path out_dir;
-};
-
-/// One (task, solver) of results.csv.
-struct BenchRow {
-  std::string task;
-  std::string solver;
-  std::string status;
-  std::string message;  // the solver's or the plant's detail, for the logs and summary.json
-  bool success = false;
-  std::string plant_status = "not run";
-  int iterations = 0;
-  double solve_time_s = kNan;
-  double solve_time_min_s = kNan;
-  double solve_time_max_s = kNan;
-  bool repeats_identical = true;
-  double cost = kNan;
-  double predicted_joint_violation_rad = kNan;
-  double predicted_torque_violation_Nm = kNan;
-  double plant_joint_violation_rad = kNan;
-  double plant_torque_over_limit_Nm = kNan;
-  double position_error_m = kNan;
-  double velocity_error_mps = kNan;
-  bool policy_finite = false;
-  int closed_loop_solves = 0;
-  int closed_loop_failed_solves = 0;
 };
 
 std::filesystem::path configFile(const BenchOptions& options) {
@@ -229,43 +204,8 @@ ResolvedBench resolveBench(const BenchOptions& options) {
 
 // --- statistics -------------------------------------------------------------------------------
 
-/// The p-quantile (p in [0, 1]) with linear interpolation between order statistics; NaN for no
-/// values.
-double percentile(std::vector<double> values, double p) {
-  if (values.empty()) return kNan;
-  std::sort(values.begin(), values.end());
-  const double position = p * static_cast<double>(values.size() - 1);
-  const auto lower = static_cast<std::size_t>(std::floor(position));
-  const auto upper = static_cast<std::size_t>(std::ceil(position));
-  return values[lower] + (values[upper] - values[lower]) * (position - static_cast<double>(lower));
-}
-
 double maxOrNan(const std::vector<double>& values) {
   return values.empty() ? kNan : *std::max_element(values.begin(), values.end());
-}
-
-/// Bitwise equality of doubles (NaN equals the same NaN, −0 differs from +0): "identical
-/// solutions" means the same numbers, not close ones.
-bool sameBits(const double* a, const double* b, std::size_t count) {
-  return std::memcmp(a, b, count * sizeof(double)) == 0;
-}
-
-template <typename Vector>
-bool sameVectors(const std::vector<Vector>& a, const std::vector<Vector>& b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    if (a[i].size() != b[i].size() || !sameBits(a[i].data(), b[i].data(), static_cast<std::size_t>(a[i].size()))) {
-      return false;
-    }
-  }
-  return true;
-}
-
-bool sameSolution(const solvers::SolveResult& a, const solvers::SolveResult& b) {
-  return a.status == b.status && a.iterations == b.iterations && sameBits(&a.cost, &b.cost, 1) &&
-         sameVectors(a.states, b.states) && sameVectors(a.inputs, b.inputs) &&
-         sameVectors(a.policy.u_ff, b.policy.u_ff) && sameVectors(a.policy.gain, b.policy.gain) &&
-         sameVectors(a.policy.x_ref, b.policy.x_ref);
 }
 
 struct SolverStats {
@@ -325,85 +265,6 @@ std::vector<SolverStats> solverStats(const ResolvedBench& run, const std::vector
     st.time_ratio_to_tloc = percentile(ratios, 0.5);
   }
   return stats;
-}
-
-// --- one (task, solver) -----------------------------------------------------------------------
-
-/// The repeats and the closed-loop run of one solver on one task; `trajectory` receives the
-/// closed-loop result when asked for and the plant ran.
-BenchRow benchOne(const ResolvedBench& run, const robot::RobotParameters& model_parameters,
-                  const problems::TaskSetEntry& entry, const std::string& solver_name, int repeats,
-                  std::optional<ClosedLoopResult>* trajectory) {
-  BenchRow row;
-  row.task = entry.id;
-  row.solver = solver_name;
-  const problems::InitialState x0 = entry.initial_state.value_or(problems::InitialState::Zero());
-
-  std::optional<solvers::SolveResult> first;
-  std::vector<double> times_s;
-  try {
-    for (int r = 0; r < repeats; ++r) {
-      problems::BattingProblem problem(model_parameters, run.config, entry.task);
-      const std::unique_ptr<solvers::Solver> solver = solvers::makeSolver(solver_name);
-      solver->setup(problem);
-      const solvers::SolveResult& solved = solver->solve(x0);
-      times_s.push_back(solved.solve_time_s);
-      if (!first) {
-        first = solved;
-      } else if (!sameSolution(*first, solved)) {
-        row.repeats_identical = false;
-      }
-    }
-  } catch (const std::exception& error) {
-    // A solver that throws is a failed row like any other failure, so one bad solver on one task
-    // does not cost the results of all the others.
-    row.status = "exception";
-    row.message = error.what();
-    return row;
-  }
-
-  row.status = solvers::toString(first->status);
-  row.message = first->message;
-  row.iterations = first->iterations;
-  row.solve_time_s = percentile(times_s, 0.5);
-  row.solve_time_min_s = *std::min_element(times_s.begin(), times_s.end());
-  row.solve_time_max_s = *std::max_element(times_s.begin(), times_s.end());
-  row.cost = first->cost;
-  row.predicted_joint_violation_rad = first->max_joint_limit_violation_rad;
-  row.predicted_torque_violation_Nm = first->max_torque_violation_Nm;
-  const bool has_policy = solvers::hasPolicy(first->status);
-  row.policy_finite = has_policy && first->policy.steps() > 0 && first->policy.allFinite();
-  if (!has_policy) return row;
-
-  ClosedLoopSettings settings = run.settings;
-  settings.solver = solver_name;
-  settings.initial_state = entry.initial_state;
-  ClosedLoopResult loop;
-  try {
-    loop = runClosedLoop(run.parameters, run.config, entry.task, settings);
-  } catch (const std::exception& error) {
-    row.status = "exception";
-    row.message = error.what();
-    return row;
-  }
-  row.plant_status = robot::toString(loop.plant_status);
-  row.closed_loop_solves = static_cast<int>(loop.solves.size());
-  row.closed_loop_failed_solves = loop.failed_solves;
-  // The run's solve at t = 0 starts from the same state without warm start: it must be the
-  // solution measured above, or the plant ran a policy other than the one benchmarked.
-  if (!loop.solves.empty()) {
-    const ClosedLoopSolve& s0 = loop.solves.front();
-    row.repeats_identical = row.repeats_identical && s0.status == row.status && s0.iterations == row.iterations &&
-                            sameBits(&s0.cost, &row.cost, 1);
-  }
-  row.plant_joint_violation_rad = std::max(0.0, -loop.min_joint_limit_margin_rad);
-  row.plant_torque_over_limit_Nm = loop.max_torque_over_limit_Nm;
-  if (loop.position_error_m) row.position_error_m = loop.position_error_m->norm();
-  if (loop.velocity_error_mps) row.velocity_error_mps = loop.velocity_error_mps->norm();
-  row.success = loop.ok();
-  if (!loop.ok()) row.message = loop.message();
-  if (trajectory != nullptr) *trajectory = std::move(loop);
-  return row;
 }
 
 // --- outputs ----------------------------------------------------------------------------------
@@ -836,14 +697,6 @@ unset multiplot
 
 // --- the run ----------------------------------------------------------------------------------
 
-std::string durationText(double seconds) {
-  if (!std::isfinite(seconds) || seconds < 0.0) return "?";
-  const auto total = static_cast<long>(std::lround(seconds));
-  if (total < 60) return fmt::format("{} s", total);
-  if (total < 3600) return fmt::format("{} min {:02} s", total / 60, total % 60);
-  return fmt::format("{} h {:02} min", total / 3600, (total % 3600) / 60);
-}
-
 std::string describeRow(const BenchRow& r, int repeats) {
   std::string text = fmt::format("{}", r.status);
   if (r.status != "exception") {
@@ -886,8 +739,11 @@ int bench(const BenchOptions& options, const ResolvedBench& run, spdlog::logger&
       // Ipopt runs one at a time (its solver holds a lock around MUMPS); taking the turn here,
       // before the run starts, keeps the wait out of the measured solve times.
       std::unique_lock<std::mutex> ipopt_turn(ipopt_mutex, std::defer_lock);
-      if (run.solvers[s].rfind("ipopt", 0) == 0) ipopt_turn.lock();
-      BenchRow row = benchOne(run, model_parameters, run.tasks[t], run.solvers[s], options.repeats, keep);
+      if (runsOneAtATime(run.solvers[s])) ipopt_turn.lock();
+      ClosedLoopSettings settings = run.settings;
+      settings.solver = run.solvers[s];
+      BenchRow row = runBenchEvaluation(run.parameters, model_parameters, run.config, settings, run.tasks[t],
+                                        options.repeats, keep);
       if (ipopt_turn.owns_lock()) ipopt_turn.unlock();
       const std::lock_guard<std::mutex> lock(progress_mutex);
       ++done;

@@ -14,6 +14,7 @@
 #include "command.hpp"
 #include "reproduce_command.hpp"
 #include "simulate_command.hpp"
+#include "sweep_command.hpp"
 #include "tasks_command.hpp"
 #include "version.hpp"
 
@@ -53,6 +54,7 @@ int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream&
   subcommands.push_back(addReproduceCommand(app));
   subcommands.push_back(addTasksCommand(app));
   subcommands.push_back(addBenchCommand(app));
+  subcommands.push_back(addSweepCommand(app));
   subcommands.push_back(addExportCommand(app));
   subcommands.push_back(addDeployCommand(app));
 

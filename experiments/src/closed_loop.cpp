@@ -198,7 +198,7 @@ void validateClosedLoop(const robot::RobotParameters& plant_parameters,
     problems::validateTask(*task, plant_parameters.geometry, config.horizon_s, sample_time_s,
                            config.task_tolerances);
   }
-  (void)solvers::makeSolver(settings.solver);  // throws std::invalid_argument naming the known ones
+  (void)solvers::makeSolver(settings.solver, settings.solver_overrides);  // throws std::invalid_argument naming the known ones
   if (settings.update_period_samples < 1) {
     throw std::invalid_argument(fmt::format("the update period must be at least one sample, got {}",
                                             settings.update_period_samples));
@@ -260,7 +260,7 @@ ClosedLoopResult runSamples(const robot::RobotParameters& plant_parameters, cons
   const fw::MotorDriverConstants<double> controller_driver = model_parameters.driver();
   const fw::MotorDriverConstants<double> plant_driver = plant_parameters.driver();
   const HeadKinematics head(plant_parameters, settings.plant.bearing);
-  const std::unique_ptr<solvers::Solver> solver = solvers::makeSolver(settings.solver);
+  const std::unique_ptr<solvers::Solver> solver = solvers::makeSolver(settings.solver, settings.solver_overrides);
 
   ClosedLoopResult result;
   result.sample_time_s = sample_time_s;

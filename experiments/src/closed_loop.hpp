@@ -42,6 +42,7 @@
 #include "doggy/robot/plant.hpp"
 #include "doggy/solvers/affine_policy.hpp"
 #include "doggy/solvers/firmware_export.hpp"
+#include "doggy/solvers/solver.hpp"
 
 namespace doggy::experiments {
 
@@ -81,6 +82,7 @@ const char* toString(FirmwareLoop loop);
 
 struct ClosedLoopSettings {
   std::string solver = "tloc";  ///< a name of solvers::registeredSolverNames()
+  solvers::SolverOverrides solver_overrides;  ///< e.g. a sweep's iteration count; empty: the solver's own
   ClosedLoopMode mode = ClosedLoopMode::kMpc;
   /// N_up: samples between two solves in kMpc (thesis: 5 = 20 ms camera period).
   int update_period_samples = 5;

@@ -1,6 +1,9 @@
 #include "command_support.hpp"
 
 #include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
 
 namespace doggy::experiments {
 
@@ -47,6 +50,14 @@ std::string distinctLines(std::string_view text) {
     joined += line;
   }
   return joined;
+}
+
+std::string durationText(double seconds) {
+  if (!std::isfinite(seconds) || seconds < 0.0) return "?";
+  const auto total = static_cast<long>(std::lround(seconds));
+  if (total < 60) return fmt::format("{} s", total);
+  if (total < 3600) return fmt::format("{} min {:02} s", total / 60, total % 60);
+  return fmt::format("{} h {:02} min", total / 3600, (total % 3600) / 60);
 }
 
 }  // namespace doggy::experiments

@@ -26,6 +26,9 @@ inline double secondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
+/// A duration for progress lines: "42 s", "3 min 07 s", "2 h 05 min"; "?" when unknown.
+std::string durationText(double seconds);
+
 inline constexpr double kDegreesPerRadian = 180.0 / std::numbers::pi;
 // Links (q1..q3) and motors (θ1..θ3) in the plant's bearing layout, eq. (3.19).
 inline constexpr Eigen::Index kLinkQ = robot::BearingModel::kQ + robot::BearingModel::kBearingDof;

@@ -36,16 +36,20 @@ CLI::Validator oneOf(const std::vector<std::string>& choices) {
 
 }  // namespace
 
-void addCommonOptions(CLI::App& command, CommonOptions& options,
-                      const std::filesystem::path& default_out_dir) {
-  options.params_file = robot::defaultParameterFile();
-  options.out_dir = default_out_dir;
+void addParamsOption(CLI::App& command, std::filesystem::path& params_file) {
+  params_file = robot::defaultParameterFile();
   command
-      .add_option("--params", options.params_file,
+      .add_option("--params", params_file,
                   fmt::format("robot parameter file (YAML in the robot/doggy.yaml layout, SI "
                               "units); default: {}",
                               robot::defaultParameterFile().string()))
       ->type_name("FILE");
+}
+
+void addCommonOptions(CLI::App& command, CommonOptions& options,
+                      const std::filesystem::path& default_out_dir) {
+  options.out_dir = default_out_dir;
+  addParamsOption(command, options.params_file);
   command
       .add_option("--out", options.out_dir,
                   fmt::format("output folder, created if missing; the files this command writes "

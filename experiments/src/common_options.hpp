@@ -29,6 +29,9 @@ struct CommonOptions {
 void addCommonOptions(CLI::App& command, CommonOptions& options,
                       const std::filesystem::path& default_out_dir);
 
+/// Declares --params FILE alone, for a subcommand without an output folder (doggy sweep).
+void addParamsOption(CLI::App& command, std::filesystem::path& params_file);
+
 /// Loads --params. Throws robot::ParameterError (one line naming the file and key).
 robot::RobotParameters loadCommonParameters(const CommonOptions& options);
 

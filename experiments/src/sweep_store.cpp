@@ -83,9 +83,10 @@ void insertRow(sqlite3* db, const std::filesystem::path& path, const SweepRow& r
 
 }  // namespace
 
-SweepStore::SweepStore(const std::filesystem::path& path) : path_(path) {
-  if (sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr) !=
-      SQLITE_OK) {
+SweepStore::SweepStore(const std::filesystem::path& path, SweepStoreAccess access) : path_(path) {
+  const bool read_only = access == SweepStoreAccess::kReadOnly;
+  const int flags = (read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE) | SQLITE_OPEN_NOMUTEX;
+  if (sqlite3_open_v2(path.c_str(), &db_, flags, nullptr) != SQLITE_OK) {
     const std::string message = db_ != nullptr ? sqlite3_errmsg(db_) : "out of memory";
     sqlite3_close(db_);
     db_ = nullptr;
@@ -94,11 +95,14 @@ SweepStore::SweepStore(const std::filesystem::path& path) : path_(path) {
   try {
     // A busy database (another process writing) is waited for, not failed.
     sqlite3_busy_timeout(db_, 10000);
-    execute("PRAGMA journal_mode=WAL;");
-    execute("PRAGMA synchronous=FULL;");
-    execute(kSchema);
-    // A file of another kind fails here with SQLite's "file is not a database".
-    Statement check(db_, path_, "SELECT count(*) FROM evaluations;");
+    if (!read_only) {
+      execute("PRAGMA journal_mode=WAL;");
+      execute("PRAGMA synchronous=FULL;");
+      execute(kSchema);
+    }
+    // A file of another kind fails here with SQLite's "file is not a database", a database
+    // without the tables with "no such table".
+    Statement check(db_, path_, "SELECT count(*) FROM evaluations, (SELECT count(*) FROM meta);");
     check.step();
   } catch (...) {
     sqlite3_close(db_);
@@ -183,11 +187,31 @@ void SweepStore::setMetaOnce(const std::string& name, const std::string& value) 
   insert.step();
 }
 
+std::map<std::string, std::string> SweepStore::allMeta() const {
+  std::map<std::string, std::string> values;
+  Statement query(db_, path_, "SELECT name, value FROM meta;");
+  while (query.step()) values[query.text(0)] = query.text(1);
+  return values;
+}
+
 std::size_t SweepStore::merge(const SweepStore& source) {
   const std::vector<SweepRow> incoming = source.rows();
+  const std::map<std::string, std::string> own_meta = allMeta();
   execute("BEGIN IMMEDIATE;");
   std::size_t added = 0;
   try {
+    for (const auto& [name, value] : source.allMeta()) {
+      const auto own = own_meta.find(name);
+      if (own == own_meta.end()) {
+        Statement insert(db_, path_, "INSERT INTO meta (name, value) VALUES (?1, ?2);");
+        insert.bind(1, name);
+        insert.bind(2, value);
+        insert.step();
+      } else if (own->second != value) {
+        throw SweepStoreError(fmt::format("{}: its {} differs from the one in {}: the databases belong to different sweeps",
+                                          source.path().string(), name, path_.string()));
+      }
+    }
     for (const SweepRow& row : incoming) {
       Statement query(db_, path_, "SELECT settings, metrics, status FROM evaluations WHERE key = ?1;");
       query.bind(1, row.key);

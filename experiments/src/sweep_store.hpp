@@ -18,6 +18,7 @@
 
 #include <cstddef>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <optional>
 #include <set>
@@ -45,10 +46,16 @@ struct SweepRow {
   std::string finished_utc;  ///< set by insert()
 };
 
+enum class SweepStoreAccess {
+  kReadWrite,  ///< creates the file and its tables if missing
+  kReadOnly,   ///< the file must exist and be a sweep database; nothing is written to it
+};
+
 class SweepStore {
  public:
-  /// Opens `path`, creating the file and its tables if it does not exist. Throws SweepStoreError.
-  explicit SweepStore(const std::filesystem::path& path);
+  /// Opens `path`. Throws SweepStoreError (also for kReadOnly on a missing file or a database
+  /// without the sweep tables).
+  explicit SweepStore(const std::filesystem::path& path, SweepStoreAccess access = SweepStoreAccess::kReadWrite);
   ~SweepStore();
   SweepStore(const SweepStore&) = delete;
   SweepStore& operator=(const SweepStore&) = delete;
@@ -70,10 +77,13 @@ class SweepStore {
   /// Sets `name` once: a second, different value for it throws SweepStoreError (a database of
   /// another sweep must not be resumed by this one); the same value again is fine.
   void setMetaOnce(const std::string& name, const std::string& value);
+  /// Every meta value by name.
+  std::map<std::string, std::string> allMeta() const;
 
-  /// Adds every row of `source` to this database in one transaction. Rows whose key is here
-  /// already must agree in settings, metrics and status, else SweepStoreError (nothing added).
-  /// Returns how many rows were added.
+  /// Adds every row of `source` to this database in one transaction. The meta values both have
+  /// must agree (else the two are different sweeps: SweepStoreError), the source's others are
+  /// copied. Rows whose key is here already must agree in settings, metrics and status, else
+  /// SweepStoreError (nothing added). Returns how many rows were added.
   std::size_t merge(const SweepStore& source);
 
  private:

@@ -230,6 +230,14 @@ Field Keys::operator[](const std::string& key) {
   return field;
 }
 
+std::optional<Field> Keys::optional(const std::string& key) {
+  if (!mapping_.node_->node[key].IsDefined()) {
+    read_keys_.push_back(key);
+    return std::nullopt;
+  }
+  return (*this)[key];
+}
+
 void Keys::rejectUnknown() const {
   std::vector<std::string> seen_keys;
   for (const auto& entry : mapping_.node_->node) {

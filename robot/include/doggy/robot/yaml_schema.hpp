@@ -157,6 +157,9 @@ class Keys {
   /// The value of a required key; fails with "missing key" if it is absent.
   Field operator[](const std::string& key);
 
+  /// The value of an optional key, or nothing when it is absent; a known key either way.
+  std::optional<Field> optional(const std::string& key);
+
   /// Fails on a non-scalar key, a duplicate key, or a key `operator[]` was not asked for.
   void rejectUnknown() const;
 

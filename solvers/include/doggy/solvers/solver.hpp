@@ -77,8 +77,20 @@ class Solver {
   SolveResult result_;
 };
 
-/// Solver names and their factories. Names: see registeredSolverNames().
-std::unique_ptr<Solver> makeSolver(std::string_view name);
+/// Settings a caller may change on a registered solver (a sweep varies them); empty keeps the
+/// registered solver's own.
+struct SolverOverrides {
+  /// The iteration count: tloc's fixed number of full steps (thesis: 4), tloc-ls's and
+  /// ipopt/ipopt-hit's maximum. nlopt/nlopt-hit count objective evaluations, not iterations, so
+  /// they refuse it (std::invalid_argument). Must be positive.
+  std::optional<int> iterations;
+
+  bool operator==(const SolverOverrides&) const = default;
+};
+
+/// Solver names and their factories. Names: see registeredSolverNames(). Throws
+/// std::invalid_argument for an unknown name or an override the solver does not have.
+std::unique_ptr<Solver> makeSolver(std::string_view name, const SolverOverrides& overrides = {});
 std::vector<std::string> registeredSolverNames();
 
 /// Largest joint-limit and torque-limit excess of a trajectory (0 when inside).

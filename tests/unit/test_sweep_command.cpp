@@ -1,0 +1,264 @@
+// `doggy sweep` end to end, in-process through runDoggy: the tiny grid's rows (settings, every
+// bench metric), resuming (nothing computed twice), the same rows whatever the job count and the
+// shard split, merge and compare, the meta guard against another sweep's database, the report's
+// files, the user errors (exit 2, one line, nothing written), and a sweep killed with SIGKILL at
+// random points and restarted, which must end with the rows of an uninterrupted run.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <random>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "bench_run.hpp"
+#include "command.hpp"
+#include "support/cli_fixture.hpp"
+#include "sweep_config.hpp"
+#include "sweep_store.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace doggy::test;
+using doggy::experiments::SweepRow;
+using doggy::experiments::SweepStore;
+using doggy::experiments::SweepStoreAccess;
+
+const fs::path kTinyConfig = fs::path(DOGGY_SOURCE_DIR) / "experiments" / "sweeps" / "tiny.yaml";
+
+/// key → (settings, status, metrics without the wall-clock ones).
+std::map<std::string, std::string> deterministicRows(const fs::path& db) {
+  std::map<std::string, std::string> rows;
+  for (const SweepRow& row : SweepStore(db, SweepStoreAccess::kReadOnly).rows()) {
+    nlohmann::json metrics = nlohmann::json::parse(row.metrics_json);
+    for (const std::string& name : doggy::experiments::wallClockMetricNames()) metrics.erase(name);
+    rows[row.key] = row.settings_json + "|" + row.status + "|" + metrics.dump();
+  }
+  return rows;
+}
+
+class DoggySweep : public TempFolderTest {
+ protected:
+  DoggySweep() : TempFolderTest("doggy-sweep") {}
+
+  CliResult sweep(const fs::path& db, std::vector<std::string> extra = {}, const fs::path& config = kTinyConfig) const {
+    std::vector<std::string> arguments = {"sweep", "--config", config.string(), "--db", db.string()};
+    arguments.insert(arguments.end(), extra.begin(), extra.end());
+    return runCli(arguments);
+  }
+
+  void expectUsageError(const std::vector<std::string>& arguments, const std::string& fragment,
+                        const fs::path& must_not_exist) const {
+    const CliResult result = runCli(arguments);
+    EXPECT_EQ(result.status, doggy::experiments::kExitUsage) << result.err;
+    EXPECT_EQ(countLines(result.err), 1u) << result.err;
+    EXPECT_EQ(result.err.rfind("doggy sweep", 0), 0u) << result.err;
+    EXPECT_NE(result.err.find(fragment), std::string::npos) << "expected '" << fragment << "' in " << result.err;
+    EXPECT_FALSE(fs::exists(must_not_exist)) << result.err;
+  }
+};
+
+TEST_F(DoggySweep, TheTinyGridWritesOneRowPerEvaluationWithSettingsAndBenchMetrics) {
+  const fs::path db = path("tiny.sqlite");
+  const CliResult result = sweep(db, {"--jobs", "2", "--progress-interval", "0"});
+  ASSERT_EQ(result.status, 0) << result.err;
+  EXPECT_NE(result.err.find("[8/8]"), std::string::npos) << result.err;
+  EXPECT_NE(result.err.find("evaluations/s"), std::string::npos) << result.err;
+  const SweepStore store(db, SweepStoreAccess::kReadOnly);
+  ASSERT_EQ(store.size(), 8U);  // 2 x 2 grid x 2 tasks
+  EXPECT_TRUE(store.meta("sweep").has_value());
+  EXPECT_EQ(store.meta("evaluations"), "8");
+  std::set<std::pair<double, double>> weights;
+  for (const SweepRow& row : store.rows()) {
+    const nlohmann::json settings = nlohmann::json::parse(row.settings_json);
+    const nlohmann::json metrics = nlohmann::json::parse(row.metrics_json);
+    EXPECT_EQ(settings["solver"], "tloc");
+    EXPECT_EQ(settings["plant"], "nominal");
+    EXPECT_EQ(settings["mode"], "open-loop");
+    const double w_p = settings["batting_config"]["weights"]["hit_position_per_m2"];
+    const double w_u = settings["batting_config"]["weights"]["torque_per_Nm2"];
+    EXPECT_EQ(settings["parameters"]["w_p"].get<double>(), w_p);
+    weights.emplace(w_p, w_u);
+    for (const char* name : {"status", "success", "plant_status", "iterations", "solve_time_s", "cost",
+                             "predicted_max_joint_limit_violation_rad", "plant_max_torque_over_limit_Nm",
+                             "position_error_m", "velocity_error_mps", "policy_finite", "closed_loop_solves",
+                             "rms_torque_command_Nm"}) {
+      EXPECT_TRUE(metrics.contains(name)) << name;
+    }
+    EXPECT_EQ(metrics["iterations"], 4);  // the thesis' tloc
+    EXPECT_EQ(row.status, metrics["success"].get<bool>() ? "ok" : row.status);
+    EXPECT_GT(row.wall_time_s, 0.0);
+    EXPECT_EQ(row.key, doggy::experiments::stableHash(row.settings_json));
+  }
+  EXPECT_EQ(weights.size(), 4U);
+}
+
+TEST_F(DoggySweep, ResumingComputesNothingTwiceAndRowsDoNotDependOnJobsOrShards) {
+  const fs::path whole = path("whole.sqlite");
+  ASSERT_EQ(sweep(whole, {"--jobs", "1"}).status, 0);
+  const CliResult again = sweep(whole, {"--jobs", "2"});
+  ASSERT_EQ(again.status, 0) << again.err;
+  EXPECT_NE(again.err.find("8 already in"), std::string::npos) << again.err;
+  EXPECT_NE(again.err.find("0 to run"), std::string::npos) << again.err;
+
+  const fs::path two_jobs = path("two-jobs.sqlite");
+  ASSERT_EQ(sweep(two_jobs, {"--jobs", "2"}).status, 0);
+  EXPECT_EQ(deterministicRows(two_jobs), deterministicRows(whole));
+
+  // Three shards of 3, 3 and 2 (index % 3), merged.
+  std::vector<std::string> shards;
+  for (int k = 1; k <= 3; ++k) {
+    shards.push_back(path(fmt::format("shard-{}.sqlite", k)).string());
+    ASSERT_EQ(sweep(shards.back(), {"--shard", fmt::format("{}/3", k)}).status, 0);
+    EXPECT_EQ(SweepStore(shards.back(), SweepStoreAccess::kReadOnly).size(), k == 3 ? 2U : 3U);
+  }
+  const fs::path merged = path("merged.sqlite");
+  std::vector<std::string> merge = {"sweep", "merge", "--db", merged.string()};
+  merge.insert(merge.end(), shards.begin(), shards.end());
+  const CliResult merge_result = runCli(merge);
+  ASSERT_EQ(merge_result.status, 0) << merge_result.err;
+  EXPECT_EQ(deterministicRows(merged), deterministicRows(whole));
+  const CliResult same = runCli({"sweep", "compare", whole.string(), merged.string()});
+  EXPECT_EQ(same.status, 0) << same.out;
+  const CliResult different = runCli({"sweep", "compare", whole.string(), shards[0]});
+  EXPECT_EQ(different.status, 1) << different.out;
+  EXPECT_NE(different.out.find("only in"), std::string::npos) << different.out;
+}
+
+TEST_F(DoggySweep, ADatabaseOfAnotherSweepIsRefused) {
+  const fs::path db = path("tiny.sqlite");
+  ASSERT_EQ(sweep(db, {"--shard", "1/4"}).status, 0);
+  const fs::path other_config = writeFile("other.yaml", readFile(kTinyConfig) + "repeats: 2\n");
+  fs::copy_file(fs::path(kTinyConfig).parent_path() / "tiny-tasks.csv", path("tiny-tasks.csv"));
+  const std::size_t rows = SweepStore(db, SweepStoreAccess::kReadOnly).size();
+  const CliResult refused = sweep(db, {}, other_config);
+  EXPECT_EQ(refused.status, doggy::experiments::kExitUsage) << refused.err;
+  EXPECT_NE(refused.err.find("another sweep"), std::string::npos) << refused.err;
+  EXPECT_EQ(SweepStore(db, SweepStoreAccess::kReadOnly).size(), rows);
+  // Merging databases of two sweeps is refused as well, before anything is written.
+  const fs::path other = path("other.sqlite");
+  ASSERT_EQ(sweep(other, {"--shard", "1/4"}, other_config).status, 0);
+  expectUsageError({"sweep", "merge", "--db", path("m.sqlite").string(), db.string(), other.string()},
+                   "different sweeps", path("m.sqlite"));
+}
+
+TEST_F(DoggySweep, BadInputIsOneLineAndWritesNothing) {
+  const fs::path db = path("x.sqlite");
+  const std::string config = kTinyConfig.string();
+  expectUsageError({"sweep", "--config", config, "--db", db.string(), "--shard", "3/2"}, "--shard", db);
+  expectUsageError({"sweep", "--config", config, "--db", db.string(), "--shard", "1-2"}, "K/N", db);
+  expectUsageError({"sweep", "--config", config, "--db", db.string(), "--shard", "0/2"}, "--shard", db);
+  expectUsageError({"sweep", "--config", config, "--db", db.string(), "--jobs", "-1"}, "--jobs", db);
+  expectUsageError({"sweep", "--db", db.string()}, "--config", db);
+  expectUsageError({"sweep", "--config", path("none.yaml").string(), "--db", db.string()}, "none.yaml", db);
+  fs::copy_file(fs::path(kTinyConfig).parent_path() / "tiny-tasks.csv", path("tiny-tasks.csv"));
+  const fs::path bad = writeFile("bad.yaml", readFile(kTinyConfig) + "weights: heavy\n");
+  expectUsageError({"sweep", "--config", bad.string(), "--db", db.string()}, "weights", db);
+  expectUsageError({"sweep", "--config", config, "--db", path("no/such/folder/x.sqlite").string()}, "does not exist", db);
+  // A file that is not a sweep database is neither resumed nor changed.
+  const fs::path text = writeFile("notes.sqlite", "not a database\n");
+  const CliResult refused = sweep(text);
+  EXPECT_EQ(refused.status, doggy::experiments::kExitUsage) << refused.err;
+  EXPECT_EQ(readFile(text), "not a database\n");
+  expectUsageError({"sweep", "report", "--db", path("missing.sqlite").string(), "--out", path("r").string()},
+                   "no database", path("r"));
+  expectUsageError({"sweep", "report", "--db", text.string(), "--out", path("r").string()}, "not a sweep database",
+                   path("r"));
+  expectUsageError({"sweep", "merge", "--db", path("m.sqlite").string(), path("missing.sqlite").string()}, "no database",
+                   path("m.sqlite"));
+  expectUsageError({"sweep", "compare", text.string(), text.string()}, "not a sweep database", path("none"));
+}
+
+TEST_F(DoggySweep, TheReportWritesTheCsvPlotsAndTheParetoSet) {
+  const fs::path db = path("tiny.sqlite");
+  ASSERT_EQ(sweep(db).status, 0);
+  const fs::path out = path("report");
+  const CliResult result = runCli({"sweep", "report", "--db", db.string(), "--out", out.string()});
+  ASSERT_EQ(result.status, 0) << result.err;
+  for (const char* file : {"evaluations.csv", "tradeoffs.png", "tradeoffs.dat", "tradeoffs.gp", "sensitivity.png",
+                           "sensitivity.dat", "sensitivity.gp", "summary.json", "report.md"}) {
+    EXPECT_TRUE(fs::is_regular_file(out / file)) << file;
+  }
+  const std::vector<std::string> lines = splitLines(readFile(out / "evaluations.csv"));
+  ASSERT_EQ(lines.size(), 9U);
+  const std::vector<std::string> header = splitFields(lines[0]);
+  for (const char* column : {"key", "status", "settings.parameters.w_p", "settings.batting_config.weights.torque_per_Nm2",
+                             "settings.task.id", "metrics.position_error_m", "metrics.rms_torque_command_Nm"}) {
+    EXPECT_NE(std::find(header.begin(), header.end(), column), header.end()) << column;
+  }
+  for (std::size_t i = 1; i < lines.size(); ++i) EXPECT_EQ(splitFields(lines[i]).size(), header.size()) << lines[i];
+
+  const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  EXPECT_EQ(summary["command"], "sweep report");
+  EXPECT_EQ(summary["evaluations"], 8);
+  EXPECT_EQ(summary["configurations"], 4);
+  EXPECT_EQ(summary["swept_parameters"], nlohmann::json::array({"w_p", "w_u"}));
+  // The Pareto front: no configuration both more accurate and gentler than one on it, and the
+  // most accurate configuration is on it.
+  const nlohmann::json& front = summary["pareto"]["rms_torque"];
+  ASSERT_FALSE(front.empty());
+  EXPECT_EQ(front.back()["median_position_error_m"], summary["best"]["median_position_error_m"]);
+  for (std::size_t i = 1; i < front.size(); ++i) {
+    EXPECT_GT(front[i]["median_rms_torque_command_Nm"].get<double>(), front[i - 1]["median_rms_torque_command_Nm"].get<double>());
+    EXPECT_LT(front[i]["median_position_error_m"].get<double>(), front[i - 1]["median_position_error_m"].get<double>());
+  }
+  EXPECT_TRUE(summary["sensitivity"].contains("w_p"));
+  EXPECT_EQ(summary["sensitivity"]["w_p"]["bins"].size(), 2U);
+  EXPECT_NE(readFile(out / "report.md").find("Pareto set"), std::string::npos);
+}
+
+// SIGKILL at random points, a few times, then a restart to the end: the database must hold
+// exactly the rows of an uninterrupted run — none lost, none twice (the key is the primary key,
+// so a second computation could only show as a failed insert, i.e. a failed restart).
+TEST_F(DoggySweep, ASweepKilledAtRandomPointsAndRestartedEndsWithTheUninterruptedRows) {
+  const fs::path reference = path("reference.sqlite");
+  ASSERT_EQ(sweep(reference, {"--jobs", "2"}).status, 0);
+  const std::size_t total = SweepStore(reference, SweepStoreAccess::kReadOnly).size();
+  const fs::path db = path("killed.sqlite");
+  std::mt19937 random(20240607);
+  int killed_midway = 0;
+  for (int round = 0; round < 4; ++round) {
+    const std::size_t before = fs::exists(db) ? SweepStore(db, SweepStoreAccess::kReadOnly).size() : 0;
+    if (before == total) break;
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      const CliResult result = sweep(db, {"--jobs", "2"});
+      ::_exit(result.status);
+    }
+    // Wait for this run's first new row (or the end), then kill it a random 0-80 ms later.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (std::chrono::steady_clock::now() < deadline) {
+      int status = 0;
+      if (::waitpid(child, &status, WNOHANG) == child) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      try {
+        if (fs::exists(db) && SweepStore(db, SweepStoreAccess::kReadOnly).size() > before) break;
+      } catch (const doggy::experiments::SweepStoreError&) {
+        // the child is creating the file
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(std::uniform_int_distribution<int>(0, 80)(random)));
+    ::kill(child, SIGKILL);
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    const std::size_t after = SweepStore(db, SweepStoreAccess::kReadOnly).size();
+    if (WIFSIGNALED(status) && after < total) ++killed_midway;
+    EXPECT_GE(after, before) << "rows lost in round " << round;
+  }
+  EXPECT_GE(killed_midway, 1) << "no kill landed inside the sweep";
+  const CliResult finish = sweep(db, {"--jobs", "2"});
+  ASSERT_EQ(finish.status, 0) << finish.err;
+  EXPECT_EQ(deterministicRows(db), deterministicRows(reference));
+}
+
+}  // namespace
