@@ -3,10 +3,10 @@
 # same sweep into a fresh database with --jobs 1 and then --jobs 2, each rate taken from the
 # sweep's own last line ("... evaluations/s").
 # Usage: bash scripts/sweep-throughput.sh [CONFIG] [BUILD_DIR]
-#   (default experiments/sweeps/example.yaml, 800 evaluations, about 2 min in all on 2 cores)
+#   (default experiments/sweeps/thousand.yaml, 1,000 evaluations, about 2 min in all on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-config="${1:-experiments/sweeps/example.yaml}"
+config="${1:-experiments/sweeps/thousand.yaml}"
 doggy="${2:-build/release}/bin/doggy"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT

@@ -7,6 +7,7 @@
 #include <deque>
 #include <exception>
 #include <filesystem>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -234,12 +235,13 @@ int sweep(const SweepOptions& options, const ResolvedSweep& run, spdlog::logger&
         std::unique_lock<std::mutex> lock(mutex);
         finished_one.wait(lock, [&] { return !finished.empty() || worker_error; });
         if (worker_error) break;
-        SweepRow row = std::move(finished.front());
-        finished.pop_front();
+        // Every row finished by now goes into one transaction: one sync for all of them.
+        std::vector<SweepRow> rows(std::make_move_iterator(finished.begin()), std::make_move_iterator(finished.end()));
+        finished.clear();
         lock.unlock();
-        if (row.status != "ok") ++unsuccessful;
-        store.insert(std::move(row));
-        ++written;
+        for (const SweepRow& row : rows) unsuccessful += row.status != "ok" ? 1U : 0U;
+        written += rows.size();
+        store.insert(std::move(rows));
         if (secondsSince(last_report) >= options.progress_interval_s && written < pending.size()) progress(false);
       }
     } catch (...) {

@@ -123,13 +123,21 @@ void SweepStore::execute(const char* sql) const {
 }
 
 void SweepStore::insert(SweepRow row) {
-  if (contains(row.key)) {
-    throw SweepStoreError(fmt::format("{}: the evaluation '{}' is there already", path_.string(), row.key));
+  std::vector<SweepRow> rows;
+  rows.push_back(std::move(row));
+  insert(std::move(rows));
+}
+
+void SweepStore::insert(std::vector<SweepRow> rows) {
+  for (SweepRow& row : rows) {
+    if (contains(row.key)) {
+      throw SweepStoreError(fmt::format("{}: the evaluation '{}' is there already", path_.string(), row.key));
+    }
+    row.finished_utc = utcNow();
   }
-  row.finished_utc = utcNow();
   execute("BEGIN IMMEDIATE;");
   try {
-    insertRow(db_, path_, row);
+    for (const SweepRow& row : rows) insertRow(db_, path_, row);
     execute("COMMIT;");
   } catch (...) {
     sqlite3_exec(db_, "ROLLBACK;", nullptr, nullptr, nullptr);

@@ -65,6 +65,10 @@ class SweepStore {
   /// Writes one row in its own transaction (committed when this returns). A key that is already
   /// there is an error (SweepStoreError): a sweep asks contains()/keys() first.
   void insert(SweepRow row);
+  /// Writes several rows in one transaction (group commit: one sync for all of them, so a
+  /// writer whose workers finish faster than the disk syncs keeps up). Same checks as insert();
+  /// on an error none of them is written.
+  void insert(std::vector<SweepRow> rows);
   bool contains(const std::string& key) const;
   /// Every key, for resuming.
   std::set<std::string> keys() const;
