@@ -413,7 +413,10 @@ int main() {
     actuation.sample = k;
     actuation.mode = firmware.mode();
     start = board::timerNow();
-    std::size_t n = encodeInPlace(fw::MessageType::kState, state, tx, sizeof tx);
+    std::size_t n = fw::encodePayload(state, tx, sizeof tx);
+    add(Part::kStatePayload, instructionsSince(start));
+    start = board::timerNow();
+    n += encodeInPlace(fw::MessageType::kState, state, tx, sizeof tx);
     const std::uint32_t state_encode = instructionsSince(start);
     start = board::timerNow();
     n += encodeInPlace(fw::MessageType::kActuation, actuation, tx, sizeof tx);

@@ -51,6 +51,7 @@ enum class Part : std::uint32_t {
   kGyroMaps,             ///< gyroMaps (H_n's angle-dependent part, eq. (4.17))
   kControllerAndLimits,  ///< Firmware::step − KalmanFilter::step − STATE − ACTUATION (mode, law, limits, brake)
   kStateEncode,          ///< STATE as Firmware::queueMessage encodes it (payload in place + frame)
+  kStatePayload,         ///< of which the payload (encodePayload)
   kActuationEncode,      ///< the same for ACTUATION
   // The GAINS path in pieces.
   kGainsLink,            ///< FrameDecoder::push of a dense GAINS frame (COBS, CRC)
@@ -96,6 +97,7 @@ inline const char* partName(Part part) {
     case Part::kGyroMaps: return "    gyro maps";
     case Part::kControllerAndLimits: return "mode, controller, limits, brake";
     case Part::kStateEncode: return "STATE encode";
+    case Part::kStatePayload: return "  STATE payload alone";
     case Part::kActuationEncode: return "ACTUATION encode";
     case Part::kGainsLink: return "GAINS link layer, dense";
     case Part::kGainsLinkZero: return "GAINS link layer, zero policy";
