@@ -35,6 +35,8 @@ add_library(doggy_experiments
   src/sweep_store.cpp
   src/task_options.cpp
   src/tasks_command.cpp
+  src/tune_command.cpp
+  src/tune_config.cpp
   src/version.cpp
   src/yaml_text.cpp)
 add_library(doggy::experiments ALIAS doggy_experiments)
@@ -42,7 +44,7 @@ target_include_directories(doggy_experiments PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/
 target_link_libraries(doggy_experiments
   PUBLIC doggy::solvers doggy::robot doggy::plant doggy::calibration CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
          fmt::fmt Eigen3::Eigen
-  PRIVATE SQLite::SQLite3 doggy::warnings)
+  PRIVATE SQLite::SQLite3 NLopt::nlopt doggy::warnings)
 target_compile_definitions(doggy_experiments PRIVATE DOGGY_VERSION="${PROJECT_VERSION}"
   # The built-in task set of `doggy bench` (written by `doggy tasks generate --n 10 --seed 1`).
   DOGGY_DEFAULT_TASK_SET_FILE="${CMAKE_CURRENT_SOURCE_DIR}/tasks/default.csv")

@@ -1,23 +1,44 @@
 #!/usr/bin/env bash
 # Sweep throughput on 1 and on 2 cores (issue 7's target: >= 1.8x from the second core): the
-# same sweep into a fresh database with --jobs 1 and then --jobs 2, each rate taken from the
-# sweep's own last line ("... evaluations/s").
-# Usage: bash scripts/sweep-throughput.sh [CONFIG] [BUILD_DIR]
-#   (default experiments/sweeps/thousand.yaml, 1,000 evaluations, about 2 min in all on 2 cores)
+# same sweep into fresh databases with --jobs 1 and --jobs 2, alternately, ROUNDS times each; the
+# rates (each from the sweep's own last line, "... evaluations/s") and their medians are printed,
+# and the speed-up is the ratio of the medians. Alternating and taking medians matters on a
+# shared virtual machine: here the single-job rate alone varies by about ±10 % from run to run.
+# Usage: bash scripts/sweep-throughput.sh [CONFIG] [BUILD_DIR] [ROUNDS]
+#   (defaults: experiments/sweeps/thousand.yaml, 1,000 evaluations; build/release; 3 rounds:
+#    about 5 min on 2 cores, then about 40 s for the machine's ceiling below)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 config="${1:-experiments/sweeps/thousand.yaml}"
 doggy="${2:-build/release}/bin/doggy"
+rounds="${3:-3}"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
-rate() {  # jobs → evaluations/s
-  "$doggy" sweep --config "$config" --db "$work/jobs-$1.sqlite" --jobs "$1" --progress-interval 600 2>&1 |
+rate() {  # jobs round → evaluations/s
+  "$doggy" sweep --config "$config" --db "$work/jobs-$1-$2.sqlite" --jobs "$1" --progress-interval 600 2>&1 |
     sed -n 's/.* \([0-9.]*\) evaluations\/s; .*/\1/p'
 }
-one=$(rate 1)
-two=$(rate 2)
-"$doggy" sweep compare "$work/jobs-1.sqlite" "$work/jobs-2.sqlite" > /dev/null
-awk -v one="$one" -v two="$two" -v config="$config" 'BEGIN {
-  printf "sweep-throughput: %s: %.2f evaluations/s with 1 job, %.2f with 2 jobs: %.2fx (same rows)\n", config, one, two, two / one
+median() { tr ' ' '\n' | sort -g | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'; }
+ones=() twos=()
+for ((r = 1; r <= rounds; ++r)); do
+  ones+=("$(rate 1 "$r")")
+  twos+=("$(rate 2 "$r")")
+  echo "sweep-throughput: round $r: ${ones[-1]} evaluations/s with 1 job, ${twos[-1]} with 2 jobs" >&2
+  "$doggy" sweep compare "$work/jobs-1-$r.sqlite" "$work/jobs-2-$r.sqlite" > /dev/null
+done
+one=$(echo "${ones[*]}" | median)
+two=$(echo "${twos[*]}" | median)
+awk -v one="$one" -v two="$two" -v config="$config" -v rounds="$rounds" 'BEGIN {
+  printf "sweep-throughput: %s, median of %d rounds: %.2f evaluations/s with 1 job, %.2f with 2 jobs: %.2fx (same rows)\n", config, rounds, one, two, two / one
+}'
+# The machine's own ceiling for two cores, whatever the program: the two halves of the sweep as
+# two separate single-job processes at once, against one half alone (no shared memory, lock or
+# writer between them; what is left is the cores' shared caches, memory and the host).
+seconds() { local t0 t1; t0=$(date +%s.%N); "$@"; t1=$(date +%s.%N); echo "$t1 - $t0" | bc; }
+half() { "$doggy" sweep --config "$config" --db "$work/half-$1-$2.sqlite" --jobs 1 --shard "$1/2" --progress-interval 600 > /dev/null 2>&1; }
+alone=$(seconds half 1 alone)
+both=$(seconds bash -c "$(declare -f half); doggy='$doggy' config='$config' work='$work'; half 1 both & half 2 both; wait")
+awk -v alone="$alone" -v both="$both" 'BEGIN {
+  printf "sweep-throughput: ceiling: one half alone %.1f s, both halves as two processes at once %.1f s: %.2fx\n", alone, both, 2 * alone / both
 }'

@@ -78,3 +78,5 @@ doggy_add_test(test_solver_conformance SOURCES conformance/test_solver_conforman
 if(DOGGY_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()
+# doggy tune: the tune file, the objective, the tiny tuning end to end.
+doggy_add_test(test_tune SOURCES unit/test_tune.cpp LIBS doggy::experiments LABELS sanitize)

@@ -16,6 +16,7 @@
 #include "simulate_command.hpp"
 #include "sweep_command.hpp"
 #include "tasks_command.hpp"
+#include "tune_command.hpp"
 #include "version.hpp"
 
 namespace doggy::experiments {
@@ -54,6 +55,7 @@ int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream&
   subcommands.push_back(addReproduceCommand(app));
   subcommands.push_back(addTasksCommand(app));
   subcommands.push_back(addBenchCommand(app));
+  subcommands.push_back(addTuneCommand(app));
   subcommands.push_back(addSweepCommand(app));
   subcommands.push_back(addExportCommand(app));
   subcommands.push_back(addDeployCommand(app));

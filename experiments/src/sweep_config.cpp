@@ -32,6 +32,7 @@ struct ParameterInfo {
   std::string name;
   Kind kind;
   std::function<void(SweepPoint&, const nlohmann::json&)> apply;
+  std::function<double(const problems::BattingConfig&)> read = nullptr;  ///< real-valued ones only
 };
 
 problems::BarrierShape shapeOf(const nlohmann::json& value) {
@@ -41,7 +42,11 @@ problems::BarrierShape shapeOf(const nlohmann::json& value) {
 template <typename Accessor>
 ParameterInfo real(std::string name, Accessor field) {
   return {std::move(name), Kind::kReal,
-          [field](SweepPoint& p, const nlohmann::json& v) { field(p.config) = v.get<double>(); }};
+          [field](SweepPoint& p, const nlohmann::json& v) { field(p.config) = v.get<double>(); },
+          [field](const problems::BattingConfig& c) {
+            problems::BattingConfig copy = c;  // the accessors give write access; reads are rare
+            return field(copy);
+          }};
 }
 
 const std::vector<ParameterInfo>& parameterTable() {
@@ -183,11 +188,17 @@ std::vector<std::string> readNames(const Field& field, const std::vector<std::st
   return names;
 }
 
+/// `read_extra` null: a sweep config (with `design`). Otherwise the tune file's form: no
+/// `design` (the parameters are read as a random design's, so they may take ranges), and
+/// `read_extra` reads its own keys from the same mapping.
 SweepConfig readSweepConfig(const Field& root, const std::filesystem::path& base_folder,
-                            const robot::RobotParameters& robot_parameters) {
+                            const robot::RobotParameters& robot_parameters, const ExtraConfigKeys* read_extra) {
   return root.mapping([&](Keys& keys) {
     SweepConfig config;
-    keys["design"].mapping([&config](Keys& design) {
+    if (read_extra != nullptr) {
+      config.design = SweepDesign::kRandom;
+      (*read_extra)(keys, base_folder);
+    } else keys["design"].mapping([&config](Keys& design) {
       const Field type = design["type"];
       const std::string name = type.text();
       if (name == "grid") {
@@ -359,7 +370,7 @@ SweepConfig parseSweepConfig(const std::string& yaml_text, const std::string& so
                              const std::filesystem::path& base_folder, const robot::RobotParameters& parameters) {
   SweepConfig config = robot::yaml::rethrowAs<SweepConfigError>([&] {
     return robot::yaml::readDocument(yaml_text, source_name, kFileKind, [&](const Field& root) {
-      return readSweepConfig(root, base_folder, parameters);
+      return readSweepConfig(root, base_folder, parameters, nullptr);
     });
   });
   config.file = source_name;
@@ -370,6 +381,45 @@ SweepConfig loadSweepConfig(const std::filesystem::path& file, const robot::Robo
   const std::string text =
       robot::yaml::rethrowAs<SweepConfigError>([&file] { return robot::yaml::readFile(file, kFileKind); });
   return parseSweepConfig(text, file.string(), file.parent_path(), parameters);
+}
+
+SweepConfig parseSweepConfigWithoutDesign(const std::string& yaml_text, const std::string& source_name,
+                                          const std::filesystem::path& base_folder,
+                                          const robot::RobotParameters& parameters, const ExtraConfigKeys& read_extra,
+                                          const robot::yaml::FileKind& kind) {
+  SweepConfig config = robot::yaml::rethrowAs<SweepConfigError>([&] {
+    return robot::yaml::readDocument(yaml_text, source_name, kind, [&](const Field& root) {
+      return readSweepConfig(root, base_folder, parameters, &read_extra);
+    });
+  });
+  config.file = source_name;
+  return config;
+}
+
+bool isRealSweptParameter(const std::string& name) {
+  const std::vector<std::string>& names = sweptParameterNames();
+  return std::find(names.begin(), names.end(), name) != names.end() && infoOf(name).kind == Kind::kReal;
+}
+
+double sweptRealValue(const problems::BattingConfig& config, const std::string& name) {
+  if (!isRealSweptParameter(name)) throw std::invalid_argument(fmt::format("'{}' is not a real-valued parameter", name));
+  return infoOf(name).read(config);
+}
+
+nlohmann::json sweptValueAt(const SweptParameter& parameter, double u, double sample_time_s) {
+  return valueAt(parameter, std::clamp(u, 0.0, 1.0), sample_time_s);
+}
+
+double unitCoordinateOf(const SweptParameter& parameter, double value) {
+  const auto [low, high] = *parameter.range;
+  if (!(high > low)) return 0.0;
+  const double u = parameter.log_scale ? (std::log(value) - std::log(low)) / (std::log(high) - std::log(low))
+                                       : (value - low) / (high - low);
+  return std::clamp(u, 0.0, 1.0);
+}
+
+SweepPoint sweepPointOf(const SweepConfig& config, const std::vector<nlohmann::json>& values) {
+  return makePoint(config, values);
 }
 
 std::vector<SweepPoint> designPoints(const SweepConfig& config, const robot::RobotParameters& parameters) {

@@ -36,6 +36,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -48,6 +49,7 @@
 #include "doggy/problems/batting_problem.hpp"
 #include "doggy/problems/task_set.hpp"
 #include "doggy/robot/parameters.hpp"
+#include "doggy/robot/yaml_schema.hpp"
 #include "doggy/solvers/solver.hpp"
 
 namespace doggy::experiments {
@@ -139,5 +141,28 @@ std::string sweepDescription(const SweepConfig& config, const robot::RobotParame
 
 /// FNV-1a 64-bit hash of `text`, 16 lower-case hex digits.
 std::string stableHash(std::string_view text);
+
+// --- for `doggy tune` (tune_config.hpp): the same parameters, read and resolved alike -------------
+
+/// Reads the keys a file adds to the sweep schema; the base folder resolves relative paths.
+using ExtraConfigKeys = std::function<void(robot::yaml::Keys&, const std::filesystem::path& base_folder)>;
+/// A file of the sweep schema without `design` (its parameters are read as a random design's:
+/// ranges, or values), with the keys `read_extra` reads from the same mapping; unknown keys fail
+/// as in a sweep config. `kind` names the file in messages. Throws SweepConfigError.
+SweepConfig parseSweepConfigWithoutDesign(const std::string& yaml_text, const std::string& source_name,
+                                          const std::filesystem::path& base_folder,
+                                          const robot::RobotParameters& parameters, const ExtraConfigKeys& read_extra,
+                                          const robot::yaml::FileKind& kind);
+/// Whether `name` is a real-valued parameter (not substeps, iterations or a barrier shape).
+bool isRealSweptParameter(const std::string& name);
+/// The value of real-valued parameter `name` in `config` (std::invalid_argument otherwise).
+double sweptRealValue(const problems::BattingConfig& config, const std::string& name);
+/// The value of a parameter at the unit coordinate u (clamped into [0, 1]), as a random design
+/// draws it: linear or log in its range, the horizon rounded to whole samples.
+nlohmann::json sweptValueAt(const SweptParameter& parameter, double u, double sample_time_s);
+/// The inverse for a ranged parameter: the unit coordinate of `value`, clamped into [0, 1].
+double unitCoordinateOf(const SweptParameter& parameter, double value);
+/// The point with these values (in config.parameters order), as a design makes it.
+SweepPoint sweepPointOf(const SweepConfig& config, const std::vector<nlohmann::json>& values);
 
 }  // namespace doggy::experiments

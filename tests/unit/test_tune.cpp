@@ -1,0 +1,223 @@
+// `doggy tune` (experiments/src/tune_command.hpp, tune_config.hpp): the tune file's checks, the
+// objective's formula on hand-made rows, and the command end to end on the tiny tuning: its
+// start objective recomputed independently from `doggy bench`'s results.csv on the same tasks,
+// the best row of history.csv is the result in summary.json and weights.yaml (which the batting
+// config loader reads back), the search does not depend on --jobs, and user errors exit 2 with
+// nothing written.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "bench_run.hpp"
+#include "command.hpp"
+#include "doggy/problems/batting_problem.hpp"
+#include "doggy/robot/parameters.hpp"
+#include "support/cli_fixture.hpp"
+#include "tune_config.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace doggy::test;
+using doggy::experiments::BenchRow;
+using doggy::experiments::TuneConfigError;
+using doggy::experiments::TuneObjectiveWeights;
+
+const fs::path kTuneFolder = fs::path(DOGGY_SOURCE_DIR) / "experiments" / "tune";
+const fs::path kTiny = kTuneFolder / "tiny.yaml";
+
+const doggy::robot::RobotParameters& parameters() {
+  static const doggy::robot::RobotParameters p = doggy::robot::loadParameters(doggy::robot::defaultParameterFile());
+  return p;
+}
+
+doggy::experiments::TuneConfig parse(const std::string& text) {
+  return doggy::experiments::parseTuneConfig(text, "test.yaml", kTuneFolder, parameters());
+}
+
+const std::string kValid = R"(parameters:
+  - {name: w_p, range: [1.0e5, 1.0e8], scale: log}
+  - {name: delta, range: [0.01, 100], scale: log}
+tasks: [../sweeps/tiny-tasks.csv]
+held_out: [tiny-held-out.csv]
+plants: [nominal]
+solvers: [tloc]
+tuning: {algorithm: bobyqa, max_evaluations: 5}
+)";
+
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+  const std::size_t at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return text.replace(at, from.size(), to);
+}
+
+void expectRefused(const std::string& text, const std::string& fragment) {
+  try {
+    parse(text);
+    ADD_FAILURE() << "accepted; expected an error with '" << fragment << "'";
+  } catch (const TuneConfigError& error) {
+    EXPECT_NE(std::string(error.what()).find(fragment), std::string::npos) << error.what();
+  }
+}
+
+TEST(TuneConfig, ReadsTheShippedFilesAndTheirDefaults) {
+  for (const char* name : {"tiny.yaml", "example.yaml"}) {
+    const auto config = doggy::experiments::loadTuneConfig(kTuneFolder / name, parameters());
+    EXPECT_FALSE(config.search.parameters.empty()) << name;
+    EXPECT_FALSE(config.held_out.empty()) << name;
+    EXPECT_FALSE(config.held_out.front().tasks.empty()) << name;
+  }
+  const auto config = parse(kValid);
+  EXPECT_EQ(config.algorithm, doggy::experiments::TuneAlgorithm::kBobyqa);
+  EXPECT_EQ(config.max_evaluations, 5);
+  EXPECT_EQ(config.seed, 1u);
+  EXPECT_DOUBLE_EQ(config.objective.position_scale_m, 1e-3);
+  EXPECT_DOUBLE_EQ(config.objective.joint_penalty_per_rad, 1e3);
+  const auto weighted = parse(kValid + "objective: {position_scale_m: 0.002, torque_penalty_per_Nm: 0}\n");
+  EXPECT_DOUBLE_EQ(weighted.objective.position_scale_m, 2e-3);
+  EXPECT_DOUBLE_EQ(weighted.objective.torque_penalty_per_Nm, 0.0);
+}
+
+TEST(TuneConfig, RefusesWhatItCannotSearchOrJudge) {
+  expectRefused(replaced(kValid, "held_out: [tiny-held-out.csv]\n", ""), "held_out");
+  expectRefused(replaced(kValid, "held_out: [tiny-held-out.csv]", "held_out: [../sweeps/tiny-tasks.csv]"),
+                "training task set too");
+  expectRefused(replaced(kValid, "algorithm: bobyqa", "algorithm: simplex"), "expected bobyqa, cobyla");
+  expectRefused(replaced(kValid, "max_evaluations: 5", "max_evaluations: 0"), "max_evaluations");
+  expectRefused(replaced(kValid, "max_evaluations: 5", "max_evaluations: 2.5"), "integer");
+  expectRefused(replaced(kValid, "{name: delta, range: [0.01, 100], scale: log}", "{name: substeps, range: [1, 4]}"),
+                "not real-valued");
+  expectRefused(replaced(kValid, "{name: delta, range: [0.01, 100], scale: log}", "{name: delta, values: [0.1, 1]}"),
+                "needs a range");
+  expectRefused(replaced(kValid, "{name: delta, range: [0.01, 100], scale: log}", "{name: delta, range: [1, 1]}"),
+                "empty");
+  expectRefused(replaced(kValid, "tuning: {", "design: {type: grid}\ntuning: {"), "design");
+  expectRefused(kValid + "objective: {position_scale_m: 0}\n", "position_scale_m");
+  expectRefused(kValid + "objective: {torque_penalty: 1}\n", "torque_penalty");
+  expectRefused(replaced(kValid, "tiny-held-out.csv", "no-such-file.csv"), "held_out[0]");
+}
+
+TEST(TuneObjective, IsTheDocumentedSumAndScoresAMissAsConfigured) {
+  TuneObjectiveWeights w;  // s_p 1 mm, s_v 1 cm/s, c_u 1 per N m, c_q 1000 per rad, miss 0.1 m, 1 m/s
+  BenchRow hit;
+  hit.success = true;
+  hit.position_error_m = 2e-3;
+  hit.velocity_error_mps = 0.03;
+  hit.plant_torque_over_limit_Nm = 1.5;
+  hit.plant_joint_violation_rad = 0.002;
+  EXPECT_NEAR(doggy::experiments::evaluationObjective(hit, w), 2.0 + 3.0 + 1.5 + 2.0, 1e-12);
+  BenchRow miss = hit;
+  miss.success = false;  // whatever it measured, a failed run scores the miss values
+  EXPECT_NEAR(doggy::experiments::evaluationObjective(miss, w), 100.0 + 100.0 + 1.5 + 2.0, 1e-12);
+  BenchRow unmeasured;  // a solve that failed: no plant run, every number NaN
+  EXPECT_NEAR(doggy::experiments::evaluationObjective(unmeasured, w), 200.0, 1e-12);
+  w.torque_penalty_per_Nm = 0.0;
+  w.position_scale_m = 2e-3;
+  EXPECT_NEAR(doggy::experiments::evaluationObjective(hit, w), 1.0 + 3.0 + 2.0, 1e-12);
+}
+
+class DoggyTune : public TempFolderTest {
+ protected:
+  DoggyTune() : TempFolderTest("doggy-tune") {}
+
+  CliResult tune(const fs::path& out, std::vector<std::string> extra = {}, const fs::path& config = kTiny) const {
+    std::vector<std::string> arguments = {"tune", "--config", config.string(), "--out", out.string()};
+    arguments.insert(arguments.end(), extra.begin(), extra.end());
+    return runCli(arguments);
+  }
+};
+
+/// The column `name` of a CSV file's rows, as numbers.
+std::vector<double> column(const std::string& csv, const std::string& name) {
+  const std::vector<std::string> lines = splitLines(csv);
+  const std::vector<std::string> header = splitFields(lines.at(0));
+  const auto at = static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
+  EXPECT_LT(at, header.size()) << name;
+  std::vector<double> values;
+  for (std::size_t i = 1; i < lines.size(); ++i) values.push_back(std::stod(splitFields(lines[i]).at(at)));
+  return values;
+}
+
+TEST_F(DoggyTune, TheTinyTuningWritesTheBestOfItsHistoryAndJudgesItOnTheHeldOutTasks) {
+  const CliResult result = tune(path("out"));
+  ASSERT_EQ(result.status, doggy::experiments::kExitOk) << result.err;
+  const nlohmann::json summary = nlohmann::json::parse(readFile(path("out") / "summary.json"));
+  EXPECT_EQ(summary["status"], "ok");
+  EXPECT_EQ(summary["algorithm"], "cobyla");
+  EXPECT_EQ(summary["evaluations"], 6);
+
+  // The best row of the history is the result (history.csv holds 9 significant digits).
+  const auto close = [](double a, double b) { return std::abs(a - b) <= 1e-8 * std::abs(b); };
+  const std::string history = readFile(path("out") / "history.csv");
+  const std::vector<double> objectives = column(history, "objective");
+  ASSERT_EQ(objectives.size(), 6u);
+  const auto best = static_cast<std::size_t>(std::min_element(objectives.begin(), objectives.end()) - objectives.begin());
+  EXPECT_TRUE(close(summary["training"]["tuned"]["objective"].get<double>(), objectives[best]));
+  const auto weights = doggy::problems::loadBattingConfig(path("out") / "weights.yaml");
+  EXPECT_DOUBLE_EQ(weights.weights.hit_position_per_m2, summary["parameters"]["w_p"]["tuned"].get<double>());
+  EXPECT_DOUBLE_EQ(weights.weights.torque_per_Nm2, summary["parameters"]["w_u"]["tuned"].get<double>());
+  EXPECT_TRUE(close(weights.weights.hit_position_per_m2, column(history, "w_p")[best]));
+  EXPECT_TRUE(close(weights.weights.torque_per_Nm2, column(history, "w_u")[best]));
+  // The first evaluation is the start (the shipped weights, inside the ranges).
+  EXPECT_DOUBLE_EQ(column(history, "w_p")[0], 1e7);
+  EXPECT_DOUBLE_EQ(column(history, "w_u")[0], 1e-3);
+
+  // The start's training objective, recomputed from doggy bench's results on the same tasks.
+  const CliResult bench = runCli({"bench", "--tasks", (fs::path(DOGGY_SOURCE_DIR) / "experiments/sweeps/tiny-tasks.csv").string(),
+                                  "--solvers", "tloc", "--repeats", "1", "--out", path("bench").string()});
+  ASSERT_EQ(bench.status, doggy::experiments::kExitOk) << bench.err;
+  const std::string results = readFile(path("bench") / "results.csv");
+  const std::vector<double> dp = column(results, "position_error_m"), dv = column(results, "velocity_error_mps"),
+                            torque = column(results, "plant_max_torque_over_limit_Nm"),
+                            joint = column(results, "plant_max_joint_limit_violation_rad");
+  double expected = 0.0;
+  for (std::size_t i = 0; i < dp.size(); ++i) expected += dp[i] / 1e-3 + dv[i] / 1e-2 + torque[i] + 1e3 * joint[i];
+  expected /= static_cast<double>(dp.size());
+  EXPECT_NEAR(summary["training"]["start"]["objective"].get<double>(), expected, 1e-6 * expected);
+  EXPECT_NEAR(objectives[0], expected, 1e-6 * expected);
+
+  // Held out: both weight sets on the two held-out tasks, and the ratio of their objectives.
+  EXPECT_EQ(summary["held_out"]["start"]["evaluations"], 2);
+  EXPECT_EQ(summary["held_out"]["tuned"]["evaluations"], 2);
+  EXPECT_NEAR(summary["held_out_improvement"].get<double>(),
+              summary["held_out"]["start"]["objective"].get<double>() /
+                  summary["held_out"]["tuned"]["objective"].get<double>(),
+              1e-12);
+  for (const char* file : {"report.md", "tune.png", "tune.dat", "tune.gp"}) {
+    EXPECT_TRUE(fs::exists(path("out") / file)) << file;
+  }
+}
+
+TEST_F(DoggyTune, TheSearchDoesNotDependOnTheJobCount) {
+  ASSERT_EQ(tune(path("one"), {"--jobs", "1"}).status, doggy::experiments::kExitOk);
+  ASSERT_EQ(tune(path("two"), {"--jobs", "2"}).status, doggy::experiments::kExitOk);
+  EXPECT_EQ(column(readFile(path("one") / "history.csv"), "objective"),
+            column(readFile(path("two") / "history.csv"), "objective"));
+  EXPECT_EQ(readFile(path("one") / "weights.yaml"), readFile(path("two") / "weights.yaml"));
+}
+
+TEST_F(DoggyTune, UserErrorsExitTwoAndWriteNothing) {
+  const auto expectUsage = [this](const CliResult& result, const std::string& fragment) {
+    EXPECT_EQ(result.status, doggy::experiments::kExitUsage) << result.err;
+    EXPECT_EQ(countLines(result.err), 1u) << result.err;
+    EXPECT_NE(result.err.find(fragment), std::string::npos) << result.err;
+    EXPECT_FALSE(fs::exists(path("out"))) << result.err;
+  };
+  expectUsage(tune(path("out"), {}, path("missing.yaml")), "cannot open tune file");
+  expectUsage(tune(path("out"), {"--jobs", "-1"}), "--jobs");
+  // The file's task sets by absolute path: it is written into the temporary folder.
+  const std::string anywhere =
+      replaced(replaced(kValid, "../sweeps/tiny-tasks.csv", (kTuneFolder / "../sweeps/tiny-tasks.csv").string()),
+               "tiny-held-out.csv", (kTuneFolder / "tiny-held-out.csv").string());
+  const fs::path one = writeFile("one.yaml", replaced(anywhere, "  - {name: delta, range: [0.01, 100], scale: log}\n", ""));
+  expectUsage(tune(path("out"), {}, one), "bobyqa needs at least two parameters");
+  const fs::path bad = writeFile("bad.yaml", replaced(anywhere, "w_p", "w_q"));
+  expectUsage(tune(path("out"), {}, bad), "unknown parameter 'w_q'");
+}
+
+}  // namespace
