@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <thread>
 
 #include <CLI/CLI.hpp>
@@ -164,13 +165,25 @@ struct EstimatorErrors {
 class ErrorAccumulator {
  public:
   explicit ErrorAccumulator(bool with_bearing) : with_bearing_(with_bearing) {}
-  void add(const PlantState& estimate, const PlantState& reference) {
+  /// Adds one sample; returns its largest |position error| (rad) and |velocity error| (rad/s),
+  /// the curves of thesis Fig. 4.6.
+  std::pair<double, double> add(const PlantState& estimate, const PlantState& reference) {
     const PlantState e = estimate - reference;
-    const int first = with_bearing_ ? 0 : kLinkQ;
-    for (int i = first; i < 5; ++i) position(e[i]);
-    for (int i = first; i < 5; ++i) velocity(e[5 + i]);
-    for (int i = 0; i < 3; ++i) position(e[kTheta + i]);
-    for (int i = 0; i < 3; ++i) velocity(e[kThetad + i]);
+    const int first = with_bearing_ ? 0 : static_cast<int>(kLinkQ);
+    double sample_position_max = 0.0, sample_velocity_max = 0.0;
+    const auto position_error = [&](double value) {
+      position(value);
+      sample_position_max = std::max(sample_position_max, std::abs(value));
+    };
+    const auto velocity_error = [&](double value) {
+      velocity(value);
+      sample_velocity_max = std::max(sample_velocity_max, std::abs(value));
+    };
+    for (int i = first; i < 5; ++i) position_error(e[i]);
+    for (int i = first; i < 5; ++i) velocity_error(e[5 + i]);
+    for (int i = 0; i < 3; ++i) position_error(e[kTheta + i]);
+    for (int i = 0; i < 3; ++i) velocity_error(e[kThetad + i]);
+    return {sample_position_max, sample_velocity_max};
   }
   EstimatorErrors result() const {
     EstimatorErrors r;
@@ -204,7 +217,8 @@ struct EstimatorEvaluation {
   std::uint32_t resets = 0;
   PlotData data{{"time_s", "q1_kf_deg", "q2_kf_deg", "q3_kf_deg", "q1_cal_deg", "q2_cal_deg", "q3_cal_deg",
                  "dq1_kf_deg_per_s", "dq2_kf_deg_per_s", "dq3_kf_deg_per_s", "dq1_cal_deg_per_s", "dq2_cal_deg_per_s",
-                 "dq3_cal_deg_per_s"}};
+                 "dq3_cal_deg_per_s", "position_error_cal_deg", "velocity_error_cal_deg_per_s",
+                 "position_error_true_deg", "velocity_error_true_deg_per_s"}};
 };
 
 /// One log row as the firmware's filter reads it (Firmware::step does the same with its sensors).
@@ -257,13 +271,17 @@ EstimatorEvaluation evaluateEstimator(const robot::RobotParameters& identified, 
   for (std::size_t n = 0; n < file.log.samples.size(); ++n) {
     const PlantState& estimate = filter.states[n];
     const PlantState calibrated = toPlantLayout(result.states[n]);
-    vs_calibration.add(estimate, calibrated);
-    if (vs_truth) vs_truth->add(estimate, (*file.true_states)[n]);
+    const auto [position_error_cal, velocity_error_cal] = vs_calibration.add(estimate, calibrated);
+    // Without true states (a robot's log) their error columns are NaN, and the plot leaves them out.
+    std::pair<double, double> error_true{std::numeric_limits<double>::quiet_NaN(),
+                                         std::numeric_limits<double>::quiet_NaN()};
+    if (vs_truth) error_true = vs_truth->add(estimate, (*file.true_states)[n]);
     evaluation.data.addRow({file.log.samples[n].time_s, deg * estimate[kLinkQ], deg * estimate[kLinkQ + 1],
                             deg * estimate[kLinkQ + 2], deg * calibrated[kLinkQ], deg * calibrated[kLinkQ + 1],
                             deg * calibrated[kLinkQ + 2], deg * estimate[kLinkQd], deg * estimate[kLinkQd + 1],
                             deg * estimate[kLinkQd + 2], deg * calibrated[kLinkQd], deg * calibrated[kLinkQd + 1],
-                            deg * calibrated[kLinkQd + 2]});
+                            deg * calibrated[kLinkQd + 2], deg * position_error_cal, deg * velocity_error_cal,
+                            deg * error_true.first, deg * error_true.second});
   }
   evaluation.vs_calibration = vs_calibration.result();
   if (vs_truth) evaluation.vs_truth = vs_truth->result();
@@ -325,17 +343,31 @@ unset multiplot
   return plot;
 }
 
-PngPlot estimatorPlot(const std::string& title) {
+PngPlot estimatorPlot(const std::string& title, bool with_truth) {
   PngPlot plot;
   plot.name = "estimator";
-  plot.width_px = 1500;
-  plot.height_px = 800;
+  plot.width_px = 1800;
+  plot.height_px = 900;
+  // The error panels draw |x_KF - x| on a log scale; an exact 0 (the first sample) is left out
+  // rather than drawn at minus infinity.
+  const std::string truth_position =
+      with_truth ? ", \\\n     data_file using 1:(column(16) > 0 ? column(16) : NaN) with lines dt 2 lc rgb \"#000000\" "
+                   "title \"KF - true\""
+                 : "";
+  const std::string truth_velocity =
+      with_truth ? ", \\\n     data_file using 1:(column(17) > 0 ? column(17) : NaN) with lines dt 2 lc rgb \"#000000\" "
+                   "title \"KF - true\""
+                 : "";
   plot.commands = fmt::format(
-      R"gp(# Thesis Fig. 4.5/4.6: the firmware's Kalman filter (solid) against the calibrated states (dashed).
-# Columns of estimator.dat: 1 time_s; 2-4 KF q1..q3 (deg), 5-7 calibrated; 8-10 KF dq1..dq3 (deg/s), 11-13 calibrated.
+      R"gp(# Thesis Fig. 4.5/4.6: the firmware's Kalman filter (solid) against the calibrated states (dashed),
+# and (right) the largest |x_KF - x| per sample over the position and the velocity coordinates (link,
+# bearing, motor) against the calibrated states and, in a simulated log, the true ones; the thesis'
+# bounds against SLoM's states (< {0} deg, < {1} deg/s) dotted.
+# Columns of estimator.dat: 1 time_s; 2-4 KF q1..q3 (deg), 5-7 calibrated; 8-10 KF dq1..dq3 (deg/s), 11-13 calibrated;
+# 14 |KF - calibrated| positions (deg), 15 velocities (deg/s); 16-17 the same against the true states (NaN without).
 array joint_name[3] = ["yaw", "pitch", "roll"]
 array joint_color[3] = ["#d62728", "#2ca02c", "#1f77b4"]
-set multiplot layout 2,1 title {} noenhanced font ",12"
+set multiplot layout 2,2 columnsfirst title {2} noenhanced font ",12"
 set grid
 set key top right horizontal samplen 3
 set xlabel "time (s)"
@@ -345,9 +377,18 @@ plot for [i=1:3] data_file using 1:(column(1+i)) with lines lc rgb joint_color[i
 set ylabel "link rate dq (deg/s)"
 plot for [i=1:3] data_file using 1:(column(7+i)) with lines lc rgb joint_color[i] title sprintf("%s KF", joint_name[i]), \
      for [i=1:3] data_file using 1:(column(10+i)) with lines dt 2 lc rgb joint_color[i] title sprintf("%s calibrated", joint_name[i])
+set logscale y
+set format y "%g"
+set ylabel "max |x_KF - x|, positions (deg)" noenhanced
+plot data_file using 1:(column(14) > 0 ? column(14) : NaN) with lines lw 2 lc rgb "#9467bd" title "KF - calibrated"{3}, \
+     {0} with lines dt 3 lw 2 lc rgb "#7f7f7f" title "thesis bound"
+set ylabel "max |x_KF - x|, velocities (deg/s)" noenhanced
+plot data_file using 1:(column(15) > 0 ? column(15) : NaN) with lines lw 2 lc rgb "#9467bd" title "KF - calibrated"{4}, \
+     {1} with lines dt 3 lw 2 lc rgb "#7f7f7f" title "thesis bound"
 unset multiplot
 )gp",
-      gnuplotString(title));
+      kThesisKalmanPositionBound_deg, kThesisKalmanVelocityBound_deg_per_s, gnuplotString(title), truth_position,
+      truth_velocity);
   return plot;
 }
 
@@ -496,8 +537,12 @@ int calibrateLog(const CalibrateOptions& options, const ResolvedCalibration& run
 
   const std::string what = fmt::format("doggy calibrate: {} model, {}", options.model, options.log_file.filename().string());
   std::string gnuplot_messages = renderPlot(out, validationPlot(what + " (measured solid, predicted dashed)"), validation.data);
-  gnuplot_messages += renderPlot(out, estimatorPlot(what + ": Kalman filter (solid) and calibrated states (dashed)"),
-                                 estimator.data);
+  gnuplot_messages += renderPlot(
+      out,
+      estimatorPlot(what + ": Kalman filter (solid) and calibrated states (dashed); right: max |x_KF - x|" +
+                        (estimator.vs_truth ? " against the calibrated and the true states" : " against the calibrated states"),
+                    estimator.vs_truth.has_value()),
+      estimator.data);
   if (!gnuplot_messages.empty()) log.warn("calibrate: gnuplot: {}", distinctLines(gnuplot_messages));
 
   for (const calibration::ParameterEstimate& e : result.estimates) {

@@ -19,13 +19,14 @@
 //                    final solve's full report (iterations, times per part, the linear solver).
 // - states.csv       the calibrated state of every sample (bearing layout of eq. (3.19); the
 //                    bearing columns are 0 for the rigid model).
-// - validation.csv / validation.png   Fig. 4.2/4.3: from the first calibrated state, the whole
+// - validation.dat / validation.png   Fig. 4.2/4.3: from the first calibrated state, the whole
 //                    motion predicted by the identified model under the logged pwm (the plant of
 //                    robot/plant, no noise), against the measured encoders and gyros.
-// - estimator.csv / estimator.png     Fig. 4.5/4.6: the firmware's Kalman filter (the same code
+// - estimator.dat / estimator.png     Fig. 4.5/4.6: the firmware's Kalman filter (the same code
 //                    as on the microcontroller, configured from the identified parameters) run
 //                    over the log, against the calibrated states (and the true ones if the log
-//                    has them).
+//                    has them): link angles and rates, and per sample the largest |x_KF − x| over
+//                    the position and the velocity coordinates with the thesis' bounds.
 //
 // Exit status: kExitOk when the calibration converged and identified every parameter; kExitFailure
 // when it did not converge, or converged where JᵀJ is singular (a parameter at 0 or infinity:
@@ -42,6 +43,11 @@
 namespace doggy::experiments {
 
 inline const std::filesystem::path kCalibrateDefaultOutDir = "doggy-out/calibrate";
+
+/// Thesis §4.4.1 (Fig. 4.6): the firmware's Kalman filter against SLoM's calibrated states,
+/// "positions < 0.041°; velocities < 0.2° s⁻¹" (estimator.png marks them).
+inline constexpr double kThesisKalmanPositionBound_deg = 0.041;
+inline constexpr double kThesisKalmanVelocityBound_deg_per_s = 0.2;
 
 struct CalibrateOptions {
   /// --params: the initial guess, and every constant the calibration does not estimate.

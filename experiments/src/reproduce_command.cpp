@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <stdexcept>
 
 #include <CLI/CLI.hpp>
@@ -9,15 +10,19 @@
 #include <spdlog/spdlog.h>
 
 #include "bat_outputs.hpp"
+#include "calibrate_command.hpp"
 #include "closed_loop.hpp"
 #include "command_support.hpp"
+#include "doggy/calibration/calibration.hpp"
 #include "doggy/problems/batting_problem.hpp"
 #include "doggy/problems/random_tasks.hpp"
 #include "doggy/robot/parameters.hpp"
+#include "excitation.hpp"
 #include "json_summary.hpp"
 #include "logging.hpp"
 #include "output_directory.hpp"
 #include "plot.hpp"
+#include "simulate_command.hpp"
 #include "task_options.hpp"
 #include "version.hpp"
 #include "yaml_text.hpp"
@@ -27,6 +32,9 @@ namespace {
 
 const std::filesystem::path kReproduceDefaultOutRoot = "doggy-out/reproduce";
 constexpr double kDefaultRandomGoalsDuration_s = 14.0;
+// The wrong initial guess of the published calibration figures (scripts/calibration-figures.sh,
+// docs/calibration.md): every estimated dynamics parameter 20 % off the truth.
+constexpr double kCalibrationPerturbation = 0.2;
 
 // random-goals (thesis §5.5.1): the documented choices of the goal generator
 // (problems/random_tasks.hpp).
@@ -36,6 +44,10 @@ const problems::RandomTaskRanges kGoalRanges{};
 const Eigen::Vector3d kThesisMeanPositionError_m(0.0043, 0.0031, 0.0032);
 const Eigen::Vector3d kThesisMeanVelocityError_mps(0.1221, 0.0350, 0.0664);
 constexpr int kThesisGoals = 8;
+
+// Thesis §4.4.1, Fig. 4.5: the filter's bearing positions "within a range of ±1°" (its bounds
+// against SLoM's states: calibrate_command.hpp).
+constexpr double kThesisBearingRange_deg = 1.0;
 
 const char* const kEstimateNote =
     "Our robot parameters (robot/doggy.yaml) are estimates: the calibrated values of the thesis "
@@ -129,7 +141,8 @@ struct ResolvedReproduce {
   std::filesystem::path params_file;
   std::filesystem::path config_file;
   std::filesystem::path out_dir;
-  double duration_s = kDefaultRandomGoalsDuration_s;
+  double duration_s = kDefaultRandomGoalsDuration_s;  // random-goals
+  double calibration_duration_s = 0.0;  // the calibration log
 };
 
 ResolvedReproduce resolveReproduce(const ReproduceOptions& options) {
@@ -169,10 +182,39 @@ ResolvedReproduce resolveReproduce(const ReproduceOptions& options) {
                            absoluteOrAsGiven(options.common.params_file),
                            absoluteOrAsGiven(config_file),
                            out_dir,
-                           options.duration_s.value_or(kDefaultRandomGoalsDuration_s)};
+                           options.duration_s.value_or(kDefaultRandomGoalsDuration_s),
+                           options.duration_s.value_or(defaultExcitationDuration_s(Excitation::kCalibration))};
 }
 
 // --- shared outputs ---------------------------------------------------------------------------
+
+/// The duration_s line of config.yaml: the value `name` runs with (random-goals' run, the
+/// calibration log), or for all both defaults.
+std::string durationYaml(const ReproduceOptions& options, const ResolvedReproduce& run, const std::string& name) {
+  if (name == "calibration") return fmt::format("{}{}", run.calibration_duration_s, options.duration_s ? "" : "  # default");
+  if (name == "all") {
+    return options.duration_s
+               ? fmt::format("{}  # random-goals and calibration", *options.duration_s)
+               : fmt::format("null  # default: {} (random-goals), {} (calibration)", run.duration_s,
+                             run.calibration_duration_s);
+  }
+  return fmt::format("{}{}", run.duration_s, options.duration_s ? "" : "  # default (random-goals only)");
+}
+
+/// The commands the calibration entry runs in-process, as a user would type them.
+std::string calibrationSimulateCommand(const ReproduceOptions& options, const ResolvedReproduce& run,
+                                       const std::filesystem::path& out_dir) {
+  return fmt::format("doggy simulate --excitation calibration --model bearing --coriolis off --sensor-noise on "
+                     "--duration {} --seed {} --params {} --out {}",
+                     run.calibration_duration_s, options.seed, run.params_file.string(),
+                     (out_dir / "simulate").string());
+}
+
+std::string calibrationCalibrateCommand(const ResolvedReproduce& run, const std::filesystem::path& out_dir) {
+  return fmt::format("doggy calibrate --log {} --model bearing --perturb {} --params {} --truth {} --out {}",
+                     (out_dir / "simulate" / "log.csv").string(), kCalibrationPerturbation, run.params_file.string(),
+                     run.params_file.string(), (out_dir / "calibrate").string());
+}
 
 std::string configYaml(const ReproduceOptions& options, const ResolvedReproduce& run, const std::string& name,
                        const std::filesystem::path& out_dir) {
@@ -186,10 +228,10 @@ std::string configYaml(const ReproduceOptions& options, const ResolvedReproduce&
       "  out: {}\n"
       "  config: {}\n"
       "  seed: {}\n"
-      "  duration_s: {}{}\n",
+      "  duration_s: {}\n",
       doggyVersion(), doggyVersion(), name, yamlString(run.params_file.string()),
       yamlString(absoluteOrAsGiven(out_dir).string()), yamlString(run.config_file.string()), options.seed,
-      run.duration_s, options.duration_s ? "" : "  # default (random-goals only)");
+      durationYaml(options, run, name));
   if (name == "random-goals") {
     yaml += fmt::format(
         "random_goals:\n"
@@ -204,8 +246,26 @@ std::string configYaml(const ReproduceOptions& options, const ResolvedReproduce&
         GoalSequenceSettings{}.return_position_rad, GoalSequenceSettings{}.return_velocity_rad_per_s,
         GoalSequenceSettings{}.max_wait_after_hit_s);
   }
+  if (name == "calibration") {
+    yaml += fmt::format(
+        "calibration:             # scripts/calibration-figures.sh's bearing case, in-process\n"
+        "  excitation: calibration\n"
+        "  duration_s: {}\n"
+        "  model: bearing         # simulated and identified\n"
+        "  coriolis: \"off\"       # the calibration's model neglects them (docs/calibration.md)\n"
+        "  sensor_noise: \"on\"\n"
+        "  sensor_noise_seed: {}  # --seed\n"
+        "  perturb: {}           # the initial guess: every estimated dynamics parameter this fraction off\n"
+        "  truth: {}\n"
+        "  simulate: {}\n"
+        "  calibrate: {}\n",
+        run.calibration_duration_s, options.seed, kCalibrationPerturbation, yamlString(run.params_file.string()),
+        yamlString(calibrationSimulateCommand(options, run, out_dir)),
+        yamlString(calibrationCalibrateCommand(run, out_dir)));
+  }
   yaml += "robot_parameters:\n";
   yaml += indentLines(robot::formatParameters(run.parameters), "  ");
+  if (name == "calibration") return yaml;  // no batting task in it
   yaml += "batting_config:\n";
   yaml += indentLines(problems::formatBattingConfig(run.config), "  ");
   return yaml;
@@ -404,39 +464,360 @@ bool reproduceRandomGoals(const ReproduceOptions& options, const ResolvedReprodu
   return ok;
 }
 
+// --- calibration and state estimation (thesis ch. 4) --------------------------------------------
+
+/// A summary.json the sub-commands wrote: the one record of their results. Null when there is
+/// none (the command stopped before writing it) or it does not parse.
+nlohmann::ordered_json readSummaryFile(const std::filesystem::path& file) {
+  std::ifstream stream(file, std::ios::binary);
+  if (!stream) return nullptr;
+  nlohmann::ordered_json summary = nlohmann::ordered_json::parse(stream, nullptr, false);
+  return summary.is_discarded() ? nlohmann::ordered_json(nullptr) : summary;
+}
+
+/// `value` (a number or null) in `format`, times `scale`, or "—".
+std::string formatJsonNumber(const nlohmann::ordered_json& value, const char* format, double scale = 1.0) {
+  if (!value.is_number()) return "—";
+  return fmt::format(fmt::runtime(format), scale * value.get<double>());
+}
+
+std::string formatJsonTriple(const nlohmann::ordered_json& values, const char* format, double scale) {
+  if (!values.is_array() || values.size() != 3) return "—";
+  return fmt::format("({}, {}, {})", formatJsonNumber(values[0], format, scale),
+                     formatJsonNumber(values[1], format, scale), formatJsonNumber(values[2], format, scale));
+}
+
+/// `summary[key]…` along `keys`, or null where a key is missing.
+nlohmann::ordered_json jsonAt(const nlohmann::ordered_json& summary, std::initializer_list<const char*> keys) {
+  const nlohmann::ordered_json* node = &summary;
+  for (const char* key : keys) {
+    if (!node->is_object() || !node->contains(key)) return nullptr;
+    node = &(*node)[key];
+  }
+  return *node;
+}
+
+/// doggy simulate's options for the calibration log: scripts/calibration-figures.sh's bearing case
+/// (the thesis' model neglects the Coriolis terms, so the plant leaves them out), seeded by --seed.
+SimulateOptions calibrationSimulateOptions(const ReproduceOptions& options, const ResolvedReproduce& run,
+                                           const std::filesystem::path& out_dir) {
+  SimulateOptions simulate;
+  simulate.common.params_file = options.common.params_file;
+  simulate.common.out_dir = out_dir / "simulate";
+  simulate.input.input = "calibration";
+  simulate.input.duration_s = run.calibration_duration_s;
+  simulate.model = "bearing";
+  simulate.coriolis = false;
+  simulate.static_friction = false;
+  simulate.sensor_noise = true;
+  simulate.seed = options.seed;
+  return simulate;
+}
+
+/// doggy calibrate's options: the bearing model from a guess 20 % off the parameters the log was
+/// simulated with, which are the truth it is compared with.
+CalibrateOptions calibrationCalibrateOptions(const ReproduceOptions& options, const std::filesystem::path& out_dir) {
+  CalibrateOptions calibrate;
+  calibrate.common.params_file = options.common.params_file;
+  calibrate.common.out_dir = out_dir / "calibrate";
+  calibrate.log_file = out_dir / "simulate" / "log.csv";
+  calibrate.model = "bearing";
+  calibrate.truth_file = options.common.params_file;
+  calibrate.perturb = kCalibrationPerturbation;
+  return calibrate;
+}
+
+/// The parameter table (true, initial, estimate, σ, error, z) from calibrate's summary.json, and
+/// its extremes.
+struct ParameterTable {
+  std::string markdown;
+  nlohmann::ordered_json rows = nlohmann::ordered_json::array();
+  nlohmann::ordered_json max_relative_error = nullptr;  // {name, value}
+  nlohmann::ordered_json max_abs_z_score = nullptr;     // {name, value}
+  int within_3_sigma = 0;
+  int count = 0;
+};
+
+ParameterTable parameterTable(const robot::RobotParameters& truth, const nlohmann::ordered_json& calibrated) {
+  ParameterTable table;
+  table.markdown =
+      "| parameter | true | initial | estimate | σ | relative error | z = (estimate − true) / σ |\n"
+      "|---|---|---|---|---|---|---|\n";
+  double largest_relative = -1.0, largest_z = -1.0;
+  for (const auto& [name, true_value] : calibration::estimatedValues(truth, calibration::CalibrationModelKind::kBearing)) {
+    const nlohmann::ordered_json estimate = jsonAt(calibrated, {"parameters", name.c_str()});
+    if (estimate.is_null()) continue;
+    const nlohmann::ordered_json relative = jsonAt(calibrated, {"relative_error", name.c_str()});
+    const nlohmann::ordered_json absolute = jsonAt(calibrated, {"absolute_error", name.c_str()});
+    const nlohmann::ordered_json z = jsonAt(calibrated, {"z_score", name.c_str()});
+    ++table.count;
+    if (relative.is_number() && relative.get<double>() > largest_relative) {
+      largest_relative = relative.get<double>();
+      table.max_relative_error = {{"name", name}, {"value", relative}};
+    }
+    if (z.is_number()) {
+      if (std::abs(z.get<double>()) <= 3.0) ++table.within_3_sigma;
+      if (std::abs(z.get<double>()) > largest_z) {
+        largest_z = std::abs(z.get<double>());
+        table.max_abs_z_score = {{"name", name}, {"value", z}};
+      }
+    }
+    // A true value of 0 (a bias, a rotation-vector component) has no relative error: its
+    // absolute error stands in the column instead.
+    const std::string error = relative.is_number() ? formatJsonNumber(relative, "{:.2e}")
+                              : absolute.is_number() ? formatJsonNumber(absolute, "{:.2e}") + " (absolute)"
+                                                     : "—";
+    table.markdown += fmt::format("| `{}` | {:.6g} | {} | {} | {} | {} | {} |\n", name, true_value,
+                                  formatJsonNumber(estimate["initial_value"], "{:.6g}"),
+                                  formatJsonNumber(estimate["value"], "{:.6g}"),
+                                  formatJsonNumber(estimate["standard_deviation"], "{:.3g}"), error,
+                                  formatJsonNumber(z, "{:+.2f}"));
+    table.rows.push_back({{"name", name},
+                          {"true_value", true_value},
+                          {"initial_value", estimate["initial_value"]},
+                          {"value", estimate["value"]},
+                          {"standard_deviation", estimate["standard_deviation"]},
+                          {"relative_error", relative},
+                          {"absolute_error", absolute},
+                          {"z_score", z}});
+  }
+  return table;
+}
+
+/// "within" or "above" a thesis bound, for the report.
+std::string againstBound(const nlohmann::ordered_json& ours, double bound) {
+  if (!ours.is_number()) return "";
+  return ours.get<double>() < bound ? " (within the thesis' bound)" : " (above the thesis' bound)";
+}
+
+bool reproduceCalibration(const ReproduceOptions& options, const ResolvedReproduce& run,
+                          const std::filesystem::path& out_dir, spdlog::logger& log, const CommandStreams& streams) {
+  const std::string name = "calibration";
+  const Clock::time_point started = Clock::now();
+  const OutputDirectory out = OutputDirectory::create(out_dir);
+  out.writeFile("config.yaml", configYaml(options, run, name, out_dir));
+
+  // 1. The calibration log, as `doggy simulate` writes it.
+  log.info("reproduce {}: {}", name, calibrationSimulateCommand(options, run, out_dir));
+  const Clock::time_point simulate_started = Clock::now();
+  const int simulate_status = runSimulate(calibrationSimulateOptions(options, run, out_dir), streams);
+  const double simulate_wall_time_s = secondsSince(simulate_started);
+  const nlohmann::ordered_json simulated = readSummaryFile(out_dir / "simulate" / "summary.json");
+
+  // 2. The calibration, as `doggy calibrate` runs it (only on a complete log).
+  int calibrate_status = kExitFailure;
+  double calibrate_wall_time_s = 0.0;
+  nlohmann::ordered_json calibrated = nullptr;
+  if (simulate_status == kExitOk) {
+    log.info("reproduce {}: {}", name, calibrationCalibrateCommand(run, out_dir));
+    const Clock::time_point calibrate_started = Clock::now();
+    calibrate_status = runCalibrate(calibrationCalibrateOptions(options, out_dir), streams);
+    calibrate_wall_time_s = secondsSince(calibrate_started);
+    calibrated = readSummaryFile(out_dir / "calibrate" / "summary.json");
+  }
+  const bool identified = jsonAt(calibrated, {"identified"}) == true;
+  const bool ok = simulate_status == kExitOk && calibrate_status == kExitOk && identified;
+  std::string message;
+  if (simulate_status != kExitOk) {
+    message = fmt::format("doggy simulate exited with status {} ({}); no calibration", simulate_status,
+                          jsonAt(simulated, {"status"}).is_string() ? jsonAt(simulated, {"status"}).get<std::string>()
+                                                                    : "no summary.json");
+  } else if (!ok) {
+    message = fmt::format("doggy calibrate exited with status {}: {}, not identified{}", calibrate_status,
+                          jsonAt(calibrated, {"status"}).is_string() ? jsonAt(calibrated, {"status"}).get<std::string>()
+                                                                     : "no summary.json",
+                          jsonAt(calibrated, {"covariance_message"}).is_string()
+                              ? " (" + jsonAt(calibrated, {"covariance_message"}).get<std::string>() + ")"
+                              : "");
+  }
+  if (!ok) log.error("reproduce {}: {}", name, message);
+
+  const ParameterTable parameters = parameterTable(run.parameters, calibrated);
+  const nlohmann::ordered_json validation = jsonAt(calibrated, {"validation"});
+  const nlohmann::ordered_json estimator = jsonAt(calibrated, {"estimator"});
+  const nlohmann::ordered_json position_max_deg = jsonAt(estimator, {"vs_calibration", "position_max_deg"});
+  const nlohmann::ordered_json velocity_max_deg_per_s = jsonAt(estimator, {"vs_calibration", "velocity_max_deg_per_s"});
+  const nlohmann::ordered_json bearing_deflection_rad = jsonAt(simulated, {"max_bearing_deflection_rad"});
+  const double deg = kDegreesPerRadian;
+
+  std::string markdown = fmt::format(
+      "# Calibration and state estimation (thesis ch. 4: Fig. 4.2/4.3, 4.5/4.6)\n\n"
+      "The model with the flexible yaw bearing (thesis §4.3) identified from a {} s calibration log and checked as "
+      "the thesis checks it: the whole motion predicted from the first calibrated state x₀ under the logged pwm, "
+      "against the encoders and gyros (Fig. 4.2/4.3), and the firmware's Kalman filter (§4.4, the code of the "
+      "microcontroller) run over the log, against the calibrated and the true states (Fig. 4.5/4.6). The thesis "
+      "calibrated the real robot with SLoM; its log and its calibrated values were never published, so the log here "
+      "is simulated from our parameters, which are then the truth the estimate is compared with.\n\n{}\n\n"
+      "Settings: calibration excitation (per joint a multisine of 0.4–11.5 Hz), {} s, bearing plant without the "
+      "Coriolis terms (the calibration's model neglects them), gyro noise on with seed {}; the bearing model "
+      "identified from a guess {:.0f} % off (`--perturb {}`: every estimated dynamics parameter off alternately up "
+      "and down, the gyro biases at 0, the IMU rotations at the identity). Everything resolved: `config.yaml`. The "
+      "commands, run in-process:\n\n```sh\n{}\n{}\n```\n\n",
+      run.calibration_duration_s, kEstimateNote, run.calibration_duration_s, options.seed,
+      100.0 * kCalibrationPerturbation, kCalibrationPerturbation, calibrationSimulateCommand(options, run, out_dir),
+      calibrationCalibrateCommand(run, out_dir));
+  markdown += fmt::format(
+      "Status: **{}**{}. Simulation: {} samples in {:.1f} s (`simulate/`). Calibration: {}, {} iterations, {} s "
+      "solve and covariance, {:.1f} s for the whole command (`calibrate/`: parameters.yaml, summary.json, "
+      "solver_report.txt, states.csv).\n\n",
+      ok ? "identified" : "failure", message.empty() ? "" : ": " + message,
+      formatJsonNumber(jsonAt(simulated, {"samples"}), "{:.0f}"), simulate_wall_time_s,
+      jsonAt(calibrated, {"status"}).is_string() ? jsonAt(calibrated, {"status"}).get<std::string>() : "not run",
+      formatJsonNumber(jsonAt(calibrated, {"iterations"}), "{:.0f}"),
+      formatJsonNumber(jsonAt(calibrated, {"total_time_s"}), "{:.1f}"), calibrate_wall_time_s);
+
+  markdown += "## Parameters (ϑ_calib of eq. (4.2) with k_b, d_b of the bearing)\n\n";
+  if (parameters.count > 0) {
+    markdown += fmt::format(
+        "{} of {} true values lie within 3 σ of the estimate; the largest relative error is {} (`{}`), the largest "
+        "|z| {} (`{}`). σ from (JᵀJ)⁻¹ at the solution, the states marginalised.\n\n{}\n",
+        parameters.within_3_sigma, parameters.count,
+        formatJsonNumber(jsonAt(parameters.max_relative_error, {"value"}), "{:.2e}"),
+        jsonAt(parameters.max_relative_error, {"name"}).is_string()
+            ? jsonAt(parameters.max_relative_error, {"name"}).get<std::string>()
+            : "—",
+        formatJsonNumber(jsonAt(parameters.max_abs_z_score, {"value"}), "{:.2f}", 1.0),
+        jsonAt(parameters.max_abs_z_score, {"name"}).is_string()
+            ? jsonAt(parameters.max_abs_z_score, {"name"}).get<std::string>()
+            : "—",
+        parameters.markdown);
+  } else {
+    markdown += "No estimate (see the status above).\n\n";
+  }
+
+  markdown += fmt::format(
+      "## Our figures beside the thesis'\n\n"
+      "The thesis' figures are its statements in §4.2–4.4 (its plots are not reproduced here); angles in degrees.\n\n"
+      "| | ours | thesis |\n|---|---|---|\n"
+      "| prediction from x₀ (Fig. 4.2/4.3): motor angle θ RMS against the encoders / ° | {} | the predicted motor "
+      "positions drift from the measured ones (accumulated velocity error); the model \"still fits the motors "
+      "behavior\" |\n"
+      "| prediction: body gyro ω₁ RMS per axis / ° s⁻¹ | {} | large deviations in ω₁, worse with the bearing model "
+      "than without |\n"
+      "| prediction: head gyro ω₂ RMS per axis / ° s⁻¹ | {} | larger errors where a joint reverses quickly |\n"
+      "| Kalman filter − calibrated states (Fig. 4.6), positions: max / RMS | {} / {} °{} | < {} ° (against SLoM's "
+      "states) |\n"
+      "| Kalman filter − calibrated states, velocities: max / RMS | {} / {} ° s⁻¹{} | < {} ° s⁻¹ |\n"
+      "| Kalman filter − true states, positions: max / RMS | {} / {} ° | no ground truth on the robot |\n"
+      "| Kalman filter − true states, velocities: max / RMS | {} / {} ° s⁻¹ | — |\n"
+      "| bearing deflection q_b (Fig. 4.5) / ° | max {} (the true states) | within ±{} ° (the filter's estimate) |\n"
+      "| measurements gated / filter resets | {} / {} | — |\n\n"
+      "The estimator's errors are over the link, bearing and motor coordinates.{}\n\n"
+      "![validation: measured (solid) and predicted from x₀ (dashed), Fig. 4.2/4.3](calibrate/validation.png)\n\n"
+      "![estimator: the firmware's Kalman filter against the calibrated and the true states, Fig. 4.5/4.6]"
+      "(calibrate/estimator.png)\n\n"
+      "The simulated motion (joint and motor states, as Fig. 4.8): `simulate/simulation.png`.\n",
+      formatJsonTriple(jsonAt(validation, {"motor_angle_rms_rad"}), "{:.2g}", deg),
+      formatJsonTriple(jsonAt(validation, {"body_gyro_rms_rad_per_s"}), "{:.3g}", deg),
+      formatJsonTriple(jsonAt(validation, {"head_gyro_rms_rad_per_s"}), "{:.3g}", deg),
+      formatJsonNumber(position_max_deg, "{:.3g}"),
+      formatJsonNumber(jsonAt(estimator, {"vs_calibration", "position_rms_deg"}), "{:.3g}"),
+      againstBound(position_max_deg, kThesisKalmanPositionBound_deg), kThesisKalmanPositionBound_deg,
+      formatJsonNumber(velocity_max_deg_per_s, "{:.3g}"),
+      formatJsonNumber(jsonAt(estimator, {"vs_calibration", "velocity_rms_deg_per_s"}), "{:.3g}"),
+      againstBound(velocity_max_deg_per_s, kThesisKalmanVelocityBound_deg_per_s),
+      kThesisKalmanVelocityBound_deg_per_s,
+      formatJsonNumber(jsonAt(estimator, {"vs_truth", "position_max_deg"}), "{:.3g}"),
+      formatJsonNumber(jsonAt(estimator, {"vs_truth", "position_rms_deg"}), "{:.3g}"),
+      formatJsonNumber(jsonAt(estimator, {"vs_truth", "velocity_max_deg_per_s"}), "{:.3g}"),
+      formatJsonNumber(jsonAt(estimator, {"vs_truth", "velocity_rms_deg_per_s"}), "{:.3g}"),
+      formatJsonNumber(bearing_deflection_rad, "{:.3g}", deg), kThesisBearingRange_deg,
+      formatJsonNumber(jsonAt(estimator, {"measurements_gated"}), "{:.0f}"),
+      formatJsonNumber(jsonAt(estimator, {"resets"}), "{:.0f}"),
+      velocity_max_deg_per_s.is_number() && velocity_max_deg_per_s.get<double>() >= kThesisKalmanVelocityBound_deg_per_s
+          ? " Our calibration motion reaches 11.5 Hz, a harder motion than the thesis' Fig. 4.5; docs/calibration.md "
+            "finds the velocity maximum at its fastest reversals, where the filter's constant M₀ and its "
+            "input-as-noise model lag."
+          : "");
+  out.writeFile("report.md", markdown);
+
+  Summary summary = summaryHead(name, ok, options);
+  summary["message"] = message;
+  summary["model"] = "bearing";
+  summary["duration_s"] = run.calibration_duration_s;
+  summary["perturb"] = kCalibrationPerturbation;
+  summary["effects"] = {{"coriolis", false}, {"static_friction", false}, {"sensor_noise", true}};
+  summary["simulate"] = {{"exit_status", simulate_status},
+                         {"status", jsonAt(simulated, {"status"})},
+                         {"samples", jsonAt(simulated, {"samples"})},
+                         {"max_bearing_deflection_rad", bearing_deflection_rad},
+                         {"wall_time_s", simulate_wall_time_s}};
+  summary["calibrate"] = {{"exit_status", calibrate_status},
+                          {"status", jsonAt(calibrated, {"status"})},
+                          {"identified", identified},
+                          {"iterations", jsonAt(calibrated, {"iterations"})},
+                          {"total_time_s", jsonAt(calibrated, {"total_time_s"})},
+                          {"wall_time_s", calibrate_wall_time_s}};
+  summary["parameters"] = parameters.rows;
+  summary["max_relative_error"] = parameters.max_relative_error;
+  summary["max_abs_z_score"] = parameters.max_abs_z_score;
+  summary["within_3_sigma"] = parameters.within_3_sigma;
+  summary["validation"] = validation;
+  summary["estimator"] = estimator;
+  summary["thesis_estimator_position_max_deg"] = kThesisKalmanPositionBound_deg;
+  summary["thesis_estimator_velocity_max_deg_per_s"] = kThesisKalmanVelocityBound_deg_per_s;
+  summary["thesis_bearing_range_deg"] = kThesisBearingRange_deg;
+  summary["wall_time_s"] = secondsSince(started);
+  writeSummary(out, summary);
+  log.info("reproduce {}: {}; {} of {} true values within 3 σ; Kalman filter vs calibrated states: max {} deg, {} "
+           "deg/s (thesis < {} deg, < {} deg/s)",
+           name, ok ? "identified" : "failure", parameters.within_3_sigma, parameters.count,
+           formatJsonNumber(position_max_deg, "{:.3g}"), formatJsonNumber(velocity_max_deg_per_s, "{:.3g}"),
+           kThesisKalmanPositionBound_deg, kThesisKalmanVelocityBound_deg_per_s);
+  return ok;
+}
+
+/// Where in the thesis a part's result stands, for the index.
+std::string thesisSection(const std::string& name) {
+  if (name == "calibration") return "ch. 4, Fig. 4.2/4.3, 4.5/4.6";
+  if (name == "random-goals") return "§5.5.1, Fig. 5.4";
+  return makeTable(name).section + ", Table " + name.substr(std::string_view("table-").size());
+}
+
 bool reproduceOne(const ReproduceOptions& options, const ResolvedReproduce& run, const std::string& name,
-                  const std::filesystem::path& out_dir, spdlog::logger& log) {
+                  const std::filesystem::path& out_dir, spdlog::logger& log, const CommandStreams& streams) {
   if (name == "random-goals") return reproduceRandomGoals(options, run, out_dir, log);
+  if (name == "calibration") return reproduceCalibration(options, run, out_dir, log, streams);
   return reproduceTable(options, run, name, out_dir, log);
 }
 
 int reproduce(const ReproduceOptions& options, const ResolvedReproduce& run, spdlog::logger& log,
-              Clock::time_point started) {
+              const CommandStreams& streams, Clock::time_point started) {
   log.info("reproduce {}: parameters {}, config {}, output {}", run.name, run.params_file.string(),
            run.config_file.string(), run.out_dir.string());
   bool ok = true;
   if (run.name != "all") {
-    ok = reproduceOne(options, run, run.name, run.out_dir, log);
+    ok = reproduceOne(options, run, run.name, run.out_dir, log, streams);
   } else {
     const OutputDirectory out = OutputDirectory::create(run.out_dir);
-    std::string index = fmt::format("# doggy reproduce all\n\nThe simulation results of thesis §5.5, each in its "
-                                    "folder.\n\n{}\n\n| name | status | wall time / s |\n|---|---|---|\n",
-                                    kEstimateNote);
+    std::string index = fmt::format(
+        "# doggy reproduce all\n\nThe results of the thesis the platform reproduces, each in its folder: the "
+        "calibration and state estimation of chapter 4 and the simulation results of §5.5. Settings: seed {}, "
+        "duration {}; everything resolved in `config.yaml`, each part's in its own.\n\n{}\n\n"
+        "| name | thesis | status | wall time / s |\n|---|---|---|---|\n",
+        options.seed,
+        options.duration_s ? fmt::format("{} s (random-goals and calibration)", *options.duration_s)
+                           : fmt::format("the defaults ({} s random goals, {} s calibration log)", run.duration_s,
+                                         run.calibration_duration_s),
+        kEstimateNote);
     nlohmann::ordered_json parts = nlohmann::ordered_json::array();
     for (const std::string& name : reproduceNames()) {
       if (name == "all") continue;
       const Clock::time_point part_started = Clock::now();
-      const bool part_ok = reproduceOne(options, run, name, run.out_dir / name, log);
+      const bool part_ok = reproduceOne(options, run, name, run.out_dir / name, log, streams);
       const double seconds = secondsSince(part_started);
       ok = ok && part_ok;
-      index += fmt::format("| [{0}]({0}/report.md) | {1} | {2:.1f} |\n", name, part_ok ? "ok" : "failure", seconds);
+      index += fmt::format("| [{0}]({0}/report.md) | {1} | {2} | {3:.1f} |\n", name, thesisSection(name),
+                           part_ok ? "ok" : "failure", seconds);
       parts.push_back({{"name", name}, {"status", part_ok ? "ok" : "failure"}, {"wall_time_s", seconds}});
     }
+    const double wall_time_s = secondsSince(started);
+    index += fmt::format("\nTotal wall time: {:.1f} s ({}).\n", wall_time_s, durationText(wall_time_s));
     out.writeFile("report.md", index);
     out.writeFile("config.yaml", configYaml(options, run, "all", run.out_dir));
     Summary summary = summaryHead("all", ok, options);
     summary["parts"] = std::move(parts);
-    summary["wall_time_s"] = secondsSince(started);
+    summary["wall_time_s"] = wall_time_s;
     writeSummary(out, summary);
   }
   log.info("reproduce {}: wrote {} in {:.2f} s", run.name, run.out_dir.string(), secondsSince(started));
@@ -446,7 +827,8 @@ int reproduce(const ReproduceOptions& options, const ResolvedReproduce& run, spd
 }  // namespace
 
 const std::vector<std::string>& reproduceNames() {
-  static const std::vector<std::string> names = {"table-5.1", "table-5.2", "table-5.3", "random-goals", "all"};
+  static const std::vector<std::string> names = {"table-5.1", "table-5.2",   "table-5.3",
+                                                 "random-goals", "calibration", "all"};
   return names;
 }
 
@@ -456,20 +838,23 @@ int runReproduce(const ReproduceOptions& options, const CommandStreams& streams)
       "reproduce", streams, [&options] { return resolveReproduce(options); },
       [&](const ResolvedReproduce& run) {
         const std::shared_ptr<spdlog::logger> log = makeCommandLogger("reproduce", streams.err);
-        return reproduce(options, run, *log, started);
+        return reproduce(options, run, *log, streams, started);
       });
 }
 
 Subcommand addReproduceCommand(CLI::App& parent) {
   CLI::App* command = parent.add_subcommand(
       "reproduce",
-      "Regenerate a simulation result of thesis §5.5 (table-5.1, table-5.2, table-5.3, random-goals, or all) "
-      "into --out: report.md (our figures beside the thesis'), summary.json, config.yaml, per-row CSVs and "
-      "plots.");
+      "Regenerate a thesis result (table-5.1, table-5.2, table-5.3, random-goals of §5.5; calibration: the "
+      "calibration and estimator figures of ch. 4; or all of them) into --out: report.md (our figures beside the "
+      "thesis'), summary.json, config.yaml, CSVs and plots.");
   auto options = std::make_shared<ReproduceOptions>();
   addCommonOptions(*command, options->common, kReproduceDefaultOutRoot / "<name>");
   options->common.out_dir.clear();  // resolved per name
-  command->add_option("name", options->name, "table-5.1, table-5.2, table-5.3, random-goals or all")
+  command->add_option("name", options->name,
+                      "table-5.1, table-5.2, table-5.3, random-goals, calibration (thesis ch. 4: a simulated "
+                      "calibration log of the bearing plant identified from a guess 20 % off, its prediction "
+                      "and the firmware's Kalman filter over it; about 30 s) or all")
       ->required()
       ->type_name("NAME");
   command
@@ -479,17 +864,20 @@ Subcommand addReproduceCommand(CLI::App& parent) {
       ->type_name("FILE");
   command
       ->add_option("--seed", options->seed,
-                   "seed of random-goals' goals, a non-negative integer; default: 1")
+                   "seed of random-goals' goals and of the calibration log's sensor noise, a non-negative "
+                   "integer; default: 1")
       ->type_name("N")
       ->check(nonNegativeInteger());
   command
       ->add_option_function<double>(
           "--duration", [options](const double& value) { options->duration_s = value; },
-          fmt::format("random-goals: simulated time in s, in (0, 3600]; default: {}", kDefaultRandomGoalsDuration_s))
+          fmt::format("simulated time in s, in (0, 3600], of random-goals (default: {}) and of the calibration "
+                      "log (default: {}); with all, of both",
+                      kDefaultRandomGoalsDuration_s, defaultExcitationDuration_s(Excitation::kCalibration)))
       ->type_name("SECONDS");
   command->footer(
-      "Exit status: 0 success; 1 a run reported a solver or plant failure (everything is written) or an output "
-      "could not be written; 2 unknown name, bad option value, parameter file or batting config, or gnuplot "
+      "Exit status: 0 success; 1 a run reported a solver or plant failure, or the calibration did not identify "
+      "the model (everything is written), or an output could not be written; 2 unknown name, bad option value, parameter file or batting config, or gnuplot "
       "missing (nothing written). See experiments/src/reproduce_command.hpp for the files and summary keys.");
   return Subcommand{command, [options](const CommandStreams& streams) { return runReproduce(*options, streams); }};
 }

@@ -1,7 +1,9 @@
 // `doggy reproduce`, run in-process through runDoggy: table-5.2 in full (both rows: the files,
 // report.md with our and the thesis' figures, the summary keys), random-goals shortened with
-// --duration (finite mean errors within a loose bound), and the usage errors (an unknown name
-// lists the names, exit status 2, nothing written).
+// --duration (finite mean errors within a loose bound), calibration on a shortened log (the
+// sub-commands' folders, the parameter table and the thesis' estimator bounds in report.md, the
+// summary keys, --seed reaching the log's noise), and the usage errors (an unknown name lists the
+// names, a bad option: exit status 2, nothing written).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -18,6 +20,10 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace doggy::test;  // runCli, readFile, countLines
+
+// The calibration entry's log in the tests, s: long enough for the bearing model to be identified
+// from the guess 20 % off (measured in docs), short enough for the default suite.
+const char* const kShortCalibrationLog_s = "10";
 
 class DoggyReproduce : public TempFolderTest {
  protected:
@@ -93,12 +99,78 @@ TEST_F(DoggyReproduce, ShortRandomGoalsHaveFiniteBoundedMeanErrors) {
   }
 }
 
+TEST_F(DoggyReproduce, CalibrationWritesTheChapter4FiguresAndSummary) {
+  const fs::path out = path("calibration");
+  // A shortened log keeps the test quick; the default (60 s) is what `doggy reproduce all` runs.
+  const CliResult result =
+      runCli({"reproduce", "calibration", "--out", out.string(), "--duration", kShortCalibrationLog_s, "--seed", "3"});
+  ASSERT_EQ(result.status, 0) << result.err;
+  for (const char* file : {"report.md", "summary.json", "config.yaml", "simulate/log.csv", "simulate/summary.json",
+                           "calibrate/summary.json", "calibrate/parameters.yaml", "calibrate/validation.png",
+                           "calibrate/estimator.png"}) {
+    EXPECT_TRUE(fs::is_regular_file(out / file)) << file;
+  }
+  const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  for (const char* key : {"command", "name", "doggy_version", "status", "seed", "message", "model", "duration_s",
+                          "perturb", "effects", "simulate", "calibrate", "parameters", "max_relative_error",
+                          "max_abs_z_score", "within_3_sigma", "validation", "estimator",
+                          "thesis_estimator_position_max_deg", "thesis_estimator_velocity_max_deg_per_s",
+                          "thesis_bearing_range_deg", "wall_time_s"}) {
+    EXPECT_TRUE(summary.contains(key)) << key;
+  }
+  EXPECT_EQ(summary["command"], "reproduce");
+  EXPECT_EQ(summary["name"], "calibration");
+  EXPECT_EQ(summary["status"], "ok");
+  EXPECT_EQ(summary["seed"], 3);
+  EXPECT_EQ(summary["model"], "bearing");
+  EXPECT_DOUBLE_EQ(summary["perturb"].get<double>(), 0.2);
+  EXPECT_EQ(summary["calibrate"]["identified"], true);
+  // The seed is the log's noise seed: the simulate command ran with it.
+  const nlohmann::json simulated = nlohmann::json::parse(readFile(out / "simulate" / "summary.json"));
+  EXPECT_EQ(simulated["seed"], 3);
+  EXPECT_EQ(simulated["effects"]["coriolis"], false);
+  EXPECT_EQ(simulated["effects"]["sensor_noise"], true);
+  EXPECT_DOUBLE_EQ(simulated["duration_s"].get<double>(), summary["duration_s"].get<double>());
+  // One row per estimated parameter, as calibrate/summary.json lists them.
+  const nlohmann::json calibrated = nlohmann::json::parse(readFile(out / "calibrate" / "summary.json"));
+  ASSERT_EQ(summary["parameters"].size(), calibrated["parameters"].size());
+  for (const nlohmann::json& row : summary["parameters"]) {
+    for (const char* key : {"name", "true_value", "initial_value", "value", "standard_deviation", "relative_error",
+                            "z_score"}) {
+      EXPECT_TRUE(row.contains(key)) << key;
+    }
+    EXPECT_TRUE(calibrated["parameters"].contains(row["name"].get<std::string>())) << row["name"];
+  }
+  EXPECT_TRUE(summary["estimator"]["vs_truth"].contains("position_max_deg"));
+  const std::string report = readFile(out / "report.md");
+  for (const char* text : {"| parameter | true | initial | estimate | σ | relative error |", "k_pwm", "0.041", "0.2",
+                           "calibrate/validation.png", "calibrate/estimator.png", "seed 3", "--perturb 0.2",
+                           "estimates"}) {
+    EXPECT_NE(report.find(text), std::string::npos) << text;
+  }
+  const std::string config = readFile(out / "config.yaml");
+  EXPECT_NE(config.find("sensor_noise_seed: 3"), std::string::npos) << config;
+}
+
+TEST_F(DoggyReproduce, ABadCalibrationOptionWritesNothing) {
+  const fs::path out = path("bad-calibration");
+  for (const std::vector<std::string>& arguments :
+       {std::vector<std::string>{"reproduce", "calibration", "--duration", "-1", "--out", out.string()},
+        std::vector<std::string>{"reproduce", "calibration", "--params", path("missing.yaml").string(), "--out",
+                                 out.string()}}) {
+    const CliResult result = runCli(arguments);
+    EXPECT_EQ(result.status, doggy::experiments::kExitUsage) << result.err;
+    EXPECT_EQ(countLines(result.err), 1u) << result.err;
+    EXPECT_FALSE(fs::exists(out));
+  }
+}
+
 TEST_F(DoggyReproduce, AnUnknownNameListsTheNames) {
   const fs::path out = path("nope");
   const CliResult result = runCli({"reproduce", "table-9.9", "--out", out.string()});
   EXPECT_EQ(result.status, doggy::experiments::kExitUsage);
   EXPECT_EQ(countLines(result.err), 1u) << result.err;
-  for (const char* name : {"table-5.1", "table-5.2", "table-5.3", "random-goals", "all"}) {
+  for (const char* name : {"table-5.1", "table-5.2", "table-5.3", "random-goals", "calibration", "all"}) {
     EXPECT_NE(result.err.find(name), std::string::npos) << result.err;
   }
   EXPECT_FALSE(fs::exists(out));
