@@ -812,7 +812,8 @@ int reproduce(const ReproduceOptions& options, const ResolvedReproduce& run, spd
       parts.push_back({{"name", name}, {"status", part_ok ? "ok" : "failure"}, {"wall_time_s", seconds}});
     }
     const double wall_time_s = secondsSince(started);
-    index += fmt::format("\nTotal wall time: {:.1f} s ({}).\n", wall_time_s, durationText(wall_time_s));
+    index += fmt::format("\nTotal wall time: {:.1f} s{}.\n", wall_time_s,
+                         wall_time_s >= 60.0 ? " (" + durationText(wall_time_s) + ")" : "");
     out.writeFile("report.md", index);
     out.writeFile("config.yaml", configYaml(options, run, "all", run.out_dir));
     Summary summary = summaryHead("all", ok, options);
@@ -854,7 +855,8 @@ Subcommand addReproduceCommand(CLI::App& parent) {
   command->add_option("name", options->name,
                       "table-5.1, table-5.2, table-5.3, random-goals, calibration (thesis ch. 4: a simulated "
                       "calibration log of the bearing plant identified from a guess 20 % off, its prediction "
-                      "and the firmware's Kalman filter over it; about 30 s) or all")
+                      "and the firmware's Kalman filter over it; 31 s on the 2-core machine) or all (each into a "
+                      "subfolder with an index report.md; 37 s)")
       ->required()
       ->type_name("NAME");
   command

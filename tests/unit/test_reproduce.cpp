@@ -2,7 +2,8 @@
 // report.md with our and the thesis' figures, the summary keys), random-goals shortened with
 // --duration (finite mean errors within a loose bound), calibration on a shortened log (the
 // sub-commands' folders, the parameter table and the thesis' estimator bounds in report.md, the
-// summary keys, --seed reaching the log's noise), and the usage errors (an unknown name lists the
+// summary keys, --seed reaching the log's noise), all shortened (the index links every part and
+// states the total wall time), and the usage errors (an unknown name lists the
 // names, a bad option: exit status 2, nothing written).
 #include <gtest/gtest.h>
 
@@ -21,8 +22,8 @@ namespace {
 namespace fs = std::filesystem;
 using namespace doggy::test;  // runCli, readFile, countLines
 
-// The calibration entry's log in the tests, s: long enough for the bearing model to be identified
-// from the guess 20 % off (measured in docs), short enough for the default suite.
+// The calibration entry's log in the tests, s: a sixth of the default 60 s, the whole chapter-4
+// path in about 5 s (the bearing model is identified from it with every true value within 3 σ).
 const char* const kShortCalibrationLog_s = "10";
 
 class DoggyReproduce : public TempFolderTest {
@@ -150,6 +151,25 @@ TEST_F(DoggyReproduce, CalibrationWritesTheChapter4FiguresAndSummary) {
   }
   const std::string config = readFile(out / "config.yaml");
   EXPECT_NE(config.find("sensor_noise_seed: 3"), std::string::npos) << config;
+}
+
+TEST_F(DoggyReproduce, AllLinksEveryPartAndStatesTheTotalWallTime) {
+  const fs::path out = path("all");
+  // --duration shortens random-goals and the calibration log alike.
+  const CliResult result = runCli({"reproduce", "all", "--out", out.string(), "--duration", "2"});
+  ASSERT_EQ(result.status, 0) << result.err;
+  const std::string index = readFile(out / "report.md");
+  const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  ASSERT_EQ(summary["parts"].size(), 5u);
+  for (const char* part : {"table-5.1", "table-5.2", "table-5.3", "random-goals", "calibration"}) {
+    EXPECT_NE(index.find(fmt::format("[{0}]({0}/report.md)", part)), std::string::npos) << part;
+    EXPECT_TRUE(fs::is_regular_file(out / part / "report.md")) << part;
+    EXPECT_TRUE(fs::is_regular_file(out / part / "summary.json")) << part;
+  }
+  EXPECT_TRUE(fs::is_regular_file(out / "calibration" / "calibrate" / "estimator.png"));
+  EXPECT_NE(index.find("Total wall time: "), std::string::npos) << index;
+  EXPECT_EQ(summary["status"], "ok");
+  EXPECT_TRUE(summary["wall_time_s"].is_number());
 }
 
 TEST_F(DoggyReproduce, ABadCalibrationOptionWritesNothing) {
