@@ -658,20 +658,25 @@ bool reproduceCalibration(const ReproduceOptions& options, const ResolvedReprodu
       calibrationCalibrateCommand(run, out_dir));
   markdown += fmt::format(
       "Status: **{}**{}. Simulation: {} samples in {:.1f} s (`simulate/`). Calibration: {}, {} iterations, {} s "
-      "solve and covariance, {:.1f} s for the whole command (`calibrate/`: parameters.yaml, summary.json, "
-      "solver_report.txt, states.csv).\n\n",
+      "solve and covariance, {:.1f} s for the whole command (`calibrate/`: {}).\n\n",
       ok ? "identified" : "failure", message.empty() ? "" : ": " + message,
       formatJsonNumber(jsonAt(simulated, {"samples"}), "{:.0f}"), simulate_wall_time_s,
       jsonAt(calibrated, {"status"}).is_string() ? jsonAt(calibrated, {"status"}).get<std::string>() : "not run",
       formatJsonNumber(jsonAt(calibrated, {"iterations"}), "{:.0f}"),
-      formatJsonNumber(jsonAt(calibrated, {"total_time_s"}), "{:.1f}"), calibrate_wall_time_s);
+      formatJsonNumber(jsonAt(calibrated, {"total_time_s"}), "{:.1f}"), calibrate_wall_time_s,
+      identified ? "parameters.yaml, summary.json, solver_report.txt, states.csv, the plots"
+                 : "summary.json and solver_report.txt; doggy calibrate writes the parameter file, the states and "
+                   "the plots only for an identified model");
 
   markdown += "## Parameters (ϑ_calib of eq. (4.2) with k_b, d_b of the bearing)\n\n";
   if (parameters.count > 0) {
     markdown += fmt::format(
-        "{} of {} true values lie within 3 σ of the estimate; the largest relative error is {} (`{}`), the largest "
-        "|z| {} (`{}`). σ from (JᵀJ)⁻¹ at the solution, the states marginalised.\n\n{}\n",
-        parameters.within_3_sigma, parameters.count,
+        "{}; the largest relative error is {} (`{}`), the largest |z| {} (`{}`). σ from (JᵀJ)⁻¹ at the solution, "
+        "the states marginalised.\n\n{}\n",
+        parameters.max_abs_z_score.is_null()
+            ? std::string("No σ: the covariance does not exist at this estimate")
+            : fmt::format("{} of {} true values lie within 3 σ of the estimate", parameters.within_3_sigma,
+                          parameters.count),
         formatJsonNumber(jsonAt(parameters.max_relative_error, {"value"}), "{:.2e}"),
         jsonAt(parameters.max_relative_error, {"name"}).is_string()
             ? jsonAt(parameters.max_relative_error, {"name"}).get<std::string>()
@@ -702,10 +707,7 @@ bool reproduceCalibration(const ReproduceOptions& options, const ResolvedReprodu
       "| Kalman filter − true states, velocities: max / RMS | {} / {} ° s⁻¹ | — |\n"
       "| bearing deflection q_b (Fig. 4.5) / ° | max {} (the true states) | within ±{} ° (the filter's estimate) |\n"
       "| measurements gated / filter resets | {} / {} | — |\n\n"
-      "The estimator's errors are over the link, bearing and motor coordinates.{}\n\n"
-      "![validation: measured (solid) and predicted from x₀ (dashed), Fig. 4.2/4.3](calibrate/validation.png)\n\n"
-      "![estimator: the firmware's Kalman filter against the calibrated and the true states, Fig. 4.5/4.6]"
-      "(calibrate/estimator.png)\n\n"
+      "The estimator's errors are over the link, bearing and motor coordinates.{}\n\n{}"
       "The simulated motion (joint and motor states, as Fig. 4.8): `simulate/simulation.png`.\n",
       formatJsonTriple(jsonAt(validation, {"motor_angle_rms_rad"}), "{:.2g}", deg),
       formatJsonTriple(jsonAt(validation, {"body_gyro_rms_rad_per_s"}), "{:.3g}", deg),
@@ -728,7 +730,12 @@ bool reproduceCalibration(const ReproduceOptions& options, const ResolvedReprodu
           ? " Our calibration motion reaches 11.5 Hz, a harder motion than the thesis' Fig. 4.5; docs/calibration.md "
             "finds the velocity maximum at its fastest reversals, where the filter's constant M₀ and its "
             "input-as-noise model lag."
-          : "");
+          : "",
+      identified
+          ? "![validation: measured (solid) and predicted from x₀ (dashed), Fig. 4.2/4.3](calibrate/validation.png)\n\n"
+            "![estimator: the firmware's Kalman filter against the calibrated and the true states, Fig. 4.5/4.6]"
+            "(calibrate/estimator.png)\n\n"
+          : "No prediction and no estimator figure: they need an identified model.\n\n");
   out.writeFile("report.md", markdown);
 
   Summary summary = summaryHead(name, ok, options);

@@ -3,18 +3,21 @@
 // --duration (finite mean errors within a loose bound), calibration on a shortened log (the
 // sub-commands' folders, the parameter table and the thesis' estimator bounds in report.md, the
 // summary keys, --seed reaching the log's noise), all shortened (the index links every part and
-// states the total wall time), and the usage errors (an unknown name lists the
+// states the total wall time), a calibration that does not identify (exit status 1, everything
+// written), and the usage errors (an unknown name lists the
 // names, a bad option: exit status 2, nothing written).
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
 #include <fmt/format.h>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "command.hpp"
+#include "doggy/robot/parameters.hpp"
 #include "support/cli_fixture.hpp"
 
 namespace {
@@ -170,6 +173,34 @@ TEST_F(DoggyReproduce, AllLinksEveryPartAndStatesTheTotalWallTime) {
   EXPECT_NE(index.find("Total wall time: "), std::string::npos) << index;
   EXPECT_EQ(summary["status"], "ok");
   EXPECT_TRUE(summary["wall_time_s"].is_number());
+}
+
+TEST_F(DoggyReproduce, ACalibrationThatDoesNotIdentifyExitsOneWithEverythingWritten) {
+  // A bearing with (almost) no damping: the log does not excite d_b, which the calibration drives
+  // to 0 where JᵀJ is singular, so the model is not identified.
+  std::string parameters = readFile(doggy::robot::defaultParameterFile());
+  const std::string damping = "damping_Nms_per_rad: [8.0, 8.0]";
+  const std::size_t at = parameters.find(damping);
+  ASSERT_NE(at, std::string::npos) << "the bearing damping of robot/doggy.yaml moved";
+  parameters.replace(at, damping.size(), "damping_Nms_per_rad: [1.0e-6, 1.0e-6]");
+  const fs::path params = path("undamped-bearing.yaml");
+  std::ofstream(params) << parameters;
+  const fs::path out = path("not-identified");
+  const CliResult result =
+      runCli({"reproduce", "calibration", "--params", params.string(), "--duration", "2", "--out", out.string()});
+  EXPECT_EQ(result.status, doggy::experiments::kExitFailure) << result.err;
+  for (const char* file : {"report.md", "summary.json", "config.yaml", "simulate/log.csv", "calibrate/summary.json"}) {
+    EXPECT_TRUE(fs::is_regular_file(out / file)) << file;
+  }
+  EXPECT_FALSE(fs::exists(out / "calibrate" / "parameters.yaml"));
+  const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  EXPECT_EQ(summary["status"], "failure");
+  EXPECT_EQ(summary["calibrate"]["identified"], false);
+  EXPECT_EQ(summary["calibrate"]["exit_status"], doggy::experiments::kExitFailure);
+  EXPECT_FALSE(summary["message"].get<std::string>().empty());
+  const std::string report = readFile(out / "report.md");
+  EXPECT_NE(report.find("**failure**"), std::string::npos) << report;
+  EXPECT_EQ(report.find("calibrate/estimator.png"), std::string::npos) << "a link to a figure that is not there";
 }
 
 TEST_F(DoggyReproduce, ABadCalibrationOptionWritesNothing) {
