@@ -6,7 +6,7 @@
 # shared virtual machine: here the single-job rate alone varies by about ±10 % from run to run.
 # Usage: bash scripts/sweep-throughput.sh [CONFIG] [BUILD_DIR] [ROUNDS]
 #   (defaults: experiments/sweeps/thousand.yaml, 1,000 evaluations; build/release; 3 rounds:
-#    about 5 min on 2 cores, then about 40 s for the machine's ceiling below)
+#    about 3 min on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 config="${1:-experiments/sweeps/thousand.yaml}"
@@ -31,14 +31,4 @@ one=$(echo "${ones[*]}" | median)
 two=$(echo "${twos[*]}" | median)
 awk -v one="$one" -v two="$two" -v config="$config" -v rounds="$rounds" 'BEGIN {
   printf "sweep-throughput: %s, median of %d rounds: %.2f evaluations/s with 1 job, %.2f with 2 jobs: %.2fx (same rows)\n", config, rounds, one, two, two / one
-}'
-# The machine's own ceiling for two cores, whatever the program: the two halves of the sweep as
-# two separate single-job processes at once, against one half alone (no shared memory, lock or
-# writer between them; what is left is the cores' shared caches, memory and the host).
-seconds() { local t0 t1; t0=$(date +%s.%N); "$@"; t1=$(date +%s.%N); echo "$t1 - $t0" | bc; }
-half() { "$doggy" sweep --config "$config" --db "$work/half-$1-$2.sqlite" --jobs 1 --shard "$1/2" --progress-interval 600 > /dev/null 2>&1; }
-alone=$(seconds half 1 alone)
-both=$(seconds bash -c "$(declare -f half); doggy='$doggy' config='$config' work='$work'; half 1 both & half 2 both; wait")
-awk -v alone="$alone" -v both="$both" 'BEGIN {
-  printf "sweep-throughput: ceiling: one half alone %.1f s, both halves as two processes at once %.1f s: %.2fx\n", alone, both, 2 * alone / both
 }'
