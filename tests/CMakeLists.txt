@@ -1,15 +1,25 @@
 include(GoogleTest)
 
-# doggy_add_test(NAME SOURCES ... LIBS ... [LABELS ...])
+# doggy_add_test(NAME SOURCES ... LIBS ... [LABELS ...] [SERIAL])
 # Label `sanitize` marks suites run again under the asan preset (parsing and memory);
 # label `slow` keeps a suite out of the default run (ctest --preset slow runs them).
+# SERIAL: the suite's tests run alone (ctest RUN_SERIAL), for tests against a real-time clock
+# that another test's load on the two cores could make late.
 function(doggy_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "SERIAL" "" "SOURCES;LIBS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main doggy::warnings)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE DOGGY_SOURCE_DIR="${DOGGY_SOURCE_DIR}")
-  gtest_discover_tests(${name} PROPERTIES LABELS "${ARG_LABELS}" DISCOVERY_TIMEOUT 60)
+  # An empty LABELS value would vanish from the list and take the next property name as a label.
+  set(properties)
+  if(ARG_LABELS)
+    list(APPEND properties LABELS "${ARG_LABELS}")
+  endif()
+  if(ARG_SERIAL)
+    list(APPEND properties RUN_SERIAL TRUE)
+  endif()
+  gtest_discover_tests(${name} PROPERTIES ${properties} DISCOVERY_TIMEOUT 60)
   if("sanitize" IN_LIST ARG_LABELS)
     add_dependencies(doggy_sanitize_tests ${name})
   endif()
@@ -50,7 +60,8 @@ doggy_add_test(test_closed_loop SOURCES unit/test_closed_loop.cpp LIBS doggy::ex
 doggy_add_test(test_bat_command SOURCES unit/test_bat_command.cpp LIBS doggy::experiments yaml-cpp)
 doggy_add_test(test_bench_command SOURCES unit/test_bench_command.cpp LIBS doggy::experiments yaml-cpp)
 doggy_add_test(test_reproduce SOURCES unit/test_reproduce.cpp LIBS doggy::experiments)
-doggy_add_test(test_export_deploy SOURCES unit/test_export_deploy.cpp LIBS doggy::experiments util)
+# Deploy plays a policy against a firmware on its own 4 ms clock (a thread, a pseudo-terminal).
+doggy_add_test(test_export_deploy SOURCES unit/test_export_deploy.cpp LIBS doggy::experiments util SERIAL)
 doggy_add_test(test_calibrate_command SOURCES unit/test_calibrate_command.cpp LIBS doggy::experiments)
 doggy_add_test(test_calibration_log SOURCES unit/test_calibration_log.cpp LIBS doggy::experiments LABELS sanitize)
 doggy_add_test(test_sweep_store SOURCES unit/test_sweep_store.cpp LIBS doggy::experiments LABELS sanitize)

@@ -119,6 +119,43 @@ TEST_F(SweepStoreTest, ShardsMergeIntoWhatOneWriterWrites) {
   EXPECT_FALSE(merged.contains(row(42).key));
 }
 
+TEST_F(SweepStoreTest, AGroupOfRowsIsWrittenWholeOrNotAtAll) {
+  SweepStore store(path("group.sqlite"));
+  store.insert(std::vector<SweepRow>{row(0), row(1), row(2)});
+  EXPECT_EQ(store.size(), 3U);
+  // A group with a key that is there already: none of its rows is written.
+  EXPECT_THROW(store.insert(std::vector<SweepRow>{row(3), row(1), row(4)}), SweepStoreError);
+  EXPECT_EQ(store.size(), 3U);
+  EXPECT_FALSE(store.contains(row(3).key));
+  // A group with one key twice likewise.
+  EXPECT_THROW(store.insert(std::vector<SweepRow>{row(5), row(5)}), SweepStoreError);
+  EXPECT_FALSE(store.contains(row(5).key));
+  store.insert(std::vector<SweepRow>{});  // nothing to write is no error
+  store.insert(std::vector<SweepRow>{row(3), row(4)});
+  SweepStore again(path("group.sqlite"));
+  ASSERT_EQ(again.size(), 5U);
+  EXPECT_EQ(again.rows()[4].metrics_json, row(4).metrics_json);
+}
+
+TEST_F(SweepStoreTest, ADatabaseOfAnotherSweepIsNotMerged) {
+  SweepStore ours(path("ours.sqlite"));
+  ours.setMetaOnce("sweep", "grid: w_p");
+  ours.insert(row(0));
+  SweepStore theirs(path("theirs.sqlite"));
+  theirs.setMetaOnce("sweep", "grid: w_u");
+  theirs.setMetaOnce("robot_parameters", "doggy.yaml");
+  theirs.insert(row(1));
+  EXPECT_THROW(ours.merge(theirs), SweepStoreError);
+  EXPECT_FALSE(ours.contains(row(1).key));
+  // One of the same sweep is merged, and the meta it has that ours lacks comes with it.
+  SweepStore shard(path("shard.sqlite"));
+  shard.setMetaOnce("sweep", "grid: w_p");
+  shard.setMetaOnce("robot_parameters", "doggy.yaml");
+  shard.insert(row(2));
+  EXPECT_EQ(ours.merge(shard), 1U);
+  EXPECT_EQ(ours.meta("robot_parameters"), "doggy.yaml");
+}
+
 TEST_F(SweepStoreTest, AFileThatIsNotADatabaseIsAClearError) {
   std::ofstream(path("notes.sqlite")) << "these are not the rows you are looking for\n";
   try {
