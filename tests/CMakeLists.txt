@@ -89,5 +89,7 @@ doggy_add_test(test_solver_conformance SOURCES conformance/test_solver_conforman
 if(DOGGY_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()
-# doggy tune: the tune file, the objective, the tiny tuning end to end.
-doggy_add_test(test_tune SOURCES unit/test_tune.cpp LIBS doggy::experiments LABELS sanitize)
+# doggy tune: the tune file and the objective (parsing: label sanitize), the tiny tuning end to
+# end (not under the sanitizers: its closed-loop runs take minutes there and parse nothing new).
+doggy_add_test(test_tune_config SOURCES unit/test_tune_config.cpp LIBS doggy::experiments LABELS sanitize)
+doggy_add_test(test_tune_command SOURCES unit/test_tune_command.cpp LIBS doggy::experiments)
