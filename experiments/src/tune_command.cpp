@@ -51,6 +51,8 @@ struct ResolvedTune {
   robot::RobotParameters parameters;
   TuneConfig config;
   SweepConfig held_out_search;  ///< config.search with the held-out task sets in place of the training ones
+  SweepPoint start;             ///< the batting config's own values of the parameters
+  std::size_t training_runs = 0, held_out_runs = 0;  ///< runs of one point on each list
   std::filesystem::path out_dir;
   int jobs = 1;
 };
@@ -109,9 +111,9 @@ ResolvedTune resolveTune(const TuneOptions& options) {
   run.held_out_search = run.config.search;
   run.held_out_search.task_sets = run.config.held_out;
   // Every run of the start, on both task lists, checked before anything runs (sweep_config.hpp).
-  const SweepPoint start = sweepPointOf(run.config.search, startValues(run.config.search));
-  (void)sweepEvaluations(run.config.search, {start}, run.parameters);
-  (void)sweepEvaluations(run.held_out_search, {start}, run.parameters);
+  run.start = sweepPointOf(run.config.search, startValues(run.config.search));
+  run.training_runs = sweepEvaluations(run.config.search, {run.start}, run.parameters).size();
+  run.held_out_runs = sweepEvaluations(run.held_out_search, {run.start}, run.parameters).size();
   requireGnuplot();
   const int cores = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
   run.jobs = options.jobs > 0 ? options.jobs : cores;
@@ -250,16 +252,16 @@ struct Search {
   }
 };
 
+// NaN (no successful run) is written as null by writeSummary.
 nlohmann::ordered_json statsJson(const PointStats& s) {
-  const auto number = [](double v) { return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json(); };
   nlohmann::ordered_json j;
-  j["objective"] = number(s.objective);
-  j["mean_position_error_m"] = number(s.mean_position_error_m);
-  j["median_position_error_m"] = number(s.median_position_error_m);
-  j["max_position_error_m"] = number(s.max_position_error_m);
-  j["mean_velocity_error_mps"] = number(s.mean_velocity_error_mps);
-  j["max_torque_over_limit_Nm"] = number(s.max_torque_over_limit_Nm);
-  j["max_joint_limit_violation_rad"] = number(s.max_joint_limit_violation_rad);
+  j["objective"] = s.objective;
+  j["mean_position_error_m"] = s.mean_position_error_m;
+  j["median_position_error_m"] = s.median_position_error_m;
+  j["max_position_error_m"] = s.max_position_error_m;
+  j["mean_velocity_error_mps"] = s.mean_velocity_error_mps;
+  j["max_torque_over_limit_Nm"] = s.max_torque_over_limit_Nm;
+  j["max_joint_limit_violation_rad"] = s.max_joint_limit_violation_rad;
   j["evaluations"] = s.evaluations;
   j["unsuccessful"] = s.unsuccessful;
   return j;
@@ -366,11 +368,10 @@ int tune(const ResolvedTune& run, spdlog::logger& log) {
   const SweepConfig& s = run.config.search;
   const std::size_t dimensions = s.parameters.size();
   log.info("tune: {} over {} parameters, at most {} evaluations of {} runs each ({} jobs); held-out: {} runs",
-           toString(run.config.algorithm), dimensions, run.config.max_evaluations,
-           sweepEvaluations(s, {sweepPointOf(s, startValues(s))}, run.parameters).size(), run.jobs,
-           sweepEvaluations(run.held_out_search, {sweepPointOf(s, startValues(s))}, run.parameters).size());
+           toString(run.config.algorithm), dimensions, run.config.max_evaluations, run.training_runs, run.jobs,
+           run.held_out_runs);
 
-  const SweepPoint start = sweepPointOf(s, startValues(s));
+  const SweepPoint& start = run.start;
   const PointStats start_training = statsOf(runPoint(run, s, start), run.config.objective);
   log.info("tune: the start (the batting config's weights): objective {:.4g} on the training runs",
            start_training.objective);
@@ -460,9 +461,7 @@ int tune(const ResolvedTune& run, spdlog::logger& log) {
   summary["parameters"] = parameters;
   summary["training"] = {{"start", statsJson(start_training)}, {"tuned", statsJson(best.stats)}};
   summary["held_out"] = {{"start", statsJson(start_held)}, {"tuned", statsJson(tuned_held)}};
-  summary["held_out_improvement"] = std::isfinite(start_held.objective / tuned_held.objective)
-                                        ? nlohmann::ordered_json(start_held.objective / tuned_held.objective)
-                                        : nlohmann::ordered_json();
+  summary["held_out_improvement"] = start_held.objective / tuned_held.objective;
   summary["wall_time_s"] = secondsSince(started);
   writeSummary(out, summary);
   log.info("tune: held-out objective {:.4g} with the start, {:.4g} tuned ({:.2f}x); wrote {} (weights.yaml, "

@@ -24,16 +24,6 @@ using namespace doggy::test;
 const fs::path kTuneFolder = fs::path(DOGGY_SOURCE_DIR) / "experiments" / "tune";
 const fs::path kTiny = kTuneFolder / "tiny.yaml";
 
-const std::string kValid = R"(parameters:
-  - {name: w_p, range: [1.0e5, 1.0e8], scale: log}
-  - {name: delta, range: [0.01, 100], scale: log}
-tasks: [../sweeps/tiny-tasks.csv]
-held_out: [tiny-held-out.csv]
-plants: [nominal]
-solvers: [tloc]
-tuning: {algorithm: bobyqa, max_evaluations: 5}
-)";
-
 std::string replaced(std::string text, const std::string& from, const std::string& to) {
   const std::size_t at = text.find(from);
   EXPECT_NE(at, std::string::npos) << from;
@@ -129,13 +119,14 @@ TEST_F(DoggyTune, UserErrorsExitTwoAndWriteNothing) {
   };
   expectUsage(tune(path("out"), {}, path("missing.yaml")), "cannot open tune file");
   expectUsage(tune(path("out"), {"--jobs", "-1"}), "--jobs");
-  // The file's task sets by absolute path: it is written into the temporary folder.
+  // The tiny tuning's file, its task sets by absolute path: it is written into the temporary folder.
   const std::string anywhere =
-      replaced(replaced(kValid, "../sweeps/tiny-tasks.csv", (kTuneFolder / "../sweeps/tiny-tasks.csv").string()),
+      replaced(replaced(readFile(kTiny), "../sweeps/tiny-tasks.csv", (kTuneFolder / "../sweeps/tiny-tasks.csv").string()),
                "tiny-held-out.csv", (kTuneFolder / "tiny-held-out.csv").string());
-  const fs::path one = writeFile("one.yaml", replaced(anywhere, "  - {name: delta, range: [0.01, 100], scale: log}\n", ""));
+  const std::string one_parameter = replaced(anywhere, "  - name: w_u\n    range: [1.0e-4, 1.0e-1]\n    scale: log\n", "");
+  const fs::path one = writeFile("one.yaml", replaced(one_parameter, "algorithm: cobyla", "algorithm: bobyqa"));
   expectUsage(tune(path("out"), {}, one), "bobyqa needs at least two parameters");
-  const fs::path bad = writeFile("bad.yaml", replaced(anywhere, "w_p", "w_q"));
+  const fs::path bad = writeFile("bad.yaml", replaced(anywhere, "name: w_p", "name: w_q"));
   expectUsage(tune(path("out"), {}, bad), "unknown parameter 'w_q'");
 }
 
