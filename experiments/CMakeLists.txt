@@ -1,59 +1,89 @@
-# doggy_experiments: the subcommands of the `doggy` program and the pieces they share (output
-# folder, CSV, summary.json, gnuplot plots, pwm inputs). Everything but main.cpp, so tests can
-# run the command line in-process.
-add_library(doggy_experiments
-  src/bat_command.cpp
-  src/bat_outputs.cpp
-  src/bench_command.cpp
-  src/bench_run.cpp
-  src/calibrate_command.cpp
-  src/calibration_log_csv.cpp
-  src/cli.cpp
-  src/closed_loop.cpp
-  src/command_support.cpp
-  src/common_options.cpp
-  src/csv_writer.cpp
-  src/deploy_command.cpp
-  src/excitation.cpp
-  src/export_command.cpp
-  src/firmware_session.cpp
-  src/json_summary.cpp
-  src/logging.cpp
-  src/output_directory.cpp
-  src/plant_variant.cpp
-  src/plot.cpp
-  src/policy_frames.cpp
-  src/pwm_input.cpp
-  src/pwm_profile.cpp
-  src/qemu_link.cpp
-  src/reproduce_command.cpp
-  src/serial_port.cpp
-  src/simulate_command.cpp
-  src/sweep_command.cpp
-  src/sweep_config.cpp
-  src/sweep_report.cpp
-  src/sweep_store.cpp
-  src/task_options.cpp
-  src/tasks_command.cpp
-  src/tune_command.cpp
-  src/tune_config.cpp
-  src/version.cpp
-  src/yaml_text.cpp)
-add_library(doggy::experiments ALIAS doggy_experiments)
-target_include_directories(doggy_experiments PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(doggy_experiments
-  PUBLIC doggy::solvers doggy::robot doggy::plant doggy::calibration CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
-         fmt::fmt Eigen3::Eigen
-  PRIVATE SQLite::SQLite3 NLopt::nlopt doggy::warnings)
-target_compile_definitions(doggy_experiments PRIVATE DOGGY_VERSION="${PROJECT_VERSION}"
-  # The built-in task set of `doggy bench` (written by `doggy tasks generate --n 10 --seed 1`).
-  DOGGY_DEFAULT_TASK_SET_FILE="${CMAKE_CURRENT_SOURCE_DIR}/tasks/default.csv")
+# experiments/: the back half of the data flow, one folder (and one library) per stage:
+#
+#   inputs ─┐
+#           ├─> closed_loop (solver → policy → firmware → plant) ──> outputs ──> campaigns
+#   firmware_link ─┘                                                                │
+#                                              command_line (the `doggy` program) <─┘
+#
+# Each library's include path holds its own folder only, and it links just the stages it uses,
+# so an include that points back up the flow (closed_loop including a command's header, say)
+# does not compile. docs/architecture.md describes each folder's job.
+
+# doggy_add_stage(NAME SOURCES ... [PUBLIC libs...] [PRIVATE libs...]): one stage's library,
+# doggy::NAME, with experiments/NAME as its public include folder.
+function(doggy_add_stage name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
+  add_library(doggy_${name} ${ARG_SOURCES})
+  add_library(doggy::${name} ALIAS doggy_${name})
+  target_include_directories(doggy_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/${name})
+  target_link_libraries(doggy_${name} PUBLIC ${ARG_PUBLIC} PRIVATE ${ARG_PRIVATE} doggy::warnings)
+endfunction()
+
+# What drives a run besides the task: pwm profiles, excitation signals, calibration logs.
+doggy_add_stage(inputs
+  SOURCES inputs/pwm_profile.cpp inputs/excitation.cpp inputs/calibration_log_csv.cpp
+  PUBLIC doggy::robot doggy::calibration Eigen3::Eigen
+  PRIVATE fmt::fmt)
+
+# The PC's end of the firmware link: the firmware in-process (SIL), in QEMU (PIL), on a serial
+# device, and the policy file it plays.
+doggy_add_stage(firmware_link
+  SOURCES firmware_link/firmware_session.cpp firmware_link/qemu_link.cpp firmware_link/serial_port.cpp
+          firmware_link/policy_frames.cpp
+  PUBLIC doggy::solvers doggy::robot doggy::fw_core
+  PRIVATE fmt::fmt)
 # Where QemuLink finds the Cortex-M4 images (processor in the loop); DOGGY_M4_ELF_DIR in the
 # environment overrides it at run time.
-set_property(SOURCE src/qemu_link.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+set_property(SOURCE firmware_link/qemu_link.cpp APPEND PROPERTY COMPILE_DEFINITIONS
   DOGGY_M4_ELF_DIR="${DOGGY_M4_BUILD_DIR}/firmware")
 
+# Solver, firmware and plant at 250 Hz (thesis Pseudo Code 1), the plant variants, the one
+# benchmark evaluation bench, sweep and tune share, and the pool that runs evaluations.
+doggy_add_stage(closed_loop
+  SOURCES closed_loop/closed_loop.cpp closed_loop/plant_variant.cpp closed_loop/bench_run.cpp
+          closed_loop/evaluation_pool.cpp
+  PUBLIC doggy::firmware_link doggy::solvers doggy::problems doggy::robot doggy::plant nlohmann_json::nlohmann_json
+         Eigen3::Eigen
+  PRIVATE fmt::fmt)
+# The built-in task set of `doggy bench` (written by `doggy tasks generate --n 10 --seed 1`).
+set_property(SOURCE closed_loop/bench_run.cpp APPEND PROPERTY COMPILE_DEFINITIONS
+  DOGGY_DEFAULT_TASK_SET_FILE="${CMAKE_CURRENT_SOURCE_DIR}/tasks/default.csv")
+
+# What a run leaves: the output folder (whole sets, atomic replace), CSV, summary.json, gnuplot
+# plots, config.yaml text, the version stamp, a closed-loop trajectory's files.
+doggy_add_stage(outputs
+  SOURCES outputs/output_directory.cpp outputs/csv_writer.cpp outputs/json_summary.cpp outputs/plot.cpp
+          outputs/yaml_text.cpp outputs/version.cpp outputs/plant_state_columns.cpp outputs/bat_outputs.cpp
+  PUBLIC doggy::closed_loop nlohmann_json::nlohmann_json Eigen3::Eigen
+  PRIVATE fmt::fmt)
+target_compile_definitions(doggy_outputs PRIVATE DOGGY_VERSION="${PROJECT_VERSION}")
+
+# Many runs: the sweep config and its designs, the results store (SQLite stays in here), the
+# tuning's file and objective.
+doggy_add_stage(campaigns
+  SOURCES campaigns/sweep_config.cpp campaigns/sweep_store.cpp campaigns/tune_config.cpp
+  PUBLIC doggy::closed_loop doggy::outputs
+  PRIVATE SQLite::SQLite3 fmt::fmt)
+
+# The `doggy` command line: options, one file per subcommand, logging. Everything but main.cpp,
+# so tests can run the command line in-process.
+doggy_add_stage(command_line
+  SOURCES command_line/cli.cpp command_line/command_support.cpp command_line/common_options.cpp
+          command_line/task_options.cpp command_line/pwm_input.cpp command_line/logging.cpp
+          command_line/bat_command.cpp command_line/bench_command.cpp command_line/calibrate_command.cpp
+          command_line/deploy_command.cpp command_line/export_command.cpp command_line/reproduce_command.cpp
+          command_line/simulate_command.cpp command_line/sweep_command.cpp command_line/sweep_report_command.cpp
+          command_line/tasks_command.cpp command_line/tune_command.cpp
+  PUBLIC doggy::campaigns doggy::outputs doggy::closed_loop doggy::firmware_link doggy::inputs CLI11::CLI11
+         spdlog::spdlog fmt::fmt
+  PRIVATE NLopt::nlopt)
+
+# The whole back half, for the tests that run the command line.
+add_library(doggy_experiments INTERFACE)
+add_library(doggy::experiments ALIAS doggy_experiments)
+target_link_libraries(doggy_experiments INTERFACE doggy::command_line)
+
 # The program itself, built into <build>/bin/doggy.
-add_executable(doggy src/main.cpp)
-target_link_libraries(doggy PRIVATE doggy::experiments doggy::warnings)
+add_executable(doggy command_line/main.cpp)
+target_link_libraries(doggy PRIVATE doggy::command_line doggy::warnings)
 set_target_properties(doggy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -2,7 +2,7 @@
 # model is header-only so the robot model (double) and the firmware (float) share one source.
 
 # On the microcontroller the firmware is C++17 (the freestanding-friendly subset of
-# architecture.md); the top level's C++20 is for the host.
+# docs/architecture.md); the top level's C++20 is for the host.
 if(CMAKE_CROSSCOMPILING)
   set(CMAKE_CXX_STANDARD 17)
 endif()

@@ -23,6 +23,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # plots (PNG via the pngcairo terminal)
   gnuplot-nox
+  # Debian's Python for the repository's checks (scripts/check-docs.py, scripts/compare-outputs.py)
+  python3
   # sweeps: GNU parallel runs shards side by side (scripts/sweep-shard-check.sh, docs/sweeps.md)
   parallel
   # the Cortex-M4 firmware (preset m4) and processor in the loop: the cross compiler, its C and

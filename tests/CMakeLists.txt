@@ -56,7 +56,8 @@ doggy_add_test(test_nlopt SOURCES unit/test_nlopt.cpp LIBS doggy::solvers)
 doggy_add_test(test_ipopt SOURCES unit/test_ipopt.cpp LIBS doggy::solvers)
 doggy_add_test(test_pwm_profile SOURCES unit/test_pwm_profile.cpp LIBS doggy::experiments LABELS sanitize)
 doggy_add_test(test_cli SOURCES unit/test_cli.cpp LIBS doggy::experiments yaml-cpp LABELS sanitize)
-doggy_add_test(test_closed_loop SOURCES unit/test_closed_loop.cpp LIBS doggy::experiments)
+doggy_add_test(test_closed_loop SOURCES unit/test_closed_loop.cpp LIBS doggy::closed_loop)
+doggy_add_test(test_evaluation_pool SOURCES unit/test_evaluation_pool.cpp LIBS doggy::closed_loop LABELS sanitize)
 doggy_add_test(test_bat_command SOURCES unit/test_bat_command.cpp LIBS doggy::experiments yaml-cpp)
 doggy_add_test(test_bench_command SOURCES unit/test_bench_command.cpp LIBS doggy::experiments yaml-cpp)
 doggy_add_test(test_reproduce SOURCES unit/test_reproduce.cpp LIBS doggy::experiments)
@@ -83,6 +84,10 @@ target_include_directories(test_m4_bench PRIVATE ${DOGGY_SOURCE_DIR}/firmware/ap
 add_test(NAME firmware_elf_checks COMMAND bash ${DOGGY_SOURCE_DIR}/scripts/check-firmware-elf.sh ${DOGGY_M4_BUILD_DIR})
 set_tests_properties(firmware_elf_checks PROPERTIES LABELS m4 SKIP_RETURN_CODE 77)
 
+# The documentation against the tree: README's layout table and docs/architecture.md name every
+# folder, every relative link resolves, no file cites notes outside the repository.
+add_test(NAME docs_match_tree COMMAND /usr/bin/python3 ${DOGGY_SOURCE_DIR}/scripts/check-docs.py ${DOGGY_SOURCE_DIR})
+
 # Every registered solver through the solver interface (issue 4's conformance suite).
 doggy_add_test(test_solver_conformance SOURCES conformance/test_solver_conformance.cpp LIBS doggy::solvers)
 
@@ -91,5 +96,5 @@ if(DOGGY_BUILD_BENCHMARKS)
 endif()
 # doggy tune: the tune file and the objective (parsing: label sanitize), the tiny tuning end to
 # end (not under the sanitizers: its closed-loop runs take minutes there and parse nothing new).
-doggy_add_test(test_tune_config SOURCES unit/test_tune_config.cpp LIBS doggy::experiments LABELS sanitize)
+doggy_add_test(test_tune_config SOURCES unit/test_tune_config.cpp LIBS doggy::campaigns LABELS sanitize)
 doggy_add_test(test_tune_command SOURCES unit/test_tune_command.cpp LIBS doggy::experiments)

@@ -3,7 +3,7 @@
 // (label m4), which sends the robot model in a CONFIG frame and prints the report
 // (bench_report.hpp).
 //
-// The sequence is processor in the loop's rhythm (app/main.cpp, experiments/src/closed_loop.cpp),
+// The sequence is processor in the loop's rhythm (app/main.cpp, experiments/closed_loop/closed_loop.cpp),
 // generated on the board so that no UART traffic enters the timed intervals:
 //   - every sample one SENSORS frame, made from a smooth joint trajectory (three sines, bearing at
 //     rest) with the gyroscopes' readings of eq. (4.5)/(4.6) at that state;
@@ -299,6 +299,9 @@ void runRobotConfiguration() {
 
 }  // namespace
 
+// One long loop on purpose: every part is timed between two reads of the instruction timer, in
+// the order the 250 Hz step runs them. Moving a part into a function of its own would put the
+// call into some timed spans and not others and change the figures docs/firmware.md quotes.
 int main() {
   board::init();
   const bool timer_valid = board::calibrateInstructionTimer().valid;

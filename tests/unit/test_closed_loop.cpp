@@ -1,4 +1,4 @@
-// The closed-loop batting run of experiments/src/closed_loop.hpp (thesis §5.5, Pseudo Code 1
+// The closed-loop batting run of experiments/closed_loop/closed_loop.hpp (thesis §5.5, Pseudo Code 1
 // and 2) against the CVODE plant: the policy shift of PC1 line 7, the bookkeeping of a run
 // (samples, solves, the hand-over of a delayed policy), and the accuracy figures of the thesis
 // task of Table 5.1 (t_d = 0.6 s, p_d = (0, 0, 2.0233) m, v_d = (1.7629, 1.7629, 0) m/s) in the

@@ -1,5 +1,5 @@
 // The pwm input of `doggy simulate`: the profile file parser (every rule of the format in
-// experiments/src/pwm_profile.hpp, with its one-line FILE:LINE messages), the zero-order hold,
+// experiments/inputs/pwm_profile.hpp, with its one-line FILE:LINE messages), the zero-order hold,
 // the built-in excitations and the resolution of --input/--duration/--amplitude.
 #include <gtest/gtest.h>
 

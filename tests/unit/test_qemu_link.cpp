@@ -1,5 +1,5 @@
 // Processor in the loop, end to end: the Cortex-M4 images of the m4 preset in QEMU (mps2-an386)
-// through QemuLink (experiments/src/qemu_link.hpp).
+// through QemuLink (experiments/firmware_link/qemu_link.hpp).
 //   - the link self-test image (doggy_fw_link_echo): the instruction timer's boot calibration,
 //     frames of every size echoed intact, a corrupted frame rejected and the stream resynchronised,
 //     the cost of decoding a 10-step GAINS frame, round-trip throughput;

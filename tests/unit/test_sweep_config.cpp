@@ -1,4 +1,4 @@
-// The sweep config (experiments/src/sweep_config.hpp): the three designs and their points, the
+// The sweep config (experiments/campaigns/sweep_config.hpp): the three designs and their points, the
 // evaluation list, the keys' stability and identity, and every kind of bad input rejected with
 // a message naming the key (label sanitize: this is a parser).
 #include <gtest/gtest.h>

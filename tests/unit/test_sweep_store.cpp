@@ -1,4 +1,4 @@
-// The sweep results database (issue 7, experiments/src/sweep_store.hpp): rows survive reopening
+// The sweep results database (issue 7, experiments/campaigns/sweep_store.hpp): rows survive reopening
 // and a killed writer, a key is never written twice, a database of another sweep is refused,
 // shards merge into what one writer would have written, and bad files get a clear error.
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// `doggy tune` end to end (experiments/src/tune_command.hpp) on the tiny tuning: its start
+// `doggy tune` end to end (experiments/command_line/tune_command.hpp) on the tiny tuning: its start
 // objective recomputed independently from `doggy bench`'s results.csv on the same tasks, the best
 // row of history.csv is the result in summary.json and weights.yaml (which the batting config
 // loader reads back), the search does not depend on --jobs, and user errors exit 2 with nothing

@@ -1,4 +1,4 @@
-// doggy tune's file and objective (experiments/src/tune_config.hpp): the shipped tune files and
+// doggy tune's file and objective (experiments/campaigns/tune_config.hpp): the shipped tune files and
 // their defaults, every refused input naming its key, and the objective's formula on hand-made
 // rows. The command end to end is test_tune_command's.
 #include <gtest/gtest.h>

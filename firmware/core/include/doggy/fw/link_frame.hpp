@@ -324,6 +324,9 @@ typename FrameDecoder<kMaxPayload>::Result FrameDecoder<kMaxPayload>::push(std::
   return Result::kNeedMore;
 }
 
+// One long function on purpose: the hot path of the link (docs/firmware.md's GAINS figures).
+// Its state stays in registers across the word loops only while it is one function; split, each
+// part would reload and store it.
 template <std::size_t kMaxPayload>
 std::size_t FrameDecoder<kMaxPayload>::push(const std::uint8_t* data, std::size_t size, Result& result) {
   // The decoder's state in locals (registers). Long runs — data bytes inside a block, runs of

@@ -46,7 +46,7 @@ enum class FallbackReason : std::uint8_t {
   kRequested = 5,       ///< a MODE message asked for it
 };
 
-/// One step of the affine policy u = u_ff + K (x − x_ref) (delta form, architecture.md).
+/// One step of the affine policy u = u_ff + K (x − x_ref) (delta form, docs/architecture.md).
 struct GainStep {
   float u_ff_Nm[kJoints];
   float gain[kJoints][kControlStates];  ///< N m per unit of the control state

@@ -7,8 +7,8 @@
 // constexpr-friendly computation on scalars of one joint.
 //
 // Conventions: θ̇ is the motor velocity on the link side in rad/s (the thesis' eq. (2.4) writes
-// θ̇_m but means the link-side θ̇, see doggy-parameters.md); p is the pwm duty in [-1, 1];
-// torques are link-side N m.
+// θ̇_m but means the link-side θ̇, see docs/parameters.md, "Thesis typos"); p is the pwm duty in
+// [-1, 1]; torques are link-side N m.
 
 namespace doggy::fw {
 
@@ -29,7 +29,7 @@ struct MotorDriverConstants {
 
 /// Derives every dependent constant from the four base ones (thesis eqs. (2.5), (2.8), (3.11),
 /// (5.7)). With an ideal DC motor the torque constant equals the back-EMF constant, so
-/// k_pwm = r_g k_τ / R_m = U_max k_pv / R_m and the gear ratio cancels (doggy-parameters.md).
+/// k_pwm = r_g k_τ / R_m = U_max k_pv / R_m and the gear ratio cancels (docs/parameters.md, `motor`).
 template <typename T>
 constexpr MotorDriverConstants<T> makeMotorDriverConstants(T supply_voltage_V, T resistance_ohm,
                                                            T current_limit_A,

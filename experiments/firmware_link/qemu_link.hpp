@@ -105,6 +105,8 @@ class QemuLink final : public FirmwareTransport {
   // stderr_text_) or, if `want_write`, for room in its input. Throws if QEMU has gone.
   PumpResult pump(int timeout_ms, bool want_write);
   // uart_on_pty: reads QEMU's output until it names the terminal (pty_device_).
+  /// Forks and execs QEMU on command_ with its UART on a socket pair and its stderr on a pipe.
+  void spawn(const std::filesystem::path& qemu);
   void awaitPtyDevice();
   // Reaps QEMU, and throws QemuLinkError with `what`, its exit status and its messages.
   [[noreturn]] void failExited(const std::string& what);

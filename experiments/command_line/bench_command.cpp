@@ -1,12 +1,10 @@
 #include "bench_command.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <limits>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -26,6 +24,7 @@
 #include "doggy/problems/task_set.hpp"
 #include "doggy/robot/parameters.hpp"
 #include "doggy/solvers/solver.hpp"
+#include "evaluation_pool.hpp"
 #include "json_summary.hpp"
 #include "logging.hpp"
 #include "output_directory.hpp"
@@ -34,10 +33,6 @@
 #include "task_options.hpp"
 #include "version.hpp"
 #include "yaml_text.hpp"
-
-#ifndef DOGGY_DEFAULT_TASK_SET_FILE
-#error "DOGGY_DEFAULT_TASK_SET_FILE must name experiments/tasks/default.csv (experiments/CMakeLists.txt sets it)"
-#endif
 
 namespace doggy::experiments {
 namespace {
@@ -97,7 +92,72 @@ std::vector<std::string> parseSolvers(const std::string& text) {
   return names;
 }
 
-ResolvedBench resolveBench(const BenchOptions& options) {
+/// The task set the options name (--random, --tasks or the default), every task checked.
+struct BenchTasks {
+  problems::TaskSet tasks;
+  std::string source;
+  std::vector<std::string> skipped_rows;
+};
+
+BenchTasks loadBenchTasks(const BenchOptions& options, const robot::RobotParameters& parameters,
+                          const problems::BattingConfig& config, const std::filesystem::path& config_file) {
+  BenchTasks loaded;
+  if (options.random_tasks) {
+    loaded.tasks = problems::randomTaskSet(parameters, *options.random_tasks, options.seed);
+    loaded.source = fmt::format("random: {} tasks, seed {}", *options.random_tasks, options.seed);
+    for (const problems::TaskSetEntry& entry : loaded.tasks) {
+      try {
+        problems::validateTask(entry.task, parameters.geometry, config.horizon_s, parameters.sample_time_s,
+                               config.task_tolerances);
+      } catch (const problems::TaskError& problem) {
+        throw UsageError(fmt::format("--random: generated task '{}' does not fit the batting config {}: {}",
+                                     entry.id, config_file.string(), problem.what()));
+      }
+    }
+  } else {
+    const std::filesystem::path file = options.tasks_file.empty() ? defaultTaskSetFile() : options.tasks_file;
+    loaded.tasks =
+        problems::loadTaskSet(file, parameters, config, options.on_bad_row == "skip" ? &loaded.skipped_rows : nullptr);
+    loaded.source = absoluteOrAsGiven(file).string();
+  }
+  return loaded;
+}
+
+/// The index of --plot-task in the task set (0 when not given).
+std::size_t plotTaskIndex(const BenchOptions& options, const problems::TaskSet& tasks) {
+  if (options.plot_task.empty()) return 0;
+  const auto found = std::find_if(tasks.begin(), tasks.end(), [&options](const problems::TaskSetEntry& entry) {
+    return entry.id == options.plot_task;
+  });
+  if (found == tasks.end()) {
+    std::vector<std::string> ids;
+    for (std::size_t i = 0; i < std::min<std::size_t>(tasks.size(), 5); ++i) ids.push_back(tasks[i].id);
+    throw UsageError(fmt::format("--plot-task: no task '{}' in the task set (ids: {}{})", options.plot_task,
+                                 joinNames(ids), tasks.size() > ids.size() ? ", ..." : ""));
+  }
+  return static_cast<std::size_t>(found - tasks.begin());
+}
+
+/// Every (task, solver) run checked before anything runs.
+void checkEveryRun(const robot::RobotParameters& parameters, const problems::BattingConfig& config,
+                   const problems::TaskSet& tasks, const std::vector<std::string>& solver_names,
+                   const ClosedLoopSettings& settings) {
+  for (const problems::TaskSetEntry& entry : tasks) {
+    ClosedLoopSettings check = settings;
+    check.initial_state = entry.initial_state;
+    for (const std::string& name : solver_names) {
+      check.solver = name;
+      try {
+        validateClosedLoop(parameters, config, entry.task, check);
+      } catch (const std::exception& error) {
+        throw UsageError(fmt::format("task '{}': {}", entry.id, error.what()));
+      }
+    }
+  }
+}
+
+/// The option values that need no file (UsageError).
+void checkBenchChoices(const BenchOptions& options) {
   if (std::find(kModes.begin(), kModes.end(), options.mode) == kModes.end()) {
     throw UsageError(fmt::format("--mode: must be open-loop or mpc, got '{}'", options.mode));
   }
@@ -105,6 +165,10 @@ ResolvedBench resolveBench(const BenchOptions& options) {
   if (std::find(plants.begin(), plants.end(), options.plant) == plants.end()) {
     throw UsageError(fmt::format("--plant: must be {}, got '{}'", joinNames(plants), options.plant));
   }
+}
+
+ResolvedBench resolveBench(const BenchOptions& options) {
+  checkBenchChoices(options);
   std::vector<std::string> solver_names = parseSolvers(options.solvers);
   if (options.repeats < 1 || options.repeats > kMaxRepeats) {
     throw UsageError(fmt::format("--repeats: must be in [1, {}], got {}", kMaxRepeats, options.repeats));
@@ -128,40 +192,8 @@ ResolvedBench resolveBench(const BenchOptions& options) {
   if (options.jobs < 0 || options.jobs > kMaxJobs) {
     throw UsageError(fmt::format("--jobs: must be in [0, {}] (0: one per core), got {}", kMaxJobs, options.jobs));
   }
-  problems::TaskSet tasks;
-  std::vector<std::string> skipped_rows;
-  std::string task_source;
-  if (options.random_tasks) {
-    tasks = problems::randomTaskSet(parameters, *options.random_tasks, options.seed);
-    task_source = fmt::format("random: {} tasks, seed {}", *options.random_tasks, options.seed);
-    for (const problems::TaskSetEntry& entry : tasks) {
-      try {
-        problems::validateTask(entry.task, parameters.geometry, config.horizon_s, parameters.sample_time_s,
-                               config.task_tolerances);
-      } catch (const problems::TaskError& problem) {
-        throw UsageError(fmt::format("--random: generated task '{}' does not fit the batting config {}: {}",
-                                     entry.id, config_file.string(), problem.what()));
-      }
-    }
-  } else {
-    const std::filesystem::path file = options.tasks_file.empty() ? defaultTaskSetFile() : options.tasks_file;
-    tasks = problems::loadTaskSet(file, parameters, config, options.on_bad_row == "skip" ? &skipped_rows : nullptr);
-    task_source = absoluteOrAsGiven(file).string();
-  }
-
-  std::size_t plot_task = 0;
-  if (!options.plot_task.empty()) {
-    const auto found = std::find_if(tasks.begin(), tasks.end(), [&options](const problems::TaskSetEntry& entry) {
-      return entry.id == options.plot_task;
-    });
-    if (found == tasks.end()) {
-      std::vector<std::string> ids;
-      for (std::size_t i = 0; i < std::min<std::size_t>(tasks.size(), 5); ++i) ids.push_back(tasks[i].id);
-      throw UsageError(fmt::format("--plot-task: no task '{}' in the task set (ids: {}{})", options.plot_task,
-                                   joinNames(ids), tasks.size() > ids.size() ? ", ..." : ""));
-    }
-    plot_task = static_cast<std::size_t>(found - tasks.begin());
-  }
+  BenchTasks loaded = loadBenchTasks(options, parameters, config, config_file);
+  const std::size_t plot_task = plotTaskIndex(options, loaded.tasks);
 
   ClosedLoopSettings settings;
   settings.mode = options.mode == "mpc" ? ClosedLoopMode::kMpc : ClosedLoopMode::kOpenLoop;
@@ -173,26 +205,15 @@ ResolvedBench resolveBench(const BenchOptions& options) {
   // Open loop, the run covers the horizon the policy was computed for: past it the policy holds
   // its last law and the robot coasts (closed_loop.hpp), which says nothing about the solver.
   if (settings.mode == ClosedLoopMode::kOpenLoop) settings.duration_s = config.horizon_s;
-  for (const problems::TaskSetEntry& entry : tasks) {
-    ClosedLoopSettings check = settings;
-    check.initial_state = entry.initial_state;
-    for (const std::string& name : solver_names) {
-      check.solver = name;
-      try {
-        validateClosedLoop(parameters, config, entry.task, check);
-      } catch (const std::exception& error) {
-        throw UsageError(fmt::format("task '{}': {}", entry.id, error.what()));
-      }
-    }
-  }
+  checkEveryRun(parameters, config, loaded.tasks, solver_names, settings);
   requireGnuplot();
   const int cores = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
   const int jobs = options.jobs == 0 ? cores : options.jobs;
   return ResolvedBench{std::move(parameters),
                        std::move(config),
-                       std::move(tasks),
-                       std::move(task_source),
-                       std::move(skipped_rows),
+                       std::move(loaded.tasks),
+                       std::move(loaded.source),
+                       std::move(loaded.skipped_rows),
                        jobs,
                        std::move(solver_names),
                        std::move(settings),
@@ -722,30 +743,26 @@ int bench(const BenchOptions& options, const ResolvedBench& run, spdlog::logger&
   std::vector<std::optional<ClosedLoopResult>> plot_runs(run.solvers.size());
   for (const std::string& skipped : run.skipped_rows) log.warn("bench: skipped task row (--on-bad-row skip): {}", skipped);
   for (auto& task_rows : rows) task_rows.resize(run.solvers.size());
-  // A pool of `jobs` threads takes the (task, solver) runs in order. Each run builds its own
-  // problem, solver and plant, so they share nothing but the read-only inputs; Ipopt serialises
-  // its own solves (MUMPS is not thread-safe, solvers/ipopt). Solve times measured while the
-  // other core works are a little longer: --jobs 1 gives the undisturbed figures.
-  std::mutex progress_mutex;
-  std::mutex ipopt_mutex;
-  std::atomic<std::size_t> next{0};
+  // The pool takes the (task, solver) runs in order. Each run builds its own problem, solver and
+  // plant, so they share nothing but the read-only inputs. Solve times measured while the other
+  // core works are a little longer: --jobs 1 gives the undisturbed figures.
   std::size_t done = 0;
   int failed = 0;
   const Clock::time_point loop_started = Clock::now();
-  const auto worker = [&] {
-    for (std::size_t job = next++; job < total; job = next++) {
-      const std::size_t t = job / run.solvers.size(), s = job % run.solvers.size();
-      std::optional<ClosedLoopResult>* keep = t == run.plot_task ? &plot_runs[s] : nullptr;
-      // Ipopt runs one at a time (its solver holds a lock around MUMPS); taking the turn here,
-      // before the run starts, keeps the wait out of the measured solve times.
-      std::unique_lock<std::mutex> ipopt_turn(ipopt_mutex, std::defer_lock);
-      if (runsOneAtATime(run.solvers[s])) ipopt_turn.lock();
-      ClosedLoopSettings settings = run.settings;
-      settings.solver = run.solvers[s];
-      BenchRow row = runBenchEvaluation(run.parameters, model_parameters, run.config, settings, run.tasks[t],
-                                        options.repeats, keep);
-      if (ipopt_turn.owns_lock()) ipopt_turn.unlock();
-      const std::lock_guard<std::mutex> lock(progress_mutex);
+  EvaluationJobs jobs;
+  jobs.count = total;
+  jobs.takesTurns = [&](std::size_t job) { return runsOneAtATime(run.solvers[job % run.solvers.size()]); };
+  jobs.run = [&](std::size_t job) {
+    const std::size_t t = job / run.solvers.size(), s = job % run.solvers.size();
+    std::optional<ClosedLoopResult>* keep = t == run.plot_task ? &plot_runs[s] : nullptr;
+    ClosedLoopSettings settings = run.settings;
+    settings.solver = run.solvers[s];
+    rows[t][s] = runBenchEvaluation(run.parameters, model_parameters, run.config, settings, run.tasks[t],
+                                    options.repeats, keep);
+  };
+  runEvaluationPool(jobs, static_cast<std::size_t>(run.jobs), [&](const std::vector<std::size_t>& finished) {
+    for (const std::size_t job : finished) {
+      const BenchRow& row = rows[job / run.solvers.size()][job % run.solvers.size()];
       ++done;
       const double elapsed_s = secondsSince(loop_started);
       const double eta_s = elapsed_s / static_cast<double>(done) * static_cast<double>(total - done);
@@ -760,15 +777,8 @@ int bench(const BenchOptions& options, const ResolvedBench& run, spdlog::logger&
       if (!row.repeats_identical) {
         log.warn("bench: {} {}: the repeated solves differ; results.csv reports the first", row.task, row.solver);
       }
-      rows[t][s] = std::move(row);
     }
-  };
-  {
-    const std::size_t threads = std::min<std::size_t>(static_cast<std::size_t>(run.jobs), total);
-    std::vector<std::jthread> pool;
-    for (std::size_t i = 1; i < threads; ++i) pool.emplace_back(worker);
-    worker();
-  }
+  });
   const std::vector<SolverStats> stats = solverStats(run, rows);
   const double wall_time_s = secondsSince(started);
 
@@ -795,8 +805,6 @@ int bench(const BenchOptions& options, const ResolvedBench& run, spdlog::logger&
 
 }  // namespace
 
-std::filesystem::path defaultTaskSetFile() { return DOGGY_DEFAULT_TASK_SET_FILE; }
-
 int runBench(const BenchOptions& options, const CommandStreams& streams) {
   const Clock::time_point started = Clock::now();
   return runCommand<robot::ParameterError, problems::ConfigError, problems::TaskError, problems::TaskSetError,
@@ -808,20 +816,8 @@ int runBench(const BenchOptions& options, const CommandStreams& streams) {
       });
 }
 
-Subcommand addBenchCommand(CLI::App& parent) {
-  CLI::App* command = parent.add_subcommand(
-      "bench",
-      "Benchmark solvers on a task set: every solver solves every task from its initial state (--repeats "
-      "times; median solve time), then its policy runs in closed loop in the simulated plant; writes "
-      "results.csv, summary.md, summary.json, tasks.csv, errors.png, solve_times.png, trajectories.png and "
-      "config.yaml into --out.");
-  auto options = std::make_shared<BenchOptions>();
-  addCommonOptions(*command, options->common, kBenchDefaultOutDir);
-  command
-      ->add_option("--solvers", options->solvers,
-                   fmt::format("comma-separated solvers to compare, any of the registered {}; default: {}",
-                               joinNames(solvers::registeredSolverNames()), options->solvers))
-      ->type_name("LIST");
+/// --tasks, --random and --seed: which task set the bench runs.
+void addBenchTaskOptions(CLI::App* command, const std::shared_ptr<BenchOptions>& options) {
   CLI::Option* tasks =
       command
           ->add_option("--tasks", options->tasks_file,
@@ -845,6 +841,10 @@ Subcommand addBenchCommand(CLI::App& parent) {
       ->type_name("N")
       ->check(nonNegativeInteger())
       ->needs(random);
+}
+
+/// How each (task, solver) runs: repeats, mode, plant, firmware, bad rows, jobs, plot, config.
+void addBenchRunOptions(CLI::App* command, const std::shared_ptr<BenchOptions>& options) {
   command
       ->add_option("--repeats", options->repeats,
                    fmt::format("solves per task and solver, in [1, {}]; the solve time is their median and the "
@@ -882,11 +882,29 @@ Subcommand addBenchCommand(CLI::App& parent) {
                                "default: {}",
                                problems::defaultBattingConfigFile().string()))
       ->type_name("FILE");
+}
+
+Subcommand addBenchCommand(CLI::App& parent) {
+  CLI::App* command = parent.add_subcommand(
+      "bench",
+      "Benchmark solvers on a task set: every solver solves every task from its initial state (--repeats "
+      "times; median solve time), then its policy runs in closed loop in the simulated plant; writes "
+      "results.csv, summary.md, summary.json, tasks.csv, errors.png, solve_times.png, trajectories.png and "
+      "config.yaml into --out.");
+  auto options = std::make_shared<BenchOptions>();
+  addCommonOptions(*command, options->common, kBenchDefaultOutDir);
+  command
+      ->add_option("--solvers", options->solvers,
+                   fmt::format("comma-separated solvers to compare, any of the registered {}; default: {}",
+                               joinNames(solvers::registeredSolverNames()), options->solvers))
+      ->type_name("LIST");
+  addBenchTaskOptions(command, options);
+  addBenchRunOptions(command, options);
   command->footer(
       "Outputs in --out: results.csv (one row per task and solver: status, success, plant status, "
       "iterations, solve time, cost, predicted and plant limit violations, |dp| and |dv| at t_d, policy "
       "finite), summary.md and summary.json (per solver: success and finite-policy rates, error and "
-      "solve-time percentiles, time ratio against tloc; see experiments/src/bench_command.hpp for every key), "
+      "solve-time percentiles, time ratio against tloc; see experiments/command_line/bench_command.hpp for every key), "
       "tasks.csv (the tasks run), errors.png, solve_times.png and trajectories.png (with their .dat and .gp), "
       "config.yaml (every option, the robot parameters and the batting config).\n"
       "Exit status: 0 every run succeeded; 1 a solve or a plant run failed (all outputs are written; "

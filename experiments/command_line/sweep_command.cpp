@@ -1,16 +1,11 @@
 #include "sweep_command.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <charconv>
-#include <condition_variable>
-#include <deque>
 #include <exception>
 #include <filesystem>
-#include <iterator>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <set>
 #include <string>
@@ -26,9 +21,10 @@
 #include "command_support.hpp"
 #include "common_options.hpp"
 #include "doggy/robot/parameters.hpp"
+#include "evaluation_pool.hpp"
 #include "logging.hpp"
 #include "sweep_config.hpp"
-#include "sweep_report.hpp"
+#include "sweep_report_command.hpp"
 #include "sweep_store.hpp"
 
 namespace doggy::experiments {
@@ -180,38 +176,20 @@ int sweep(const SweepOptions& options, const ResolvedSweep& run, spdlog::logger&
            options.db_file.string(), pending.size(), threads);
 
   // Workers compute; the calling thread is the one writer (SQLite connection, progress).
-  std::mutex mutex;
-  std::condition_variable finished_one;
-  std::deque<SweepRow> finished;
-  std::exception_ptr worker_error;
-  std::atomic<std::size_t> next{0};
-  std::atomic<bool> stop{false};
-  std::mutex ipopt_mutex;
-  const auto worker = [&] {
-    try {
-      for (std::size_t i = next++; i < pending.size() && !stop; i = next++) {
-        const SweepEvaluation& e = *pending[i];
-        const SweepPoint& point = run.points[e.point];
-        const problems::TaskSetEntry& entry = run.config.task_sets[e.task_set].tasks[e.task];
-        const ClosedLoopSettings settings = evaluationSettings(run.config, point, e);
-        const Clock::time_point started = Clock::now();
-        std::unique_lock<std::mutex> ipopt_turn(ipopt_mutex, std::defer_lock);
-        if (runsOneAtATime(settings.solver)) ipopt_turn.lock();
-        const robot::RobotParameters model_parameters = controllerParameters(run.parameters, settings.model);
-        const BenchRow row =
-            runBenchEvaluation(run.parameters, model_parameters, point.config, settings, entry, run.config.repeats);
-        if (ipopt_turn.owns_lock()) ipopt_turn.unlock();
-        SweepRow result{e.key, e.settings_json, benchRowMetrics(row).dump(), rowStatus(row), secondsSince(started), {}};
-        const std::lock_guard<std::mutex> lock(mutex);
-        finished.push_back(std::move(result));
-        finished_one.notify_one();
-      }
-    } catch (...) {
-      const std::lock_guard<std::mutex> lock(mutex);
-      if (!worker_error) worker_error = std::current_exception();
-      stop = true;
-      finished_one.notify_one();
-    }
+  std::vector<SweepRow> results(pending.size());
+  EvaluationJobs jobs;
+  jobs.count = pending.size();
+  jobs.takesTurns = [&](std::size_t i) { return runsOneAtATime(run.config.solvers[pending[i]->solver]); };
+  jobs.run = [&](std::size_t i) {
+    const SweepEvaluation& e = *pending[i];
+    const SweepPoint& point = run.points[e.point];
+    const problems::TaskSetEntry& entry = run.config.task_sets[e.task_set].tasks[e.task];
+    const ClosedLoopSettings settings = evaluationSettings(run.config, point, e);
+    const Clock::time_point started = Clock::now();
+    const robot::RobotParameters model_parameters = controllerParameters(run.parameters, settings.model);
+    const BenchRow row =
+        runBenchEvaluation(run.parameters, model_parameters, point.config, settings, entry, run.config.repeats);
+    results[i] = SweepRow{e.key, e.settings_json, benchRowMetrics(row).dump(), rowStatus(row), secondsSince(started), {}};
   };
 
   const Clock::time_point started = Clock::now();
@@ -227,29 +205,16 @@ int sweep(const SweepOptions& options, const ResolvedSweep& run, spdlog::logger&
              unsuccessful > 0 ? fmt::format("; {} unsuccessful", unsuccessful) : std::string());
     last_report = Clock::now();
   };
-  {
-    std::vector<std::jthread> pool;
-    for (std::size_t i = 0; i < threads; ++i) pool.emplace_back(worker);
-    try {
-      while (written < pending.size()) {
-        std::unique_lock<std::mutex> lock(mutex);
-        finished_one.wait(lock, [&] { return !finished.empty() || worker_error; });
-        if (worker_error) break;
-        // Every row finished by now goes into one transaction: one sync for all of them.
-        std::vector<SweepRow> rows(std::make_move_iterator(finished.begin()), std::make_move_iterator(finished.end()));
-        finished.clear();
-        lock.unlock();
-        for (const SweepRow& row : rows) unsuccessful += row.status != "ok" ? 1U : 0U;
-        written += rows.size();
-        store.insert(std::move(rows));
-        if (secondsSince(last_report) >= options.progress_interval_s && written < pending.size()) progress(false);
-      }
-    } catch (...) {
-      stop = true;  // the pool joins when it goes out of scope
-      throw;
-    }
-  }
-  if (worker_error) std::rethrow_exception(worker_error);
+  runEvaluationPool(jobs, threads, [&](const std::vector<std::size_t>& finished) {
+    // Every row finished by now goes into one transaction: one sync for all of them.
+    std::vector<SweepRow> rows;
+    rows.reserve(finished.size());
+    for (const std::size_t i : finished) rows.push_back(std::move(results[i]));
+    for (const SweepRow& row : rows) unsuccessful += row.status != "ok" ? 1U : 0U;
+    written += rows.size();
+    store.insert(std::move(rows));
+    if (secondsSince(last_report) >= options.progress_interval_s && written < pending.size()) progress(false);
+  });
   progress(true);
   const double elapsed_s = secondsSince(started);
   log.info("sweep: ran {} evaluations in {:.3f} s with {} jobs: {:.3f} evaluations/s; {} holds {} rows", written,

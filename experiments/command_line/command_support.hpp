@@ -1,7 +1,7 @@
 #pragma once
-// Plumbing the subcommands share: wall-clock timing, the plant-state layout of their CSVs and
-// plots, the gnuplot panels of the joint states, the gnuplot warning de-duplicator, and the
-// exception-to-exit-status frame every `run…` function uses.
+// Plumbing the subcommands share: wall-clock timing, the gnuplot warning de-duplicator, and the
+// exception-to-exit-status frame every `run…` function uses. (The plant-state layout of the CSVs
+// and plots is outputs/plant_state_columns.hpp.)
 
 #include <chrono>
 #include <exception>
@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "command.hpp"
-#include "doggy/robot/dynamics.hpp"
 #include "output_directory.hpp"
+#include "plant_state_columns.hpp"
 #include "plot.hpp"
 
 namespace doggy::experiments {
@@ -28,21 +28,6 @@ inline double secondsSince(Clock::time_point start) {
 
 /// A duration for progress lines: "42 s", "3 min 07 s", "2 h 05 min"; "?" when unknown.
 std::string durationText(double seconds);
-
-inline constexpr double kDegreesPerRadian = 180.0 / std::numbers::pi;
-// Links (q1..q3) and motors (θ1..θ3) in the plant's bearing layout, eq. (3.19).
-inline constexpr Eigen::Index kLinkQ = robot::BearingModel::kQ + robot::BearingModel::kBearingDof;
-inline constexpr Eigen::Index kLinkQd = robot::BearingModel::kQd + robot::BearingModel::kBearingDof;
-inline constexpr Eigen::Index kTheta = robot::BearingModel::kTheta;
-inline constexpr Eigen::Index kThetad = robot::BearingModel::kThetad;
-
-/// "time_s" and the 16 plant-state columns in the bearing layout (q_b1_rad … dtheta3_rad_per_s).
-std::vector<std::string> timeAndPlantStateColumns();
-
-/// The gnuplot panels of link/motor positions and velocities per joint (thesis Fig. 4.8 and
-/// 5.4): expects `joint_name`, `joint_color` and `data_file` with columns 1 time, 2-4 q (deg),
-/// 5-7 θ (deg), 8-10 dq (deg/s), 11-13 dθ (deg/s).
-const std::string& jointStatePanelsGnuplot();
 
 /// gnuplot repeats a warning per panel; one log line with each distinct message is enough.
 /// The distinct non-empty lines of `text` (trailing blanks dropped), joined by "; ".

@@ -410,10 +410,9 @@ void writeStatesCsv(const OutputDirectory& out, const CalibrationResult& result,
   file.commit();
 }
 
-int calibrateLog(const CalibrateOptions& options, const ResolvedCalibration& run, spdlog::logger& log,
-                 Clock::time_point started) {
-  const calibration::CalibrationLog& samples = run.log.log;
-  const double duration_s = samples.samples.back().time_s - samples.samples.front().time_s;
+// --- the run ----------------------------------------------------------------------------------------
+
+calibration::CalibrationOptions calibrationSettings(const CalibrateOptions& options, const ResolvedCalibration& run) {
   calibration::CalibrationOptions settings;
   settings.model = run.model;
   settings.max_iterations = options.max_iterations;
@@ -427,18 +426,17 @@ int calibrateLog(const CalibrateOptions& options, const ResolvedCalibration& run
   settings.initial_states = kalmanFilterStates(run.initial, run.model, run.log.log);
   settings.continuation.clear();
   if (options.continuation) settings.continuation = {{30.0, false, 30}};
-  log.info("calibrate: {} model from {} ({} samples, {:.1f} s); solving...", options.model,
-           options.log_file.string(), samples.samples.size(), duration_s);
-  const CalibrationResult result = calibration::calibrate(samples, run.initial, settings);
-  // Identified means converged with a finite covariance: a minimum where JᵀJ is singular (a
-  // parameter driven to 0 or infinity, e.g. from a guess 40 % off) is no estimate either.
-  const bool identified = result.status == CalibrationStatus::kConverged && result.covariance_available;
-  const std::string failure = result.status != CalibrationStatus::kConverged
-                                  ? fmt::format("{}: {}", calibration::toString(result.status), result.message)
-                                  : fmt::format("converged, but the estimate is not identified ({}); start from a "
-                                                "better guess or try --continuation on",
-                                                result.covariance_message);
+  return settings;
+}
 
+/// The log's span from its first to its last sample.
+double logDuration_s(const calibration::CalibrationLog& samples) {
+  return samples.samples.back().time_s - samples.samples.front().time_s;
+}
+
+/// summary.json's solver part: what was solved and how it went, the estimates with their σ.
+Summary solverSummary(const CalibrateOptions& options, const ResolvedCalibration& run, const CalibrationResult& result) {
+  const calibration::CalibrationLog& samples = run.log.log;
   Summary summary;
   summary["command"] = "calibrate";
   summary["doggy_version"] = std::string(doggyVersion());
@@ -447,7 +445,7 @@ int calibrateLog(const CalibrateOptions& options, const ResolvedCalibration& run
   summary["log"] = absoluteOrAsGiven(options.log_file).string();
   summary["model"] = options.model;
   summary["samples"] = samples.samples.size();
-  summary["duration_s"] = duration_s;
+  summary["duration_s"] = logDuration_s(samples);
   summary["residuals"] = result.residuals;
   summary["unknowns"] = result.unknowns;
   summary["initial_cost"] = result.initial_cost;
@@ -467,74 +465,92 @@ int calibrateLog(const CalibrateOptions& options, const ResolvedCalibration& run
                           {"initial_value", e.initial_value}};
   }
   summary["parameters"] = parameters;
-  std::string truth_line;
-  if (run.truth) {
-    nlohmann::ordered_json relative = nlohmann::ordered_json::object();
-    nlohmann::ordered_json absolute = nlohmann::ordered_json::object();
-    nlohmann::ordered_json z_score = nlohmann::ordered_json::object();
-    for (const auto& [name, truth] : calibration::estimatedValues(*run.truth, run.model)) {
-      const calibration::ParameterEstimate* e = result.find(name);
-      if (e == nullptr) continue;
-      // Relative to a true value of 0 there is none (null); biases and rotations, which can be
-      // 0, also get their absolute error.
-      relative[name] = truth != 0.0 ? nlohmann::ordered_json(std::abs(e->value - truth) / std::abs(truth))
-                                    : nlohmann::ordered_json(nullptr);
-      if (!isRelativeScale(name)) absolute[name] = std::abs(e->value - truth);
-      z_score[name] = std::isfinite(e->standard_deviation) && e->standard_deviation > 0.0
-                          ? nlohmann::ordered_json((e->value - truth) / e->standard_deviation)
-                          : nlohmann::ordered_json(nullptr);
-    }
-    std::string worst_relative = "none", worst_z = "none";
-    double largest_relative = 0.0, largest_z = 0.0;
-    for (const auto& [name, value] : relative.items()) {
-      if (!value.is_null() && value.get<double>() >= largest_relative) {
-        largest_relative = value.get<double>();
-        worst_relative = name;
-      }
-    }
-    for (const auto& [name, value] : z_score.items()) {
-      if (!value.is_null() && std::abs(value.get<double>()) >= largest_z) {
-        largest_z = std::abs(value.get<double>());
-        worst_z = name;
-      }
-    }
-    truth_line = fmt::format("calibrate: against --truth: largest relative error {:.3g} ({}), largest |z| {:.3g} ({})",
-                             largest_relative, worst_relative, largest_z, worst_z);
-    summary["truth"] = absoluteOrAsGiven(options.truth_file).string();
-    summary["relative_error"] = relative;
-    summary["absolute_error"] = absolute;
-    summary["z_score"] = z_score;
-  }
+  return summary;
+}
 
-  const OutputDirectory out = OutputDirectory::create(run.out_dir);
-  out.writeFile("solver_report.txt", result.solver_report);
-  summary["identified"] = identified;
-  if (!identified) {
-    writeSummary(out, summary);
-    log.error("calibrate: {}; no parameters.yaml written (summary.json has the solver's figures)", failure);
-    std::error_code ignored;
-    if (std::filesystem::exists(run.out_dir / "parameters.yaml", ignored)) {
-      log.warn("calibrate: {} is from an earlier run, not from this one", (run.out_dir / "parameters.yaml").string());
-    }
-    return kExitFailure;
+/// The estimate against --truth, into summary.json (truth, relative_error, absolute_error,
+/// z_score); returns the log line naming the worst parameters.
+std::string addTruthComparison(Summary& summary, const CalibrateOptions& options, const ResolvedCalibration& run,
+                               const CalibrationResult& result) {
+  nlohmann::ordered_json relative = nlohmann::ordered_json::object();
+  nlohmann::ordered_json absolute = nlohmann::ordered_json::object();
+  nlohmann::ordered_json z_score = nlohmann::ordered_json::object();
+  for (const auto& [name, truth] : calibration::estimatedValues(*run.truth, run.model)) {
+    const calibration::ParameterEstimate* e = result.find(name);
+    if (e == nullptr) continue;
+    // Relative to a true value of 0 there is none (null); biases and rotations, which can be
+    // 0, also get their absolute error.
+    relative[name] = truth != 0.0 ? nlohmann::ordered_json(std::abs(e->value - truth) / std::abs(truth))
+                                  : nlohmann::ordered_json(nullptr);
+    if (!isRelativeScale(name)) absolute[name] = std::abs(e->value - truth);
+    z_score[name] = std::isfinite(e->standard_deviation) && e->standard_deviation > 0.0
+                        ? nlohmann::ordered_json((e->value - truth) / e->standard_deviation)
+                        : nlohmann::ordered_json(nullptr);
   }
+  std::string worst_relative = "none", worst_z = "none";
+  double largest_relative = 0.0, largest_z = 0.0;
+  for (const auto& [name, value] : relative.items()) {
+    if (!value.is_null() && value.get<double>() >= largest_relative) {
+      largest_relative = value.get<double>();
+      worst_relative = name;
+    }
+  }
+  for (const auto& [name, value] : z_score.items()) {
+    if (!value.is_null() && std::abs(value.get<double>()) >= largest_z) {
+      largest_z = std::abs(value.get<double>());
+      worst_z = name;
+    }
+  }
+  summary["truth"] = absoluteOrAsGiven(options.truth_file).string();
+  summary["relative_error"] = relative;
+  summary["absolute_error"] = absolute;
+  summary["z_score"] = z_score;
+  return fmt::format("calibrate: against --truth: largest relative error {:.3g} ({}), largest |z| {:.3g} ({})",
+                     largest_relative, worst_relative, largest_z, worst_z);
+}
 
-  out.writeFile("parameters.yaml", robot::formatParameters(result.parameters));
-  writeStatesCsv(out, result, samples);
-  const Validation validation = validate(result.parameters, run.model, result, samples);
-  const EstimatorEvaluation estimator = evaluateEstimator(result.parameters, run.model, result, run.log);
-  summary["validation"] = {{"ok", validation.ok},
-                           {"message", validation.message},
-                           {"motor_angle_rms_rad", vectorJson(validation.motor_angle_rms_rad)},
-                           {"body_gyro_rms_rad_per_s", vectorJson(validation.body_gyro_rms_rad_per_s)},
-                           {"head_gyro_rms_rad_per_s", vectorJson(validation.head_gyro_rms_rad_per_s)}};
+/// Why the run identified nothing: the solver's failure, or a minimum without a covariance.
+std::string notIdentifiedMessage(const CalibrationResult& result) {
+  return result.status != CalibrationStatus::kConverged
+             ? fmt::format("{}: {}", calibration::toString(result.status), result.message)
+             : fmt::format("converged, but the estimate is not identified ({}); start from a "
+                           "better guess or try --continuation on",
+                           result.covariance_message);
+}
+
+/// No estimate: summary.json (the solver's figures) and solver_report.txt only; a parameter file
+/// of an earlier run in the folder is named so that nobody takes it for this one's.
+int reportNotIdentified(const OutputDirectory& out, const Summary& summary, const ResolvedCalibration& run,
+                        const CalibrationResult& result, spdlog::logger& log) {
+  writeSummary(out, summary);
+  log.error("calibrate: {}; no parameters.yaml written (summary.json has the solver's figures)",
+            notIdentifiedMessage(result));
+  std::error_code ignored;
+  if (std::filesystem::exists(run.out_dir / "parameters.yaml", ignored)) {
+    log.warn("calibrate: {} is from an earlier run, not from this one", (run.out_dir / "parameters.yaml").string());
+  }
+  return kExitFailure;
+}
+
+nlohmann::ordered_json validationJson(const Validation& validation) {
+  return {{"ok", validation.ok},
+          {"message", validation.message},
+          {"motor_angle_rms_rad", vectorJson(validation.motor_angle_rms_rad)},
+          {"body_gyro_rms_rad_per_s", vectorJson(validation.body_gyro_rms_rad_per_s)},
+          {"head_gyro_rms_rad_per_s", vectorJson(validation.head_gyro_rms_rad_per_s)}};
+}
+
+nlohmann::ordered_json estimatorJson(const EstimatorEvaluation& estimator) {
   nlohmann::ordered_json estimator_json{{"vs_calibration", errorsJson(estimator.vs_calibration)},
                                         {"measurements_gated", estimator.gated},
                                         {"resets", estimator.resets}};
   if (estimator.vs_truth) estimator_json["vs_truth"] = errorsJson(*estimator.vs_truth);
-  summary["estimator"] = estimator_json;
-  writeSummary(out, summary);
+  return estimator_json;
+}
 
+/// validation.png (Fig. 4.2/4.3) and estimator.png (Fig. 4.5/4.6); gnuplot's complaints as a warning.
+void renderCalibrationPlots(const CalibrateOptions& options, const OutputDirectory& out, const Validation& validation,
+                            const EstimatorEvaluation& estimator, spdlog::logger& log) {
   const std::string what = fmt::format("doggy calibrate: {} model, {}", options.model, options.log_file.filename().string());
   std::string gnuplot_messages = renderPlot(out, validationPlot(what + " (measured solid, predicted dashed)"), validation.data);
   gnuplot_messages += renderPlot(
@@ -544,7 +560,12 @@ int calibrateLog(const CalibrateOptions& options, const ResolvedCalibration& run
                     estimator.vs_truth.has_value()),
       estimator.data);
   if (!gnuplot_messages.empty()) log.warn("calibrate: gnuplot: {}", distinctLines(gnuplot_messages));
+}
 
+/// The estimates, the comparison with --truth (`truth_line`, empty without), the prediction's and
+/// the filter's errors.
+void logIdentified(const CalibrationResult& result, const std::string& truth_line, const Validation& validation,
+                   const EstimatorEvaluation& estimator, spdlog::logger& log) {
   for (const calibration::ParameterEstimate& e : result.estimates) {
     log.info("calibrate:   {:<44} {:>14.6g} ± {:<10.3g} (initial {:.6g})", e.name, e.value, e.standard_deviation,
              e.initial_value);
@@ -563,6 +584,37 @@ int calibrateLog(const CalibrateOptions& options, const ResolvedCalibration& run
                                             kDegreesPerRadian * estimator.vs_truth->position_max_rad,
                                             kDegreesPerRadian * estimator.vs_truth->velocity_max_rad_per_s)
                               : std::string());
+}
+
+int calibrateLog(const CalibrateOptions& options, const ResolvedCalibration& run, spdlog::logger& log,
+                 Clock::time_point started) {
+  const calibration::CalibrationLog& samples = run.log.log;
+  const calibration::CalibrationOptions settings = calibrationSettings(options, run);
+  log.info("calibrate: {} model from {} ({} samples, {:.1f} s); solving...", options.model,
+           options.log_file.string(), samples.samples.size(), logDuration_s(samples));
+  const CalibrationResult result = calibration::calibrate(samples, run.initial, settings);
+  // Identified means converged with a finite covariance: a minimum where JᵀJ is singular (a
+  // parameter driven to 0 or infinity, e.g. from a guess 40 % off) is no estimate either.
+  const bool identified = result.status == CalibrationStatus::kConverged && result.covariance_available;
+
+  Summary summary = solverSummary(options, run, result);
+  const std::string truth_line = run.truth ? addTruthComparison(summary, options, run, result) : std::string();
+
+  const OutputDirectory out = OutputDirectory::create(run.out_dir);
+  out.writeFile("solver_report.txt", result.solver_report);
+  summary["identified"] = identified;
+  if (!identified) return reportNotIdentified(out, summary, run, result, log);
+
+  out.writeFile("parameters.yaml", robot::formatParameters(result.parameters));
+  writeStatesCsv(out, result, samples);
+  const Validation validation = validate(result.parameters, run.model, result, samples);
+  const EstimatorEvaluation estimator = evaluateEstimator(result.parameters, run.model, result, run.log);
+  summary["validation"] = validationJson(validation);
+  summary["estimator"] = estimatorJson(estimator);
+  writeSummary(out, summary);
+
+  renderCalibrationPlots(options, out, validation, estimator, log);
+  logIdentified(result, truth_line, validation, estimator, log);
   log.info("calibrate: converged in {} iterations, cost {:.6g} -> {:.6g}, solve {:.2f} s; wrote {} (parameters.yaml, "
            "summary.json, solver_report.txt, states.csv, validation.png, estimator.png) in {:.2f} s",
            result.iterations, result.initial_cost, result.final_cost, result.solve_time_s, out.path().string(),

@@ -41,6 +41,11 @@ struct ResolvedRun {
   std::filesystem::path out_dir;
 };
 
+/// The simulated time: whole sample periods, the last one possibly past the input's duration.
+double simulatedDuration_s(const ResolvedRun& run) {
+  return static_cast<double>(run.intervals) * run.sample_time_s;
+}
+
 ResolvedRun resolveRun(const SimulateOptions& options) {
   if (options.model != "rigid" && options.model != "bearing") {
     throw UsageError(fmt::format("--model: must be rigid or bearing, got '{}'", options.model));
@@ -267,42 +272,38 @@ std::string describeInput(const PwmInput& input) {
   return fmt::format("{} (amplitude {} pwm)", input.name(), input.amplitude_pwm());
 }
 
-int simulate(const SimulateOptions& options, const ResolvedRun& run, spdlog::logger& log,
-             Clock::time_point started) {
+void logRunStart(const SimulateOptions& options, const ResolvedRun& run, spdlog::logger& log) {
   const PwmInput& input = run.input;
-  const double simulated_s = static_cast<double>(run.intervals) * run.sample_time_s;
   log.info(
       "simulate: {} for {} s ({} samples of {} ms), {} model, Coriolis {}, static friction "
       "{}, sensor noise {}, seed {}, parameters {}, output {}",
-      describeInput(input), simulated_s, run.intervals + 1, run.sample_time_s * 1e3, options.model,
-      onOff(options.coriolis), onOff(options.static_friction), onOff(options.sensor_noise),
-      options.seed, run.params_file.string(), run.out_dir.string());
+      describeInput(input), simulatedDuration_s(run), run.intervals + 1, run.sample_time_s * 1e3,
+      options.model, onOff(options.coriolis), onOff(options.static_friction),
+      onOff(options.sensor_noise), options.seed, run.params_file.string(), run.out_dir.string());
   if (input.isProfile() && input.profile().minimumRowSpacing_s() < run.sample_time_s - 1e-9) {
     log.warn(
         "simulate: {} has rows closer than one sample ({} ms); only the last row before "
         "each sample takes effect",
         input.profileFile().string(), run.sample_time_s * 1e3);
   }
+}
 
+robot::PlantOptions plantOptions(const SimulateOptions& options) {
   robot::PlantOptions plant_options;
   plant_options.bearing = options.model == "bearing";
   plant_options.effects = robot::ModelEffects{options.coriolis, options.static_friction};
   plant_options.sensor_noise = options.sensor_noise;
   plant_options.seed = options.seed;
-  robot::Plant plant(run.parameters, plant_options);
+  return plant_options;
+}
 
-  const OutputDirectory out = OutputDirectory::create(run.out_dir);
-  out.writeFile("config.yaml", configYaml(options, run));
+/// Everything the run keeps of each plant sample: its simulation.csv row, the summary's
+/// statistics, the plot's row and its log.csv row.
+struct SampleRecorder {
+  SampleRecorder(AtomicFile& csv_file, const ResolvedRun& run)
+      : csv(csv_file, csvColumns()), statistics(run.parameters.joints) {}
 
-  AtomicFile csv_file = out.open("simulation.csv");
-  CsvWriter csv(csv_file, csvColumns());
-  RunStatistics statistics(run.parameters.joints);
-  PlotData plot_data = makePlotData();
-  // log.csv, the calibration log (docs/calibration.md): row n is the readings at t_n and the
-  // pwm held from t_n on, which the next plant sample reports as its command.
-  calibration::CalibrationLog calibration_log;
-  TrueStates true_states;
-  const auto record = [&](const PlantSample& sample) {
+  void record(const PlantSample& sample) {
     writeCsvRow(csv, sample);
     statistics.add(sample);
     addPlotRow(plot_data, sample);
@@ -315,17 +316,37 @@ int simulate(const SimulateOptions& options, const ResolvedRun& run, spdlog::log
     row.current_A = sample.current_A;
     calibration_log.samples.push_back(row);  // pwm: set by the next sample (0 in the last row)
     true_states.push_back(sample.state);
-  };
+  }
 
+  CsvWriter csv;
+  RunStatistics statistics;
+  PlotData plot_data = makePlotData();
+  // log.csv, the calibration log (docs/calibration.md): row n is the readings at t_n and the
+  // pwm held from t_n on, which the next plant sample reports as its command.
+  calibration::CalibrationLog calibration_log;
+  TrueStates true_states;
+};
+
+/// How the sample loop ended: the plant's last status and the loop's wall time.
+struct LoopOutcome {
+  robot::PlantStatus status = robot::PlantStatus::kOk;
+  double wall_time_s = 0.0;
+};
+
+/// The plant from rest at t = 0 under the input, every sample recorded, until run.intervals
+/// sample periods are simulated or the plant fails.
+LoopOutcome runPlant(robot::Plant& plant, const ResolvedRun& run, SampleRecorder& recorder,
+                     spdlog::logger& log) {
+  const double simulated_s = simulatedDuration_s(run);
   const Clock::time_point loop_started = Clock::now();
   robot::PlantStatus status = plant.reset(PlantState::Zero(), 0.0);
-  if (status == robot::PlantStatus::kOk) record(plant.last());
+  if (status == robot::PlantStatus::kOk) recorder.record(plant.last());
   std::size_t next_progress_decile = 1;
   bool report_progress = false;
   for (std::size_t n = 0; n < run.intervals && status == robot::PlantStatus::kOk; ++n) {
-    status = plant.step(input.commandAt(static_cast<double>(n) * run.sample_time_s));
+    status = plant.step(run.input.commandAt(static_cast<double>(n) * run.sample_time_s));
     if (status != robot::PlantStatus::kOk) break;
-    record(plant.last());
+    recorder.record(plant.last());
     if ((n + 1) * 10 >= next_progress_decile * run.intervals && next_progress_decile < 10) {
       // Only runs expected to take more than a few seconds report progress (decided at the
       // first tenth); a short one is over before anyone looks.
@@ -338,20 +359,24 @@ int simulate(const SimulateOptions& options, const ResolvedRun& run, spdlog::log
       ++next_progress_decile;
     }
   }
-  const double wall_time_s = secondsSince(loop_started);
-  csv_file.commit();
-  out.writeFile("log.csv", formatCalibrationLog(calibration_log, &true_states));
+  return LoopOutcome{status, secondsSince(loop_started)};
+}
 
-  const bool ok = status == robot::PlantStatus::kOk;
-  if (!ok) {
-    log.error("simulate: the plant stopped after t = {} s: {}: {}", statistics.lastTime_s(),
-              robot::toString(status), plant.message());
-  }
-  const double duration_s = statistics.samples() > 0 ? statistics.lastTime_s() : 0.0;
+/// The simulated time of the samples recorded (0 if none were).
+double recordedDuration_s(const RunStatistics& statistics) {
+  return statistics.samples() > 0 ? statistics.lastTime_s() : 0.0;
+}
+
+Summary simulationSummary(const SimulateOptions& options, const ResolvedRun& run,
+                          const RunStatistics& statistics, const LoopOutcome& outcome,
+                          const robot::Plant& plant) {
+  const PwmInput& input = run.input;
+  const bool ok = outcome.status == robot::PlantStatus::kOk;
+  const double duration_s = recordedDuration_s(statistics);
   Summary summary;
   summary["command"] = "simulate";
   summary["doggy_version"] = std::string(doggyVersion());
-  summary["status"] = ok ? "ok" : robot::toString(status);
+  summary["status"] = ok ? "ok" : robot::toString(outcome.status);
   summary["message"] = ok ? std::string() : plant.message();
   summary["input"] =
       input.isProfile() ? absoluteOrAsGiven(input.profileFile()).string() : input.name();
@@ -374,9 +399,32 @@ int simulate(const SimulateOptions& options, const ResolvedRun& run, spdlog::log
   summary["current_limit_A"] = run.parameters.motor.current_limit_A;
   summary["max_bearing_deflection_rad"] = statistics.maxBearingDeflection_rad();
   summary["final_energy_J"] = finalEnergy_J(options, run, statistics.lastState());
-  summary["wall_time_s"] = wall_time_s;
-  summary["realtime_factor"] = wall_time_s > 0.0 ? duration_s / wall_time_s : 0.0;
-  writeSummary(out, summary);
+  summary["wall_time_s"] = outcome.wall_time_s;
+  summary["realtime_factor"] = outcome.wall_time_s > 0.0 ? duration_s / outcome.wall_time_s : 0.0;
+  return summary;
+}
+
+int simulate(const SimulateOptions& options, const ResolvedRun& run, spdlog::logger& log,
+             Clock::time_point started) {
+  logRunStart(options, run, log);
+  robot::Plant plant(run.parameters, plantOptions(options));
+
+  const OutputDirectory out = OutputDirectory::create(run.out_dir);
+  out.writeFile("config.yaml", configYaml(options, run));
+
+  AtomicFile csv_file = out.open("simulation.csv");
+  SampleRecorder recorder(csv_file, run);
+  const LoopOutcome outcome = runPlant(plant, run, recorder, log);
+  csv_file.commit();
+  out.writeFile("log.csv", formatCalibrationLog(recorder.calibration_log, &recorder.true_states));
+
+  const RunStatistics& statistics = recorder.statistics;
+  const bool ok = outcome.status == robot::PlantStatus::kOk;
+  if (!ok) {
+    log.error("simulate: the plant stopped after t = {} s: {}: {}", statistics.lastTime_s(),
+              robot::toString(outcome.status), plant.message());
+  }
+  writeSummary(out, simulationSummary(options, run, statistics, outcome, plant));
 
   if (!statistics.withinLimits()) {
     const Eigen::Vector3d& fraction = statistics.limitFraction();
@@ -386,9 +434,11 @@ int simulate(const SimulateOptions& options, const ResolvedRun& run, spdlog::log
         fraction[0], fraction[1], fraction[2]);
   }
 
-  const std::string gnuplot_messages = renderPlot(out, makePlot(options, run), plot_data);
+  const std::string gnuplot_messages = renderPlot(out, makePlot(options, run), recorder.plot_data);
   if (!gnuplot_messages.empty()) log.warn("simulate: gnuplot: {}", distinctLines(gnuplot_messages));
 
+  const double duration_s = recordedDuration_s(statistics);
+  const double wall_time_s = outcome.wall_time_s;
   log.info(
       "simulate: wrote {} (config.yaml, simulation.csv, log.csv, summary.json, simulation.png) in "
       "{:.2f} s; simulating {} s took {:.2f} s ({:.1f}x real time)",
@@ -468,7 +518,7 @@ Subcommand addSimulateCommand(CLI::App& parent) {
       "Outputs in --out: config.yaml (every option and the robot parameters), simulation.csv "
       "(one row per 4 ms sample from t = 0: state, pwm command and applied pwm, currents, "
       "torques, power, sensor readings), log.csv (the encoder and gyro log in the calibration "
-      "format of docs/calibration.md, with the true states: doggy calibrate --log reads it), summary.json (see experiments/src/simulate_command.hpp "
+      "format of docs/calibration.md, with the true states: doggy calibrate --log reads it), summary.json (see experiments/command_line/simulate_command.hpp "
       "for its keys), simulation.png with simulation.dat and simulation.gp (edit the script and "
       "run 'gnuplot simulation.gp' in that folder to restyle).\n"
       "Exit status: 0 success; 1 the plant failed (what was simulated up to the failure is "

@@ -353,78 +353,79 @@ bool reproduceTable(const ReproduceOptions& options, const ResolvedReproduce& ru
 
 // --- random goals -----------------------------------------------------------------------------
 
-bool reproduceRandomGoals(const ReproduceOptions& options, const ResolvedReproduce& run,
-                          const std::filesystem::path& out_dir, spdlog::logger& log) {
-  const std::string name = "random-goals";
-  const Clock::time_point started = Clock::now();
-  const OutputDirectory out = OutputDirectory::create(out_dir);
-  out.writeFile("config.yaml", configYaml(options, run, name, out_dir));
-
+GoalSequenceSettings randomGoalsSettings(const ResolvedReproduce& run) {
   GoalSequenceSettings settings;
   settings.loop = mpcSettings(true, true, false);
   settings.loop.duration_s = run.duration_s;
-  problems::RandomTaskGenerator goals(run.parameters, options.seed, kGoalRanges);
-  log.info("reproduce {}: {} s of random goals (seed {}), mpc tloc, nominal plant", name, run.duration_s,
-           options.seed);
-  const GoalSequenceResult sequence =
-      runGoalSequence(run.parameters, run.config, [&goals] { return goals.next(); }, settings);
-  const ClosedLoopResult& result = sequence.run;
-  const bool ok = result.ok();
-  if (!ok) log.error("reproduce {}: {}: {}", name, result.status(), result.message());
+  return settings;
+}
 
-  Eigen::Vector3d sum_p = Eigen::Vector3d::Zero();
-  Eigen::Vector3d sum_v = Eigen::Vector3d::Zero();
-  int reached = 0;
+nlohmann::ordered_json goalJson(const GoalOutcome& g) {
+  nlohmann::ordered_json entry;
+  entry["issue_time_s"] = g.issue_time_s;
+  entry["hit_time_s"] = g.hit_time_s;
+  entry["t_d_s"] = g.task.hit_time_s;
+  entry["p_d_m"] = toJson(g.task.position_m);
+  entry["v_d_mps"] = toJson(g.task.velocity_mps);
+  entry["achieved_position_m"] = toJson(g.achieved_position_m);
+  entry["achieved_velocity_mps"] = toJson(g.achieved_velocity_mps);
+  entry["position_error_m"] = toJson(g.position_error_m);
+  entry["velocity_error_mps"] = toJson(g.velocity_error_mps);
+  return entry;
+}
+
+/// goals.csv's row of goal `number` (counted from 1).
+std::string goalCsvRow(std::size_t number, const GoalOutcome& g) {
+  return fmt::format("{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},"
+                     "{:.9g},{:.9g},{:.9g}\n",
+                     number, g.issue_time_s, g.hit_time_s, g.task.hit_time_s, g.task.position_m.x(),
+                     g.task.position_m.y(), g.task.position_m.z(), g.task.velocity_mps.x(),
+                     g.task.velocity_mps.y(), g.task.velocity_mps.z(), g.position_error_m.x(),
+                     g.position_error_m.y(), g.position_error_m.z(), g.velocity_error_mps.x(),
+                     g.velocity_error_mps.y(), g.velocity_error_mps.z());
+}
+
+/// The goals the run reached (those it ended before are left out): their mean absolute errors,
+/// compared with the thesis' Fig. 5.4, and their records for summary.json and goals.csv.
+struct ReachedGoals {
+  int count = 0;
+  Eigen::Vector3d mean_abs_position_error_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d mean_abs_velocity_error_mps = Eigen::Vector3d::Zero();
   nlohmann::ordered_json per_goal = nlohmann::ordered_json::array();
   std::string goals_csv =
       "goal,issue_time_s,hit_time_s,t_d_s,p_d_x_m,p_d_y_m,p_d_z_m,v_d_x_mps,v_d_y_mps,v_d_z_mps,"
       "error_x_m,error_y_m,error_z_m,error_vx_mps,error_vy_mps,error_vz_mps\n";
   std::vector<double> hit_times_s;
+};
+
+/// Logs each reached goal's errors as it tallies them.
+ReachedGoals tallyReachedGoals(const GoalSequenceResult& sequence, const std::string& name, spdlog::logger& log) {
+  ReachedGoals goals;
+  Eigen::Vector3d sum_p = Eigen::Vector3d::Zero();
+  Eigen::Vector3d sum_v = Eigen::Vector3d::Zero();
   for (std::size_t i = 0; i < sequence.goals.size(); ++i) {
     const GoalOutcome& g = sequence.goals[i];
     if (!g.reached) continue;
-    ++reached;
+    ++goals.count;
     sum_p += g.position_error_m.cwiseAbs();
     sum_v += g.velocity_error_mps.cwiseAbs();
-    hit_times_s.push_back(g.hit_time_s);
+    goals.hit_times_s.push_back(g.hit_time_s);
     log.info("reproduce {}: goal {} issued at t = {:.3f} s, t_d = {:.3f} s: position error {} mm, velocity "
              "error {} m/s",
              name, i + 1, g.issue_time_s, g.task.hit_time_s, formatTriple(g.position_error_m, 1e3, "{:.2f}"),
              formatTriple(g.velocity_error_mps, 1.0, "{:.3f}"));
-    nlohmann::ordered_json entry;
-    entry["issue_time_s"] = g.issue_time_s;
-    entry["hit_time_s"] = g.hit_time_s;
-    entry["t_d_s"] = g.task.hit_time_s;
-    entry["p_d_m"] = toJson(g.task.position_m);
-    entry["v_d_mps"] = toJson(g.task.velocity_mps);
-    entry["achieved_position_m"] = toJson(g.achieved_position_m);
-    entry["achieved_velocity_mps"] = toJson(g.achieved_velocity_mps);
-    entry["position_error_m"] = toJson(g.position_error_m);
-    entry["velocity_error_mps"] = toJson(g.velocity_error_mps);
-    per_goal.push_back(std::move(entry));
-    goals_csv += fmt::format("{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},"
-                             "{:.9g},{:.9g},{:.9g}\n",
-                             i + 1, g.issue_time_s, g.hit_time_s, g.task.hit_time_s, g.task.position_m.x(),
-                             g.task.position_m.y(), g.task.position_m.z(), g.task.velocity_mps.x(),
-                             g.task.velocity_mps.y(), g.task.velocity_mps.z(), g.position_error_m.x(),
-                             g.position_error_m.y(), g.position_error_m.z(), g.velocity_error_mps.x(),
-                             g.velocity_error_mps.y(), g.velocity_error_mps.z());
+    goals.per_goal.push_back(goalJson(g));
+    goals.goals_csv += goalCsvRow(i + 1, g);
   }
-  const double count = std::max(reached, 1);
-  const Eigen::Vector3d mean_p = sum_p / count;
-  const Eigen::Vector3d mean_v = sum_v / count;
-  out.writeFile("goals.csv", goals_csv);
-  writeTrajectory(out, result, name + ".csv");
-  renderLogged(out,
-               batPlot(name,
-                       fmt::format("doggy reproduce random-goals: {} goals in {} s (seed {}), mpc tloc, nominal "
-                                   "plant; mean |error| position {} mm, velocity {} m/s",
-                                   reached, run.duration_s, options.seed, formatTriple(mean_p, 1e3, "{:.2f}"),
-                                   formatTriple(mean_v, 1.0, "{:.3f}")),
-                       hit_times_s, result),
-               batPlotData(result), log);
+  const double count = std::max(goals.count, 1);
+  goals.mean_abs_position_error_m = sum_p / count;
+  goals.mean_abs_velocity_error_mps = sum_v / count;
+  return goals;
+}
 
-  std::string markdown = fmt::format(
+std::string randomGoalsReport(const ReproduceOptions& options, const ResolvedReproduce& run,
+                              const GoalSequenceSettings& settings, const ReachedGoals& goals) {
+  return fmt::format(
       "# Random goals (thesis §5.5.1, Fig. 5.4)\n\n"
       "{} s of random goals in one continuous MPC run (tloc, nominal plant, full model), seed {}. Each goal: "
       "joint angles drawn uniformly inside {:.0f} % of every joint range and mapped through the rigid "
@@ -441,24 +442,64 @@ bool reproduceRandomGoals(const ReproduceOptions& options, const ResolvedReprodu
       "![random goals](random-goals.png)\n",
       run.duration_s, options.seed, 100.0 * kGoalRanges.joint_range_fraction, kGoalRanges.min_speed_mps,
       kGoalRanges.max_speed_mps, kGoalRanges.min_hit_time_s, kGoalRanges.max_hit_time_s,
-      settings.return_position_rad, settings.return_velocity_rad_per_s, settings.max_wait_after_hit_s, kEstimateNote, reached, kThesisGoals, fmtVector(mean_p),
-      fmtVector(kThesisMeanPositionError_m), fmtVector(mean_v), fmtVector(kThesisMeanVelocityError_mps));
-  out.writeFile("report.md", markdown);
+      settings.return_position_rad, settings.return_velocity_rad_per_s, settings.max_wait_after_hit_s, kEstimateNote,
+      goals.count, kThesisGoals, fmtVector(goals.mean_abs_position_error_m), fmtVector(kThesisMeanPositionError_m),
+      fmtVector(goals.mean_abs_velocity_error_mps), fmtVector(kThesisMeanVelocityError_mps));
+}
 
-  Summary summary = summaryHead(name, ok, options);
+/// summary.json without its wall time.
+Summary randomGoalsSummary(const std::string& name, const ReproduceOptions& options, const ClosedLoopResult& result,
+                           ReachedGoals& goals) {
+  Summary summary = summaryHead(name, result.ok(), options);
   summary["message"] = result.message();
   summary["duration_s"] = result.samples.empty() ? 0.0 : result.samples.back().time_s;
-  summary["goals"] = reached;
+  summary["goals"] = goals.count;
   summary["thesis_goals"] = kThesisGoals;
-  summary["mean_abs_position_error_m"] = toJson(mean_p);
-  summary["mean_abs_velocity_error_mps"] = toJson(mean_v);
+  summary["mean_abs_position_error_m"] = toJson(goals.mean_abs_position_error_m);
+  summary["mean_abs_velocity_error_mps"] = toJson(goals.mean_abs_velocity_error_mps);
   summary["thesis_mean_abs_position_error_m"] = toJson(kThesisMeanPositionError_m);
   summary["thesis_mean_abs_velocity_error_mps"] = toJson(kThesisMeanVelocityError_mps);
-  summary["per_goal"] = std::move(per_goal);
+  summary["per_goal"] = std::move(goals.per_goal);
+  return summary;
+}
+
+bool reproduceRandomGoals(const ReproduceOptions& options, const ResolvedReproduce& run,
+                          const std::filesystem::path& out_dir, spdlog::logger& log) {
+  const std::string name = "random-goals";
+  const Clock::time_point started = Clock::now();
+  const OutputDirectory out = OutputDirectory::create(out_dir);
+  out.writeFile("config.yaml", configYaml(options, run, name, out_dir));
+
+  const GoalSequenceSettings settings = randomGoalsSettings(run);
+  problems::RandomTaskGenerator generator(run.parameters, options.seed, kGoalRanges);
+  log.info("reproduce {}: {} s of random goals (seed {}), mpc tloc, nominal plant", name, run.duration_s,
+           options.seed);
+  const GoalSequenceResult sequence =
+      runGoalSequence(run.parameters, run.config, [&generator] { return generator.next(); }, settings);
+  const ClosedLoopResult& result = sequence.run;
+  const bool ok = result.ok();
+  if (!ok) log.error("reproduce {}: {}: {}", name, result.status(), result.message());
+
+  ReachedGoals goals = tallyReachedGoals(sequence, name, log);
+  const Eigen::Vector3d& mean_p = goals.mean_abs_position_error_m;
+  const Eigen::Vector3d& mean_v = goals.mean_abs_velocity_error_mps;
+  out.writeFile("goals.csv", goals.goals_csv);
+  writeTrajectory(out, result, name + ".csv");
+  renderLogged(out,
+               batPlot(name,
+                       fmt::format("doggy reproduce random-goals: {} goals in {} s (seed {}), mpc tloc, nominal "
+                                   "plant; mean |error| position {} mm, velocity {} m/s",
+                                   goals.count, run.duration_s, options.seed, formatTriple(mean_p, 1e3, "{:.2f}"),
+                                   formatTriple(mean_v, 1.0, "{:.3f}")),
+                       goals.hit_times_s, result),
+               batPlotData(result), log);
+  out.writeFile("report.md", randomGoalsReport(options, run, settings, goals));
+
+  Summary summary = randomGoalsSummary(name, options, result, goals);
   summary["wall_time_s"] = secondsSince(started);
   writeSummary(out, summary);
   log.info("reproduce {}: {} goals, mean |error| position {} mm, velocity {} m/s (thesis: {} goals, {} mm, {} m/s)",
-           name, reached, formatTriple(mean_p, 1e3, "{:.2f}"), formatTriple(mean_v, 1.0, "{:.3f}"), kThesisGoals,
+           name, goals.count, formatTriple(mean_p, 1e3, "{:.2f}"), formatTriple(mean_v, 1.0, "{:.3f}"), kThesisGoals,
            formatTriple(kThesisMeanPositionError_m, 1e3, "{:.2f}"),
            formatTriple(kThesisMeanVelocityError_mps, 1.0, "{:.3f}"));
   return ok;
@@ -590,57 +631,94 @@ std::string againstBound(const nlohmann::ordered_json& ours, double bound) {
   return ours.get<double>() < bound ? " (within the thesis' bound)" : " (above the thesis' bound)";
 }
 
-bool reproduceCalibration(const ReproduceOptions& options, const ResolvedReproduce& run,
-                          const std::filesystem::path& out_dir, spdlog::logger& log, const CommandStreams& streams) {
-  const std::string name = "calibration";
-  const Clock::time_point started = Clock::now();
-  const OutputDirectory out = OutputDirectory::create(out_dir);
-  out.writeFile("config.yaml", configYaml(options, run, name, out_dir));
+/// A command run in-process: its exit status, its wall time and the summary.json it wrote (null
+/// when it did not run or wrote none).
+struct CommandRun {
+  int exit_status = kExitFailure;
+  double wall_time_s = 0.0;
+  nlohmann::ordered_json summary = nullptr;
+};
 
-  // 1. The calibration log, as `doggy simulate` writes it.
-  log.info("reproduce {}: {}", name, calibrationSimulateCommand(options, run, out_dir));
-  const Clock::time_point simulate_started = Clock::now();
-  const int simulate_status = runSimulate(calibrationSimulateOptions(options, run, out_dir), streams);
-  const double simulate_wall_time_s = secondsSince(simulate_started);
-  const nlohmann::ordered_json simulated = readSummaryFile(out_dir / "simulate" / "summary.json");
+/// The calibration entry's two commands and what they add up to.
+struct CalibrationOutcome {
+  CommandRun simulate;
+  CommandRun calibrate;  // only on a complete log
+  bool identified = false;
+  bool ok = false;
+  std::string message;  // "" or why it failed
+};
 
-  // 2. The calibration, as `doggy calibrate` runs it (only on a complete log).
-  int calibrate_status = kExitFailure;
-  double calibrate_wall_time_s = 0.0;
-  nlohmann::ordered_json calibrated = nullptr;
-  if (simulate_status == kExitOk) {
-    log.info("reproduce {}: {}", name, calibrationCalibrateCommand(run, out_dir));
-    const Clock::time_point calibrate_started = Clock::now();
-    calibrate_status = runCalibrate(calibrationCalibrateOptions(options, out_dir), streams);
-    calibrate_wall_time_s = secondsSince(calibrate_started);
-    calibrated = readSummaryFile(out_dir / "calibrate" / "summary.json");
-  }
-  const bool identified = jsonAt(calibrated, {"identified"}) == true;
-  const bool ok = simulate_status == kExitOk && calibrate_status == kExitOk && identified;
+/// "" when the log was simulated and the model identified, else which command failed and how.
+std::string calibrationFailure(const CalibrationOutcome& outcome) {
+  const nlohmann::ordered_json& simulated = outcome.simulate.summary;
+  const nlohmann::ordered_json& calibrated = outcome.calibrate.summary;
   std::string message;
-  if (simulate_status != kExitOk) {
-    message = fmt::format("doggy simulate exited with status {} ({}); no calibration", simulate_status,
+  if (outcome.simulate.exit_status != kExitOk) {
+    message = fmt::format("doggy simulate exited with status {} ({}); no calibration", outcome.simulate.exit_status,
                           jsonAt(simulated, {"status"}).is_string() ? jsonAt(simulated, {"status"}).get<std::string>()
                                                                     : "no summary.json");
-  } else if (!ok) {
-    message = fmt::format("doggy calibrate exited with status {}: {}, not identified{}", calibrate_status,
+  } else if (!outcome.ok) {
+    message = fmt::format("doggy calibrate exited with status {}: {}, not identified{}", outcome.calibrate.exit_status,
                           jsonAt(calibrated, {"status"}).is_string() ? jsonAt(calibrated, {"status"}).get<std::string>()
                                                                      : "no summary.json",
                           jsonAt(calibrated, {"covariance_message"}).is_string()
                               ? " (" + jsonAt(calibrated, {"covariance_message"}).get<std::string>() + ")"
                               : "");
   }
-  if (!ok) log.error("reproduce {}: {}", name, message);
+  return message;
+}
 
-  const ParameterTable parameters = parameterTable(run.parameters, calibrated);
-  const nlohmann::ordered_json validation = jsonAt(calibrated, {"validation"});
-  const nlohmann::ordered_json estimator = jsonAt(calibrated, {"estimator"});
-  const nlohmann::ordered_json position_max_deg = jsonAt(estimator, {"vs_calibration", "position_max_deg"});
-  const nlohmann::ordered_json velocity_max_deg_per_s = jsonAt(estimator, {"vs_calibration", "velocity_max_deg_per_s"});
-  const nlohmann::ordered_json bearing_deflection_rad = jsonAt(simulated, {"max_bearing_deflection_rad"});
-  const double deg = kDegreesPerRadian;
+/// 1. the calibration log, as `doggy simulate` writes it; 2. the calibration, as `doggy calibrate`
+/// runs it (only on a complete log).
+CalibrationOutcome runCalibrationCommands(const ReproduceOptions& options, const ResolvedReproduce& run,
+                                          const std::filesystem::path& out_dir, spdlog::logger& log,
+                                          const CommandStreams& streams) {
+  CalibrationOutcome outcome;
+  log.info("reproduce calibration: {}", calibrationSimulateCommand(options, run, out_dir));
+  const Clock::time_point simulate_started = Clock::now();
+  outcome.simulate.exit_status = runSimulate(calibrationSimulateOptions(options, run, out_dir), streams);
+  outcome.simulate.wall_time_s = secondsSince(simulate_started);
+  outcome.simulate.summary = readSummaryFile(out_dir / "simulate" / "summary.json");
 
-  std::string markdown = fmt::format(
+  if (outcome.simulate.exit_status == kExitOk) {
+    log.info("reproduce calibration: {}", calibrationCalibrateCommand(run, out_dir));
+    const Clock::time_point calibrate_started = Clock::now();
+    outcome.calibrate.exit_status = runCalibrate(calibrationCalibrateOptions(options, out_dir), streams);
+    outcome.calibrate.wall_time_s = secondsSince(calibrate_started);
+    outcome.calibrate.summary = readSummaryFile(out_dir / "calibrate" / "summary.json");
+  }
+  outcome.identified = jsonAt(outcome.calibrate.summary, {"identified"}) == true;
+  outcome.ok = outcome.simulate.exit_status == kExitOk && outcome.calibrate.exit_status == kExitOk &&
+               outcome.identified;
+  outcome.message = calibrationFailure(outcome);
+  if (!outcome.ok) log.error("reproduce calibration: {}", outcome.message);
+  return outcome;
+}
+
+/// What report.md and summary.json take from the commands' summary.json files.
+struct CalibrationFigures {
+  ParameterTable parameters;
+  nlohmann::ordered_json validation;  // the prediction from x₀ (Fig. 4.2/4.3)
+  nlohmann::ordered_json estimator;   // the Kalman filter's errors (Fig. 4.5/4.6)
+  nlohmann::ordered_json position_max_deg;        // the filter against the calibrated states
+  nlohmann::ordered_json velocity_max_deg_per_s;  // the filter against the calibrated states
+  nlohmann::ordered_json bearing_deflection_rad;  // the simulated motion's largest (Fig. 4.5)
+};
+
+CalibrationFigures calibrationFigures(const ResolvedReproduce& run, const CalibrationOutcome& outcome) {
+  CalibrationFigures figures;
+  figures.parameters = parameterTable(run.parameters, outcome.calibrate.summary);
+  figures.validation = jsonAt(outcome.calibrate.summary, {"validation"});
+  figures.estimator = jsonAt(outcome.calibrate.summary, {"estimator"});
+  figures.position_max_deg = jsonAt(figures.estimator, {"vs_calibration", "position_max_deg"});
+  figures.velocity_max_deg_per_s = jsonAt(figures.estimator, {"vs_calibration", "velocity_max_deg_per_s"});
+  figures.bearing_deflection_rad = jsonAt(outcome.simulate.summary, {"max_bearing_deflection_rad"});
+  return figures;
+}
+
+std::string calibrationReportIntro(const ReproduceOptions& options, const ResolvedReproduce& run,
+                                   const std::filesystem::path& out_dir) {
+  return fmt::format(
       "# Calibration and state estimation (thesis ch. 4: Fig. 4.2/4.3, 4.5/4.6)\n\n"
       "The model with the flexible yaw bearing (thesis §4.3) identified from a {} s calibration log and checked as "
       "the thesis checks it: the whole motion predicted from the first calibrated state x₀ under the logged pwm, "
@@ -656,19 +734,28 @@ bool reproduceCalibration(const ReproduceOptions& options, const ResolvedReprodu
       run.calibration_duration_s, kEstimateNote, run.calibration_duration_s, options.seed,
       100.0 * kCalibrationPerturbation, kCalibrationPerturbation, calibrationSimulateCommand(options, run, out_dir),
       calibrationCalibrateCommand(run, out_dir));
-  markdown += fmt::format(
+}
+
+/// How the two commands went, and what calibrate/ holds.
+std::string calibrationStatusParagraph(const CalibrationOutcome& outcome) {
+  const nlohmann::ordered_json& simulated = outcome.simulate.summary;
+  const nlohmann::ordered_json& calibrated = outcome.calibrate.summary;
+  return fmt::format(
       "Status: **{}**{}. Simulation: {} samples in {:.1f} s (`simulate/`). Calibration: {}, {} iterations, {} s "
       "solve and covariance, {:.1f} s for the whole command (`calibrate/`: {}).\n\n",
-      ok ? "identified" : "failure", message.empty() ? "" : ": " + message,
-      formatJsonNumber(jsonAt(simulated, {"samples"}), "{:.0f}"), simulate_wall_time_s,
+      outcome.ok ? "identified" : "failure", outcome.message.empty() ? "" : ": " + outcome.message,
+      formatJsonNumber(jsonAt(simulated, {"samples"}), "{:.0f}"), outcome.simulate.wall_time_s,
       jsonAt(calibrated, {"status"}).is_string() ? jsonAt(calibrated, {"status"}).get<std::string>() : "not run",
       formatJsonNumber(jsonAt(calibrated, {"iterations"}), "{:.0f}"),
-      formatJsonNumber(jsonAt(calibrated, {"total_time_s"}), "{:.1f}"), calibrate_wall_time_s,
-      identified ? "parameters.yaml, summary.json, solver_report.txt, states.csv, the plots"
-                 : "summary.json and solver_report.txt; doggy calibrate writes the parameter file, the states and "
-                   "the plots only for an identified model");
+      formatJsonNumber(jsonAt(calibrated, {"total_time_s"}), "{:.1f}"), outcome.calibrate.wall_time_s,
+      outcome.identified
+          ? "parameters.yaml, summary.json, solver_report.txt, states.csv, the plots"
+          : "summary.json and solver_report.txt; doggy calibrate writes the parameter file, the states and "
+            "the plots only for an identified model");
+}
 
-  markdown += "## Parameters (ϑ_calib of eq. (4.2) with k_b, d_b of the bearing)\n\n";
+std::string parameterSection(const ParameterTable& parameters) {
+  std::string markdown = "## Parameters (ϑ_calib of eq. (4.2) with k_b, d_b of the bearing)\n\n";
   if (parameters.count > 0) {
     markdown += fmt::format(
         "{}; the largest relative error is {} (`{}`), the largest |z| {} (`{}`). σ from (JᵀJ)⁻¹ at the solution, "
@@ -689,8 +776,13 @@ bool reproduceCalibration(const ReproduceOptions& options, const ResolvedReprodu
   } else {
     markdown += "No estimate (see the status above).\n\n";
   }
+  return markdown;
+}
 
-  markdown += fmt::format(
+/// The prediction's and the filter's errors beside the thesis' statements in §4.2–4.4.
+std::string thesisComparisonSection(const CalibrationOutcome& outcome, const CalibrationFigures& figures) {
+  const double deg = kDegreesPerRadian;
+  return fmt::format(
       "## Our figures beside the thesis'\n\n"
       "The thesis' figures are its statements in §4.2–4.4 (its plots are not reproduced here); angles in degrees.\n\n"
       "| | ours | thesis |\n|---|---|---|\n"
@@ -709,69 +801,92 @@ bool reproduceCalibration(const ReproduceOptions& options, const ResolvedReprodu
       "| measurements gated / filter resets | {} / {} | — |\n\n"
       "The estimator's errors are over the link, bearing and motor coordinates.{}\n\n{}"
       "The simulated motion (joint and motor states, as Fig. 4.8): `simulate/simulation.png`.\n",
-      formatJsonTriple(jsonAt(validation, {"motor_angle_rms_rad"}), "{:.2g}", deg),
-      formatJsonTriple(jsonAt(validation, {"body_gyro_rms_rad_per_s"}), "{:.3g}", deg),
-      formatJsonTriple(jsonAt(validation, {"head_gyro_rms_rad_per_s"}), "{:.3g}", deg),
-      formatJsonNumber(position_max_deg, "{:.3g}"),
-      formatJsonNumber(jsonAt(estimator, {"vs_calibration", "position_rms_deg"}), "{:.3g}"),
-      againstBound(position_max_deg, kThesisKalmanPositionBound_deg), kThesisKalmanPositionBound_deg,
-      formatJsonNumber(velocity_max_deg_per_s, "{:.3g}"),
-      formatJsonNumber(jsonAt(estimator, {"vs_calibration", "velocity_rms_deg_per_s"}), "{:.3g}"),
-      againstBound(velocity_max_deg_per_s, kThesisKalmanVelocityBound_deg_per_s),
+      formatJsonTriple(jsonAt(figures.validation, {"motor_angle_rms_rad"}), "{:.2g}", deg),
+      formatJsonTriple(jsonAt(figures.validation, {"body_gyro_rms_rad_per_s"}), "{:.3g}", deg),
+      formatJsonTriple(jsonAt(figures.validation, {"head_gyro_rms_rad_per_s"}), "{:.3g}", deg),
+      formatJsonNumber(figures.position_max_deg, "{:.3g}"),
+      formatJsonNumber(jsonAt(figures.estimator, {"vs_calibration", "position_rms_deg"}), "{:.3g}"),
+      againstBound(figures.position_max_deg, kThesisKalmanPositionBound_deg), kThesisKalmanPositionBound_deg,
+      formatJsonNumber(figures.velocity_max_deg_per_s, "{:.3g}"),
+      formatJsonNumber(jsonAt(figures.estimator, {"vs_calibration", "velocity_rms_deg_per_s"}), "{:.3g}"),
+      againstBound(figures.velocity_max_deg_per_s, kThesisKalmanVelocityBound_deg_per_s),
       kThesisKalmanVelocityBound_deg_per_s,
-      formatJsonNumber(jsonAt(estimator, {"vs_truth", "position_max_deg"}), "{:.3g}"),
-      formatJsonNumber(jsonAt(estimator, {"vs_truth", "position_rms_deg"}), "{:.3g}"),
-      formatJsonNumber(jsonAt(estimator, {"vs_truth", "velocity_max_deg_per_s"}), "{:.3g}"),
-      formatJsonNumber(jsonAt(estimator, {"vs_truth", "velocity_rms_deg_per_s"}), "{:.3g}"),
-      formatJsonNumber(bearing_deflection_rad, "{:.3g}", deg), kThesisBearingRange_deg,
-      formatJsonNumber(jsonAt(estimator, {"measurements_gated"}), "{:.0f}"),
-      formatJsonNumber(jsonAt(estimator, {"resets"}), "{:.0f}"),
-      velocity_max_deg_per_s.is_number() && velocity_max_deg_per_s.get<double>() >= kThesisKalmanVelocityBound_deg_per_s
+      formatJsonNumber(jsonAt(figures.estimator, {"vs_truth", "position_max_deg"}), "{:.3g}"),
+      formatJsonNumber(jsonAt(figures.estimator, {"vs_truth", "position_rms_deg"}), "{:.3g}"),
+      formatJsonNumber(jsonAt(figures.estimator, {"vs_truth", "velocity_max_deg_per_s"}), "{:.3g}"),
+      formatJsonNumber(jsonAt(figures.estimator, {"vs_truth", "velocity_rms_deg_per_s"}), "{:.3g}"),
+      formatJsonNumber(figures.bearing_deflection_rad, "{:.3g}", deg), kThesisBearingRange_deg,
+      formatJsonNumber(jsonAt(figures.estimator, {"measurements_gated"}), "{:.0f}"),
+      formatJsonNumber(jsonAt(figures.estimator, {"resets"}), "{:.0f}"),
+      figures.velocity_max_deg_per_s.is_number() &&
+              figures.velocity_max_deg_per_s.get<double>() >= kThesisKalmanVelocityBound_deg_per_s
           ? " Our calibration motion reaches 11.5 Hz, a harder motion than the thesis' Fig. 4.5; docs/calibration.md "
             "finds the velocity maximum at its fastest reversals, where the filter's constant M₀ and its "
             "input-as-noise model lag."
           : "",
-      identified
+      outcome.identified
           ? "![validation: measured (solid) and predicted from x₀ (dashed), Fig. 4.2/4.3](calibrate/validation.png)\n\n"
             "![estimator: the firmware's Kalman filter against the calibrated and the true states, Fig. 4.5/4.6]"
             "(calibrate/estimator.png)\n\n"
           : "No prediction and no estimator figure: they need an identified model.\n\n");
-  out.writeFile("report.md", markdown);
+}
 
-  Summary summary = summaryHead(name, ok, options);
-  summary["message"] = message;
+/// summary.json without its wall time.
+Summary calibrationSummary(const ReproduceOptions& options, const ResolvedReproduce& run,
+                           const CalibrationOutcome& outcome, const CalibrationFigures& figures) {
+  const nlohmann::ordered_json& simulated = outcome.simulate.summary;
+  const nlohmann::ordered_json& calibrated = outcome.calibrate.summary;
+  Summary summary = summaryHead("calibration", outcome.ok, options);
+  summary["message"] = outcome.message;
   summary["model"] = "bearing";
   summary["duration_s"] = run.calibration_duration_s;
   summary["perturb"] = kCalibrationPerturbation;
   summary["effects"] = {{"coriolis", false}, {"static_friction", false}, {"sensor_noise", true}};
-  summary["simulate"] = {{"exit_status", simulate_status},
+  summary["simulate"] = {{"exit_status", outcome.simulate.exit_status},
                          {"status", jsonAt(simulated, {"status"})},
                          {"samples", jsonAt(simulated, {"samples"})},
-                         {"max_bearing_deflection_rad", bearing_deflection_rad},
-                         {"wall_time_s", simulate_wall_time_s}};
-  summary["calibrate"] = {{"exit_status", calibrate_status},
+                         {"max_bearing_deflection_rad", figures.bearing_deflection_rad},
+                         {"wall_time_s", outcome.simulate.wall_time_s}};
+  summary["calibrate"] = {{"exit_status", outcome.calibrate.exit_status},
                           {"status", jsonAt(calibrated, {"status"})},
-                          {"identified", identified},
+                          {"identified", outcome.identified},
                           {"iterations", jsonAt(calibrated, {"iterations"})},
                           {"total_time_s", jsonAt(calibrated, {"total_time_s"})},
-                          {"wall_time_s", calibrate_wall_time_s}};
-  summary["parameters"] = parameters.rows;
-  summary["max_relative_error"] = parameters.max_relative_error;
-  summary["max_abs_z_score"] = parameters.max_abs_z_score;
-  summary["within_3_sigma"] = parameters.within_3_sigma;
-  summary["validation"] = validation;
-  summary["estimator"] = estimator;
+                          {"wall_time_s", outcome.calibrate.wall_time_s}};
+  summary["parameters"] = figures.parameters.rows;
+  summary["max_relative_error"] = figures.parameters.max_relative_error;
+  summary["max_abs_z_score"] = figures.parameters.max_abs_z_score;
+  summary["within_3_sigma"] = figures.parameters.within_3_sigma;
+  summary["validation"] = figures.validation;
+  summary["estimator"] = figures.estimator;
   summary["thesis_estimator_position_max_deg"] = kThesisKalmanPositionBound_deg;
   summary["thesis_estimator_velocity_max_deg_per_s"] = kThesisKalmanVelocityBound_deg_per_s;
   summary["thesis_bearing_range_deg"] = kThesisBearingRange_deg;
+  return summary;
+}
+
+bool reproduceCalibration(const ReproduceOptions& options, const ResolvedReproduce& run,
+                          const std::filesystem::path& out_dir, spdlog::logger& log, const CommandStreams& streams) {
+  const std::string name = "calibration";
+  const Clock::time_point started = Clock::now();
+  const OutputDirectory out = OutputDirectory::create(out_dir);
+  out.writeFile("config.yaml", configYaml(options, run, name, out_dir));
+
+  const CalibrationOutcome outcome = runCalibrationCommands(options, run, out_dir, log, streams);
+  const CalibrationFigures figures = calibrationFigures(run, outcome);
+  out.writeFile("report.md", calibrationReportIntro(options, run, out_dir) + calibrationStatusParagraph(outcome) +
+                                 parameterSection(figures.parameters) + thesisComparisonSection(outcome, figures));
+
+  Summary summary = calibrationSummary(options, run, outcome, figures);
   summary["wall_time_s"] = secondsSince(started);
   writeSummary(out, summary);
   log.info("reproduce {}: {}; {} of {} true values within 3 σ; Kalman filter vs calibrated states: max {} deg, {} "
            "deg/s (thesis < {} deg, < {} deg/s)",
-           name, ok ? "identified" : "failure", parameters.within_3_sigma, parameters.count,
-           formatJsonNumber(position_max_deg, "{:.3g}"), formatJsonNumber(velocity_max_deg_per_s, "{:.3g}"),
+           name, outcome.ok ? "identified" : "failure", figures.parameters.within_3_sigma, figures.parameters.count,
+           formatJsonNumber(figures.position_max_deg, "{:.3g}"),
+           formatJsonNumber(figures.velocity_max_deg_per_s, "{:.3g}"),
            kThesisKalmanPositionBound_deg, kThesisKalmanVelocityBound_deg_per_s);
-  return ok;
+  return outcome.ok;
 }
 
 /// Where in the thesis a part's result stands, for the index.
@@ -887,7 +1002,7 @@ Subcommand addReproduceCommand(CLI::App& parent) {
   command->footer(
       "Exit status: 0 success; 1 a run reported a solver or plant failure, or the calibration did not identify "
       "the model (everything is written), or an output could not be written; 2 unknown name, bad option value, parameter file or batting config, or gnuplot "
-      "missing (nothing written). See experiments/src/reproduce_command.hpp for the files and summary keys.");
+      "missing (nothing written). See experiments/command_line/reproduce_command.hpp for the files and summary keys.");
   return Subcommand{command, [options](const CommandStreams& streams) { return runReproduce(*options, streams); }};
 }
 

@@ -60,6 +60,26 @@ std::string exitStatusText(int status) {
   return "status " + std::to_string(status);
 }
 
+/// The QEMU command line: the MPS2 AN386 board, no default devices, UART0 on stdio (lockstep,
+/// with -icount) or on a pseudo-terminal (free-running, doggy deploy), the image as kernel.
+std::vector<std::string> qemuCommandLine(const QemuLinkOptions& options, const fs::path& qemu) {
+  std::vector<std::string> command = {qemu.string(),
+                                      "-machine", "mps2-an386",
+                                      "-nodefaults",  // no default serial, parallel or monitor devices
+                                      "-display", "none",
+                                      "-monitor", "none"};
+  if (options.uart_on_pty) {
+    // QEMU names the terminal on its standard output ("char device redirected to …").
+    command.insert(command.end(), {"-chardev", "pty,id=link", "-serial", "chardev:link"});
+  } else {
+    command.insert(command.end(), {"-chardev", "stdio,id=link,signal=off",  // UART0 = stdin/stdout; Ctrl-C is a byte
+                                   "-serial", "chardev:link",
+                                   "-icount", "shift=" + std::to_string(options.icount_shift)});
+  }
+  command.insert(command.end(), {"-kernel", options.image.string()});
+  return command;
+}
+
 }  // namespace
 
 fs::path m4FirmwareDirectory() {
@@ -94,20 +114,19 @@ QemuLink::QemuLink(QemuLinkOptions options) : options_(std::move(options)) {
                         "(scripts/install-deps.sh installs it).");
   }
 
-  command_ = {qemu.string(),
-              "-machine", "mps2-an386",
-              "-nodefaults",                      // no default serial, parallel or monitor devices
-              "-display", "none",
-              "-monitor", "none"};
-  if (options_.uart_on_pty) {
-    // QEMU names the terminal on its standard output ("char device redirected to …").
-    command_.insert(command_.end(), {"-chardev", "pty,id=link", "-serial", "chardev:link"});
-  } else {
-    command_.insert(command_.end(), {"-chardev", "stdio,id=link,signal=off",  // UART0 = stdin/stdout; Ctrl-C is a byte
-                                     "-serial", "chardev:link",
-                                     "-icount", "shift=" + std::to_string(options_.icount_shift)});
+  command_ = qemuCommandLine(options_, qemu);
+  spawn(qemu);
+  try {
+    setNonBlocking(stdin_fd_);
+    setNonBlocking(stderr_fd_);
+    if (options_.uart_on_pty) awaitPtyDevice();
+  } catch (...) {
+    shutdown();  // the destructor does not run for a constructor that throws
+    throw;
   }
-  command_.insert(command_.end(), {"-kernel", options_.image.string()});
+}
+
+void QemuLink::spawn(const fs::path& qemu) {
   std::vector<char*> argv;
   for (std::string& arg : command_) argv.push_back(arg.data());
   argv.push_back(nullptr);
@@ -169,14 +188,6 @@ QemuLink::QemuLink(QemuLinkOptions options) : options_(std::move(options)) {
   if (n > 0) {
     shutdown();
     throw QemuLinkError("doggy: could not run " + qemu.string() + ": " + std::strerror(exec_errno));
-  }
-  try {
-    setNonBlocking(stdin_fd_);
-    setNonBlocking(stderr_fd_);
-    if (options_.uart_on_pty) awaitPtyDevice();
-  } catch (...) {
-    shutdown();  // the destructor does not run for a constructor that throws
-    throw;
   }
 }
 

@@ -31,7 +31,7 @@
 //     settings, status and metrics apart from the wall-clock ones (wallClockMetricNames()).
 //     Exit 0 when they do, 1 when not (the first differences listed), 2 for a missing or
 //     invalid database.
-//   doggy sweep report --db FILE --out DIR  (sweep_report.hpp)
+//   doggy sweep report --db FILE --out DIR  (sweep_report_command.hpp)
 
 #include "command.hpp"
 

@@ -6,6 +6,10 @@
 #include <exception>
 #include <memory>
 
+#ifndef DOGGY_DEFAULT_TASK_SET_FILE
+#error "DOGGY_DEFAULT_TASK_SET_FILE must name experiments/tasks/default.csv (experiments/CMakeLists.txt sets it)"
+#endif
+
 namespace doggy::experiments {
 namespace {
 
@@ -46,63 +50,49 @@ bool sameSolution(const solvers::SolveResult& a, const solvers::SolveResult& b) 
          sameVectors(a.policy.x_ref, b.policy.x_ref);
 }
 
+std::filesystem::path defaultTaskSetFile() { return DOGGY_DEFAULT_TASK_SET_FILE; }
+
 bool runsOneAtATime(const std::string& solver) { return solver.rfind("ipopt", 0) == 0; }
 
-BenchRow runBenchEvaluation(const robot::RobotParameters& plant_parameters,
-                            const robot::RobotParameters& model_parameters, const problems::BattingConfig& config,
-                            const ClosedLoopSettings& settings, const problems::TaskSetEntry& entry, int repeats,
-                            std::optional<ClosedLoopResult>* trajectory) {
-  BenchRow row;
-  row.task = entry.id;
-  row.solver = settings.solver;
+namespace {
+
+/// `repeats` solves from x0, each on a fresh problem and solver without warm start: the first
+/// result and every solve time. Whether the repeats agree bit for bit goes into `identical`.
+solvers::SolveResult solveRepeatedly(const robot::RobotParameters& model_parameters,
+                                     const problems::BattingConfig& config, const ClosedLoopSettings& settings,
+                                     const problems::TaskSetEntry& entry, int repeats, std::vector<double>& times_s,
+                                     bool& identical) {
   const problems::InitialState x0 = entry.initial_state.value_or(problems::InitialState::Zero());
-
   std::optional<solvers::SolveResult> first;
-  std::vector<double> times_s;
-  try {
-    for (int r = 0; r < repeats; ++r) {
-      problems::BattingProblem problem(model_parameters, config, entry.task);
-      const std::unique_ptr<solvers::Solver> solver = solvers::makeSolver(settings.solver, settings.solver_overrides);
-      solver->setup(problem);
-      const solvers::SolveResult& solved = solver->solve(x0);
-      times_s.push_back(solved.solve_time_s);
-      if (!first) {
-        first = solved;
-      } else if (!sameSolution(*first, solved)) {
-        row.repeats_identical = false;
-      }
+  for (int r = 0; r < repeats; ++r) {
+    problems::BattingProblem problem(model_parameters, config, entry.task);
+    const std::unique_ptr<solvers::Solver> solver = solvers::makeSolver(settings.solver, settings.solver_overrides);
+    solver->setup(problem);
+    const solvers::SolveResult& solved = solver->solve(x0);
+    times_s.push_back(solved.solve_time_s);
+    if (!first) {
+      first = solved;
+    } else if (!sameSolution(*first, solved)) {
+      identical = false;
     }
-  } catch (const std::exception& error) {
-    // A solver that throws is a failed row like any other failure, so one bad solver on one task
-    // does not cost the results of all the others.
-    row.status = "exception";
-    row.message = error.what();
-    return row;
   }
+  return std::move(*first);
+}
 
-  row.status = solvers::toString(first->status);
-  row.message = first->message;
-  row.iterations = first->iterations;
+void recordSolve(const solvers::SolveResult& first, const std::vector<double>& times_s, BenchRow& row) {
+  row.status = solvers::toString(first.status);
+  row.message = first.message;
+  row.iterations = first.iterations;
   row.solve_time_s = percentile(times_s, 0.5);
   row.solve_time_min_s = *std::min_element(times_s.begin(), times_s.end());
   row.solve_time_max_s = *std::max_element(times_s.begin(), times_s.end());
-  row.cost = first->cost;
-  row.predicted_joint_violation_rad = first->max_joint_limit_violation_rad;
-  row.predicted_torque_violation_Nm = first->max_torque_violation_Nm;
-  const bool has_policy = solvers::hasPolicy(first->status);
-  row.policy_finite = has_policy && first->policy.steps() > 0 && first->policy.allFinite();
-  if (!has_policy) return row;
+  row.cost = first.cost;
+  row.predicted_joint_violation_rad = first.max_joint_limit_violation_rad;
+  row.predicted_torque_violation_Nm = first.max_torque_violation_Nm;
+  row.policy_finite = solvers::hasPolicy(first.status) && first.policy.steps() > 0 && first.policy.allFinite();
+}
 
-  ClosedLoopSettings run_settings = settings;
-  run_settings.initial_state = entry.initial_state;
-  ClosedLoopResult loop;
-  try {
-    loop = runClosedLoop(plant_parameters, config, entry.task, run_settings);
-  } catch (const std::exception& error) {
-    row.status = "exception";
-    row.message = error.what();
-    return row;
-  }
+void recordPlantRun(const ClosedLoopResult& loop, BenchRow& row) {
   row.plant_status = robot::toString(loop.plant_status);
   row.closed_loop_solves = static_cast<int>(loop.solves.size());
   row.closed_loop_failed_solves = loop.failed_solves;
@@ -129,6 +119,41 @@ BenchRow runBenchEvaluation(const robot::RobotParameters& plant_parameters,
   }
   row.success = loop.ok();
   if (!loop.ok()) row.message = loop.message();
+}
+
+}  // namespace
+
+BenchRow runBenchEvaluation(const robot::RobotParameters& plant_parameters,
+                            const robot::RobotParameters& model_parameters, const problems::BattingConfig& config,
+                            const ClosedLoopSettings& settings, const problems::TaskSetEntry& entry, int repeats,
+                            std::optional<ClosedLoopResult>* trajectory) {
+  BenchRow row;
+  row.task = entry.id;
+  row.solver = settings.solver;
+  // A solver or a plant run that throws is a failed row like any other failure, so one bad
+  // solver on one task does not cost the results of all the others.
+  try {
+    std::vector<double> times_s;
+    const solvers::SolveResult first =
+        solveRepeatedly(model_parameters, config, settings, entry, repeats, times_s, row.repeats_identical);
+    recordSolve(first, times_s, row);
+    if (!solvers::hasPolicy(first.status)) return row;
+  } catch (const std::exception& error) {
+    row.status = "exception";
+    row.message = error.what();
+    return row;
+  }
+  ClosedLoopSettings run_settings = settings;
+  run_settings.initial_state = entry.initial_state;
+  ClosedLoopResult loop;
+  try {
+    loop = runClosedLoop(plant_parameters, config, entry.task, run_settings);
+  } catch (const std::exception& error) {
+    row.status = "exception";
+    row.message = error.what();
+    return row;
+  }
+  recordPlantRun(loop, row);
   if (trajectory != nullptr) *trajectory = std::move(loop);
   return row;
 }

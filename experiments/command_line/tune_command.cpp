@@ -1,13 +1,11 @@
 #include "tune_command.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <exception>
 #include <filesystem>
 #include <limits>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -23,6 +21,7 @@
 #include "command_support.hpp"
 #include "common_options.hpp"
 #include "csv_writer.hpp"
+#include "evaluation_pool.hpp"
 #include "json_summary.hpp"
 #include "logging.hpp"
 #include "output_directory.hpp"
@@ -141,24 +140,16 @@ std::vector<BenchRow> runPoint(const ResolvedTune& run, const SweepConfig& searc
     }
   }
   std::vector<BenchRow> rows(jobs.size());
-  std::atomic<std::size_t> next{0};
-  std::mutex ipopt_mutex;  // bench_run.hpp: Ipopt runs take turns
-  const auto worker = [&] {
-    for (std::size_t i = next++; i < jobs.size(); i = next++) {
-      const ClosedLoopSettings settings = evaluationSettings(search, point, jobs[i].evaluation);
-      std::unique_lock<std::mutex> turn(ipopt_mutex, std::defer_lock);
-      if (runsOneAtATime(settings.solver)) turn.lock();
-      const robot::RobotParameters model_parameters = controllerParameters(run.parameters, settings.model);
-      rows[i] = runBenchEvaluation(run.parameters, model_parameters, point.config, settings, *jobs[i].entry,
-                                   search.repeats);
-    }
+  EvaluationJobs pool_jobs;
+  pool_jobs.count = jobs.size();
+  pool_jobs.takesTurns = [&](std::size_t i) { return runsOneAtATime(search.solvers[jobs[i].evaluation.solver]); };
+  pool_jobs.run = [&](std::size_t i) {
+    const ClosedLoopSettings settings = evaluationSettings(search, point, jobs[i].evaluation);
+    const robot::RobotParameters model_parameters = controllerParameters(run.parameters, settings.model);
+    rows[i] = runBenchEvaluation(run.parameters, model_parameters, point.config, settings, *jobs[i].entry,
+                                 search.repeats);
   };
-  {
-    const std::size_t threads = std::min<std::size_t>(static_cast<std::size_t>(run.jobs), jobs.size());
-    std::vector<std::jthread> pool;
-    for (std::size_t i = 1; i < threads; ++i) pool.emplace_back(worker);
-    worker();
-  }
+  runEvaluationPool(pool_jobs, static_cast<std::size_t>(run.jobs), [](const std::vector<std::size_t>&) {});
   return rows;
 }
 
@@ -363,26 +354,17 @@ std::string reportMarkdown(const ResolvedTune& run, const Search& search, const 
   return md;
 }
 
-int tune(const ResolvedTune& run, spdlog::logger& log) {
-  const Clock::time_point started = Clock::now();
-  const SweepConfig& s = run.config.search;
-  const std::size_t dimensions = s.parameters.size();
-  log.info("tune: {} over {} parameters, at most {} evaluations of {} runs each ({} jobs); held-out: {} runs",
-           toString(run.config.algorithm), dimensions, run.config.max_evaluations, run.training_runs, run.jobs,
-           run.held_out_runs);
+/// How NLopt's search ended: its result's name, and a failure message ("" when it did not fail).
+struct SearchOutcome {
+  std::string nlopt_result;
+  std::string failure;
+};
 
-  const SweepPoint& start = run.start;
-  const PointStats start_training = statsOf(runPoint(run, s, start), run.config.objective);
-  log.info("tune: the start (the batting config's weights): objective {:.4g} on the training runs",
-           start_training.objective);
-
-  std::vector<double> u(dimensions);
-  for (std::size_t i = 0; i < dimensions; ++i) u[i] = unitCoordinateOf(s.parameters[i], sweptRealValue(s.base_config, s.parameters[i].name));
-  Search search;
-  search.run = &run;
-  search.log = &log;
-  search.started = Clock::now();
-  nlopt::opt optimizer(nloptAlgorithm(run.config.algorithm), static_cast<unsigned>(dimensions));
+/// NLopt over the unit cube of the swept parameters from `u` (the batting config's weights);
+/// every evaluation lands in search.history.
+SearchOutcome runSearch(const ResolvedTune& run, Search& search, std::vector<double> u) {
+  const auto dimensions = static_cast<unsigned>(u.size());
+  nlopt::opt optimizer(nloptAlgorithm(run.config.algorithm), dimensions);
   optimizer.set_lower_bounds(std::vector<double>(dimensions, 0.0));
   optimizer.set_upper_bounds(std::vector<double>(dimensions, 1.0));
   optimizer.set_maxeval(run.config.max_evaluations);
@@ -393,54 +375,39 @@ int tune(const ResolvedTune& run, spdlog::logger& log) {
     optimizer.set_initial_step(kInitialStep);
   }
   optimizer.set_min_objective(&Search::objective, &search);
-  std::string nlopt_result;
-  std::string failure;
+  SearchOutcome outcome;
   try {
     double value = 0.0;
-    nlopt_result = nloptResultName(optimizer.optimize(u, value));
+    outcome.nlopt_result = nloptResultName(optimizer.optimize(u, value));
   } catch (const nlopt::roundoff_limited&) {
-    nlopt_result = "roundoff limited";  // the best point so far stands
+    outcome.nlopt_result = "roundoff limited";  // the best point so far stands
   } catch (const std::exception& error) {
-    nlopt_result = "failure";
-    failure = fmt::format("NLopt failed: {}", error.what());
+    outcome.nlopt_result = "failure";
+    outcome.failure = fmt::format("NLopt failed: {}", error.what());
   }
-  if (search.history.empty()) {
-    failure = failure.empty() ? "NLopt evaluated no point" : failure;
-    log.error("tune: {}", failure);
-    Summary summary;
-    summary["command"] = "tune";
-    summary["doggy_version"] = std::string(doggyVersion());
-    summary["status"] = "failure";
-    summary["message"] = failure;
-    writeSummary(OutputDirectory::create(run.out_dir), summary);
-    return kExitFailure;
-  }
+  return outcome;
+}
 
+/// The start and the tuned weights on the training and the held-out runs.
+struct TuneFigures {
+  PointStats start_training;
+  PointStats start_held;
+  PointStats tuned_held;
+};
+
+Summary tuneSummary(const ResolvedTune& run, const Search& search, const SearchOutcome& outcome,
+                    const TuneFigures& figures, Clock::time_point started) {
+  const SweepConfig& s = run.config.search;
   const HistoryRow& best = search.history[search.best];
-  std::vector<nlohmann::json> tuned_json;
-  for (const double v : best.values) tuned_json.emplace_back(v);
-  const SweepPoint tuned = sweepPointOf(s, tuned_json);
-  log.info("tune: best of {} evaluations: objective {:.4g} (evaluation {}); judging start and tuned weights on the "
-           "held-out task sets",
-           search.history.size(), best.stats.objective, search.best + 1);
-  const PointStats start_held = statsOf(runPoint(run, run.held_out_search, start), run.config.objective);
-  const PointStats tuned_held = statsOf(runPoint(run, run.held_out_search, tuned), run.config.objective);
-
-  const OutputDirectory out = OutputDirectory::create(run.out_dir);
-  out.writeFile("weights.yaml", problems::formatBattingConfig(tuned.config));
-  writeHistory(out, s, search.history);
-  writeProgressPlot(out, run, search.history, log);
-  out.writeFile("report.md", reportMarkdown(run, search, best.values, start_training, start_held, tuned_held, nlopt_result));
-
   Summary summary;
   summary["command"] = "tune";
   summary["doggy_version"] = std::string(doggyVersion());
-  summary["status"] = failure.empty() ? "ok" : "failure";
-  summary["message"] = failure;
+  summary["status"] = outcome.failure.empty() ? "ok" : "failure";
+  summary["message"] = outcome.failure;
   summary["algorithm"] = toString(run.config.algorithm);
   summary["max_evaluations"] = run.config.max_evaluations;
   summary["evaluations"] = search.history.size();
-  summary["nlopt_result"] = nlopt_result;
+  summary["nlopt_result"] = outcome.nlopt_result;
   summary["seed"] = run.config.seed;
   const TuneObjectiveWeights& w = run.config.objective;
   summary["objective"] = {{"position_scale_m", w.position_scale_m},
@@ -450,7 +417,7 @@ int tune(const ResolvedTune& run, spdlog::logger& log) {
                           {"miss_position_m", w.miss_position_m},
                           {"miss_velocity_mps", w.miss_velocity_mps}};
   nlohmann::ordered_json parameters;
-  for (std::size_t i = 0; i < dimensions; ++i) {
+  for (std::size_t i = 0; i < s.parameters.size(); ++i) {
     const SweptParameter& p = s.parameters[i];
     parameters[p.name] = {{"low", (*p.range)[0]},
                           {"high", (*p.range)[1]},
@@ -459,16 +426,73 @@ int tune(const ResolvedTune& run, spdlog::logger& log) {
                           {"tuned", best.values[i]}};
   }
   summary["parameters"] = parameters;
-  summary["training"] = {{"start", statsJson(start_training)}, {"tuned", statsJson(best.stats)}};
-  summary["held_out"] = {{"start", statsJson(start_held)}, {"tuned", statsJson(tuned_held)}};
-  summary["held_out_improvement"] = start_held.objective / tuned_held.objective;
+  summary["training"] = {{"start", statsJson(figures.start_training)}, {"tuned", statsJson(best.stats)}};
+  summary["held_out"] = {{"start", statsJson(figures.start_held)}, {"tuned", statsJson(figures.tuned_held)}};
+  summary["held_out_improvement"] = figures.start_held.objective / figures.tuned_held.objective;
   summary["wall_time_s"] = secondsSince(started);
-  writeSummary(out, summary);
+  return summary;
+}
+
+/// No point evaluated: summary.json alone says why.
+int writeSearchFailure(const ResolvedTune& run, const std::string& failure, spdlog::logger& log) {
+  log.error("tune: {}", failure);
+  Summary summary;
+  summary["command"] = "tune";
+  summary["doggy_version"] = std::string(doggyVersion());
+  summary["status"] = "failure";
+  summary["message"] = failure;
+  writeSummary(OutputDirectory::create(run.out_dir), summary);
+  return kExitFailure;
+}
+
+int tune(const ResolvedTune& run, spdlog::logger& log) {
+  const Clock::time_point started = Clock::now();
+  const SweepConfig& s = run.config.search;
+  const std::size_t dimensions = s.parameters.size();
+  log.info("tune: {} over {} parameters, at most {} evaluations of {} runs each ({} jobs); held-out: {} runs",
+           toString(run.config.algorithm), dimensions, run.config.max_evaluations, run.training_runs, run.jobs,
+           run.held_out_runs);
+
+  const SweepPoint& start = run.start;
+  TuneFigures figures;
+  figures.start_training = statsOf(runPoint(run, s, start), run.config.objective);
+  log.info("tune: the start (the batting config's weights): objective {:.4g} on the training runs",
+           figures.start_training.objective);
+
+  std::vector<double> u(dimensions);
+  for (std::size_t i = 0; i < dimensions; ++i) u[i] = unitCoordinateOf(s.parameters[i], sweptRealValue(s.base_config, s.parameters[i].name));
+  Search search;
+  search.run = &run;
+  search.log = &log;
+  search.started = Clock::now();
+  const SearchOutcome outcome = runSearch(run, search, std::move(u));
+  if (search.history.empty()) {
+    return writeSearchFailure(run, outcome.failure.empty() ? "NLopt evaluated no point" : outcome.failure, log);
+  }
+
+  const HistoryRow& best = search.history[search.best];
+  std::vector<nlohmann::json> tuned_json;
+  for (const double v : best.values) tuned_json.emplace_back(v);
+  const SweepPoint tuned = sweepPointOf(s, tuned_json);
+  log.info("tune: best of {} evaluations: objective {:.4g} (evaluation {}); judging start and tuned weights on the "
+           "held-out task sets",
+           search.history.size(), best.stats.objective, search.best + 1);
+  figures.start_held = statsOf(runPoint(run, run.held_out_search, start), run.config.objective);
+  figures.tuned_held = statsOf(runPoint(run, run.held_out_search, tuned), run.config.objective);
+
+  const OutputDirectory out = OutputDirectory::create(run.out_dir);
+  out.writeFile("weights.yaml", problems::formatBattingConfig(tuned.config));
+  writeHistory(out, s, search.history);
+  writeProgressPlot(out, run, search.history, log);
+  out.writeFile("report.md", reportMarkdown(run, search, best.values, figures.start_training, figures.start_held,
+                                            figures.tuned_held, outcome.nlopt_result));
+  writeSummary(out, tuneSummary(run, search, outcome, figures, started));
   log.info("tune: held-out objective {:.4g} with the start, {:.4g} tuned ({:.2f}x); wrote {} (weights.yaml, "
            "history.csv, summary.json, report.md, tune.png) in {}",
-           start_held.objective, tuned_held.objective, start_held.objective / tuned_held.objective,
-           run.out_dir.string(), durationText(secondsSince(started)));
-  return failure.empty() ? kExitOk : kExitFailure;
+           figures.start_held.objective, figures.tuned_held.objective,
+           figures.start_held.objective / figures.tuned_held.objective, run.out_dir.string(),
+           durationText(secondsSince(started)));
+  return outcome.failure.empty() ? kExitOk : kExitFailure;
 }
 
 int runTune(const TuneOptions& options, const CommandStreams& streams) {
@@ -503,7 +527,7 @@ Subcommand addTuneCommand(CLI::App& parent) {
   command->footer(
       "Exit status: 0 the search ran (summary.json and report.md say whether the tuned weights beat the start on "
       "the held-out tasks); 1 NLopt failed or an output could not be written; 2 bad option, tune file or parameter "
-      "file, or gnuplot missing (nothing written). See experiments/src/tune_command.hpp for the files and keys.");
+      "file, or gnuplot missing (nothing written). See experiments/command_line/tune_command.hpp for the files and keys.");
   return Subcommand{command, [options](const CommandStreams& streams) { return runTune(*options, streams); }};
 }
 

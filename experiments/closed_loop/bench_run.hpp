@@ -6,6 +6,7 @@
 // settings. The row holds every metric `doggy bench` reports (bench_command.hpp lists them).
 
 #include <cstddef>
+#include <filesystem>
 #include <limits>
 #include <optional>
 #include <string>
@@ -20,6 +21,11 @@
 #include "doggy/solvers/solver.hpp"
 
 namespace doggy::experiments {
+
+/// The built-in task set of `doggy bench` and of a sweep's or tuning's task set named "default":
+/// experiments/tasks/default.csv of the source tree (written by `doggy tasks generate --n 10
+/// --seed 1`).
+std::filesystem::path defaultTaskSetFile();
 
 /// One (task, solver) evaluation. NaN marks a number the run did not produce.
 struct BenchRow {

@@ -5,7 +5,7 @@
 
 #include <fmt/format.h>
 
-#include "bench_command.hpp"
+#include "bench_run.hpp"
 #include "doggy/robot/yaml_schema.hpp"
 
 namespace doggy::experiments {

@@ -6,8 +6,8 @@
 
 #include <fmt/format.h>
 
-#include "command_support.hpp"
 #include "csv_writer.hpp"
+#include "plant_state_columns.hpp"
 
 namespace doggy::experiments {
 namespace {

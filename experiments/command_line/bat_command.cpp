@@ -59,7 +59,8 @@ std::filesystem::path configFile(const BatOptions& options) {
   return options.config_file.empty() ? problems::defaultBattingConfigFile() : options.config_file;
 }
 
-ResolvedBat resolveBat(const BatOptions& options) {
+/// The option values that need no file: mode, plant, solver, delay and gains (UsageError).
+void checkBatChoices(const BatOptions& options) {
   if (std::find(kModes.begin(), kModes.end(), options.mode) == kModes.end()) {
     throw UsageError(fmt::format("--mode: must be mpc or open-loop, got '{}'", options.mode));
   }
@@ -89,29 +90,12 @@ ResolvedBat resolveBat(const BatOptions& options) {
   if (compiled_in && options.mode != "open-loop") {
     throw UsageError("--gains compiled-in: the firmware plays one policy solved before t = 0; use --mode open-loop");
   }
-  if (std::string problem = OutputDirectory::problemWith(options.common.out_dir); !problem.empty()) {
-    throw UsageError(problem);
-  }
-  problems::Task task = resolveTask(options.task);
-  robot::RobotParameters parameters = loadCommonParameters(options.common);
-  const std::filesystem::path config_file = configFile(options);
-  problems::BattingConfig config = problems::loadBattingConfig(config_file);
-  if (task) {
-    problems::validateTask(*task, parameters.geometry, config.horizon_s, parameters.sample_time_s,
-                           config.task_tolerances);
-  }
+}
 
-  ClosedLoopSettings settings;
-  settings.solver = options.solver;
-  settings.mode = options.mode == "mpc" ? ClosedLoopMode::kMpc : ClosedLoopMode::kOpenLoop;
-  settings.computation_delay_samples = options.delay_samples;
-  settings.duration_s = options.duration_s;
-  settings.plant = plantVariantOptions(options.plant, options.seed);
-  settings.plant.sensor_noise = options.sensor_noise;
-  settings.model = ModelVariant{options.model_damping, options.model_friction};
-  settings.compiled_in_policy = compiled_in;
+/// --firmware into the settings: ideal, sil, or (doggy pil) the Cortex-M4 image in QEMU, which
+/// must be able to start before anything runs.
+void resolveFirmwareLoop(const BatOptions& options, bool compiled_in, ClosedLoopSettings& settings) {
   if (options.firmware == "pil") {
-    // doggy pil: the Cortex-M4 image in QEMU; fail here, before anything runs, if it cannot start.
     settings.firmware = FirmwareLoop::kPil;
     QemuLinkOptions qemu;
     qemu.image = !options.pil_image.empty() ? options.pil_image
@@ -136,17 +120,46 @@ ResolvedBat resolveBat(const BatOptions& options) {
     throw UsageError(fmt::format("--firmware: must be ideal or sil, got '{}' (processor in the loop: doggy pil)",
                                  options.firmware));
   }
+}
 
-  if (options.duration_s) {
-    const double duration_s = *options.duration_s;
-    if (!std::isfinite(duration_s) || duration_s <= 0.0 || duration_s > 3600.0) {
-      throw UsageError(fmt::format("--duration: must be in (0, 3600] s, got {}", duration_s));
-    }
-    if (task && duration_s < task->hit_time_s) {
-      throw UsageError(fmt::format("--duration: {} s ends before the hit at t_d = {} s", duration_s,
-                                   task->hit_time_s));
-    }
+void checkBatDuration(const BatOptions& options, const problems::Task& task) {
+  if (!options.duration_s) return;
+  const double duration_s = *options.duration_s;
+  if (!std::isfinite(duration_s) || duration_s <= 0.0 || duration_s > 3600.0) {
+    throw UsageError(fmt::format("--duration: must be in (0, 3600] s, got {}", duration_s));
   }
+  if (task && duration_s < task->hit_time_s) {
+    throw UsageError(fmt::format("--duration: {} s ends before the hit at t_d = {} s", duration_s,
+                                 task->hit_time_s));
+  }
+}
+
+ResolvedBat resolveBat(const BatOptions& options) {
+  checkBatChoices(options);
+  const bool compiled_in = options.gains == "compiled-in";
+  if (std::string problem = OutputDirectory::problemWith(options.common.out_dir); !problem.empty()) {
+    throw UsageError(problem);
+  }
+  problems::Task task = resolveTask(options.task);
+  robot::RobotParameters parameters = loadCommonParameters(options.common);
+  const std::filesystem::path config_file = configFile(options);
+  problems::BattingConfig config = problems::loadBattingConfig(config_file);
+  if (task) {
+    problems::validateTask(*task, parameters.geometry, config.horizon_s, parameters.sample_time_s,
+                           config.task_tolerances);
+  }
+
+  ClosedLoopSettings settings;
+  settings.solver = options.solver;
+  settings.mode = options.mode == "mpc" ? ClosedLoopMode::kMpc : ClosedLoopMode::kOpenLoop;
+  settings.computation_delay_samples = options.delay_samples;
+  settings.duration_s = options.duration_s;
+  settings.plant = plantVariantOptions(options.plant, options.seed);
+  settings.plant.sensor_noise = options.sensor_noise;
+  settings.model = ModelVariant{options.model_damping, options.model_friction};
+  settings.compiled_in_policy = compiled_in;
+  resolveFirmwareLoop(options, compiled_in, settings);
+  checkBatDuration(options, task);
   try {
     validateClosedLoop(parameters, config, task, settings);
   } catch (const std::invalid_argument& error) {
@@ -444,7 +457,7 @@ Subcommand addBatCommand(CLI::App& parent) {
       "pwm, current, produced motor torque, head position and velocity), solves.csv (one row per solve: time, "
       "status, iterations, solve time, cost), summary.json (status, achieved head position and velocity at "
       "t_d and their errors, torque and joint-limit margins, solve times; see "
-      "experiments/src/bat_command.hpp for every key), bat.png with bat.dat and bat.gp (positions, "
+      "experiments/command_line/bat_command.hpp for every key), bat.png with bat.dat and bat.gp (positions, "
       "velocities and torques per joint, t_d marked; edit the script and run 'gnuplot bat.gp' in that "
       "folder to restyle).\n"
       "Exit status: 0 success; 1 a solve or the plant failed (all outputs are written and summary.json's "

@@ -1,4 +1,4 @@
-#include "sweep_report.hpp"
+#include "sweep_report_command.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -420,48 +420,36 @@ std::string parametersText(const nlohmann::json& parameters) {
 std::string mm(double metres) { return std::isfinite(metres) ? fmt::format("{:.3g}", 1e3 * metres) : "–"; }
 std::string figure(double value) { return std::isfinite(value) ? fmt::format("{:.3g}", value) : "–"; }
 
-int report(const ReportOptions& options, const ResolvedReport& run, spdlog::logger& log) {
-  const std::vector<Configuration> list = configurations(run.evaluations);
-  const std::vector<std::vector<std::size_t>> fronts = {paretoFront(list, torqueOf), paretoFront(list, torqueOverOf),
-                                                        paretoFront(list, jointViolationOf)};
-  const std::vector<Sensitivity> sensitivity = sensitivities(run);
+/// What the report says, computed once for summary.json and report.md.
+struct ReportFigures {
+  std::vector<Configuration> list;
+  /// The Pareto fronts of |Δp| against the RMS torque, the torque over τ_lim, the joint violation.
+  std::vector<std::vector<std::size_t>> fronts;
+  std::vector<Sensitivity> sensitivity;
   std::map<std::string, int> statuses;
   int successes = 0;
+  std::size_t best = 0;  ///< the configuration with the lowest median |Δp|; list.size() for none
+};
+
+ReportFigures reportFigures(const ResolvedReport& run) {
+  ReportFigures f;
+  f.list = configurations(run.evaluations);
+  f.fronts = {paretoFront(f.list, torqueOf), paretoFront(f.list, torqueOverOf), paretoFront(f.list, jointViolationOf)};
+  f.sensitivity = sensitivities(run);
   for (const Evaluation& e : run.evaluations) {
-    ++statuses[e.row.status];
-    successes += e.row.status == "ok" ? 1 : 0;
+    ++f.statuses[e.row.status];
+    f.successes += e.row.status == "ok" ? 1 : 0;
   }
-  std::size_t best = list.size();
-  for (std::size_t i = 0; i < list.size(); ++i) {
-    if (std::isfinite(list[i].error()) && (best == list.size() || list[i].error() < list[best].error())) best = i;
+  f.best = f.list.size();
+  for (std::size_t i = 0; i < f.list.size(); ++i) {
+    if (std::isfinite(f.list[i].error()) && (f.best == f.list.size() || f.list[i].error() < f.list[f.best].error())) {
+      f.best = i;
+    }
   }
+  return f;
+}
 
-  const OutputDirectory out = OutputDirectory::create(options.out_dir);
-  writeEvaluationsCsv(out, run.evaluations);
-  writeTradeoffPlot(out, list, fronts, log);
-  writeSensitivityPlot(out, sensitivity, log);
-
-  Summary summary;
-  summary["command"] = "sweep report";
-  summary["doggy_version"] = std::string(doggyVersion());
-  summary["status"] = "ok";
-  summary["database"] = std::filesystem::absolute(options.db_file).string();
-  summary["evaluations"] = run.evaluations.size();
-  summary["successful_evaluations"] = successes;
-  summary["statuses"] = statuses;
-  summary["configurations"] = list.size();
-  std::vector<std::string> names;
-  for (const Sensitivity& s : sensitivity) names.push_back(s.name);
-  summary["swept_parameters"] = names;
-  summary["best"] = best < list.size() ? list[best].json() : nlohmann::ordered_json(nullptr);
-  nlohmann::ordered_json pareto;
-  const char* front_names[] = {"rms_torque", "torque_over_limit", "joint_limit_violation"};
-  for (std::size_t f = 0; f < fronts.size(); ++f) {
-    nlohmann::ordered_json entries = nlohmann::ordered_json::array();
-    for (const std::size_t i : fronts[f]) entries.push_back(list[i].json());
-    pareto[front_names[f]] = std::move(entries);
-  }
-  summary["pareto"] = std::move(pareto);
+nlohmann::ordered_json sensitivityJson(const std::vector<Sensitivity>& sensitivity) {
   nlohmann::ordered_json sensitivity_json = nlohmann::ordered_json::object();
   for (const Sensitivity& s : sensitivity) {
     nlohmann::ordered_json bins = nlohmann::ordered_json::array();
@@ -474,20 +462,48 @@ int report(const ReportOptions& options, const ResolvedReport& run, spdlog::logg
                                                                                             : nlohmann::ordered_json(nullptr)},
                                 {"bins", std::move(bins)}};
   }
-  summary["sensitivity"] = std::move(sensitivity_json);
-  writeSummary(out, summary);
+  return sensitivity_json;
+}
 
+Summary reportSummary(const ReportOptions& options, const ResolvedReport& run, const ReportFigures& f) {
+  Summary summary;
+  summary["command"] = "sweep report";
+  summary["doggy_version"] = std::string(doggyVersion());
+  summary["status"] = "ok";
+  summary["database"] = std::filesystem::absolute(options.db_file).string();
+  summary["evaluations"] = run.evaluations.size();
+  summary["successful_evaluations"] = f.successes;
+  summary["statuses"] = f.statuses;
+  summary["configurations"] = f.list.size();
+  std::vector<std::string> names;
+  for (const Sensitivity& s : f.sensitivity) names.push_back(s.name);
+  summary["swept_parameters"] = names;
+  summary["best"] = f.best < f.list.size() ? f.list[f.best].json() : nlohmann::ordered_json(nullptr);
+  nlohmann::ordered_json pareto;
+  const char* front_names[] = {"rms_torque", "torque_over_limit", "joint_limit_violation"};
+  for (std::size_t i = 0; i < f.fronts.size(); ++i) {
+    nlohmann::ordered_json entries = nlohmann::ordered_json::array();
+    for (const std::size_t c : f.fronts[i]) entries.push_back(f.list[c].json());
+    pareto[front_names[i]] = std::move(entries);
+  }
+  summary["pareto"] = std::move(pareto);
+  summary["sensitivity"] = sensitivityJson(f.sensitivity);
+  return summary;
+}
+
+std::string reportMarkdown(const ReportOptions& options, const ResolvedReport& run, const ReportFigures& f) {
   std::string md = fmt::format(
       "# doggy sweep report\n\n"
       "Database {}: {} evaluations, {} successful, in {} configurations (design point × plant × solver; the figures of "
       "a configuration are over its tasks: median |Δp| at t_d and median RMS commanded torque over the successful "
       "ones, the largest torque over τ_lim and joint-limit violation). doggy {}.\n\n",
-      std::filesystem::absolute(options.db_file).string(), run.evaluations.size(), successes, list.size(), doggyVersion());
+      std::filesystem::absolute(options.db_file).string(), run.evaluations.size(), f.successes, f.list.size(),
+      doggyVersion());
   md += "Statuses:";
-  for (const auto& [status, count] : statuses) md += fmt::format(" {} × {};", count, status);
+  for (const auto& [status, count] : f.statuses) md += fmt::format(" {} × {};", count, status);
   md += "\n\n";
-  if (best < list.size()) {
-    const Configuration& c = list[best];
+  if (f.best < f.list.size()) {
+    const Configuration& c = f.list[f.best];
     md += fmt::format("Lowest median hit error: {} mm with {} ({} plant, {}; {}/{} tasks succeeded).\n\n", mm(c.error()),
                       parametersText(c.settings["parameters"]), c.settings.value("plant", ""),
                       c.settings.value("solver", ""), c.successes, c.tasks);
@@ -497,8 +513,8 @@ int report(const ReportOptions& options, const ResolvedReport& run, spdlog::logg
         "the torque over τ_lim and the joint-limit violation).\n\n"
         "| median \\|Δp\\| (mm) | median RMS torque (N m) | torque over τ_lim (N m) | joint violation (rad) | "
         "successes | plant | solver | parameters |\n|---|---|---|---|---|---|---|---|\n";
-  for (const std::size_t i : fronts[0]) {
-    const Configuration& c = list[i];
+  for (const std::size_t i : f.fronts[0]) {
+    const Configuration& c = f.list[i];
     md += fmt::format("| {} | {} | {} | {} | {}/{} | {} | {} | {} |\n", mm(c.error()), figure(c.torque()),
                       figure(c.torque_over_limit_Nm), figure(c.joint_violation_rad), c.successes, c.tasks,
                       c.settings.value("plant", ""), c.settings.value("solver", ""),
@@ -507,7 +523,7 @@ int report(const ReportOptions& options, const ResolvedReport& run, spdlog::logg
   md += "\n## Sensitivity of the hit error\n\nSpearman's rank correlation of each swept parameter with |Δp| over the "
         "successful evaluations (positive: larger values, larger errors), and the median |Δp| per bin "
         "(sensitivity.png).\n\n| parameter | rank correlation | median \\|Δp\\| (mm) per bin: value → error |\n|---|---|---|\n";
-  for (const Sensitivity& s : sensitivity) {
+  for (const Sensitivity& s : f.sensitivity) {
     std::string bins;
     for (const Sensitivity::Bin& b : s.bins) {
       bins += fmt::format("{}{} → {}", bins.empty() ? "" : "; ",
@@ -517,9 +533,19 @@ int report(const ReportOptions& options, const ResolvedReport& run, spdlog::logg
     md += fmt::format("| {} | {} | {} |\n", s.name, figure(s.correlation), bins);
   }
   md += "\nPer evaluation: evaluations.csv. Plots: tradeoffs.png, sensitivity.png (each with its .dat and .gp).\n";
-  out.writeFile("report.md", md);
+  return md;
+}
+
+int report(const ReportOptions& options, const ResolvedReport& run, spdlog::logger& log) {
+  const ReportFigures figures = reportFigures(run);
+  const OutputDirectory out = OutputDirectory::create(options.out_dir);
+  writeEvaluationsCsv(out, run.evaluations);
+  writeTradeoffPlot(out, figures.list, figures.fronts, log);
+  writeSensitivityPlot(out, figures.sensitivity, log);
+  writeSummary(out, reportSummary(options, run, figures));
+  out.writeFile("report.md", reportMarkdown(options, run, figures));
   log.info("sweep report: {} evaluations, {} configurations, {} on the torque-use Pareto front; wrote {}",
-           run.evaluations.size(), list.size(), fronts[0].size(), out.path().string());
+           run.evaluations.size(), figures.list.size(), figures.fronts[0].size(), out.path().string());
   return kExitOk;
 }
 
@@ -567,7 +593,7 @@ Subcommand addSweepReportCommand(CLI::App& sweep) {
       ->type_name("DIR");
   command->footer(
       "Exit status: 0 written; 1 an output could not be written; 2 missing or invalid database, an empty one, a bad "
-      "--out, or no gnuplot (nothing written). Every file and key: experiments/src/sweep_report.hpp.");
+      "--out, or no gnuplot (nothing written). Every file and key: experiments/command_line/sweep_report_command.hpp.");
   return Subcommand{command, [options](const CommandStreams& streams) {
                       return runCommand<UsageError, PlotError>(
                           "sweep report", streams, [&] { return resolveReport(*options); },

@@ -79,15 +79,13 @@
 #include <optional>
 #include <string>
 
+#include "bench_run.hpp"
 #include "command.hpp"
 #include "common_options.hpp"
 
 namespace doggy::experiments {
 
 inline const std::filesystem::path kBenchDefaultOutDir = "doggy-out/bench";
-
-/// The built-in task set, experiments/tasks/default.csv of the source tree.
-std::filesystem::path defaultTaskSetFile();
 
 struct BenchOptions {
   CommonOptions common{robot::defaultParameterFile(), kBenchDefaultOutDir};

@@ -1,0 +1,106 @@
+#!/usr/bin/python3
+"""Checks that the documentation matches the tree (a default test, `docs_match_tree`):
+
+1. The README's layout table and docs/architecture.md name every folder of the layout: the top
+   level, and the folders of firmware/, robot/, solvers/ and experiments/ that hold code; and
+   every `folder/` path they name exists.
+2. Every relative link of README.md and docs/*.md points at a file or folder that exists.
+3. No source, build, script or parameter file cites notes outside the repository
+   (shared/reference, shared/design, doggy-parameters.md) or architecture.md without docs/.
+
+Usage: scripts/check-docs.py [SOURCE_DIR]   Exit 0 when all hold, 1 with one line per problem.
+"""
+import os
+import re
+import sys
+
+ROOT = os.path.abspath(sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), ".."))
+SKIP = {".git", "build", "doggy-out", "__pycache__"}
+CODE_ENDINGS = (".cpp", ".hpp", ".h", ".c", ".S", ".cmake", ".sh", ".py", ".yaml", ".ld", ".txt", ".json")
+
+
+def read(relative):
+    with open(os.path.join(ROOT, relative), encoding="utf-8") as f:
+        return f.read()
+
+
+def layout_folders():
+    """The folders the layout documents: top level, and one level down in the code layers."""
+    folders = [d for d in sorted(os.listdir(ROOT)) if os.path.isdir(os.path.join(ROOT, d)) and d not in SKIP
+               and not d.startswith(".")]
+    for layer in ("firmware", "robot", "solvers", "experiments", "tests"):
+        for d in sorted(os.listdir(os.path.join(ROOT, layer))):
+            if os.path.isdir(os.path.join(ROOT, layer, d)) and d not in ("include", "src"):
+                folders.append(f"{layer}/{d}")
+    return [f + "/" for f in folders]
+
+
+def mentions(text, folder):
+    """`folder/` written out, or, inside its layer's table row, as the short `name/`."""
+    if f"`{folder}" in text or f"{folder}" in text:
+        return True
+    layer, _, name = folder.rstrip("/").partition("/")
+    if not name:
+        return False
+    row = re.search(r"^\|\s*`" + re.escape(layer) + r"/`.*$", text, re.M)
+    return bool(row and f"`{name}/" in row.group(0))
+
+
+def check_layout(problems):
+    readme = read("README.md")
+    table = readme[readme.find("## Layout"):]
+    table = table[:table.find("\n## ", 4)] if "\n## " in table[4:] else table
+    architecture = read("docs/architecture.md")
+    for folder in layout_folders():
+        if not mentions(table, folder):
+            problems.append(f"README.md: the layout table does not name {folder}")
+        if not mentions(architecture, folder):
+            problems.append(f"docs/architecture.md: does not name {folder}")
+    for name, text in (("README.md", table), ("docs/architecture.md", architecture)):
+        for path in set(re.findall(r"`((?:firmware|robot|problems|solvers|experiments|tests)/[\w./-]*?/)`", text)):
+            if not os.path.isdir(os.path.join(ROOT, path)):
+                problems.append(f"{name}: names {path}, which does not exist")
+
+
+def check_links(problems):
+    pages = ["README.md"] + [os.path.join("docs", f) for f in sorted(os.listdir(os.path.join(ROOT, "docs")))
+                             if f.endswith(".md")]
+    for page in pages:
+        base = os.path.dirname(page)
+        for target in re.findall(r"\]\(([^)\s]+)\)", read(page)):
+            if re.match(r"^[a-z]+:", target) or target.startswith("#"):
+                continue
+            path = target.split("#")[0]
+            if path and not os.path.exists(os.path.join(ROOT, base, path)):
+                problems.append(f"{page}: the link {target} points at nothing")
+
+
+def check_citations(problems):
+    outside = re.compile(r"shared/reference|shared/design|doggy-parameters\.md|(?<!docs/)\barchitecture\.md")
+    for folder, dirs, files in os.walk(ROOT):
+        dirs[:] = [d for d in dirs if d not in SKIP and not d.startswith(".")]
+        for name in files:
+            if not (name.endswith(CODE_ENDINGS) or name == "CMakeLists.txt"):
+                continue
+            relative = os.path.relpath(os.path.join(folder, name), ROOT)
+            if relative == "scripts/check-docs.py":
+                continue
+            for number, line in enumerate(read(relative).splitlines(), start=1):
+                if outside.search(line):
+                    problems.append(f"{relative}:{number}: cites a note outside the repository or "
+                                    f"architecture.md without docs/: {line.strip()[:80]}")
+
+
+def main():
+    problems = []
+    check_layout(problems)
+    check_links(problems)
+    check_citations(problems)
+    for p in problems:
+        print(p)
+    print(f"check-docs: {len(problems)} problems", file=sys.stderr)
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
