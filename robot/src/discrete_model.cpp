@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "doggy/robot/rk4.hpp"
+
 namespace doggy::robot {
 
 template <int NL>
@@ -15,82 +17,49 @@ DiscreteModel<NL>::DiscreteModel(Model model, double sample_time_s, int substeps
   if (substeps < 1) throw std::invalid_argument("DiscreteModel: need at least one substep");
 }
 
-namespace {
-constexpr double kStageOffset[4] = {0.0, 0.5, 0.5, 1.0};
-constexpr double kStageWeight[4] = {1.0, 2.0, 2.0, 1.0};
-}  // namespace
+template <int NL>
+typename DiscreteModel<NL>::Input DiscreteModel<NL>::stageTorque_Nm(const Input& u, const Eigen::Vector3d& thetad_at_sample,
+                                                                    const State& stage_argument) const {
+  // Held pwm: the back EMF moves the torque away from u as θ̇ changes within the sample.
+  return u + back_emf_Nm_s_per_rad_ * (thetad_at_sample - stage_argument.template segment<3>(Model::kThetad));
+}
 
 template <int NL>
 typename DiscreteModel<NL>::State DiscreteModel<NL>::step(const State& x, const Input& u) const {
-  const double h = sample_time_s_ / substeps_;
   const Eigen::Vector3d thetad_at_sample = x.template segment<3>(Model::kThetad);
-  State y = x;
-  State k[4];
-  for (int s = 0; s < substeps_; ++s) {
-    State increment = State::Zero();
-    for (int i = 0; i < 4; ++i) {
-      const State arg = i == 0 ? y : State(y + kStageOffset[i] * h * k[i - 1]);
-      // Held pwm: the back EMF moves the torque away from u as θ̇ changes within the sample.
-      const Input torque = u + back_emf_Nm_s_per_rad_ * (thetad_at_sample - arg.template segment<3>(Model::kThetad));
-      k[i] = model_.derivative(arg, torque);
-      increment += kStageWeight[i] * k[i];
-    }
-    y += (h / 6.0) * increment;
-  }
-  return y;
+  const auto stage_derivative = [&](const State& argument, State& k) {
+    k = model_.derivative(argument, stageTorque_Nm(u, thetad_at_sample, argument));
+  };
+  return rk4::step(x, sample_time_s_ / substeps_, substeps_, stage_derivative);
 }
 
 template <int NL>
 typename DiscreteModel<NL>::State DiscreteModel<NL>::stepWithJacobians(const State& x, const Input& u,
                                                                        StateMatrix& a,
                                                                        InputMatrix& b) const {
-  // Total derivatives with respect to the sample's (x, u) are carried through every stage:
-  // the stage argument depends on x through y and the previous stage, and (held pwm) the torque
-  // depends on x directly through θ̇ at the sample instant.
-  const double h = sample_time_s_ / substeps_;
+  // Total derivatives with respect to the sample's (x, u) are carried through every stage
+  // (rk4::step): the stage argument depends on x through y and the previous stage, and (held
+  // pwm) the torque depends on x directly through θ̇ at the sample instant.
   const double k_mi = back_emf_Nm_s_per_rad_;
   const Eigen::Vector3d thetad_at_sample = x.template segment<3>(Model::kThetad);
-  State y = x;
-  a.setIdentity();  // ∂y/∂x
-  b.setZero();      // ∂y/∂u
-  State k[4];
-  StateMatrix dk_dx[4];
-  InputMatrix dk_du[4];
-  for (int s = 0; s < substeps_; ++s) {
-    State increment = State::Zero();
-    StateMatrix increment_dx = StateMatrix::Zero();
-    InputMatrix increment_du = InputMatrix::Zero();
-    for (int i = 0; i < 4; ++i) {
-      State arg = y;
-      StateMatrix darg_dx = a;
-      InputMatrix darg_du = b;
-      if (i > 0) {
-        const double c = kStageOffset[i] * h;
-        arg += c * k[i - 1];
-        darg_dx += c * dk_dx[i - 1];
-        darg_du += c * dk_du[i - 1];
-      }
-      const Input torque = u + k_mi * (thetad_at_sample - arg.template segment<3>(Model::kThetad));
-      StateMatrix fa;
-      InputMatrix fb;
-      model_.derivativeAndJacobians(arg, torque, k[i], fa, fb);
-      if (k_mi != 0.0) {
-        // ∂torque/∂arg = −k_mi on θ̇ of the stage argument; ∂torque/∂x = +k_mi on θ̇ of x.
-        fa.template middleCols<3>(Model::kThetad) -= k_mi * fb;
-      }
-      dk_dx[i].noalias() = fa * darg_dx;
-      if (k_mi != 0.0) dk_dx[i].template middleCols<3>(Model::kThetad) += k_mi * fb;
-      dk_du[i].noalias() = fa * darg_du;
-      dk_du[i] += fb;
-      increment += kStageWeight[i] * k[i];
-      increment_dx += kStageWeight[i] * dk_dx[i];
-      increment_du += kStageWeight[i] * dk_du[i];
+  const auto stage_derivative = [&](const State& argument, const StateMatrix& argument_dx,
+                                    const InputMatrix& argument_du, State& k, StateMatrix& k_dx,
+                                    InputMatrix& k_du) {
+    StateMatrix fa;
+    InputMatrix fb;
+    model_.derivativeAndJacobians(argument, stageTorque_Nm(u, thetad_at_sample, argument), k, fa, fb);
+    if (k_mi != 0.0) {
+      // ∂torque/∂argument = −k_mi on θ̇ of the stage argument; ∂torque/∂x = +k_mi on θ̇ of x.
+      fa.template middleCols<3>(Model::kThetad) -= k_mi * fb;
     }
-    y += (h / 6.0) * increment;
-    a += (h / 6.0) * increment_dx;
-    b += (h / 6.0) * increment_du;
-  }
-  return y;
+    k_dx.noalias() = fa * argument_dx;
+    if (k_mi != 0.0) k_dx.template middleCols<3>(Model::kThetad) += k_mi * fb;
+    k_du.noalias() = fa * argument_du;
+    k_du += fb;
+  };
+  a.setIdentity();  // the seeds ∂x/∂x = I and ∂x/∂u = 0, which rk4::step turns into ∂F/∂x, ∂F/∂u
+  b.setZero();
+  return rk4::step(x, sample_time_s_ / substeps_, substeps_, stage_derivative, a, b);
 }
 
 namespace {

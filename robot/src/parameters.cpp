@@ -283,6 +283,104 @@ void appendGyro(std::string& out, std::string_view name, const GyroParameters& g
                  formatNumber(gyro.noise_std_rad_per_s));
 }
 
+// formatParameters, one section of robot/doggy.yaml each, in the file's order.
+
+void appendGeometry(std::string& out, const Geometry& geometry) {
+  fmt::format_to(std::back_inserter(out),
+                 "geometry:\n"
+                 "  base_to_yaw_m: {}\n"
+                 "  yaw_to_pitch_forward_m: {}\n"
+                 "  yaw_to_pitch_up_m: {}\n"
+                 "  pitch_to_roll_x_m: {}\n"
+                 "  pitch_to_roll_z_m: {}\n"
+                 "  roll_to_head_m: {}\n"
+                 "\n",
+                 formatNumber(geometry.base_to_yaw_m),
+                 formatNumber(geometry.yaw_to_pitch_forward_m),
+                 formatNumber(geometry.yaw_to_pitch_up_m), formatNumber(geometry.pitch_to_roll_x_m),
+                 formatNumber(geometry.pitch_to_roll_z_m), formatNumber(geometry.roll_to_head_m));
+}
+
+void appendMotor(std::string& out, const MotorParameters& motor) {
+  fmt::format_to(std::back_inserter(out),
+                 "motor:\n"
+                 "  supply_voltage_V: {}\n"
+                 "  resistance_ohm: {}\n"
+                 "  current_limit_A: {}\n"
+                 "  back_emf_pwm_s_per_rad: {}\n"
+                 "  gear_ratio: {}\n"
+                 "  brake_resistance_ohm: {}\n"
+                 "\n",
+                 formatNumber(motor.supply_voltage_V), formatNumber(motor.resistance_ohm),
+                 formatNumber(motor.current_limit_A), formatNumber(motor.back_emf_pwm_s_per_rad),
+                 formatNumber(motor.gear_ratio), formatNumber(motor.brake_resistance_ohm));
+}
+
+void appendJoints(std::string& out, const JointParameters& joints) {
+  fmt::format_to(
+      std::back_inserter(out),
+      "joints:                               # [yaw, pitch, roll]\n"
+      "  motor_inertia_kgm2: {}\n"
+      "  belt_stiffness_Nm_per_rad: {}\n"
+      "  belt_damping_Nms_per_rad: {}\n"
+      "  coulomb_friction_Nm: {}\n"
+      "  friction_sigmoid_slope_s_per_rad: {}\n"
+      "  lower_limit_rad: {}\n"
+      "  upper_limit_rad: {}\n"
+      "\n",
+      formatVector(joints.motor_inertia_kgm2), formatVector(joints.belt_stiffness_Nm_per_rad),
+      formatVector(joints.belt_damping_Nms_per_rad), formatVector(joints.coulomb_friction_Nm),
+      formatNumber(joints.friction_sigmoid_slope_s_per_rad), formatVector(joints.lower_limit_rad),
+      formatVector(joints.upper_limit_rad));
+}
+
+void appendBearing(std::string& out, const BearingParameters& bearing) {
+  fmt::format_to(std::back_inserter(out),
+                 "bearing:                              # [about JB1, about JB2]\n"
+                 "  stiffness_Nm_per_rad: {}\n"
+                 "  damping_Nms_per_rad: {}\n"
+                 "\n",
+                 formatVector(bearing.stiffness_Nm_per_rad),
+                 formatVector(bearing.damping_Nms_per_rad));
+}
+
+void appendParts(std::string& out, const std::vector<InertialPart>& parts) {
+  auto to = std::back_inserter(out);
+  fmt::format_to(to, "# inertia_about_com_kgm2 = [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]\n");
+  // An empty list must still be written as a list, so reading it back reports the missing parts.
+  fmt::format_to(to, "{}", parts.empty() ? "parts: []\n" : "parts:\n");
+  for (const InertialPart& part : parts) {
+    fmt::format_to(to,
+                   "  - name: {}\n"
+                   "    frame: {}\n"
+                   "    mass_kg: {}\n"
+                   "    com_m: {}\n"
+                   "    inertia_about_com_kgm2: {}\n",
+                   yaml::formatText(part.name),
+                   yaml::nameOf(part.frame, kFrameNames, "invalid_frame"),
+                   formatNumber(part.mass_kg), formatVector(part.com_m),
+                   formatInertia(part.inertia_about_com_kgm2));
+  }
+}
+
+/// plant_effects, then the sensors section with both gyros.
+void appendPlantEffectsAndSensors(std::string& out, const PlantEffectParameters& effects,
+                                  const SensorParameters& sensors) {
+  fmt::format_to(std::back_inserter(out),
+                 "\n"
+                 "plant_effects:\n"
+                 "  static_friction_Nm: {}\n"
+                 "  stribeck_velocity_rad_per_s: {}\n"
+                 "\n"
+                 "sensors:\n"
+                 "  encoder_counts_per_motor_rev: {}\n",
+                 formatVector(effects.static_friction_Nm),
+                 formatNumber(effects.stribeck_velocity_rad_per_s),
+                 sensors.encoder_counts_per_motor_rev);
+  appendGyro(out, "body_gyro", sensors.body_gyro);
+  appendGyro(out, "head_gyro", sensors.head_gyro);
+}
+
 }  // namespace
 
 double RobotParameters::encoderResolution_rad() const {
@@ -305,99 +403,20 @@ RobotParameters parseParameters(const std::string& yaml_text, const std::string&
 }
 
 std::string formatParameters(const RobotParameters& parameters) {
-  const Geometry& geometry = parameters.geometry;
-  const MotorParameters& motor = parameters.motor;
-  const JointParameters& joints = parameters.joints;
-  const BearingParameters& bearing = parameters.bearing;
-  const PlantEffectParameters& effects = parameters.plant_effects;
-  const SensorParameters& sensors = parameters.sensors;
-
   std::string out;
-  auto to = std::back_inserter(out);
-  fmt::format_to(
-      to,
-      "# Doggy robot parameters in the layout of robot/doggy.yaml (SI units, link side).\n"
-      "# Numbers carry 17 significant digits so reading this file back is exact.\n"
-      "\n"
-      "sample_time_s: {}\n"
-      "\n",
-      formatNumber(parameters.sample_time_s));
-  fmt::format_to(to,
-                 "geometry:\n"
-                 "  base_to_yaw_m: {}\n"
-                 "  yaw_to_pitch_forward_m: {}\n"
-                 "  yaw_to_pitch_up_m: {}\n"
-                 "  pitch_to_roll_x_m: {}\n"
-                 "  pitch_to_roll_z_m: {}\n"
-                 "  roll_to_head_m: {}\n"
-                 "\n",
-                 formatNumber(geometry.base_to_yaw_m),
-                 formatNumber(geometry.yaw_to_pitch_forward_m),
-                 formatNumber(geometry.yaw_to_pitch_up_m), formatNumber(geometry.pitch_to_roll_x_m),
-                 formatNumber(geometry.pitch_to_roll_z_m), formatNumber(geometry.roll_to_head_m));
-  fmt::format_to(to,
-                 "motor:\n"
-                 "  supply_voltage_V: {}\n"
-                 "  resistance_ohm: {}\n"
-                 "  current_limit_A: {}\n"
-                 "  back_emf_pwm_s_per_rad: {}\n"
-                 "  gear_ratio: {}\n"
-                 "  brake_resistance_ohm: {}\n"
-                 "\n",
-                 formatNumber(motor.supply_voltage_V), formatNumber(motor.resistance_ohm),
-                 formatNumber(motor.current_limit_A), formatNumber(motor.back_emf_pwm_s_per_rad),
-                 formatNumber(motor.gear_ratio), formatNumber(motor.brake_resistance_ohm));
-  fmt::format_to(
-      to,
-      "joints:                               # [yaw, pitch, roll]\n"
-      "  motor_inertia_kgm2: {}\n"
-      "  belt_stiffness_Nm_per_rad: {}\n"
-      "  belt_damping_Nms_per_rad: {}\n"
-      "  coulomb_friction_Nm: {}\n"
-      "  friction_sigmoid_slope_s_per_rad: {}\n"
-      "  lower_limit_rad: {}\n"
-      "  upper_limit_rad: {}\n"
-      "\n",
-      formatVector(joints.motor_inertia_kgm2), formatVector(joints.belt_stiffness_Nm_per_rad),
-      formatVector(joints.belt_damping_Nms_per_rad), formatVector(joints.coulomb_friction_Nm),
-      formatNumber(joints.friction_sigmoid_slope_s_per_rad), formatVector(joints.lower_limit_rad),
-      formatVector(joints.upper_limit_rad));
-  fmt::format_to(to,
-                 "bearing:                              # [about JB1, about JB2]\n"
-                 "  stiffness_Nm_per_rad: {}\n"
-                 "  damping_Nms_per_rad: {}\n"
-                 "\n",
-                 formatVector(bearing.stiffness_Nm_per_rad),
-                 formatVector(bearing.damping_Nms_per_rad));
-
-  fmt::format_to(to, "# inertia_about_com_kgm2 = [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]\n");
-  // An empty list must still be written as a list, so reading it back reports the missing parts.
-  fmt::format_to(to, "{}", parameters.parts.empty() ? "parts: []\n" : "parts:\n");
-  for (const InertialPart& part : parameters.parts) {
-    fmt::format_to(to,
-                   "  - name: {}\n"
-                   "    frame: {}\n"
-                   "    mass_kg: {}\n"
-                   "    com_m: {}\n"
-                   "    inertia_about_com_kgm2: {}\n",
-                   yaml::formatText(part.name),
-                   yaml::nameOf(part.frame, kFrameNames, "invalid_frame"),
-                   formatNumber(part.mass_kg), formatVector(part.com_m),
-                   formatInertia(part.inertia_about_com_kgm2));
-  }
-  fmt::format_to(to,
+  fmt::format_to(std::back_inserter(out),
+                 "# Doggy robot parameters in the layout of robot/doggy.yaml (SI units, link side).\n"
+                 "# Numbers carry 17 significant digits so reading this file back is exact.\n"
                  "\n"
-                 "plant_effects:\n"
-                 "  static_friction_Nm: {}\n"
-                 "  stribeck_velocity_rad_per_s: {}\n"
-                 "\n"
-                 "sensors:\n"
-                 "  encoder_counts_per_motor_rev: {}\n",
-                 formatVector(effects.static_friction_Nm),
-                 formatNumber(effects.stribeck_velocity_rad_per_s),
-                 sensors.encoder_counts_per_motor_rev);
-  appendGyro(out, "body_gyro", sensors.body_gyro);
-  appendGyro(out, "head_gyro", sensors.head_gyro);
+                 "sample_time_s: {}\n"
+                 "\n",
+                 formatNumber(parameters.sample_time_s));
+  appendGeometry(out, parameters.geometry);
+  appendMotor(out, parameters.motor);
+  appendJoints(out, parameters.joints);
+  appendBearing(out, parameters.bearing);
+  appendParts(out, parameters.parts);
+  appendPlantEffectsAndSensors(out, parameters.plant_effects, parameters.sensors);
   return out;
 }
 

@@ -1,6 +1,8 @@
-// The controllers' discrete-time model F (RK4 with substeps, zero-order-hold torque): Jacobians
-// against finite differences of F itself, the integrator's truncation error against a fine
-// integration of the same ODE, and the one-step prediction error against the CVODE plant.
+// The controllers' discrete-time model F (RK4 with substeps, zero-order-hold torque): the RK4
+// integrator with sensitivities on its own (rk4.hpp: a linear system's closed form, finite
+// differences on a nonlinear one), F's Jacobians against finite differences of F itself, the
+// integrator's truncation error against a fine integration of the same ODE, and the one-step
+// prediction error against the CVODE plant.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,6 +13,7 @@
 
 #include "doggy/robot/discrete_model.hpp"
 #include "doggy/robot/plant.hpp"
+#include "doggy/robot/rk4.hpp"
 #include "support/finite_difference.hpp"
 #include "support/test_parameters.hpp"
 
@@ -23,6 +26,95 @@ using doggy::robot::RigidModel;
 using doggy::test::centralJacobian;
 using doggy::test::relativeError;
 using doggy::test::shippedParameters;
+
+// --- the integrator on its own ------------------------------------------------------------------
+
+TEST(Rk4, LinearSystemIsTheFourthOrderTaylorPolynomialOfTheExponential) {
+  // ẋ = A x + B u with u held: one RK4 substep of length h is x ↦ Φ x + Γ u with
+  // Φ = Σ_{m≤4} (hA)^m / m! and Γ = h Σ_{m≤3} (hA)^m / (m+1)! B, so n substeps give
+  // Φⁿ x + Σ_{k<n} Φ^k Γ u, and the sensitivities are those matrices exactly.
+  using State = Eigen::Matrix<double, 4, 1>;
+  using StateMatrix = Eigen::Matrix<double, 4, 4>;
+  using InputMatrix = Eigen::Matrix<double, 4, 2>;
+  StateMatrix a;
+  a << 0.0, 1.0, 0.0, 0.0,  //
+      -40.0, -3.0, 12.0, 0.5,  //
+      0.0, 0.0, 0.0, 1.0,  //
+      8.0, 0.2, -25.0, -6.0;
+  InputMatrix b;
+  b << 0.0, 0.0, 2.0, -1.0, 0.0, 0.0, 0.5, 3.0;
+  const State x0(0.3, -1.2, 0.7, 0.4);
+  const Eigen::Vector2d u(1.5, -0.8);
+  const double h = 0.004 / 3.0;
+  const int substeps = 3;
+
+  const StateMatrix ha = h * a, identity = StateMatrix::Identity();
+  const StateMatrix phi = identity + ha + ha * ha / 2.0 + ha * ha * ha / 6.0 + ha * ha * ha * ha / 24.0;
+  const InputMatrix gamma = h * (identity + ha / 2.0 + ha * ha / 6.0 + ha * ha * ha / 24.0) * b;
+  StateMatrix phi_n = identity;
+  InputMatrix gamma_n = InputMatrix::Zero();
+  for (int s = 0; s < substeps; ++s) {
+    gamma_n = phi * gamma_n + gamma;
+    phi_n = phi * phi_n;
+  }
+
+  StateMatrix dx = StateMatrix::Identity();
+  InputMatrix du = InputMatrix::Zero();
+  const auto stage_derivative = [&](const State& x, const StateMatrix& x_dx, const InputMatrix& x_du, State& k,
+                                    StateMatrix& k_dx, InputMatrix& k_du) {
+    k = a * x + b * u;
+    k_dx = a * x_dx;
+    k_du = a * x_du + b;
+  };
+  const State y = doggy::robot::rk4::step(x0, h, substeps, stage_derivative, dx, du);
+  EXPECT_LT(relativeError(y, phi_n * x0 + gamma_n * u), 1e-14);
+  EXPECT_LT(relativeError(dx, phi_n), 1e-14);
+  EXPECT_LT(relativeError(du, gamma_n), 1e-14);
+  // Without sensitivities the same stages, the same end state to the last bit.
+  const State plain = doggy::robot::rk4::step(x0, h, substeps, [&](const State& x, State& k) { k = a * x + b * u; });
+  EXPECT_EQ(plain, y);
+}
+
+TEST(Rk4, SensitivitiesAreTheDerivativesOfTheStep) {
+  // A damped pendulum with a parameter p = (stiffness, damping) in f: ∂y/∂x and ∂y/∂p against
+  // central differences of the step itself.
+  using State = Eigen::Vector2d;
+  using Matrix = Eigen::Matrix2d;
+  const auto derivative = [](const State& x, const Eigen::Vector2d& p) {
+    return State(x(1), -p(0) * std::sin(x(0)) - p(1) * x(1) * std::abs(x(1)));
+  };
+  const auto integrate = [&](const State& x0, const Eigen::Vector2d& p, Matrix* dx, Matrix* dp) {
+    const double h = 0.01;
+    const int substeps = 5;
+    if (dx == nullptr) {
+      return doggy::robot::rk4::step(x0, h, substeps, [&](const State& x, State& k) { k = derivative(x, p); });
+    }
+    dx->setIdentity();
+    dp->setZero();
+    const auto stage_derivative = [&](const State& x, const Matrix& x_dx, const Matrix& x_dp, State& k, Matrix& k_dx,
+                                      Matrix& k_dp) {
+      k = derivative(x, p);
+      Matrix fx, fp;
+      fx << 0.0, 1.0, -p(0) * std::cos(x(0)), -2.0 * p(1) * std::abs(x(1));
+      fp << 0.0, 0.0, -std::sin(x(0)), -x(1) * std::abs(x(1));
+      k_dx = fx * x_dx;
+      k_dp = fx * x_dp + fp;
+    };
+    return doggy::robot::rk4::step(x0, h, substeps, stage_derivative, *dx, *dp);
+  };
+  const Eigen::Vector2d p(30.0, 0.4);
+  for (const State& x0 : {State(0.8, -2.0), State(-2.5, 4.0), State(0.1, 0.3)}) {
+    Matrix dx, dp;
+    const State y = integrate(x0, p, &dx, &dp);
+    EXPECT_EQ(y, integrate(x0, p, nullptr, nullptr));
+    const auto fd_x = centralJacobian([&](const State& v) { return integrate(v, p, nullptr, nullptr); }, x0, 1e-6);
+    const auto fd_p = centralJacobian([&](const Eigen::Vector2d& v) { return integrate(x0, v, nullptr, nullptr); }, p, 1e-6);
+    EXPECT_LT(relativeError(dx, fd_x), 1e-8);
+    EXPECT_LT(relativeError(dp, fd_p), 1e-8);
+  }
+}
+
+// --- F ---------------------------------------------------------------------------------------------
 
 template <typename Discrete>
 void expectJacobiansOfF(std::uint64_t seed, doggy::robot::InputHold hold) {
@@ -137,7 +229,7 @@ TEST(DiscreteModel, OneStepErrorAgainstThePlant) {
   // The plant holds the pwm and integrates continuously; F predicts one sample from the plant's
   // state with the torque the pwm produces at the sample instant. With the torque held (thesis)
   // the back EMF acting within the sample is missed; with the pwm held it is modelled. These are
-  // the figures the README reports for the model the controllers see.
+  // the figures docs/model.md reports for the model the controllers see.
   const auto& p = shippedParameters();
   doggy::robot::PlantOptions options;
   options.bearing = false;

@@ -185,7 +185,7 @@ TEST(ShippedParameters, LoadsWithTheDocumentedValues) {
   EXPECT_EQ(rod_inertia(1, 1), 0.0);
   EXPECT_EQ(rod_inertia, rod_inertia.transpose());
 
-  // Derived constants quoted in doggy-parameters.md.
+  // Derived constants quoted in docs/parameters.md.
   EXPECT_NEAR(parameters.k_pwm(), 3.990, 5e-4);
   EXPECT_NEAR(parameters.k_mi(), 20.38, 5e-3);
   EXPECT_NEAR(parameters.torqueLimit_Nm(), 25.5, 0.05);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <utility>
 
 #include <ceres/ceres.h>
@@ -84,27 +85,27 @@ struct GlobalCovariance {
   Eigen::MatrixXd matrix;
 };
 
-GlobalCovariance globalCovariance(ceres::Problem& problem, const ceres::Problem::EvaluateOptions& options,
-                                  std::size_t samples, int state_size, int global_size) {
+/// The blocks of H = JᵀJ that globalCovariance eliminates (its comment names them).
+struct NormalEquationBlocks {
+  std::vector<Eigen::MatrixXd> d;  ///< D_n = H_{n,n}
+  std::vector<Eigen::MatrixXd> c;  ///< C_n = H_{n,n+1}
+  std::vector<Eigen::MatrixXd> b;  ///< B_n = H_{n,p}
+  Eigen::MatrixXd g;               ///< G = H_pp
+};
+
+/// H's blocks accumulated from the Jacobian's rows, one row at a time: its state entries (one
+/// state n, or n and n + 1) and its global entries. An error message if a row does not fit the
+/// structure.
+std::optional<std::string> accumulateNormalEquations(const ceres::CRSMatrix& crs, std::size_t samples, int state_size,
+                                                     int global_size, NormalEquationBlocks& h) {
   using Eigen::MatrixXd;
-  GlobalCovariance result;
-  ceres::CRSMatrix crs;
-  if (!problem.Evaluate(options, nullptr, nullptr, nullptr, &crs)) {
-    result.message = "the Jacobian at the solution could not be evaluated";
-    return result;
-  }
   const int k = state_size;
   const int p = global_size;
   const int global_first = static_cast<int>(samples) * k;
-  if (crs.num_cols != global_first + p) {
-    result.message = "the Jacobian's columns are not the states and the global unknowns";
-    return result;
-  }
-  std::vector<MatrixXd> d(samples, MatrixXd::Zero(k, k)), c(samples, MatrixXd::Zero(k, k)),
-      b(samples, MatrixXd::Zero(k, p));
-  MatrixXd g = MatrixXd::Zero(p, p);
-
-  // One row at a time: its state entries (one state n, or n and n + 1) and its global entries.
+  h.d.assign(samples, MatrixXd::Zero(k, k));
+  h.c.assign(samples, MatrixXd::Zero(k, k));
+  h.b.assign(samples, MatrixXd::Zero(k, p));
+  h.g = MatrixXd::Zero(p, p);
   Eigen::VectorXd first_state(k), second_state(k), global(p);
   for (int row = 0; row < crs.num_rows; ++row) {
     first_state.setZero();
@@ -134,30 +135,31 @@ GlobalCovariance globalCovariance(ceres::Problem& problem, const ceres::Problem:
         n = state;
         has_second = true;
       } else {
-        result.message = "a residual couples states that are not neighbours";
-        return result;
+        return "a residual couples states that are not neighbours";
       }
     }
-    if (has_global) g.noalias() += global * global.transpose();
+    if (has_global) h.g.noalias() += global * global.transpose();
     if (n < 0) continue;
     const auto index = static_cast<std::size_t>(n);
-    d[index].noalias() += first_state * first_state.transpose();
-    if (has_global) b[index].noalias() += first_state * global.transpose();
+    h.d[index].noalias() += first_state * first_state.transpose();
+    if (has_global) h.b[index].noalias() += first_state * global.transpose();
     if (has_second) {
-      if (index + 1 >= samples) {
-        result.message = "a residual couples the last state with a state after it";
-        return result;
-      }
-      d[index + 1].noalias() += second_state * second_state.transpose();
-      c[index].noalias() += first_state * second_state.transpose();
-      if (has_global) b[index + 1].noalias() += second_state * global.transpose();
+      if (index + 1 >= samples) return "a residual couples the last state with a state after it";
+      h.d[index + 1].noalias() += second_state * second_state.transpose();
+      h.c[index].noalias() += first_state * second_state.transpose();
+      if (has_global) h.b[index + 1].noalias() += second_state * global.transpose();
     }
   }
+  return std::nullopt;
+}
 
-  // Eliminate the states down the chain.
-  MatrixXd schur = g;
-  MatrixXd s = d[0];
-  MatrixXd coupled = b[0];  // B̃_n
+/// The states eliminated down the chain: S = G − Σ_n B̃_nᵀ S_n⁻¹ B̃_n, and its inverse.
+GlobalCovariance eliminateStates(const NormalEquationBlocks& h, std::size_t samples, int global_size) {
+  using Eigen::MatrixXd;
+  GlobalCovariance result;
+  MatrixXd schur = h.g;
+  MatrixXd s = h.d[0];
+  MatrixXd coupled = h.b[0];  // B̃_n
   for (std::size_t n = 0; n < samples; ++n) {
     const Eigen::LLT<MatrixXd> llt(s);
     if (llt.info() != Eigen::Success) {
@@ -167,11 +169,11 @@ GlobalCovariance globalCovariance(ceres::Problem& problem, const ceres::Problem:
     const MatrixXd s_inverse_coupled = llt.solve(coupled);
     schur.noalias() -= coupled.transpose() * s_inverse_coupled;
     if (n + 1 == samples) break;
-    const MatrixXd s_inverse_c = llt.solve(c[n]);
-    s = d[n + 1];
-    s.noalias() -= c[n].transpose() * s_inverse_c;
-    MatrixXd next = b[n + 1];
-    next.noalias() -= c[n].transpose() * s_inverse_coupled;
+    const MatrixXd s_inverse_c = llt.solve(h.c[n]);
+    s = h.d[n + 1];
+    s.noalias() -= h.c[n].transpose() * s_inverse_c;
+    MatrixXd next = h.b[n + 1];
+    next.noalias() -= h.c[n].transpose() * s_inverse_coupled;
     coupled = std::move(next);
   }
   const Eigen::LLT<MatrixXd> schur_llt(schur);
@@ -179,10 +181,30 @@ GlobalCovariance globalCovariance(ceres::Problem& problem, const ceres::Problem:
     result.message = "the Schur complement of the states is not positive definite: a parameter the log does not excite";
     return result;
   }
-  result.matrix = schur_llt.solve(MatrixXd::Identity(p, p));
+  result.matrix = schur_llt.solve(MatrixXd::Identity(global_size, global_size));
   result.ok = result.matrix.allFinite();
   if (!result.ok) result.message = "the covariance is not finite: a parameter the log does not excite";
   return result;
+}
+
+GlobalCovariance globalCovariance(ceres::Problem& problem, const ceres::Problem::EvaluateOptions& options,
+                                  std::size_t samples, int state_size, int global_size) {
+  GlobalCovariance result;
+  ceres::CRSMatrix crs;
+  if (!problem.Evaluate(options, nullptr, nullptr, nullptr, &crs)) {
+    result.message = "the Jacobian at the solution could not be evaluated";
+    return result;
+  }
+  if (crs.num_cols != static_cast<int>(samples) * state_size + global_size) {
+    result.message = "the Jacobian's columns are not the states and the global unknowns";
+    return result;
+  }
+  NormalEquationBlocks h;
+  if (auto problem_found = accumulateNormalEquations(crs, samples, state_size, global_size, h)) {
+    result.message = *problem_found;
+    return result;
+  }
+  return eliminateStates(h, samples, global_size);
 }
 
 using Clock = std::chrono::steady_clock;
@@ -224,188 +246,212 @@ Eigen::Vector4d closestInYawOrbit(const Eigen::Vector4d& rotation_wxyz, const Ei
   return Eigen::Vector4d(turned.w(), turned.x(), turned.y(), turned.z());
 }
 
+/// The rotation the parameter file gets (and the covariance describes): for the body IMU with
+/// its yaw part held, the representative closest to the initial rotation.
+Eigen::Vector4d reportedRotation(const Eigen::Vector4d& rotation, bool is_body, bool about_z,
+                                 const Eigen::Vector4d& initial_body_rotation) {
+  return is_body && !about_z ? closestInYawOrbit(rotation, initial_body_rotation) : rotation;
+}
+
+/// The unknowns of eq. (4.3): the storage Ceres' parameter blocks point into, so it must stay
+/// where it is while the problem lives.
+///
+/// The member order is part of the numbers: Ceres keeps the blocks of one elimination group
+/// (LinearSolver::kSparseSchur) in address order, and that order breaks the ties of the
+/// fill-reducing ordering. The states (on the heap) come first, then these members in
+/// declaration order: the order the stack gave them when they were locals of calibrateModel,
+/// so the Schur results are the same to the last bit.
 template <int NL>
-CalibrationResult calibrateModel(const CalibrationLog& log, const robot::RobotParameters& initial,
-                                 const CalibrationOptions& options, double body_gyro_std, double head_gyro_std,
-                                 Clock::time_point start) {
+struct Unknowns {
   using Dynamics = CalibrationDynamics<NL>;
-  using Model = typename Dynamics::Model;
-  using State = typename Dynamics::State;
-  constexpr int kStates = Dynamics::kStates;
-  constexpr int kParameters = Dynamics::kParameters;
-  constexpr CalibrationModelKind kKind = NL == 3 ? CalibrationModelKind::kRigid : CalibrationModelKind::kBearing;
+  static constexpr int kStates = Dynamics::kStates;
 
-  CalibrationResult result;
-  result.parameters = initial;
-  typename Dynamics::LogParameters lambda = logDynamicsParameters<NL>(initial);
-  if (!lambda.allFinite()) {
-    result.message = "parameters: every calibrated dynamics parameter must be positive";
-    return result;
+  std::vector<double> states;  ///< x_n for n = 0 … N−1, kStates entries each
+  Eigen::Vector3d body_bias;
+  Eigen::Vector3d head_bias;
+  Eigen::Vector4d body_rotation;  ///< unit quaternion (w, x, y, z)
+  Eigen::Vector4d head_rotation;
+  typename Dynamics::LogParameters lambda;
+
+  double* state(std::size_t n) { return &states[n * kStates]; }
+  /// The blocks that are not states, in the order of CalibrationResult::estimates.
+  std::vector<double*> globalBlocks() {
+    return {lambda.data(), body_bias.data(), head_bias.data(), body_rotation.data(), head_rotation.data()};
   }
-  const typename Dynamics::LogParameters initial_lambda = lambda;
+};
 
+/// The joint angles the encoders read at sample n, rad.
+Eigen::Vector3d encoderAngles_rad(const CalibrationLog& log, std::size_t n, double resolution_rad) {
+  const auto angle = [&](int i) {
+    return static_cast<double>(log.samples[n].encoder_counts[static_cast<std::size_t>(i)]) * resolution_rad;
+  };
+  return Eigen::Vector3d(angle(0), angle(1), angle(2));
+}
+
+/// The states to start from when the options give none: θ from the encoders, θ̇ by central
+/// differences, the links where their motors are (belt undeflected), the bearing at rest; then
+/// the link rates from the gyros: the least-squares solution of both IMUs' eq. (4.5)/(4.6) with
+/// the initial biases and rotations at q = θ. Starting the links at the motors' rates instead
+/// (an undeflected belt) invites the local minimum of an infinitely stiff belt.
+template <int NL>
+std::vector<double> measuredStates(const CalibrationLog& log, const robot::RobotParameters& initial,
+                                   const robot::SerialChain<NL>& chain) {
+  using Model = typename CalibrationDynamics<NL>::Model;
+  using State = typename Model::State;
+  constexpr int kStates = Model::kStates;
   const std::size_t samples = log.samples.size();
   const double resolution_rad = initial.encoderResolution_rad();
   const double sample_time_s = initial.sample_time_s;
-
-  // --- initial states: θ from the encoders, θ̇ by central differences, the links where their
-  // motors are (belt undeflected), the bearing at rest.
   std::vector<double> states(samples * kStates, 0.0);
-  const auto angle = [&](std::size_t n, int i) {
-    return static_cast<double>(log.samples[n].encoder_counts[static_cast<std::size_t>(i)]) * resolution_rad;
-  };
   for (std::size_t n = 0; n < samples; ++n) {
     const std::size_t prev = n == 0 ? 0 : n - 1, next = n + 1 == samples ? n : n + 1;
     const double span_s = static_cast<double>(next - prev) * sample_time_s;
+    const Eigen::Vector3d theta = encoderAngles_rad(log, n, resolution_rad);
+    const Eigen::Vector3d theta_prev = encoderAngles_rad(log, prev, resolution_rad);
+    const Eigen::Vector3d theta_next = encoderAngles_rad(log, next, resolution_rad);
     Eigen::Map<State> x(&states[n * kStates]);
     for (int i = 0; i < 3; ++i) {
-      const double theta = angle(n, i), thetad = (angle(next, i) - angle(prev, i)) / span_s;
-      x(Model::kTheta + i) = theta;
+      const double thetad = (theta_next(i) - theta_prev(i)) / span_s;
+      x(Model::kTheta + i) = theta(i);
       x(Model::kThetad + i) = thetad;
-      x(Model::kQ + Model::kBearingDof + i) = theta;
+      x(Model::kQ + Model::kBearingDof + i) = theta(i);
       x(Model::kQd + Model::kBearingDof + i) = thetad;
     }
   }
-  Eigen::Vector3d body_bias = initial.sensors.body_gyro.bias_rad_per_s;
-  Eigen::Vector3d head_bias = initial.sensors.head_gyro.bias_rad_per_s;
-  Eigen::Vector4d body_rotation = quaternionFromRotationVector(initial.sensors.body_gyro.mounting_rotation_rad);
-  Eigen::Vector4d head_rotation = quaternionFromRotationVector(initial.sensors.head_gyro.mounting_rotation_rad);
-  const robot::SerialChain<NL> chain = robot::makeChain<NL>(initial);
-
-  // The link rates from the gyros: the least-squares solution of both IMUs' eq. (4.5)/(4.6) with
-  // the initial biases and rotations at q = θ. Starting the links at the motors' rates instead
-  // (an undeflected belt) invites the local minimum of an infinitely stiff belt.
-  {
-    const Eigen::Matrix3d body_mounting = robot::rotationFromVector(initial.sensors.body_gyro.mounting_rotation_rad);
-    const Eigen::Matrix3d head_mounting = robot::rotationFromVector(initial.sensors.head_gyro.mounting_rotation_rad);
-    for (std::size_t n = 0; n < samples; ++n) {
-      Eigen::Map<State> x(&states[n * kStates]);
-      const Eigen::Matrix<double, NL, 1> q = x.template segment<NL>(Model::kQ);
-      Eigen::Matrix<double, 6, NL> maps;
-      maps.template topRows<3>() = body_mounting * robot::bodyAngularVelocityMap(chain, q);
-      maps.template bottomRows<3>() = head_mounting * robot::headAngularVelocityMap(chain, q);
-      Eigen::Matrix<double, 6, 1> rates;
-      rates << log.samples[n].body_gyro_rad_per_s - body_bias, log.samples[n].head_gyro_rad_per_s - head_bias;
-      const Eigen::Matrix<double, NL, 1> qd = maps.colPivHouseholderQr().solve(rates);
-      if (qd.allFinite()) x.template segment<NL>(Model::kQd) = qd;
-    }
+  const Eigen::Vector3d& body_bias = initial.sensors.body_gyro.bias_rad_per_s;
+  const Eigen::Vector3d& head_bias = initial.sensors.head_gyro.bias_rad_per_s;
+  const Eigen::Matrix3d body_mounting = robot::rotationFromVector(initial.sensors.body_gyro.mounting_rotation_rad);
+  const Eigen::Matrix3d head_mounting = robot::rotationFromVector(initial.sensors.head_gyro.mounting_rotation_rad);
+  for (std::size_t n = 0; n < samples; ++n) {
+    Eigen::Map<State> x(&states[n * kStates]);
+    const Eigen::Matrix<double, NL, 1> q = x.template segment<NL>(Model::kQ);
+    Eigen::Matrix<double, 6, NL> maps;
+    maps.template topRows<3>() = body_mounting * robot::bodyAngularVelocityMap(chain, q);
+    maps.template bottomRows<3>() = head_mounting * robot::headAngularVelocityMap(chain, q);
+    Eigen::Matrix<double, 6, 1> rates;
+    rates << log.samples[n].body_gyro_rad_per_s - body_bias, log.samples[n].head_gyro_rad_per_s - head_bias;
+    const Eigen::Matrix<double, NL, 1> qd = maps.colPivHouseholderQr().solve(rates);
+    if (qd.allFinite()) x.template segment<NL>(Model::kQd) = qd;
   }
+  return states;
+}
 
-  if (!options.initial_states.empty()) {
-    if (options.initial_states.size() != samples) {
-      result.message = "options: initial_states must have one state per sample";
-      return result;
+/// `given` (CalibrationOptions::initial_states) copied into `states`, or why it cannot be.
+template <int NL>
+std::optional<std::string> copyGivenStates(const std::vector<Eigen::VectorXd>& given, std::vector<double>& states) {
+  using State = typename CalibrationDynamics<NL>::State;
+  constexpr int kStates = CalibrationDynamics<NL>::kStates;
+  const std::size_t samples = states.size() / kStates;
+  if (given.size() != samples) return "options: initial_states must have one state per sample";
+  for (std::size_t n = 0; n < samples; ++n) {
+    if (given[n].size() != kStates || !given[n].allFinite()) {
+      return "options: initial_states[" + std::to_string(n) + "] must have " + std::to_string(kStates) +
+             " finite entries";
     }
-    for (std::size_t n = 0; n < samples; ++n) {
-      if (options.initial_states[n].size() != kStates || !options.initial_states[n].allFinite()) {
-        result.message = "options: initial_states[" + std::to_string(n) + "] must have " + std::to_string(kStates) +
-                         " finite entries";
-        return result;
-      }
-      Eigen::Map<State>{&states[n * kStates]} = options.initial_states[n];
-    }
+    Eigen::Map<State>{&states[n * kStates]} = given[n];
   }
+  return std::nullopt;
+}
 
-  // --- the problem
-  const DynamicsModelCache<NL> cache(initial, options.substeps);
-  State nominal_inverse_process_std;
-  const ProcessNoise& noise = options.process_noise;
-  nominal_inverse_process_std.template segment<NL>(Model::kQ).setConstant(1.0 / noise.link_angle_rad);
-  nominal_inverse_process_std.template segment<NL>(Model::kQd).setConstant(1.0 / noise.link_rate_rad_per_s);
-  nominal_inverse_process_std.template segment<3>(Model::kTheta).setConstant(1.0 / noise.motor_angle_rad);
-  nominal_inverse_process_std.template segment<3>(Model::kThetad).setConstant(1.0 / noise.motor_rate_rad_per_s);
-  State inverse_process_std = nominal_inverse_process_std;  // what the residuals read; the stages scale it
+/// 1/σ per state entry of the nominal process noise Σ.
+template <int NL>
+typename CalibrationDynamics<NL>::State inverseProcessStd(const ProcessNoise& noise) {
+  using Model = typename CalibrationDynamics<NL>::Model;
+  typename Model::State inverse_std;
+  inverse_std.template segment<NL>(Model::kQ).setConstant(1.0 / noise.link_angle_rad);
+  inverse_std.template segment<NL>(Model::kQd).setConstant(1.0 / noise.link_rate_rad_per_s);
+  inverse_std.template segment<3>(Model::kTheta).setConstant(1.0 / noise.motor_angle_rad);
+  inverse_std.template segment<3>(Model::kThetad).setConstant(1.0 / noise.motor_rate_rad_per_s);
+  return inverse_std;
+}
+
+/// Per sample: the encoder residual, both gyro residuals, and the dynamics residual to the next
+/// sample (which reads `inverse_process_std` at each evaluation: the continuation scales it).
+template <int NL>
+void addResiduals(ceres::Problem& problem, const CalibrationLog& log, const robot::RobotParameters& initial,
+                  const robot::SerialChain<NL>& chain, const DynamicsModelCache<NL>& cache,
+                  const typename CalibrationDynamics<NL>::State& inverse_process_std, double body_gyro_std,
+                  double head_gyro_std, Unknowns<NL>& unknowns) {
+  constexpr int kStates = CalibrationDynamics<NL>::kStates;
+  const std::size_t samples = log.samples.size();
+  const double resolution_rad = initial.encoderResolution_rad();
   const double quantisation_std_rad = resolution_rad / std::sqrt(12.0);
-
-  ceres::Problem problem;
   for (std::size_t n = 0; n < samples; ++n) {
     const CalibrationSample& s = log.samples[n];
-    double* x = &states[n * kStates];
+    double* x = unknowns.state(n);
     problem.AddParameterBlock(x, kStates);
-    problem.AddResidualBlock(new EncoderResidual<NL>(Eigen::Vector3d(angle(n, 0), angle(n, 1), angle(n, 2)),
-                                                     quantisation_std_rad),
+    problem.AddResidualBlock(new EncoderResidual<NL>(encoderAngles_rad(log, n, resolution_rad), quantisation_std_rad),
                              nullptr, x);
     problem.AddResidualBlock(new GyroResidual<NL>(chain, Gyro::kBody, s.body_gyro_rad_per_s, body_gyro_std), nullptr,
-                             x, body_bias.data(), body_rotation.data());
+                             x, unknowns.body_bias.data(), unknowns.body_rotation.data());
     problem.AddResidualBlock(new GyroResidual<NL>(chain, Gyro::kHead, s.head_gyro_rad_per_s, head_gyro_std), nullptr,
-                             x, head_bias.data(), head_rotation.data());
+                             x, unknowns.head_bias.data(), unknowns.head_rotation.data());
     if (n + 1 < samples) {
       problem.AddResidualBlock(new DynamicsResidual<NL>(cache, s.pwm, inverse_process_std), nullptr, x,
-                               &states[(n + 1) * kStates], lambda.data());
+                               unknowns.state(n + 1), unknowns.lambda.data());
     }
   }
-  using BodyYaw = CalibrationOptions::BodyYawRotation;
-  const bool body_about_z = options.body_gyro_rotation_about_yaw == BodyYaw::kEstimate ||
-                            (options.body_gyro_rotation_about_yaw == BodyYaw::kAutomatic && NL == 5);
-  problem.SetManifold(body_rotation.data(), new MountingRotationManifold(body_about_z));
-  problem.SetManifold(head_rotation.data(), new MountingRotationManifold(true));
+}
 
-  result.residuals = static_cast<std::size_t>(problem.NumResiduals());
-  result.unknowns = static_cast<std::size_t>(problem.NumParameters()) - 2 - (body_about_z ? 0 : 1);
-
-  // Solver options for one solve: built afresh each time because Ceres' preprocessor edits the
-  // ordering in place (it drops the blocks that are constant in that solve).
-  const auto solverOptions = [&](int max_iterations, double function_tolerance) {
-    ceres::Solver::Options solver;
-    solver.minimizer_type = ceres::TRUST_REGION;
-    solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-    solver.initial_trust_region_radius = 1e10;
-    solver.max_num_iterations = max_iterations;
-    solver.function_tolerance = function_tolerance;
-    solver.gradient_tolerance = options.gradient_tolerance;
-    solver.parameter_tolerance = options.parameter_tolerance;
-    solver.num_threads = options.threads;
-    solver.minimizer_progress_to_stdout = options.progress_to_stdout;
-    solver.logging_type = options.progress_to_stdout ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
-    solver.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
-    switch (options.linear_solver) {
-      case LinearSolver::kSparseNormalCholesky:
-        solver.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-        break;
-      case LinearSolver::kSparseNormalCholeskyEigen:
-        solver.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-        solver.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
-        break;
-      case LinearSolver::kSparseSchur: {
-        // The even states form an independent set (a dynamics residual couples n and n + 1
-        // only), so Ceres can eliminate them block by block before factorising the rest.
-        solver.linear_solver_type = ceres::SPARSE_SCHUR;
-        auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-        for (std::size_t n = 0; n < samples; ++n) ordering->AddElementToGroup(&states[n * kStates], n % 2 == 0 ? 0 : 1);
-        for (double* block : {lambda.data(), body_bias.data(), head_bias.data(), body_rotation.data(), head_rotation.data()}) {
-          ordering->AddElementToGroup(block, 1);
-        }
-        solver.linear_solver_ordering = ordering;
-        break;
-      }
-    }
-    return solver;
-  };
-  {
-    std::string solver_problem;
-    if (!solverOptions(options.max_iterations, options.function_tolerance).IsValid(&solver_problem)) {
-      result.message = "solver options: " + solver_problem;
-      return result;
+/// Solver options for one solve: built afresh each time because Ceres' preprocessor edits the
+/// ordering in place (it drops the blocks that are constant in that solve).
+template <int NL>
+ceres::Solver::Options solverOptions(const CalibrationOptions& options, Unknowns<NL>& unknowns, int max_iterations,
+                                     double function_tolerance) {
+  ceres::Solver::Options solver;
+  solver.minimizer_type = ceres::TRUST_REGION;
+  solver.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  solver.initial_trust_region_radius = 1e10;
+  solver.max_num_iterations = max_iterations;
+  solver.function_tolerance = function_tolerance;
+  solver.gradient_tolerance = options.gradient_tolerance;
+  solver.parameter_tolerance = options.parameter_tolerance;
+  solver.num_threads = options.threads;
+  solver.minimizer_progress_to_stdout = options.progress_to_stdout;
+  solver.logging_type = options.progress_to_stdout ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
+  solver.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  switch (options.linear_solver) {
+    case LinearSolver::kSparseNormalCholesky:
+      solver.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+      break;
+    case LinearSolver::kSparseNormalCholeskyEigen:
+      solver.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+      solver.sparse_linear_algebra_library_type = ceres::EIGEN_SPARSE;
+      break;
+    case LinearSolver::kSparseSchur: {
+      // The even states form an independent set (a dynamics residual couples n and n + 1
+      // only), so Ceres can eliminate them block by block before factorising the rest.
+      solver.linear_solver_type = ceres::SPARSE_SCHUR;
+      auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+      const std::size_t samples = unknowns.states.size() / Unknowns<NL>::kStates;
+      for (std::size_t n = 0; n < samples; ++n) ordering->AddElementToGroup(unknowns.state(n), n % 2 == 0 ? 0 : 1);
+      for (double* block : unknowns.globalBlocks()) ordering->AddElementToGroup(block, 1);
+      solver.linear_solver_ordering = ordering;
+      break;
     }
   }
+  return solver;
+}
 
-  {
-    double cost = 0.0;
-    problem.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
-    result.initial_cost = cost;
-  }
+/// The continuation stages (CalibrationOptions::continuation), then the final solve at the
+/// nominal Σ; puts the iterations, the solver report, the solve time, the final cost and the
+/// status into `result`.
+template <int NL>
+void solveInStages(ceres::Problem& problem, const CalibrationOptions& options, Unknowns<NL>& unknowns,
+                   const typename CalibrationDynamics<NL>::State& nominal_inverse_process_std,
+                   typename CalibrationDynamics<NL>::State& inverse_process_std, CalibrationResult& result) {
   const Clock::time_point solve_start = Clock::now();
   ceres::Solver::Summary summary;
   bool failed = false;
   for (const ContinuationStage& stage : options.continuation) {
     inverse_process_std = nominal_inverse_process_std / stage.process_noise_scale;
     if (stage.hold_dynamics_parameters) {
-      problem.SetParameterBlockConstant(lambda.data());
+      problem.SetParameterBlockConstant(unknowns.lambda.data());
     } else {
-      problem.SetParameterBlockVariable(lambda.data());
+      problem.SetParameterBlockVariable(unknowns.lambda.data());
     }
     // A stage only has to bring the next one into its basin: a loose tolerance.
-    ceres::Solve(solverOptions(stage.max_iterations, 1e-6), &problem, &summary);
+    ceres::Solve(solverOptions<NL>(options, unknowns, stage.max_iterations, 1e-6), &problem, &summary);
     result.iterations += static_cast<int>(summary.iterations.size()) - 1;  // iteration 0 is the start
     result.solver_report += "stage (process noise × " + std::to_string(stage.process_noise_scale) +
                             (stage.hold_dynamics_parameters ? ", dynamics held" : "") + "): " + summary.BriefReport() + " " +
@@ -417,8 +463,9 @@ CalibrationResult calibrateModel(const CalibrationLog& log, const robot::RobotPa
   }
   if (!failed) {
     inverse_process_std = nominal_inverse_process_std;
-    problem.SetParameterBlockVariable(lambda.data());
-    ceres::Solve(solverOptions(options.max_iterations, options.function_tolerance), &problem, &summary);
+    problem.SetParameterBlockVariable(unknowns.lambda.data());
+    ceres::Solve(solverOptions<NL>(options, unknowns, options.max_iterations, options.function_tolerance), &problem,
+                 &summary);
     result.iterations += static_cast<int>(summary.iterations.size()) - 1;
     result.solver_report += summary.FullReport();
   }
@@ -438,113 +485,123 @@ CalibrationResult calibrateModel(const CalibrationLog& log, const robot::RobotPa
       result.message = "Ceres failed: " + summary.message;
       break;
   }
+}
 
-  // --- the identified parameters
+/// The identified parameters (`initial` with every estimate put in) and the estimates, their
+/// standard deviations still NaN. Normalises the solution's rotations.
+template <int NL>
+void putIdentifiedParameters(const robot::RobotParameters& initial,
+                             const typename CalibrationDynamics<NL>::LogParameters& initial_lambda, bool body_about_z,
+                             Unknowns<NL>& unknowns, CalibrationResult& result) {
+  constexpr int kParameters = CalibrationDynamics<NL>::kParameters;
+  constexpr CalibrationModelKind kKind = NL == 3 ? CalibrationModelKind::kRigid : CalibrationModelKind::kBearing;
   robot::RobotParameters& identified = result.parameters;
-  identified = withLogDynamicsParameters<NL>(initial, lambda);
-  body_rotation.normalize();
-  head_rotation.normalize();
+  identified = withLogDynamicsParameters<NL>(initial, unknowns.lambda);
+  unknowns.body_rotation.normalize();
+  unknowns.head_rotation.normalize();
   const Eigen::Vector4d initial_body_rotation = quaternionFromRotationVector(initial.sensors.body_gyro.mounting_rotation_rad);
-  // The rotation the parameter file gets (and the covariance describes): for a held yaw part,
-  // the representative closest to the initial rotation.
-  const auto reported = [&](const Eigen::Vector4d& rotation, bool is_body, bool about_z) {
-    return is_body && !about_z ? closestInYawOrbit(rotation, initial_body_rotation) : rotation;
-  };
-  identified.sensors.body_gyro.bias_rad_per_s = body_bias;
-  identified.sensors.head_gyro.bias_rad_per_s = head_bias;
-  identified.sensors.body_gyro.mounting_rotation_rad = rotationVectorFromQuaternion(reported(body_rotation, true, body_about_z));
-  identified.sensors.head_gyro.mounting_rotation_rad = rotationVectorFromQuaternion(head_rotation);
+  identified.sensors.body_gyro.bias_rad_per_s = unknowns.body_bias;
+  identified.sensors.head_gyro.bias_rad_per_s = unknowns.head_bias;
+  identified.sensors.body_gyro.mounting_rotation_rad =
+      rotationVectorFromQuaternion(reportedRotation(unknowns.body_rotation, true, body_about_z, initial_body_rotation));
+  identified.sensors.head_gyro.mounting_rotation_rad = rotationVectorFromQuaternion(unknowns.head_rotation);
 
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  const auto add = [&](std::string name, double initial_value, double value) {
-    result.estimates.push_back(ParameterEstimate{std::move(name), initial_value, value, nan});
-  };
   // Names and order from estimatedValues; the dynamics parameters as exp(λ) exactly.
   const std::vector<std::pair<std::string, double>> initial_values = estimatedValues(initial, kKind);
   const std::vector<std::pair<std::string, double>> identified_values = estimatedValues(identified, kKind);
   for (std::size_t i = 0; i < initial_values.size(); ++i) {
     const int index = static_cast<int>(i);
-    add(initial_values[i].first, index < kParameters ? std::exp(initial_lambda(index)) : initial_values[i].second,
-        index < kParameters ? std::exp(lambda(index)) : identified_values[i].second);
+    result.estimates.push_back(ParameterEstimate{
+        initial_values[i].first, index < kParameters ? std::exp(initial_lambda(index)) : initial_values[i].second,
+        index < kParameters ? std::exp(unknowns.lambda(index)) : identified_values[i].second, nan});
   }
+}
 
-  // --- covariance at the solution
-  if (result.status == CalibrationStatus::kConverged && options.compute_covariance) {
-    const Clock::time_point covariance_start = Clock::now();
-    // The marginal covariance of the global unknowns, the states marginalised: the block of
-    // (JᵀJ)⁻¹ at the solution (Gauss–Newton; the residuals are whitened), by eliminating the
-    // states down the chain (globalCovariance).
-    std::vector<double*> global_blocks = {lambda.data(), body_bias.data(), head_bias.data(), body_rotation.data(),
-                                          head_rotation.data()};
-    ceres::Problem::EvaluateOptions evaluate_options;
-    evaluate_options.num_threads = options.threads;
-    for (std::size_t n = 0; n < samples; ++n) evaluate_options.parameter_blocks.push_back(&states[n * kStates]);
-    evaluate_options.parameter_blocks.insert(evaluate_options.parameter_blocks.end(), global_blocks.begin(),
-                                             global_blocks.end());
-    std::vector<int> global_offsets;  // tangent column of each global block within Cov_pp
-    int global_size = 0;
-    for (double* block : global_blocks) {
-      global_offsets.push_back(global_size);
-      global_size += problem.ParameterBlockTangentSize(block);
-    }
-    const GlobalCovariance covariance = globalCovariance(problem, evaluate_options, samples, kStates, global_size);
-    const auto block_of = [&](std::size_t index, int size) {
-      return covariance.matrix.block(global_offsets[index], global_offsets[index], size, size);
-    };
-    if (covariance.ok) {
-      result.covariance_available = true;
-      const Eigen::MatrixXd lambda_covariance = block_of(0, kParameters);
-      std::size_t e = 0;
-      for (int i = 0; i < kParameters; ++i, ++e) {
-        // ϑ = e^λ: σ_ϑ = ϑ σ_λ to first order.
-        result.estimates[e].standard_deviation = std::exp(lambda(i)) * std::sqrt(lambda_covariance(i, i));
-      }
-      for (std::size_t bias = 1; bias <= 2; ++bias) {
-        const Eigen::MatrixXd c = block_of(bias, 3);
-        for (int i = 0; i < 3; ++i, ++e) result.estimates[e].standard_deviation = std::sqrt(c(i, i));
-      }
-      struct Rotation {
-        Eigen::Vector4d* value;
-        bool is_body;
-        bool about_z;
-        std::size_t block;
-      };
-      const Rotation rotations[2] = {{&body_rotation, true, body_about_z, 3}, {&head_rotation, false, true, 4}};
-      for (const auto& [rotation, is_body, about_z, block] : rotations) {
-        const MountingRotationManifold manifold(about_z);
-        const int tangent = manifold.TangentSize();
-        const Eigen::MatrixXd tangent_covariance = block_of(block, tangent);
-        // The parameter file stores a rotation vector φ: Cov_φ = J Cov_δ Jᵀ with J = ∂φ/∂δ of
-        // φ(reported(R Exp(δ))) at δ = 0 (central differences; the map is smooth away from π).
-        Eigen::MatrixXd jac(3, tangent);
-        for (int k = 0; k < tangent; ++k) {
-          constexpr double h = 1e-6;
-          double dp[3] = {0.0, 0.0, 0.0}, dm[3] = {0.0, 0.0, 0.0};
-          dp[k] = h;
-          dm[k] = -h;
-          Eigen::Vector4d plus, minus;
-          manifold.Plus(rotation->data(), dp, plus.data());
-          manifold.Plus(rotation->data(), dm, minus.data());
-          jac.col(k) = (rotationVectorFromQuaternion(reported(plus, is_body, about_z)) -
-                        rotationVectorFromQuaternion(reported(minus, is_body, about_z))) /
-                       (2.0 * h);
-        }
-        const Eigen::Matrix3d vector_covariance = jac * tangent_covariance * jac.transpose();
-        for (int i = 0; i < 3; ++i, ++e) result.estimates[e].standard_deviation = std::sqrt(vector_covariance(i, i));
-      }
-    } else {
-      result.covariance_message = covariance.message;
-    }
-    result.covariance_time_s = secondsSince(covariance_start);
-  } else if (options.compute_covariance) {
-    result.covariance_message = "not computed: the calibration did not converge";
+/// The standard deviations of the estimates from the marginal covariance of the global unknowns,
+/// the states marginalised: the block of (JᵀJ)⁻¹ at the solution (Gauss–Newton; the residuals
+/// are whitened), by eliminating the states down the chain (globalCovariance).
+template <int NL>
+void putStandardDeviations(ceres::Problem& problem, const CalibrationOptions& options,
+                           const robot::RobotParameters& initial, bool body_about_z, Unknowns<NL>& unknowns,
+                           CalibrationResult& result) {
+  constexpr int kStates = CalibrationDynamics<NL>::kStates;
+  constexpr int kParameters = CalibrationDynamics<NL>::kParameters;
+  const std::size_t samples = unknowns.states.size() / kStates;
+  const std::vector<double*> global_blocks = unknowns.globalBlocks();
+  ceres::Problem::EvaluateOptions evaluate_options;
+  evaluate_options.num_threads = options.threads;
+  for (std::size_t n = 0; n < samples; ++n) evaluate_options.parameter_blocks.push_back(unknowns.state(n));
+  evaluate_options.parameter_blocks.insert(evaluate_options.parameter_blocks.end(), global_blocks.begin(),
+                                           global_blocks.end());
+  std::vector<int> global_offsets;  // tangent column of each global block within Cov_pp
+  int global_size = 0;
+  for (double* block : global_blocks) {
+    global_offsets.push_back(global_size);
+    global_size += problem.ParameterBlockTangentSize(block);
   }
+  const GlobalCovariance covariance = globalCovariance(problem, evaluate_options, samples, kStates, global_size);
+  if (!covariance.ok) {
+    result.covariance_message = covariance.message;
+    return;
+  }
+  const auto block_of = [&](std::size_t index, int size) {
+    return covariance.matrix.block(global_offsets[index], global_offsets[index], size, size);
+  };
+  result.covariance_available = true;
+  const Eigen::MatrixXd lambda_covariance = block_of(0, kParameters);
+  std::size_t e = 0;
+  for (int i = 0; i < kParameters; ++i, ++e) {
+    // ϑ = e^λ: σ_ϑ = ϑ σ_λ to first order.
+    result.estimates[e].standard_deviation = std::exp(unknowns.lambda(i)) * std::sqrt(lambda_covariance(i, i));
+  }
+  for (std::size_t bias = 1; bias <= 2; ++bias) {
+    const Eigen::MatrixXd c = block_of(bias, 3);
+    for (int i = 0; i < 3; ++i, ++e) result.estimates[e].standard_deviation = std::sqrt(c(i, i));
+  }
+  const Eigen::Vector4d initial_body_rotation = quaternionFromRotationVector(initial.sensors.body_gyro.mounting_rotation_rad);
+  struct Rotation {
+    Eigen::Vector4d* value;
+    bool is_body;
+    bool about_z;
+    std::size_t block;
+  };
+  const Rotation rotations[2] = {{&unknowns.body_rotation, true, body_about_z, 3}, {&unknowns.head_rotation, false, true, 4}};
+  for (const auto& [rotation, is_body, about_z, block] : rotations) {
+    const MountingRotationManifold manifold(about_z);
+    const int tangent = manifold.TangentSize();
+    const Eigen::MatrixXd tangent_covariance = block_of(block, tangent);
+    // The parameter file stores a rotation vector φ: Cov_φ = J Cov_δ Jᵀ with J = ∂φ/∂δ of
+    // φ(reported(R Exp(δ))) at δ = 0 (central differences; the map is smooth away from π).
+    Eigen::MatrixXd jac(3, tangent);
+    for (int k = 0; k < tangent; ++k) {
+      constexpr double h = 1e-6;
+      double dp[3] = {0.0, 0.0, 0.0}, dm[3] = {0.0, 0.0, 0.0};
+      dp[k] = h;
+      dm[k] = -h;
+      Eigen::Vector4d plus, minus;
+      manifold.Plus(rotation->data(), dp, plus.data());
+      manifold.Plus(rotation->data(), dm, minus.data());
+      jac.col(k) = (rotationVectorFromQuaternion(reportedRotation(plus, is_body, about_z, initial_body_rotation)) -
+                    rotationVectorFromQuaternion(reportedRotation(minus, is_body, about_z, initial_body_rotation))) /
+                   (2.0 * h);
+    }
+    const Eigen::Matrix3d vector_covariance = jac * tangent_covariance * jac.transpose();
+    for (int i = 0; i < 3; ++i, ++e) result.estimates[e].standard_deviation = std::sqrt(vector_covariance(i, i));
+  }
+}
 
-  // --- states and the current-limit diagnostic
-  const fw::MotorDriverConstants<double> driver = identified.driver();
+/// The calibrated states, and the samples at which the driver's current limit would have cut
+/// into the logged pwm (CalibrationResult::current_limited_samples).
+template <int NL>
+void putStatesAndCurrentLimitDiagnostic(const CalibrationLog& log, Unknowns<NL>& unknowns, CalibrationResult& result) {
+  using Model = typename CalibrationDynamics<NL>::Model;
+  using State = typename Model::State;
+  const std::size_t samples = log.samples.size();
+  const fw::MotorDriverConstants<double> driver = result.parameters.driver();
   result.states.reserve(samples);
   for (std::size_t n = 0; n < samples; ++n) {
-    const Eigen::Map<const State> x(&states[n * kStates]);
+    const Eigen::Map<const State> x(unknowns.state(n));
     result.states.emplace_back(x);
     bool limited = false;
     for (int i = 0; i < 3; ++i) {
@@ -553,6 +610,78 @@ CalibrationResult calibrateModel(const CalibrationLog& log, const robot::RobotPa
     }
     if (limited) ++result.current_limited_samples;
   }
+}
+
+template <int NL>
+CalibrationResult calibrateModel(const CalibrationLog& log, const robot::RobotParameters& initial,
+                                 const CalibrationOptions& options, double body_gyro_std, double head_gyro_std,
+                                 Clock::time_point start) {
+  using Dynamics = CalibrationDynamics<NL>;
+  using State = typename Dynamics::State;
+
+  // --- set-up: the unknowns at their start
+  CalibrationResult result;
+  result.parameters = initial;
+  Unknowns<NL> unknowns;
+  unknowns.lambda = logDynamicsParameters<NL>(initial);
+  if (!unknowns.lambda.allFinite()) {
+    result.message = "parameters: every calibrated dynamics parameter must be positive";
+    return result;
+  }
+  const typename Dynamics::LogParameters initial_lambda = unknowns.lambda;
+  unknowns.body_bias = initial.sensors.body_gyro.bias_rad_per_s;
+  unknowns.head_bias = initial.sensors.head_gyro.bias_rad_per_s;
+  unknowns.body_rotation = quaternionFromRotationVector(initial.sensors.body_gyro.mounting_rotation_rad);
+  unknowns.head_rotation = quaternionFromRotationVector(initial.sensors.head_gyro.mounting_rotation_rad);
+  const robot::SerialChain<NL> chain = robot::makeChain<NL>(initial);
+  unknowns.states = measuredStates<NL>(log, initial, chain);
+  if (!options.initial_states.empty()) {
+    if (auto problem = copyGivenStates<NL>(options.initial_states, unknowns.states)) {
+      result.message = *problem;
+      return result;
+    }
+  }
+
+  // --- the problem
+  const DynamicsModelCache<NL> cache(initial, options.substeps);
+  const State nominal_inverse_process_std = inverseProcessStd<NL>(options.process_noise);
+  State inverse_process_std = nominal_inverse_process_std;  // what the residuals read; the stages scale it
+  ceres::Problem problem;
+  addResiduals<NL>(problem, log, initial, chain, cache, inverse_process_std, body_gyro_std, head_gyro_std, unknowns);
+  using BodyYaw = CalibrationOptions::BodyYawRotation;
+  const bool body_about_z = options.body_gyro_rotation_about_yaw == BodyYaw::kEstimate ||
+                            (options.body_gyro_rotation_about_yaw == BodyYaw::kAutomatic && NL == 5);
+  problem.SetManifold(unknowns.body_rotation.data(), new MountingRotationManifold(body_about_z));
+  problem.SetManifold(unknowns.head_rotation.data(), new MountingRotationManifold(true));
+  result.residuals = static_cast<std::size_t>(problem.NumResiduals());
+  result.unknowns = static_cast<std::size_t>(problem.NumParameters()) - 2 - (body_about_z ? 0 : 1);
+  {
+    std::string solver_problem;
+    if (!solverOptions<NL>(options, unknowns, options.max_iterations, options.function_tolerance).IsValid(&solver_problem)) {
+      result.message = "solver options: " + solver_problem;
+      return result;
+    }
+  }
+
+  // --- the solve
+  {
+    double cost = 0.0;
+    problem.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
+    result.initial_cost = cost;
+  }
+  solveInStages<NL>(problem, options, unknowns, nominal_inverse_process_std, inverse_process_std, result);
+
+  // --- finalise: the identified parameters, the covariance at the solution, the states and the
+  // current-limit diagnostic
+  putIdentifiedParameters<NL>(initial, initial_lambda, body_about_z, unknowns, result);
+  if (result.status == CalibrationStatus::kConverged && options.compute_covariance) {
+    const Clock::time_point covariance_start = Clock::now();
+    putStandardDeviations<NL>(problem, options, initial, body_about_z, unknowns, result);
+    result.covariance_time_s = secondsSince(covariance_start);
+  } else if (options.compute_covariance) {
+    result.covariance_message = "not computed: the calibration did not converge";
+  }
+  putStatesAndCurrentLimitDiagnostic<NL>(log, unknowns, result);
   result.total_time_s = secondsSince(start);
   return result;
 }

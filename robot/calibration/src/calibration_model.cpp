@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 
 #include "doggy/robot/kinematics.hpp"
+#include "doggy/robot/rk4.hpp"
 
 namespace doggy::calibration {
 
@@ -75,10 +76,18 @@ robot::RobotParameters checkedParameters(const robot::RobotParameters& base,
   return withLogDynamicsParameters<NL>(base, lambda);
 }
 
-// The RK4 stages of robot::DiscreteModel (discrete_model.cpp), which stepWithJacobians must
-// reproduce to rounding error (tested).
-constexpr double kStageOffset[4] = {0.0, 0.5, 0.5, 1.0};
-constexpr double kStageWeight[4] = {1.0, 2.0, 2.0, 1.0};
+// out = f_x · in for the flexible-joint model's f_x: the angle rows of f are the rates
+// (dq/dt = q̇, dθ/dt = θ̇: rows of the identity), so their rows of f_x · in are rows of in; only
+// the NL + 3 rate rows need the product (half of the work with the bearing).
+template <int NL, typename Matrix>
+void timesStateJacobian(const typename robot::FlexibleJointModel<NL>::StateMatrix& fa, const Matrix& in, Matrix& out) {
+  using Model = robot::FlexibleJointModel<NL>;
+  out.template middleRows<NL>(Model::kQ) = in.template middleRows<NL>(Model::kQd);
+  out.template middleRows<Model::kMotors>(Model::kTheta) = in.template middleRows<Model::kMotors>(Model::kThetad);
+  out.template middleRows<NL>(Model::kQd).noalias() = fa.template middleRows<NL>(Model::kQd) * in;
+  out.template middleRows<Model::kMotors>(Model::kThetad).noalias() =
+      fa.template middleRows<Model::kMotors>(Model::kThetad) * in;
+}
 }  // namespace
 
 template <int NL>
@@ -107,16 +116,58 @@ typename CalibrationDynamics<NL>::State CalibrationDynamics<NL>::step(const Stat
 }
 
 template <int NL>
-typename CalibrationDynamics<NL>::State CalibrationDynamics<NL>::stepWithJacobians(
-    const State& x, const Eigen::Vector3d& pwm, StateMatrix& a, ParameterJacobian& j) const {
+typename CalibrationDynamics<NL>::ParameterJacobian CalibrationDynamics<NL>::logParameterPartials(
+    const State& argument, const State& f, const StateMatrix& fa, const InputMatrix& fb,
+    const Eigen::Vector3d& torque_per_log_kpwm) const {
   using Layout = DynamicsParameterLayout<NL>;
   constexpr int kMotors = Model::kMotors;
   constexpr int kBearing = Model::kBearingDof;
-  const Model& model = discrete_.model();
   const robot::JointParameters& joints = parameters_.joints;
-  const double h = discrete_.sampleTime_s() / substeps_;
-  const double k_mi = k_mi_Nm_s_per_rad_;
+  const Eigen::Vector3d thetad = argument.template segment<3>(Model::kThetad);
+  ParameterJacobian g = ParameterJacobian::Zero();
+  g.col(Layout::kKpwm) = fb * torque_per_log_kpwm;
+  g.col(Layout::kKmi) = fb * (-k_mi_Nm_s_per_rad_ * thetad);
+  const Eigen::Vector3d friction = discrete_.model().motorFriction_Nm(thetad);
+  for (int m = 0; m < kMotors; ++m) {
+    const int row = Model::kThetad + m;
+    // θ̈_m = (τ_c,m + τ_m − τ_fm,m) / b_m (eq. (3.6), motor row): ∂/∂ln b_m = −θ̈_m.
+    g(row, Layout::kMotorInertia + m) = -f(row);
+    // τ_fm = μ tanh(·) (eq. (3.14)): ∂/∂ln μ_m = −τ_fm,m / b_m, and fb(row, m) = 1/b_m.
+    g(row, Layout::kCoulombFriction + m) = -fb(row, m) * friction(m);
+  }
+  // The coupling torque τ_c,L = k_L δ_L + d_L δ̇_L (eq. (2.2)/(3.18)) enters f only through
+  // τ_c; its effect ∂f/∂τ_c,L is read off the model's own Jacobian: q̇_L enters f through the
+  // damper (d_L) and as dq_L/dt = q̇_L (the unit entry), nowhere else in the thesis' model
+  // (no Coriolis terms), so ∂f/∂τ_c,L = (∂f/∂q̇_L − e_{q_L}) / d_L. Then
+  // ∂f/∂ln k_L = k_L δ_L ∂f/∂τ_c,L and ∂f/∂ln d_L = d_L δ̇_L ∂f/∂τ_c,L.
+  const auto coupling = [&](int link, double stiffness, double damping, double deflection, double deflection_rate,
+                            int stiffness_column, int damping_column) {
+    State dtau = fa.col(Model::kQd + link);
+    dtau(Model::kQ + link) -= 1.0;
+    dtau /= damping;
+    g.col(stiffness_column) = (stiffness * deflection) * dtau;
+    g.col(damping_column) = (damping * deflection_rate) * dtau;
+  };
+  for (int m = 0; m < kMotors; ++m) {
+    const int link = kBearing + m;
+    coupling(link, joints.belt_stiffness_Nm_per_rad(m), joints.belt_damping_Nms_per_rad(m),
+             argument(Model::kQ + link) - argument(Model::kTheta + m), argument(Model::kQd + link) - thetad(m),
+             Layout::kBeltStiffness + m, Layout::kBeltDamping + m);
+  }
+  if constexpr (kBearing > 0) {
+    for (int b = 0; b < kBearing; ++b) {
+      coupling(b, parameters_.bearing.stiffness_Nm_per_rad(b), parameters_.bearing.damping_Nms_per_rad(b),
+               argument(Model::kQ + b), argument(Model::kQd + b), Layout::kBearingStiffness + b,
+               Layout::kBearingDamping + b);
+    }
+  }
+  return g;
+}
 
+template <int NL>
+typename CalibrationDynamics<NL>::State CalibrationDynamics<NL>::stepWithJacobians(
+    const State& x, const Eigen::Vector3d& pwm, StateMatrix& a, ParameterJacobian& j) const {
+  const double k_mi = k_mi_Nm_s_per_rad_;
   // With the pwm held, the torque within the sample is u + k_mi (θ̇_n − θ̇(t)) with
   // u = k_pwm U_max p − k_mi θ̇_n (robot::DiscreteModel, InputHold::kPwm): it depends on the
   // stage's θ̇ (−k_mi) but not on x_n, whose θ̇_n cancels; and on λ through k_pwm and k_mi.
@@ -124,94 +175,25 @@ typename CalibrationDynamics<NL>::State CalibrationDynamics<NL>::stepWithJacobia
   const Eigen::Vector3d thetad_at_sample = x.template segment<3>(Model::kThetad);
   const Eigen::Vector3d torque_per_log_kpwm = k_pwm_Nm_per_V_ * supply_voltage_V_ * pwm;
 
-  State y = x;
-  a.setIdentity();  // ∂y/∂x_n
-  j.setZero();      // ∂y/∂λ
-  State k[4];
-  StateMatrix dk_dx[4];
-  ParameterJacobian dk_dl[4];
-  for (int s = 0; s < substeps_; ++s) {
-    State increment = State::Zero();
-    StateMatrix increment_dx = StateMatrix::Zero();
-    ParameterJacobian increment_dl = ParameterJacobian::Zero();
-    for (int i = 0; i < 4; ++i) {
-      State arg = y;
-      StateMatrix darg_dx = a;
-      ParameterJacobian darg_dl = j;
-      if (i > 0) {
-        const double c = kStageOffset[i] * h;
-        arg += c * k[i - 1];
-        darg_dx += c * dk_dx[i - 1];
-        darg_dl += c * dk_dl[i - 1];
-      }
-      const Eigen::Vector3d thetad = arg.template segment<3>(Model::kThetad);
-      const Eigen::Vector3d torque = u + k_mi * (thetad_at_sample - thetad);
-      StateMatrix fa;
-      typename Model::InputMatrix fb;
-      model.derivativeAndJacobians(arg, torque, k[i], fa, fb);
-
-      // ∂f/∂λ at the fixed stage argument (ϑ ∂f/∂ϑ per entry).
-      ParameterJacobian g = ParameterJacobian::Zero();
-      g.col(Layout::kKpwm) = fb * torque_per_log_kpwm;
-      g.col(Layout::kKmi) = fb * (-k_mi * thetad);
-      const Eigen::Vector3d friction = model.motorFriction_Nm(thetad);
-      for (int m = 0; m < kMotors; ++m) {
-        const int row = Model::kThetad + m;
-        // θ̈_m = (τ_c,m + τ_m − τ_fm,m) / b_m (eq. (3.6), motor row): ∂/∂ln b_m = −θ̈_m.
-        g(row, Layout::kMotorInertia + m) = -k[i](row);
-        // τ_fm = μ tanh(·) (eq. (3.14)): ∂/∂ln μ_m = −τ_fm,m / b_m, and fb(row, m) = 1/b_m.
-        g(row, Layout::kCoulombFriction + m) = -fb(row, m) * friction(m);
-      }
-      // The coupling torque τ_c,L = k_L δ_L + d_L δ̇_L (eq. (2.2)/(3.18)) enters f only through
-      // τ_c; its effect ∂f/∂τ_c,L is read off the model's own Jacobian: q̇_L enters f through the
-      // damper (d_L) and as dq_L/dt = q̇_L (the unit entry), nowhere else in the thesis' model
-      // (no Coriolis terms), so ∂f/∂τ_c,L = (∂f/∂q̇_L − e_{q_L}) / d_L. Then
-      // ∂f/∂ln k_L = k_L δ_L ∂f/∂τ_c,L and ∂f/∂ln d_L = d_L δ̇_L ∂f/∂τ_c,L.
-      const auto coupling = [&](int link, double stiffness, double damping, double deflection,
-                                double deflection_rate, int stiffness_column, int damping_column) {
-        State dtau = fa.col(Model::kQd + link);
-        dtau(Model::kQ + link) -= 1.0;
-        dtau /= damping;
-        g.col(stiffness_column) = (stiffness * deflection) * dtau;
-        g.col(damping_column) = (damping * deflection_rate) * dtau;
-      };
-      for (int m = 0; m < kMotors; ++m) {
-        const int link = kBearing + m;
-        coupling(link, joints.belt_stiffness_Nm_per_rad(m), joints.belt_damping_Nms_per_rad(m),
-                 arg(Model::kQ + link) - arg(Model::kTheta + m), arg(Model::kQd + link) - thetad(m),
-                 Layout::kBeltStiffness + m, Layout::kBeltDamping + m);
-      }
-      if constexpr (kBearing > 0) {
-        for (int b = 0; b < kBearing; ++b) {
-          coupling(b, parameters_.bearing.stiffness_Nm_per_rad(b), parameters_.bearing.damping_Nms_per_rad(b),
-                   arg(Model::kQ + b), arg(Model::kQd + b), Layout::kBearingStiffness + b,
-                   Layout::kBearingDamping + b);
-        }
-      }
-
-      // The stage's own θ̇ moves the torque by −k_mi (the back EMF within the sample).
-      fa.template middleCols<3>(Model::kThetad) -= k_mi * fb;
-      // The angle rows of f are the rates (dq/dt = q̇, dθ/dt = θ̇: rows of the identity), so
-      // their rows of f_x · darg are rows of darg; only the NL + 3 rate rows need the product
-      // (half of the work with the bearing). g is zero on the angle rows.
-      const auto chain = [&](auto& out, const auto& in) {
-        out.template middleRows<NL>(Model::kQ) = in.template middleRows<NL>(Model::kQd);
-        out.template middleRows<kMotors>(Model::kTheta) = in.template middleRows<kMotors>(Model::kThetad);
-        out.template middleRows<NL>(Model::kQd).noalias() = fa.template middleRows<NL>(Model::kQd) * in;
-        out.template middleRows<kMotors>(Model::kThetad).noalias() = fa.template middleRows<kMotors>(Model::kThetad) * in;
-      };
-      chain(dk_dx[i], darg_dx);
-      chain(dk_dl[i], darg_dl);
-      dk_dl[i] += g;
-      increment += kStageWeight[i] * k[i];
-      increment_dx += kStageWeight[i] * dk_dx[i];
-      increment_dl += kStageWeight[i] * dk_dl[i];
-    }
-    y += (h / 6.0) * increment;
-    a += (h / 6.0) * increment_dx;
-    j += (h / 6.0) * increment_dl;
-  }
-  return y;
+  const auto stage_derivative = [&](const State& argument, const StateMatrix& argument_dx,
+                                    const ParameterJacobian& argument_dl, State& k, StateMatrix& k_dx,
+                                    ParameterJacobian& k_dl) {
+    const Eigen::Vector3d thetad = argument.template segment<3>(Model::kThetad);
+    const Eigen::Vector3d torque = u + k_mi * (thetad_at_sample - thetad);
+    StateMatrix fa;
+    InputMatrix fb;
+    discrete_.model().derivativeAndJacobians(argument, torque, k, fa, fb);
+    // ∂f/∂λ at the fixed stage argument (ϑ ∂f/∂ϑ per entry), before fa takes in the back EMF.
+    const ParameterJacobian g = logParameterPartials(argument, k, fa, fb, torque_per_log_kpwm);
+    // The stage's own θ̇ moves the torque by −k_mi (the back EMF within the sample).
+    fa.template middleCols<3>(Model::kThetad) -= k_mi * fb;
+    timesStateJacobian<NL>(fa, argument_dx, k_dx);
+    timesStateJacobian<NL>(fa, argument_dl, k_dl);
+    k_dl += g;  // g is zero on the angle rows
+  };
+  a.setIdentity();  // the seeds ∂x_n/∂x_n = I and ∂x_n/∂λ = 0, which rk4::step turns into ∂F/∂x_n, ∂F/∂λ
+  j.setZero();
+  return robot::rk4::step(x, discrete_.sampleTime_s() / substeps_, substeps_, stage_derivative, a, j);
 }
 
 template class CalibrationDynamics<3>;

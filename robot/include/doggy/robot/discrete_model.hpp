@@ -8,13 +8,13 @@
 // EMF changes the torque: τ_m(t) = u_n − k_mi (θ̇(t) − θ̇_n). InputHold::kPwm models that (the
 // current limit excepted), which brings F much closer to the plant (see the test's figures).
 //
-// Integrator: classic fourth-order Runge–Kutta with a fixed number of substeps (default 4, i.e.
-// 1 ms). Why: the friction sigmoid of eq. (3.14) has slope μ·s/2 at θ̇ = 0, which makes the motor
-// velocity an eigenvalue of about −1200 1/s near standstill; one RK4 step of 4 ms (λh = −4.8)
-// would be unstable there, 1 ms substeps (λh = −1.2) are well inside RK4's region (−2.78).
-// The Jacobians are the exact derivatives of this map (the chain rule through every stage), so
-// they are consistent with F to rounding error. tests/unit/test_discrete_model.cpp measures F's
-// error against the CVODE plant.
+// Integrator: classic fourth-order Runge–Kutta (rk4.hpp) with a fixed number of substeps
+// (default kDefaultSubsteps = 4, i.e. 1 ms). Why: the friction sigmoid of eq. (3.14) has slope
+// μ·s/2 at θ̇ = 0, which makes the motor velocity an eigenvalue of about −1200 1/s near
+// standstill; one RK4 step of 4 ms (λh = −4.8) would be unstable there, 1 ms substeps
+// (λh = −1.2) are well inside RK4's region (−2.78). The Jacobians are the exact derivatives of
+// this map (the chain rule through every stage), so they are consistent with F to rounding
+// error. tests/unit/test_discrete_model.cpp measures F's error against the CVODE plant.
 
 #include "doggy/robot/dynamics.hpp"
 
@@ -22,6 +22,13 @@ namespace doggy::robot {
 
 /// What the zero-order hold keeps constant over a sample (see the file comment).
 enum class InputHold { kTorque, kPwm };
+
+/// RK4 substeps per sample where the user does not choose: 4 (1 ms at T_s = 4 ms), which keeps
+/// F's discretisation error far below its error against the plant (docs/model.md, "Discrete model
+/// F"). The model's one default, taken by DiscreteModel and by the calibration's F. The
+/// controllers choose their own, a cost/accuracy trade-off, in problems/batting.yaml
+/// (model.substeps, required there; no default in code).
+inline constexpr int kDefaultSubsteps = 4;
 
 template <int NL>
 class DiscreteModel {
@@ -32,7 +39,7 @@ class DiscreteModel {
   using StateMatrix = typename Model::StateMatrix;
   using InputMatrix = typename Model::InputMatrix;
 
-  static constexpr int kDefaultSubsteps = 4;
+  static constexpr int kDefaultSubsteps = robot::kDefaultSubsteps;
 
   /// Throws std::invalid_argument for a non-positive sample time or substep count.
   DiscreteModel(Model model, double sample_time_s, int substeps = kDefaultSubsteps,
@@ -61,6 +68,10 @@ class DiscreteModel {
   int substeps_;
   InputHold hold_;
   double back_emf_Nm_s_per_rad_;  // k_mi where the pwm is held, 0 where the torque is held
+
+  /// The motor torque at an RK4 stage argument: u, less (held pwm) the back EMF of θ̇'s change
+  /// since the sample instant.
+  Input stageTorque_Nm(const Input& u, const Eigen::Vector3d& thetad_at_sample, const State& stage_argument) const;
 };
 
 using RigidDiscreteModel = DiscreteModel<3>;

@@ -36,7 +36,8 @@ SerialChain<N> makeChain(const RobotParameters& parameters) {
 /// Head centre of eq. (3.1), closed form, metres. q = (yaw, pitch, roll).
 Eigen::Vector3d headPositionClosedForm(const Geometry& geometry, const Eigen::Vector3d& q);
 
-/// Head centre of eq. (3.15) with the z-row typo corrected (s_2 → s_1, doggy-parameters.md).
+/// Head centre of eq. (3.15) with the z-row typo corrected (s_2 → s_1; docs/parameters.md,
+/// "Thesis typos").
 /// q_fb = (q_b1, q_b2, yaw, pitch, roll).
 Eigen::Vector3d headPositionClosedForm(const Geometry& geometry,
                                        const Eigen::Matrix<double, 5, 1>& q_fb);

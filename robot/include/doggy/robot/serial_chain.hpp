@@ -3,10 +3,11 @@
 // kinematic and inertial quantities the model needs: frame poses, point Jacobians, the link
 // inertia M(q), its partial derivatives ∂M/∂q_k and the Coriolis vector c(q, q̇).
 //
-// Frame convention (doggy-parameters.md, "Reading Appendix A"): the pose of the frame after joint
-// j is T_j = F_0 R_z(q_0) F_1 R_z(q_1) … F_j R_z(q_j), where F_i are the fixed transforms
-// (eq. (A.4)–(A.7), (A.10)–(A.12)) and R_z(+q) is the inverse of eq. (A.8). The head (EOF) frame
-// is T_{N−1} F_N. Joint j turns about the z axis z_j of its frame, through the frame origin o_j.
+// Frame convention (docs/parameters.md, "Reading Appendix A (frame convention)"): the pose of the
+// frame after joint j is T_j = F_0 R_z(q_0) F_1 R_z(q_1) … F_j R_z(q_j), where F_i are the fixed
+// transforms (eq. (A.4)–(A.7), (A.10)–(A.12)) and R_z(+q) is the inverse of eq. (A.8). The head
+// (EOF) frame is T_{N−1} F_N. Joint j turns about the z axis z_j of its frame, through the frame
+// origin o_j.
 
 #include <array>
 #include <cmath>

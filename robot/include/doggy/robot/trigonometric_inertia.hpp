@@ -13,7 +13,7 @@
 //
 // What it buys: M(q) in at most 150 multiply-adds (only the non-zero coefficients are visited)
 // and two sincos instead of the chain's poses and Jacobians, the cost that dominated the
-// controller's rollouts (README, "Speed").
+// controller's rollouts (docs/benchmarks.md, "The parts").
 
 #include <array>
 #include <cmath>

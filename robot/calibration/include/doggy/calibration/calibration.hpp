@@ -65,7 +65,9 @@ struct ContinuationStage {
 
 struct CalibrationOptions {
   CalibrationModelKind model = CalibrationModelKind::kRigid;
-  int substeps = 4;  ///< RK4 substeps of F per 4 ms sample (robot::DiscreteModel's default)
+  /// RK4 substeps of F per 4 ms sample: the model's default (1 ms). Fewer bias the estimates
+  /// (docs/calibration.md): the fit absorbs F's discretisation error into the parameters.
+  int substeps = robot::kDefaultSubsteps;
   ProcessNoise process_noise{};
   /// White-noise standard deviation of each gyro, rad/s; 0 takes the parameter file's
   /// sensors.*_gyro.noise_std_rad_per_s.

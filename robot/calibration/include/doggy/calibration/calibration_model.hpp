@@ -30,8 +30,8 @@ namespace doggy::calibration {
 enum class CalibrationModelKind { kRigid, kBearing };
 
 /// Layout of the dynamics-parameter vector λ = ln ϑ_dyn for NL link coordinates (3 rigid, 5
-/// bearing): k_pwm, k_mi (one pair, the three motors are identical: doggy-parameters.md), then
-/// b_m, μ_fm, k_s, d_s per joint (yaw, pitch, roll), then for the bearing k_b, d_b (JB1, JB2).
+/// bearing): k_pwm, k_mi (one pair, the three motors are identical: docs/parameters.md, `motor`),
+/// then b_m, μ_fm, k_s, d_s per joint (yaw, pitch, roll), then for the bearing k_b, d_b (JB1, JB2).
 template <int NL>
 struct DynamicsParameterLayout {
   static constexpr int kKpwm = 0;            ///< k_pwm, N m/V
@@ -74,6 +74,7 @@ class CalibrationDynamics {
   using Model = typename Discrete::Model;
   using State = typename Model::State;
   using StateMatrix = typename Model::StateMatrix;
+  using InputMatrix = typename Model::InputMatrix;
   static constexpr int kStates = Model::kStates;
   static constexpr int kParameters = DynamicsParameterLayout<NL>::kSize;
   using LogParameters = Eigen::Matrix<double, kParameters, 1>;
@@ -95,8 +96,9 @@ class CalibrationDynamics {
   /// x_{n+1} = F(x_n, p_n): robot::DiscreteModel::step.
   State step(const State& x, const Eigen::Vector3d& pwm) const;
 
-  /// F together with a = ∂F/∂x_n and j = ∂F/∂λ, propagated exactly through every RK4 stage (the
-  /// same stages as robot::DiscreteModel, which the tests check to rounding error).
+  /// F together with a = ∂F/∂x_n and j = ∂F/∂λ, propagated exactly through every RK4 stage by
+  /// robot::rk4::step, the integrator of robot::DiscreteModel (the tests check that both give
+  /// the same F to rounding error).
   State stepWithJacobians(const State& x, const Eigen::Vector3d& pwm, StateMatrix& a,
                           ParameterJacobian& j) const;
 
@@ -108,6 +110,11 @@ class CalibrationDynamics {
   double k_pwm_Nm_per_V_;
   double k_mi_Nm_s_per_rad_;
   int substeps_;
+
+  /// ∂f/∂λ at a fixed stage argument (ϑ ∂f/∂ϑ per entry), from f, ∂f/∂x and ∂f/∂τ_m there
+  /// (before the back EMF within the sample is folded into ∂f/∂x).
+  ParameterJacobian logParameterPartials(const State& argument, const State& f, const StateMatrix& fa,
+                                         const InputMatrix& fb, const Eigen::Vector3d& torque_per_log_kpwm) const;
 };
 
 extern template class CalibrationDynamics<3>;
