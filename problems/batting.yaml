@@ -1,17 +1,17 @@
 # Batting problem (thesis §5.4): horizon, controller model and cost weights.
 #
 # Source of every number: thesis §5.4/§5.5 where marked, otherwise the project's estimate
-# (shared/reference/doggy-parameters.md). Weights make each term dimensionless per sample.
+# (docs/parameters.md). Weights make each term dimensionless per sample.
 # Every key is required; unknown keys are rejected.
 horizon_s: 1.0                      # T; N = T / T_s = 250 steps at T_s = 4 ms
 model:
-  substeps: 2                       # RK4 substeps of F (2 ms; stability and accuracy: README "Discrete model F")
+  substeps: 2                       # RK4 substeps of the controllers' F (2 ms; docs/model.md "Discrete model F"; the model's own default is 4, robot::kDefaultSubsteps)
   input_hold: torque                # thesis: the torque is held; "pwm" models the back EMF in the sample
 task_tolerances:
   sphere_distance_m: 0.001          # p_d may be this far off the reachable head sphere
   radial_velocity_mps: 0.001        # v_d may have this much radial component
 weights:
-  hit_position_per_m2: 1.0e7        # w_p (estimate: random goals within 0.3 mm, see README)
+  hit_position_per_m2: 1.0e7        # w_p (estimate: random goals within 0.3 mm, docs/reproduce.md)
   hit_velocity_s2_per_m2: 1.0e6     # w_v = w_p / 10 (thesis §5.4.1)
   return_position_per_rad2: 100.0   # w_pr (estimate: with 10 friction holds the joints a few degrees off zero)
   return_velocity_s2_per_rad2: 1.0  # w_vr (estimate)

@@ -1,6 +1,6 @@
 # Doggy robot parameters: the shipped defaults.
 #
-# Source of every number: shared/reference/doggy-parameters.md ("thesis" = stated in the thesis,
+# Source of every number: docs/parameters.md ("thesis" = stated in the thesis,
 # "estimate" = the project's physically consistent estimate until a calibration replaces it).
 # SI units on the link side (θ is the motor angle after the gear); every key names its unit.
 # Derived constants (k_pwm, k_mi, Δp_max, τ_lim, P_max) are computed from these, never stored.
