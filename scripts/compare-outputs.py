@@ -1,7 +1,9 @@
 #!/usr/bin/python3
 """Compares two doggy output folders: every CSV and JSON file present in the first must be in the
 second with the same content, apart from wall-clock measurements (solve and wall times, dates,
-rates, the version stamp and absolute paths). For refactors that must not change a number.
+rates, the real-time factor, the version stamp) and the folders of absolute paths (two runs from
+two checkouts or into two output folders: only the file names are compared). For refactors that
+must not change a number.
 
 Usage: scripts/compare-outputs.py BEFORE_DIR AFTER_DIR
 Exit 0 when equal, 1 with one line per difference, 2 for a bad argument.
@@ -15,12 +17,14 @@ import sys
 
 # Keys and columns that are measurements of the clock, not results.
 WALL_CLOCK = re.compile(r"(solve_time|wall_time|_time_s$|elapsed|evaluations_per_s|time_ratio|finished_utc|"
-                        r"doggy_version|^version$|started|duration)")
+                        r"realtime_factor|doggy_version|^version$|started|duration)")
 
 
 def numbers_equal(a, b):
     if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
         return True
+    if isinstance(a, str) and isinstance(b, str) and a.startswith("/") and b.startswith("/"):
+        return os.path.basename(a) == os.path.basename(b)
     return a == b
 
 
