@@ -7,14 +7,22 @@
 2. Every relative link of README.md and docs/*.md points at a file or folder that exists.
 3. No source, build, script or parameter file cites notes outside the repository
    (shared/reference, shared/design, doggy-parameters.md) or architecture.md without docs/.
+4. With --doggy PROGRAM: the "Every option" section of docs/command-line.md is what the program's
+   `--help` prints now (scripts/docs-figures.sh --help-text regenerates it).
 
-Usage: scripts/check-docs.py [SOURCE_DIR]   Exit 0 when all hold, 1 with one line per problem.
+Usage: scripts/check-docs.py [--doggy PROGRAM] [SOURCE_DIR]
+Exit 0 when all hold, 1 with one line per problem.
 """
 import os
 import re
+import subprocess
 import sys
 
-ROOT = os.path.abspath(sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), ".."))
+ARGS = sys.argv[1:]
+DOGGY = None
+if len(ARGS) >= 2 and ARGS[0] == "--doggy":
+    DOGGY, ARGS = ARGS[1], ARGS[2:]
+ROOT = os.path.abspath(ARGS[0] if ARGS else os.path.join(os.path.dirname(__file__), ".."))
 SKIP = {".git", "build", "doggy-out", "__pycache__"}
 CODE_ENDINGS = (".cpp", ".hpp", ".h", ".c", ".S", ".cmake", ".sh", ".py", ".yaml", ".ld", ".txt", ".json")
 
@@ -91,11 +99,31 @@ def check_citations(problems):
                                     f"architecture.md without docs/: {line.strip()[:80]}")
 
 
+def check_help_text(problems):
+    page = read("docs/command-line.md")
+    begin, end = "<!-- help-text:begin -->\n", "<!-- help-text:end -->"
+    if begin not in page or end not in page:
+        problems.append("docs/command-line.md: no help-text markers")
+        return
+    documented = page[page.index(begin) + len(begin):page.index(end)].strip()
+    printed = subprocess.run(["bash", os.path.join(ROOT, "scripts/docs-figures.sh"), "--help-text"],
+                             env=dict(os.environ, DOGGY=DOGGY), capture_output=True, text=True, cwd=ROOT)
+    if printed.returncode != 0:
+        problems.append(f"scripts/docs-figures.sh --help-text failed: {printed.stderr.strip()[:200]}")
+    elif printed.stdout.strip() != documented:
+        a, b = documented.splitlines(), printed.stdout.strip().splitlines()
+        first = next((i for i, (x, y) in enumerate(zip(a, b)) if x != y), min(len(a), len(b)))
+        problems.append(f"docs/command-line.md: the help text differs from {DOGGY} --help from its line {first + 1} "
+                        f"on (regenerate: DOGGY={DOGGY} bash scripts/docs-figures.sh --help-text)")
+
+
 def main():
     problems = []
     check_layout(problems)
     check_links(problems)
     check_citations(problems)
+    if DOGGY:
+        check_help_text(problems)
     for p in problems:
         print(p)
     print(f"check-docs: {len(problems)} problems", file=sys.stderr)

@@ -1,7 +1,11 @@
-# doggy_solvers: the solver interface, AffinePolicy, registry and the thesis' TLOC.
+# doggy_solvers: the solver interface, AffinePolicy, the solver registry, the shared rollout and
+# warm start, the thesis' TLOC, TVLQR, Ipopt, NLopt and the firmware export.
 add_library(doggy_solvers
   src/affine_policy.cpp
   src/solver.cpp
+  src/solver_registry.cpp
+  src/rollout.cpp
+  src/warm_start.cpp
   tloc/tloc.cpp
   tvlqr/tvlqr.cpp
   ipopt/multiple_shooting_nlp.cpp

@@ -85,11 +85,15 @@ add_test(NAME firmware_elf_checks COMMAND bash ${DOGGY_SOURCE_DIR}/scripts/check
 set_tests_properties(firmware_elf_checks PROPERTIES LABELS m4 SKIP_RETURN_CODE 77)
 
 # The documentation against the tree: README's layout table and docs/architecture.md name every
-# folder, every relative link resolves, no file cites notes outside the repository.
-add_test(NAME docs_match_tree COMMAND /usr/bin/python3 ${DOGGY_SOURCE_DIR}/scripts/check-docs.py ${DOGGY_SOURCE_DIR})
+# folder, every relative link resolves, no file cites notes outside the repository, and
+# docs/command-line.md holds what `doggy --help` prints.
+add_test(NAME docs_match_tree
+  COMMAND /usr/bin/python3 ${DOGGY_SOURCE_DIR}/scripts/check-docs.py --doggy $<TARGET_FILE:doggy> ${DOGGY_SOURCE_DIR})
 
 # Every registered solver through the solver interface (issue 4's conformance suite).
 doggy_add_test(test_solver_conformance SOURCES conformance/test_solver_conformance.cpp LIBS doggy::solvers)
+# The table of registered solvers: names, factories, help text, the docs' table, one more row.
+doggy_add_test(test_solver_registry SOURCES conformance/test_solver_registry.cpp LIBS doggy::solvers)
 
 if(DOGGY_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)

@@ -6,6 +6,8 @@
 #include <exception>
 #include <memory>
 
+#include "doggy/solvers/solver_registry.hpp"
+
 #ifndef DOGGY_DEFAULT_TASK_SET_FILE
 #error "DOGGY_DEFAULT_TASK_SET_FILE must name experiments/tasks/default.csv (experiments/CMakeLists.txt sets it)"
 #endif
@@ -52,7 +54,10 @@ bool sameSolution(const solvers::SolveResult& a, const solvers::SolveResult& b) 
 
 std::filesystem::path defaultTaskSetFile() { return DOGGY_DEFAULT_TASK_SET_FILE; }
 
-bool runsOneAtATime(const std::string& solver) { return solver.rfind("ipopt", 0) == 0; }
+bool runsOneAtATime(const std::string& solver) {
+  const solvers::SolverEntry* row = solvers::findSolver(solver);
+  return row != nullptr && !row->traits.reentrant;
+}
 
 namespace {
 

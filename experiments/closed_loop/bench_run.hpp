@@ -66,9 +66,10 @@ BenchRow runBenchEvaluation(const robot::RobotParameters& plant_parameters,
                             const ClosedLoopSettings& settings, const problems::TaskSetEntry& entry, int repeats,
                             std::optional<ClosedLoopResult>* trajectory = nullptr);
 
-/// Whether runs of `solver` must take turns: Ipopt's MUMPS is not thread-safe (solvers/ipopt
-/// holds a process-wide lock around it), so a caller running evaluations in parallel takes a turn
-/// before an Ipopt run starts, keeping the wait out of its measured solve times.
+/// Whether runs of `solver` must take turns: the solver is not reentrant (its registry row's
+/// trait; Ipopt's MUMPS is not thread-safe, solvers/ipopt holds a process-wide lock around it),
+/// so a caller running evaluations in parallel takes a turn before such a run starts, keeping the
+/// wait out of its measured solve times.
 bool runsOneAtATime(const std::string& solver);
 
 /// The row as JSON, keys named as results.csv's columns (bench_command.hpp) without task and

@@ -7,7 +7,8 @@
 // call (in finishing order), so it can log, count and write to a database without locks.
 //
 // A job for which `takesTurns(i)` holds waits for its turn before it starts, one such job at a
-// time: Ipopt's MUMPS is not thread-safe (bench_run.hpp, runsOneAtATime). Taking the turn before
+// time: the solvers that are not reentrant (bench_run.hpp, runsOneAtATime; Ipopt's MUMPS is not
+// thread-safe). Taking the turn before
 // the job starts keeps the wait out of its measured solve times.
 //
 // The first exception of a job stops the pool: jobs not yet started are not started, the

@@ -20,6 +20,7 @@
 #include "doggy/problems/batting_problem.hpp"
 #include "doggy/robot/parameters.hpp"
 #include "doggy/solvers/solver.hpp"
+#include "doggy/solvers/solver_registry.hpp"
 #include "json_summary.hpp"
 #include "logging.hpp"
 #include "output_directory.hpp"
@@ -387,11 +388,7 @@ void addBatOptions(CLI::App* command, const std::shared_ptr<BatOptions>& options
                                problems::defaultBattingConfigFile().string()))
       ->type_name("FILE");
   addChoiceOption(*command, "--solver", options->solver, solvers::registeredSolverNames(),
-                  "solver: tloc (the thesis' TLOC, 4 full iterations per solve, Pseudo Code 2), tloc-ls "
-                  "(TLOC with regularisation, line search and a convergence test, up to 20 iterations), "
-                  "ipopt / ipopt-hit (Ipopt multiple shooting, hard limits; the hit as cost / as equalities), "
-                  "nlopt / nlopt-hit (NLopt SLSQP over torque knots, hard limits); Ipopt and NLopt take "
-                  "0.1-2 s per solve, far from real time in MPC; default: tloc");
+                  "solver: " + solvers::solverHelpText() + "; default: tloc");
   addChoiceOption(*command, "--mode", options->mode, kModes,
                   "mpc: re-solve every camera period (20 ms = 5 samples) from the measured state, warm-started "
                   "with the shifted previous policy (Pseudo Code 1); open-loop: solve once at t = 0 and run "

@@ -15,6 +15,7 @@
 
 #include "doggy/problems/batting_problem.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <iterator>
@@ -260,7 +261,7 @@ BattingProblem::BattingProblem(const robot::RobotParameters& model_parameters, c
         std::make_unique<TorqueBarrier>(parameters.torqueLimit_Nm(), w.torque_barrier_weight, w.torque_barrier);
   }
   if (w.command_damping_per_Nm2 != 0.0) {
-    damping_.assign(static_cast<std::size_t>(horizon_steps_), CommandDamping(w.command_damping_per_Nm2));
+    damping_ = std::make_unique<CommandDamping>(w.command_damping_per_Nm2);
   }
 }
 
@@ -284,22 +285,58 @@ BattingProblem::StageTerms BattingProblem::stageTerms(int n, CostSelection selec
     add(joint_barrier_.get());
     add(torque_barrier_.get());
   }
-  if (selection.command_damping && !damping_.empty()) add(&damping_[static_cast<std::size_t>(n)]);
   return terms;
 }
 
-double BattingProblem::stageCost(int n, const State& x, const Input& u, CostSelection selection) const {
-  const StageTerms terms = stageTerms(n, selection);
+void BattingProblem::requireData(const ProblemData& data) const {
+  if (data.horizonSteps() != horizon_steps_) {
+    throw std::invalid_argument(fmt::format("BattingProblem: the problem data is for {} steps, the horizon has {}",
+                                            data.horizonSteps(), horizon_steps_));
+  }
+}
+
+// The damping is added last, after the stage's other terms (the order the sums always had). No
+// data: u_ref = 0.
+double BattingProblem::stageCostAbout(int n, const State& x, const Input& u, const ProblemData* data,
+                                      CostSelection selection) const {
+  const StageTerms terms = stageTerms(n, selection);  // checks n
   double cost = 0.0;
   for (std::size_t i = 0; i < terms.count; ++i) cost += terms.term[i]->value(x, u);
+  if (dampingActive(selection)) {
+    cost += damping_->valueAbout(u, data != nullptr ? data->commandReference(n) : Input::Zero());
+  }
   return cost;
+}
+
+void BattingProblem::stageExpansionAbout(int n, const State& x, const Input& u, const ProblemData* data,
+                                         CostExpansion& expansion, CostSelection selection) const {
+  const StageTerms terms = stageTerms(n, selection);  // checks n
+  expansion.setZero();
+  for (std::size_t i = 0; i < terms.count; ++i) terms.term[i]->addExpansion(x, u, expansion);
+  if (dampingActive(selection)) {
+    damping_->addExpansionAbout(u, data != nullptr ? data->commandReference(n) : Input::Zero(), expansion);
+  }
+}
+
+double BattingProblem::stageCost(int n, const State& x, const Input& u, CostSelection selection) const {
+  return stageCostAbout(n, x, u, nullptr, selection);
+}
+
+double BattingProblem::stageCost(int n, const State& x, const Input& u, const ProblemData& data,
+                                 CostSelection selection) const {
+  requireData(data);
+  return stageCostAbout(n, x, u, &data, selection);
 }
 
 void BattingProblem::stageExpansion(int n, const State& x, const Input& u, CostExpansion& expansion,
                                     CostSelection selection) const {
-  const StageTerms terms = stageTerms(n, selection);
-  expansion.setZero();
-  for (std::size_t i = 0; i < terms.count; ++i) terms.term[i]->addExpansion(x, u, expansion);
+  stageExpansionAbout(n, x, u, nullptr, expansion, selection);
+}
+
+void BattingProblem::stageExpansion(int n, const State& x, const Input& u, const ProblemData& data,
+                                    CostExpansion& expansion, CostSelection selection) const {
+  requireData(data);
+  stageExpansionAbout(n, x, u, &data, expansion, selection);
 }
 
 double BattingProblem::terminalCost(const State& x) const {
@@ -311,8 +348,8 @@ void BattingProblem::terminalExpansion(const State& x, CostExpansion& expansion)
   if (terminal_) terminal_->addExpansion(x, Input::Zero(), expansion);
 }
 
-double BattingProblem::totalCost(const std::vector<State>& states, const std::vector<Input>& inputs,
-                                 CostSelection selection) const {
+double BattingProblem::totalCostAbout(const std::vector<State>& states, const std::vector<Input>& inputs,
+                                      const ProblemData* data, CostSelection selection) const {
   const auto steps = static_cast<std::size_t>(horizon_steps_);
   if (states.size() != steps + 1 || inputs.size() != steps) {
     throw std::invalid_argument(fmt::format(
@@ -320,8 +357,21 @@ double BattingProblem::totalCost(const std::vector<State>& states, const std::ve
         steps, states.size(), inputs.size()));
   }
   double cost = 0.0;
-  for (std::size_t n = 0; n < steps; ++n) cost += stageCost(static_cast<int>(n), states[n], inputs[n], selection);
+  for (std::size_t n = 0; n < steps; ++n) {
+    cost += stageCostAbout(static_cast<int>(n), states[n], inputs[n], data, selection);
+  }
   return cost + terminalCost(states[steps]);
+}
+
+double BattingProblem::totalCost(const std::vector<State>& states, const std::vector<Input>& inputs,
+                                 CostSelection selection) const {
+  return totalCostAbout(states, inputs, nullptr, selection);
+}
+
+double BattingProblem::totalCost(const std::vector<State>& states, const std::vector<Input>& inputs,
+                                 const ProblemData& data, CostSelection selection) const {
+  requireData(data);
+  return totalCostAbout(states, inputs, &data, selection);
 }
 
 std::vector<const CostTerm*> BattingProblem::activeTerms(int n, CostSelection selection) const {
@@ -330,15 +380,21 @@ std::vector<const CostTerm*> BattingProblem::activeTerms(int n, CostSelection se
     return {};
   }
   const StageTerms terms = stageTerms(n, selection);
-  return {terms.term.begin(), terms.term.begin() + static_cast<std::ptrdiff_t>(terms.count)};
+  std::vector<const CostTerm*> active(terms.term.begin(),
+                                      terms.term.begin() + static_cast<std::ptrdiff_t>(terms.count));
+  if (dampingActive(selection)) active.push_back(damping_.get());
+  return active;
 }
 
-void BattingProblem::setCommandReference(const std::vector<Input>& inputs) {
-  if (inputs.size() != static_cast<std::size_t>(horizon_steps_)) {
-    throw std::invalid_argument(fmt::format("BattingProblem::setCommandReference: expected {} inputs (N), got {}",
-                                            horizon_steps_, inputs.size()));
+ProblemData::ProblemData(int horizon_steps)
+    : command_reference_Nm_(static_cast<std::size_t>(std::max(horizon_steps, 0)), Input::Zero()) {}
+
+void ProblemData::setCommandReference(const std::vector<Input>& inputs) {
+  if (inputs.size() != command_reference_Nm_.size()) {
+    throw std::invalid_argument(fmt::format("ProblemData::setCommandReference: expected {} inputs (N), got {}",
+                                            command_reference_Nm_.size(), inputs.size()));
   }
-  for (std::size_t n = 0; n < damping_.size(); ++n) damping_[n].setReference(inputs[n]);
+  std::copy(inputs.begin(), inputs.end(), command_reference_Nm_.begin());
 }
 
 HardConstraints BattingProblem::hardConstraints(bool hit_as_equality) const {

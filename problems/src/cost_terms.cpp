@@ -250,17 +250,24 @@ void TorqueBarrier::addExpansion(const State& /*x*/, const Input& u, CostExpansi
 
 // --- Command damping, thesis §5.4.2 "Damping": δ ‖u − u_ref‖² -----------------------------------
 
-CommandDamping::CommandDamping(double weight_per_Nm2) : weight_(weight_per_Nm2) {
+CommandDamping::CommandDamping(double weight_per_Nm2, const Input& reference_Nm)
+    : weight_(weight_per_Nm2), reference_Nm_(reference_Nm) {
   requireWeight(weight_per_Nm2, "CommandDamping");
 }
 
-double CommandDamping::value(const State& /*x*/, const Input& u) const {
-  return weight_ * (u - reference_Nm_).squaredNorm();
+double CommandDamping::value(const State& /*x*/, const Input& u) const { return valueAbout(u, reference_Nm_); }
+
+void CommandDamping::addExpansion(const State& /*x*/, const Input& u, CostExpansion& e) const {
+  addExpansionAbout(u, reference_Nm_, e);
 }
 
-void CommandDamping::addExpansion(const State& x, const Input& u, CostExpansion& e) const {
-  e.value += value(x, u);
-  e.lu += (2.0 * weight_) * (u - reference_Nm_);
+double CommandDamping::valueAbout(const Input& u, const Input& reference_Nm) const {
+  return weight_ * (u - reference_Nm).squaredNorm();
+}
+
+void CommandDamping::addExpansionAbout(const Input& u, const Input& reference_Nm, CostExpansion& e) const {
+  e.value += valueAbout(u, reference_Nm);
+  e.lu += (2.0 * weight_) * (u - reference_Nm);
   e.luu.diagonal().array() += 2.0 * weight_;
 }
 

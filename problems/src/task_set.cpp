@@ -130,6 +130,57 @@ void checkInitialState(const InitialState& x, const std::vector<std::string>& he
   }
 }
 
+// One data row: its id (valid, not seen before), the task, the optional initial state, and the
+// task checked against the robot and the horizon. Throws TaskSetError naming the row's line.
+TaskSetEntry parseTaskRow(const std::vector<std::string_view>& fields, const std::vector<std::string>& header,
+                          const ColumnMap& map, const std::map<std::string, std::size_t, std::less<>>& id_lines,
+                          const robot::RobotParameters& parameters, const BattingConfig& config,
+                          const LineError& error) {
+  if (fields.size() != header.size()) {
+    error.fail(fmt::format("expected {} values (one per header column), got {}", header.size(), fields.size()));
+  }
+
+  TaskSetEntry entry;
+  const std::string_view id = fields[map.task[0]];
+  if (!isValidTaskId(id)) {
+    error.fail(fmt::format("{}: '{}' is not a task id (1 to {} characters from A-Z a-z 0-9 . _ -)",
+                           columnName(header, map.task[0]), excerpt(id), kMaxIdLength));
+  }
+  if (const auto seen = id_lines.find(id); seen != id_lines.end()) {
+    error.fail(fmt::format("{}: duplicate id '{}' (also on line {})", columnName(header, map.task[0]), id,
+                           seen->second));
+  }
+  entry.id = std::string(id);
+  std::array<double, kTaskColumnCount - 1> values{};
+  for (std::size_t c = 1; c < kTaskColumnCount; ++c) {
+    values[c - 1] = parseNumber(fields[map.task[c]], columnName(header, map.task[c]), error);
+  }
+  entry.task.hit_time_s = values[0];
+  entry.task.position_m = Eigen::Vector3d(values[1], values[2], values[3]);
+  entry.task.velocity_mps = Eigen::Vector3d(values[4], values[5], values[6]);
+
+  if (!map.state.empty()) {
+    const bool all_empty = std::all_of(map.state.begin(), map.state.end(),
+                                       [&fields](std::size_t index) { return fields[index].empty(); });
+    if (!all_empty) {
+      InitialState x;
+      for (std::size_t c = 0; c < kStateColumnCount; ++c) {
+        x[static_cast<Eigen::Index>(c)] = parseNumber(fields[map.state[c]], columnName(header, map.state[c]), error);
+      }
+      checkInitialState(x, header, map, parameters, error);
+      entry.initial_state = x;
+    }
+  }
+
+  try {
+    validateTask(entry.task, parameters.geometry, config.horizon_s, parameters.sample_time_s,
+                 config.task_tolerances);
+  } catch (const TaskError& problem) {
+    error.fail(fmt::format("task '{}': {}", entry.id, problem.what()));
+  }
+  return entry;
+}
+
 std::string formatNumber(double value) { return fmt::format("{}", value); }
 
 }  // namespace
@@ -157,7 +208,6 @@ bool isValidTaskId(std::string_view id) {
 
 TaskSet parseTaskSet(std::string_view text, const std::string& source_name, const robot::RobotParameters& parameters,
                      const BattingConfig& config, std::vector<std::string>* skipped_rows) {
-
   TaskSet tasks;
   std::map<std::string, std::size_t, std::less<>> id_lines;
   std::vector<std::string> header;
@@ -178,48 +228,7 @@ TaskSet parseTaskSet(std::string_view text, const std::string& source_name, cons
     // A row's problem either ends the parse or, with `skipped_rows`, skips that row (the
     // message kept): the header's problems always end it.
     try {
-      if (fields.size() != header.size()) {
-        error.fail(fmt::format("expected {} values (one per header column), got {}", header.size(), fields.size()));
-      }
-
-      TaskSetEntry entry;
-      const std::string_view id = fields[map.task[0]];
-      if (!isValidTaskId(id)) {
-        error.fail(fmt::format("{}: '{}' is not a task id (1 to {} characters from A-Z a-z 0-9 . _ -)",
-                               columnName(header, map.task[0]), excerpt(id), kMaxIdLength));
-      }
-      if (const auto seen = id_lines.find(id); seen != id_lines.end()) {
-        error.fail(fmt::format("{}: duplicate id '{}' (also on line {})", columnName(header, map.task[0]), id,
-                               seen->second));
-      }
-      entry.id = std::string(id);
-      std::array<double, kTaskColumnCount - 1> values{};
-      for (std::size_t c = 1; c < kTaskColumnCount; ++c) {
-        values[c - 1] = parseNumber(fields[map.task[c]], columnName(header, map.task[c]), error);
-      }
-      entry.task.hit_time_s = values[0];
-      entry.task.position_m = Eigen::Vector3d(values[1], values[2], values[3]);
-      entry.task.velocity_mps = Eigen::Vector3d(values[4], values[5], values[6]);
-
-      if (!map.state.empty()) {
-        const bool all_empty = std::all_of(map.state.begin(), map.state.end(),
-                                           [&fields](std::size_t index) { return fields[index].empty(); });
-        if (!all_empty) {
-          InitialState x;
-          for (std::size_t c = 0; c < kStateColumnCount; ++c) {
-            x[static_cast<Eigen::Index>(c)] = parseNumber(fields[map.state[c]], columnName(header, map.state[c]), error);
-          }
-          checkInitialState(x, header, map, parameters, error);
-          entry.initial_state = x;
-        }
-      }
-
-      try {
-        validateTask(entry.task, parameters.geometry, config.horizon_s, parameters.sample_time_s,
-                     config.task_tolerances);
-      } catch (const TaskError& problem) {
-        error.fail(fmt::format("task '{}': {}", entry.id, problem.what()));
-      }
+      TaskSetEntry entry = parseTaskRow(fields, header, map, id_lines, parameters, config, error);
       id_lines.emplace(entry.id, line_number);
       tasks.push_back(std::move(entry));
     } catch (const TaskSetError& problem) {

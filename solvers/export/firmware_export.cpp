@@ -44,20 +44,9 @@ Gain infiniteHorizonLqr(const robot::RigidModel::StateMatrix& a, const robot::Ri
   throw std::invalid_argument("firmware export: the fallback LQR did not converge to a stabilising gain");
 }
 
-}  // namespace
-
-fw::FirmwareConfig firmwareConfig(const robot::RobotParameters& parameters, const FirmwareTuning& tuning) {
-  fw::FirmwareConfig c{};
-  c.sample_time_s = toFloat(parameters.sample_time_s, "the sample time");
-  c.encoder_resolution_rad = toFloat(parameters.encoderResolution_rad(), "the encoder resolution");
-  c.supply_voltage_V = toFloat(parameters.motor.supply_voltage_V, "U_max");
-  c.resistance_ohm = toFloat(parameters.motor.resistance_ohm, "R_m");
-  c.current_limit_A = toFloat(parameters.motor.current_limit_A, "I_max");
-  c.back_emf_pwm_s_per_rad = toFloat(parameters.motor.back_emf_pwm_s_per_rad, "k_pv");
-  c.brake_resistance_ohm = toFloat(parameters.motor.brake_resistance_ohm, "the brake resistance");
-
-  // The Kalman filter's model (thesis §4.4): M_0 = M_fb(0) of the bearing chain.
-  fw::EstimatorConfig& e = c.estimator;
+// The Kalman filter's model (thesis §4.4): M_0 = M_fb(0) of the bearing chain, the springs and
+// the gyro mountings.
+void setEstimatorModel(const robot::RobotParameters& parameters, fw::EstimatorConfig& e) {
   const robot::BearingModel bearing(parameters);
   const robot::BearingModel::LinkMatrix m0 = bearing.massMatrix(robot::BearingModel::LinkVector::Zero());
   const robot::BearingModel::LinkMatrix m0_inverse = m0.ldlt().solve(robot::BearingModel::LinkMatrix::Identity());
@@ -84,6 +73,11 @@ fw::FirmwareConfig firmwareConfig(const robot::RobotParameters& parameters, cons
     e.body_gyro_bias_rad_per_s[i] = toFloat(parameters.sensors.body_gyro.bias_rad_per_s[i], "the body gyro's bias");
     e.head_gyro_bias_rad_per_s[i] = toFloat(parameters.sensors.head_gyro.bias_rad_per_s[i], "the head gyro's bias");
   }
+}
+
+// The Kalman filter's noise: Σ_x, Σ_0 from the tuning, Σ_meas from the sensors, the gate.
+void setEstimatorNoise(const robot::RobotParameters& parameters, const FirmwareTuning& tuning,
+                       fw::EstimatorConfig& e) {
   constexpr int kQ = 0, kQd = 5, kTheta = 10, kThetad = 13;
   for (int i = 0; i < 5; ++i) {
     const bool bearing_coordinate = i < 2;
@@ -105,8 +99,10 @@ fw::FirmwareConfig firmwareConfig(const robot::RobotParameters& parameters, cons
   e.head_gyro_noise_std_rad_per_s = toFloat(std::max(parameters.sensors.head_gyro.noise_std_rad_per_s, 1e-4), "the gyro noise");
   e.gate_sigma = toFloat(tuning.gate_sigma, "the innovation gate");
   e.max_variance = toFloat(tuning.max_variance, "the divergence bound");
+}
 
-  // Fallback: LQR about the rest pose (thesis §5.5.4, footnote 3: a position controller).
+// Fallback: LQR about the rest pose (thesis §5.5.4, footnote 3: a position controller).
+void setFallbackGain(const robot::RobotParameters& parameters, const FirmwareTuning& tuning, fw::FirmwareConfig& c) {
   robot::RobotParameters frictionless = parameters;
   frictionless.joints.coulomb_friction_Nm.setZero();
   const robot::DiscreteModel<3> model(robot::RigidModel(frictionless), parameters.sample_time_s);
@@ -124,6 +120,22 @@ fw::FirmwareConfig firmwareConfig(const robot::RobotParameters& parameters, cons
     for (int j = 0; j < fw::kControlStates; ++j) c.fallback_gain[i][j] = toFloat(k(i, j), "the fallback gain");
   }
   for (float& v : c.rest_state) v = 0.0F;
+}
+
+}  // namespace
+
+fw::FirmwareConfig firmwareConfig(const robot::RobotParameters& parameters, const FirmwareTuning& tuning) {
+  fw::FirmwareConfig c{};
+  c.sample_time_s = toFloat(parameters.sample_time_s, "the sample time");
+  c.encoder_resolution_rad = toFloat(parameters.encoderResolution_rad(), "the encoder resolution");
+  c.supply_voltage_V = toFloat(parameters.motor.supply_voltage_V, "U_max");
+  c.resistance_ohm = toFloat(parameters.motor.resistance_ohm, "R_m");
+  c.current_limit_A = toFloat(parameters.motor.current_limit_A, "I_max");
+  c.back_emf_pwm_s_per_rad = toFloat(parameters.motor.back_emf_pwm_s_per_rad, "k_pv");
+  c.brake_resistance_ohm = toFloat(parameters.motor.brake_resistance_ohm, "the brake resistance");
+  setEstimatorModel(parameters, c.estimator);
+  setEstimatorNoise(parameters, tuning, c.estimator);
+  setFallbackGain(parameters, tuning, c);
   c.bumpless_decay_per_sample = toFloat(std::exp(-parameters.sample_time_s / tuning.bumpless_time_constant_s), "the bumpless decay");
   if (tuning.link_timeout_s <= 0.0 || tuning.recovery_frames < 1 || tuning.recovery_frames > 255) {
     throw std::invalid_argument("firmware export: the link timeout must be positive and recovery_frames in [1, 255]");

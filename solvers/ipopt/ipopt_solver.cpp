@@ -17,7 +17,9 @@
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
 
+#include "doggy/solvers/rollout.hpp"
 #include "doggy/solvers/tvlqr.hpp"
+#include "doggy/solvers/warm_start.hpp"
 
 namespace doggy::solvers {
 namespace {
@@ -220,36 +222,6 @@ class ShootingTnlp final : public Ipopt::TNLP {
   bool stopped_for_deadline_ = false;
 };
 
-// x_0..x_N under u_n = π_m(x_n), m = min(n, steps − 1) (a policy shorter than the horizon holds
-// its last gain, as TLOC's warm start does). False if the rollout is non-finite.
-bool rollOut(const problems::BattingProblem& problem, const State& x0, const AffinePolicy& policy,
-             std::vector<State>& states, std::vector<Input>& inputs) {
-  const auto steps = static_cast<std::size_t>(problem.horizonSteps());
-  states.resize(steps + 1);
-  inputs.resize(steps);
-  states[0] = x0;
-  for (std::size_t n = 0; n < steps; ++n) {
-    const int m = std::min(static_cast<int>(n), policy.steps() - 1);
-    inputs[n] = policy.evaluate(m, states[n]);
-    states[n + 1] = problem.dynamics().step(states[n], inputs[n]);
-    if (!inputs[n].allFinite() || !states[n + 1].allFinite()) return false;
-  }
-  return true;
-}
-
-bool rollOutZeroTorque(const problems::BattingProblem& problem, const State& x0, std::vector<State>& states,
-                       std::vector<Input>& inputs) {
-  const auto steps = static_cast<std::size_t>(problem.horizonSteps());
-  states.resize(steps + 1);
-  inputs.assign(steps, Input::Zero());
-  states[0] = x0;
-  for (std::size_t n = 0; n < steps; ++n) {
-    states[n + 1] = problem.dynamics().step(states[n], inputs[n]);
-    if (!states[n + 1].allFinite()) return false;
-  }
-  return true;
-}
-
 }  // namespace
 
 const char* toString(IpoptHessian hessian) {
@@ -264,14 +236,17 @@ const char* toString(IpoptHessian hessian) {
 }
 
 struct IpoptSolver::Impl {
+  explicit Impl(const WarmStartSettings& warm_start_settings) : warm_start(warm_start_settings) {}
+
   std::unique_ptr<MultipleShootingNlp> nlp;
   Ipopt::SmartPtr<ShootingTnlp> tnlp;
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
-  std::unique_ptr<Solver> warm_start_solver;
+  WarmStartChain warm_start;
   std::vector<double> start;          // z of the starting point
   std::vector<State> states, iterate_states;
   std::vector<Input> inputs, iterate_inputs;
   double policy_time_estimate_s = 0.0;  // reserve for the deadline (the last measured TVLQR step)
+  problems::ProblemData answer_data;    // the command damping referenced to the answer (zero)
 };
 
 IpoptSolver::IpoptSolver(IpoptSettings settings) : settings_(std::move(settings)) {
@@ -289,158 +264,139 @@ IpoptSolver::IpoptSolver(IpoptSettings settings) : settings_(std::move(settings)
   if (!(settings_.deadline_s >= 0.0) || !std::isfinite(settings_.deadline_s)) {
     throw std::invalid_argument("IpoptSolver: deadline_s must be finite and non-negative (0 = none)");
   }
-  if (settings_.warm_start_solver.starts_with("ipopt")) {
+  if (settings_.warm_start.solver.starts_with("ipopt")) {
     throw std::invalid_argument("IpoptSolver: the warm-start solver must not be Ipopt itself");
   }
-  impl_ = std::make_unique<Impl>();
-  if (!settings_.warm_start_solver.empty()) impl_->warm_start_solver = makeSolver(settings_.warm_start_solver);
+  impl_ = std::make_unique<Impl>(settings_.warm_start);
 }
 
 IpoptSolver::~IpoptSolver() = default;
 
 std::string_view IpoptSolver::name() const { return settings_.hit_as_equality ? "ipopt-hit" : "ipopt"; }
 
-void IpoptSolver::doSetup(const problems::BattingProblem& problem) {
-  Impl& d = *impl_;
-  d.nlp = std::make_unique<MultipleShootingNlp>(problem, settings_.hit_as_equality);
-  d.start.assign(static_cast<std::size_t>(d.nlp->variableCount()), 0.0);
-  d.tnlp = new ShootingTnlp(*d.nlp, settings_);
+namespace {
 
+// The Ipopt application with the solver's options; throws std::invalid_argument if Ipopt rejects
+// one of settings.ipopt_options.
+Ipopt::SmartPtr<Ipopt::IpoptApplication> makeIpoptApplication(const IpoptSettings& settings) {
   // No console journal at all: Ipopt stays silent whatever the options say.
-  d.app = new Ipopt::IpoptApplication(/*create_console_out=*/false);
-  Ipopt::OptionsList& options = *d.app->Options();
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = new Ipopt::IpoptApplication(/*create_console_out=*/false);
+  Ipopt::OptionsList& options = *app->Options();
   options.SetIntegerValue("print_level", 0);
   options.SetStringValue("sb", "yes");
-  options.SetIntegerValue("max_iter", settings_.max_iterations);
-  options.SetNumericValue("tol", settings_.tolerance);
-  options.SetNumericValue("constr_viol_tol", settings_.constraint_tolerance);
+  options.SetIntegerValue("max_iter", settings.max_iterations);
+  options.SetNumericValue("tol", settings.tolerance);
+  options.SetNumericValue("constr_viol_tol", settings.constraint_tolerance);
   // Ipopt's acceptable level would otherwise stop with defects up to 1e-2.
-  options.SetNumericValue("acceptable_constr_viol_tol", settings_.constraint_tolerance);
+  options.SetNumericValue("acceptable_constr_viol_tol", settings.constraint_tolerance);
   options.SetStringValue("hessian_approximation",
-                         settings_.hessian == IpoptHessian::kLimitedMemory ? "limited-memory" : "exact");
-  // The adaptive barrier update: fewer iterations from a warm start (measured in ipopt.hpp).
+                         settings.hessian == IpoptHessian::kLimitedMemory ? "limited-memory" : "exact");
+  // The adaptive barrier update: fewer iterations from a warm start (docs/solvers.md, "The Ipopt
+  // Hessian, measured").
   options.SetStringValue("mu_strategy", "adaptive");
   // The starting point is a warm start: keep it close rather than 1 % of the range inside.
   options.SetNumericValue("bound_push", 1e-6);
   options.SetNumericValue("bound_frac", 1e-6);
-  if (!settings_.ipopt_options.empty()) {
-    std::istringstream extra(settings_.ipopt_options);
+  if (!settings.ipopt_options.empty()) {
+    std::istringstream extra(settings.ipopt_options);
     bool accepted = false;
     std::string why;
     try {
-      accepted = options.ReadFromStream(*d.app->Jnlst(), extra);
+      accepted = options.ReadFromStream(*app->Jnlst(), extra);
     } catch (const Ipopt::IpoptException& error) {  // an unknown option name
       why = ": " + error.Message();
     }
     if (!accepted) {
-      throw std::invalid_argument("IpoptSolver: Ipopt rejected ipopt_options '" + settings_.ipopt_options + "'" + why);
+      throw std::invalid_argument("IpoptSolver: Ipopt rejected ipopt_options '" + settings.ipopt_options + "'" + why);
     }
   }
   // An empty stream instead of Initialize()'s default, which would read ./ipopt.opt.
   std::istringstream no_options_file;
-  if (d.app->Initialize(no_options_file) != Ipopt::Solve_Succeeded) {
+  if (app->Initialize(no_options_file) != Ipopt::Solve_Succeeded) {
     throw std::runtime_error("IpoptSolver: Ipopt failed to initialise");
   }
+  return app;
+}
 
-  if (d.warm_start_solver != nullptr) d.warm_start_solver->setup(mutableProblem());
+}  // namespace
+
+void IpoptSolver::doSetup(const problems::BattingProblem& problem) {
+  Impl& d = *impl_;
+  d.nlp = std::make_unique<MultipleShootingNlp>(problem, settings_.hit_as_equality);
+  d.start.assign(static_cast<std::size_t>(d.nlp->variableCount()), 0.0);
+  d.answer_data = problem.makeData();
+  d.tnlp = new ShootingTnlp(*d.nlp, settings_);
+  d.app = makeIpoptApplication(settings_);
+  d.warm_start.setup(problem);
 
   // The deadline keeps back the time of the TVLQR step; measure it once on the rest trajectory.
   const Clock::time_point start = Clock::now();
   AffinePolicy policy;
   if (rollOutZeroTorque(problem, State::Zero(), d.states, d.inputs)) {
-    tvlqrPolicy(mutableProblem(), d.states, d.inputs, policy);
+    tvlqrPolicy(problem, d.states, d.inputs, policy);
   }
   d.policy_time_estimate_s = secondsBetween(start, Clock::now());
 }
 
-void IpoptSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveResult& result) {
-  Impl& d = *impl_;
-  report_ = IpoptReport{};
-  const Clock::time_point solve_start = Clock::now();
-  std::optional<Clock::time_point> deadline;
-  if (settings_.deadline_s > 0.0) {
-    deadline = solve_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(settings_.deadline_s));
-  }
-  problems::BattingProblem& problem = mutableProblem();
+namespace {
 
-  // The starting point: the policy's rollout, else the warm-start solver's prediction, else zero
-  // torques.
-  bool have_start = false;
-  if (warm_start.policy != nullptr && warm_start.policy->steps() > 0) {
-    have_start = rollOut(problem, x0, *warm_start.policy, d.states, d.inputs);
-    if (have_start) report_.warm_start = "policy";
+// Ipopt's return status as a SolveStatus, with a message for the non-success ones.
+SolveStatus solveStatusOf(Ipopt::ApplicationReturnStatus status, bool stopped_for_deadline, std::string& message) {
+  switch (status) {
+    case Ipopt::Solve_Succeeded: return SolveStatus::kConverged;
+    case Ipopt::Solved_To_Acceptable_Level:
+      message = "Ipopt: Solved_To_Acceptable_Level";
+      return SolveStatus::kConverged;
+    case Ipopt::Maximum_Iterations_Exceeded: return SolveStatus::kMaxIterations;
+    case Ipopt::Infeasible_Problem_Detected:
+      message = "Ipopt: Infeasible_Problem_Detected (converged to a point of local infeasibility)";
+      return SolveStatus::kInfeasible;
+    case Ipopt::User_Requested_Stop:
+      if (stopped_for_deadline) return SolveStatus::kDeadline;
+      [[fallthrough]];
+    default:
+      message = std::string("Ipopt: ") + returnStatusName(status);
+      return SolveStatus::kNumericalFailure;
   }
-  if (!have_start && d.warm_start_solver != nullptr) {
-    const SolveResult& guess = d.warm_start_solver->solve(x0);
-    if (hasPolicy(guess.status)) {
-      d.states = guess.states;
-      d.inputs = guess.inputs;
-      have_start = true;
-      report_.warm_start = settings_.warm_start_solver;
-    }
+}
+
+}  // namespace
+
+bool IpoptSolver::startingPoint(const State& x0, const WarmStart& warm_start, SolveResult& result) {
+  Impl& d = *impl_;
+  // The policy's rollout, else the warm-start solver's prediction, else zero torques.
+  const StartingGuess guess = d.warm_start.start(x0, warm_start, AfterFailedPolicy::kTrySolver, d.states, d.inputs);
+  if (!guess.finite) {
+    result.status = SolveStatus::kNumericalFailure;
+    result.message = "the zero-torque rollout from x0 is not finite";
+    return false;
   }
-  if (!have_start) {
-    if (!rollOutZeroTorque(problem, x0, d.states, d.inputs)) {
-      result.status = SolveStatus::kNumericalFailure;
-      result.message = "the zero-torque rollout from x0 is not finite";
-      return;
-    }
-    report_.warm_start = "zero torques";
+  switch (guess.source) {
+    case WarmStartSource::kPolicy: report_.warm_start = "policy"; break;
+    case WarmStartSource::kSolver: report_.warm_start = d.warm_start.solverName(); break;
+    case WarmStartSource::kZeroTorque: report_.warm_start = "zero torques"; break;
   }
   d.nlp->setInitialState(x0);
   d.nlp->pack(d.states, d.inputs, d.start.data());
-  const Clock::time_point ipopt_start = Clock::now();
-  report_.warm_start_time_s = secondsBetween(solve_start, ipopt_start);
+  return true;
+}
 
+void IpoptSolver::runIpopt(std::optional<std::chrono::steady_clock::time_point> deadline, SolveResult& result) {
+  Impl& d = *impl_;
   // Twice the TVLQR time: a policy about an infeasible iterate is recomputed about its rollout.
   d.tnlp->prepare(&d.start, deadline, 2.0 * d.policy_time_estimate_s);
   std::unique_lock<std::mutex> mumps_lock(mumpsMutex());
   const Ipopt::ApplicationReturnStatus status = d.app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(d.tnlp)));
   mumps_lock.unlock();
-  const Clock::time_point ipopt_end = Clock::now();
-  report_.ipopt_time_s = secondsBetween(ipopt_start, ipopt_end);
   report_.ipopt_status = static_cast<int>(status);
   report_.ipopt_status_name = returnStatusName(status);
   result.cost_per_iteration = d.tnlp->objectivePerIteration();
   result.iterations = static_cast<int>(result.cost_per_iteration.size());
+  result.status = solveStatusOf(status, d.tnlp->stoppedForDeadline(), result.message);
+}
 
-  switch (status) {
-    case Ipopt::Solve_Succeeded:
-      result.status = SolveStatus::kConverged;
-      break;
-    case Ipopt::Solved_To_Acceptable_Level:
-      result.status = SolveStatus::kConverged;
-      result.message = "Ipopt: Solved_To_Acceptable_Level";
-      break;
-    case Ipopt::Maximum_Iterations_Exceeded:
-      result.status = SolveStatus::kMaxIterations;
-      break;
-    case Ipopt::Infeasible_Problem_Detected:
-      result.status = SolveStatus::kInfeasible;
-      result.message = "Ipopt: Infeasible_Problem_Detected (converged to a point of local infeasibility)";
-      break;
-    case Ipopt::User_Requested_Stop:
-      if (d.tnlp->stoppedForDeadline()) {
-        result.status = SolveStatus::kDeadline;
-        break;
-      }
-      [[fallthrough]];
-    default:
-      result.status = SolveStatus::kNumericalFailure;
-      result.message = std::string("Ipopt: ") + report_.ipopt_status_name;
-      break;
-  }
-  if (!d.tnlp->haveSolution()) {
-    // Ipopt stopped before it had an iterate (an evaluation failed at the start or setup failed).
-    if (hasPolicy(result.status)) result.status = SolveStatus::kNumericalFailure;
-    if (result.message.empty()) result.message = std::string("Ipopt: ") + report_.ipopt_status_name;
-    result.message += " (no iterate)";
-    result.states = d.states;
-    result.inputs = d.inputs;
-    return;
-  }
-
-  // Ipopt's answer, measured on its own terms.
+void IpoptSolver::measureAnswer(SolveResult& result) {
+  Impl& d = *impl_;
   d.nlp->setPoint(d.tnlp->solution().data());
   report_.smooth_objective = d.nlp->objective();
   report_.max_dynamics_defect = d.nlp->maxDynamicsDefect();
@@ -453,37 +409,68 @@ void IpoptSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveRes
                   report_.ipopt_status_name.c_str(), result.iterations, report_.max_dynamics_defect);
     result.message = detail;
   }
-
   result.states = d.iterate_states;
   result.inputs = d.iterate_inputs;
-  if (hasPolicy(result.status)) {
-    // The policy: TVLQR about the answer. Where the answer still has defects (Ipopt stopped
-    // early) a prediction would not be a trajectory of F: the reported prediction is then the
-    // policy's rollout from x0 and the gains are recomputed about it.
-    std::string failure;
-    bool ok = tvlqrPolicy(problem, d.iterate_states, d.iterate_inputs, result.policy, &failure);
-    d.policy_time_estimate_s = secondsBetween(ipopt_end, Clock::now());
-    if (ok && report_.max_dynamics_defect > settings_.constraint_tolerance) {
-      ok = rollOut(problem, x0, result.policy, result.states, result.inputs);
-      if (!ok) failure = "the policy's rollout from x0 is not finite";
-      if (ok) ok = tvlqrPolicy(problem, result.states, result.inputs, result.policy, &failure);
-      if (!ok) {
-        result.states = d.iterate_states;
-        result.inputs = d.iterate_inputs;
-      }
-    }
+}
+
+void IpoptSolver::policyAboutAnswer(const State& x0, std::chrono::steady_clock::time_point ipopt_end,
+                                    SolveResult& result) {
+  Impl& d = *impl_;
+  // TVLQR about the answer. Where the answer still has defects (Ipopt stopped early) a
+  // prediction would not be a trajectory of F: the reported prediction is then the policy's
+  // rollout from x0 and the gains are recomputed about it.
+  std::string failure;
+  bool ok = tvlqrPolicy(problem(), d.iterate_states, d.iterate_inputs, result.policy, &failure);
+  d.policy_time_estimate_s = secondsBetween(ipopt_end, Clock::now());
+  if (ok && report_.max_dynamics_defect > settings_.constraint_tolerance) {
+    ok = rollOut(problem(), x0, result.policy, result.states, result.inputs);
+    if (!ok) failure = "the policy's rollout from x0 is not finite";
+    if (ok) ok = tvlqrPolicy(problem(), result.states, result.inputs, result.policy, &failure);
     if (!ok) {
-      result.status = SolveStatus::kNumericalFailure;
-      result.message = "TVLQR about Ipopt's answer: " + failure;
+      result.states = d.iterate_states;
+      result.inputs = d.iterate_inputs;
     }
   }
+  if (!ok) {
+    result.status = SolveStatus::kNumericalFailure;
+    result.message = "TVLQR about Ipopt's answer: " + failure;
+  }
+}
+
+void IpoptSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveResult& result) {
+  Impl& d = *impl_;
+  report_ = IpoptReport{};
+  const Clock::time_point solve_start = Clock::now();
+  std::optional<Clock::time_point> deadline;
+  if (settings_.deadline_s > 0.0) {
+    deadline = solve_start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(settings_.deadline_s));
+  }
+  if (!startingPoint(x0, warm_start, result)) return;
+  const Clock::time_point ipopt_start = Clock::now();
+  report_.warm_start_time_s = secondsBetween(solve_start, ipopt_start);
+
+  runIpopt(deadline, result);
+  const Clock::time_point ipopt_end = Clock::now();
+  report_.ipopt_time_s = secondsBetween(ipopt_start, ipopt_end);
+  if (!d.tnlp->haveSolution()) {
+    // Ipopt stopped before it had an iterate (an evaluation failed at the start or setup failed).
+    if (hasPolicy(result.status)) result.status = SolveStatus::kNumericalFailure;
+    if (result.message.empty()) result.message = std::string("Ipopt: ") + report_.ipopt_status_name;
+    result.message += " (no iterate)";
+    result.states = d.states;
+    result.inputs = d.inputs;
+    return;
+  }
+
+  measureAnswer(result);  // Ipopt's answer, measured on its own terms
+  if (hasPolicy(result.status)) policyAboutAnswer(x0, ipopt_end, result);
   report_.policy_time_s = secondsBetween(ipopt_end, Clock::now());
 
   // The full thesis cost, as every solver reports it, so that costs compare across solvers. The
   // command damping is a property of an iteration, not of a trajectory: referenced to the
   // answer's own inputs it is zero.
-  problem.setCommandReference(result.inputs);
-  result.cost = problem.totalCost(result.states, result.inputs);
+  d.answer_data.setCommandReference(result.inputs);
+  result.cost = problem().totalCost(result.states, result.inputs, d.answer_data);
 }
 
 }  // namespace doggy::solvers

@@ -8,12 +8,14 @@
 #include <new>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include <Eigen/Cholesky>
 #include <nlopt.hpp>
 
 #include "doggy/robot/kinematics.hpp"
 #include "doggy/solvers/tvlqr.hpp"
+#include "doggy/solvers/warm_start.hpp"
 
 namespace doggy::solvers {
 namespace {
@@ -50,10 +52,6 @@ const char* resultName(nlopt::result result) {
   }
 }
 
-const char* warmStartSolverName(NloptWarmStart source) {
-  return source == NloptWarmStart::kTlocImproved ? "tloc-ls" : "tloc";
-}
-
 }  // namespace
 
 std::string validateNloptSettings(const NloptSettings& s) {
@@ -80,6 +78,9 @@ std::string validateNloptSettings(const NloptSettings& s) {
   }
   if (s.hit_as_equality && s.algorithm == NloptAlgorithm::kMma) {
     return "hit_as_equality needs LD_SLSQP: LD_MMA takes no equality constraints";
+  }
+  if (s.warm_start.solver.starts_with("nlopt")) {
+    return "warm_start.solver must not be NLopt itself, got '" + s.warm_start.solver + "'";
   }
   return {};
 }
@@ -146,9 +147,18 @@ struct NloptSolver::NloptCallbacks {
   }
 };
 
-NloptSolver::NloptSolver(NloptSettings settings) : settings_(settings) {
-  const std::string problem = validateNloptSettings(settings_);
+namespace {
+// The settings' warm start, once the settings are known to be usable (before the chain makes
+// its solver).
+WarmStartSettings validatedWarmStart(const NloptSettings& settings) {
+  const std::string problem = validateNloptSettings(settings);
   if (!problem.empty()) throw std::invalid_argument("NloptSolver: " + problem);
+  return settings.warm_start;
+}
+}  // namespace
+
+NloptSolver::NloptSolver(NloptSettings settings)
+    : settings_(std::move(settings)), warm_start_(validatedWarmStart(settings_)) {
   name_ = settings_.hit_as_equality ? "nlopt-hit" : "nlopt";
   if (settings_.algorithm == NloptAlgorithm::kMma) name_ += "-mma";
 }
@@ -158,13 +168,23 @@ NloptSolver::~NloptSolver() = default;
 std::string_view NloptSolver::name() const { return name_; }
 
 void NloptSolver::doSetup(const problems::BattingProblem& problem) {
+  const double h = settings_.knot_spacing_s;
+  if (h < problem.sampleTime_s() * (1.0 - kTimeRounding)) {
+    throw std::invalid_argument("NloptSolver: knot_spacing_s = " + number(h) + " s is below the sample time " +
+                                number(problem.sampleTime_s()) + " s (knots between samples would have no effect)");
+  }
   steps_ = problem.horizonSteps();
+  layOutKnots(problem);
+  setUpLimitsAndHit(problem);
+  groupJointConstraints(problem.sampleTime_s());
+  allocateWorkspace();
+  answer_data_ = problem.makeData();
+  warm_start_.setup(problem);
+}
+
+void NloptSolver::layOutKnots(const problems::BattingProblem& problem) {
   const double sample_time_s = problem.sampleTime_s();
   const double h = settings_.knot_spacing_s;
-  if (h < sample_time_s * (1.0 - kTimeRounding)) {
-    throw std::invalid_argument("NloptSolver: knot_spacing_s = " + number(h) + " s is below the sample time " +
-                                number(sample_time_s) + " s (knots between samples would have no effect)");
-  }
   const auto steps = static_cast<std::size_t>(steps_);
 
   // Knots: the fewest whose span covers the last input sample u_{N−1}.
@@ -193,7 +213,9 @@ void NloptSolver::doSetup(const problems::BattingProblem& problem) {
   }
   const Eigen::LDLT<Eigen::MatrixXd> ldlt(w.transpose() * w);
   fit_projection_ = ldlt.solve(w.transpose());
+}
 
+void NloptSolver::setUpLimitsAndHit(const problems::BattingProblem& problem) {
   // Joint limits in normalised coordinates about the centre of each range.
   const problems::HardConstraints limits = problem.hardConstraints(settings_.hit_as_equality);
   joint_centre_rad_ = 0.5 * (limits.joint_upper_rad + limits.joint_lower_rad);
@@ -205,25 +227,27 @@ void NloptSolver::doSetup(const problems::BattingProblem& problem) {
   hit_step_ = problem.hitStep();
   hit_constraints_ = limits.hit_as_equality && hit_step_ >= 0;
   objective_terms_ = problems::CostSelection::smoothTask(!hit_constraints_);
-  if (hit_constraints_) {
-    // The head moves on a sphere about the pitch/roll pivot (which lies on the yaw axis), so
-    // f_kin(q) has rank 2 and f_vel = J q̇ is tangent to the sphere: the six equalities
-    // f_kin = p_d, f_vel = v_d have a Jacobian of rank ≤ 4 everywhere, which SLSQP's equality
-    // subproblem rejects (NLOPT_ROUNDOFF_LIMITED at the first iteration on the Table 5.1 task),
-    // and the task check lets p_d lie 1 mm off the sphere, which would make them inconsistent.
-    // The independent part is the tangential one: T_dᵀ(f_kin − p_d) = 0, T_dᵀ(f_vel − v_d) = 0 with
-    // T_d an orthonormal basis of the tangent plane at p_d; on the sphere near p_d these imply
-    // f_kin = p_d and f_vel = v_d up to the task's own off-sphere part.
-    const Eigen::Vector3d normal =
-        (problem.task()->position_m - robot::pitchRollPivot(problem.parameters().geometry)).normalized();
-    Eigen::Index least = 0;
-    normal.cwiseAbs().minCoeff(&least);
-    const Eigen::Vector3d first = normal.cross(Eigen::Vector3d::Unit(least)).normalized();
-    hit_tangent_.col(0) = first;
-    hit_tangent_.col(1) = normal.cross(first);
-  }
+  if (!hit_constraints_) return;
+  // The head moves on a sphere about the pitch/roll pivot (which lies on the yaw axis), so
+  // f_kin(q) has rank 2 and f_vel = J q̇ is tangent to the sphere: the six equalities
+  // f_kin = p_d, f_vel = v_d have a Jacobian of rank ≤ 4 everywhere, which SLSQP's equality
+  // subproblem rejects (NLOPT_ROUNDOFF_LIMITED at the first iteration on the Table 5.1 task),
+  // and the task check lets p_d lie 1 mm off the sphere, which would make them inconsistent.
+  // The independent part is the tangential one: T_dᵀ(f_kin − p_d) = 0, T_dᵀ(f_vel − v_d) = 0 with
+  // T_d an orthonormal basis of the tangent plane at p_d; on the sphere near p_d these imply
+  // f_kin = p_d and f_vel = v_d up to the task's own off-sphere part.
+  const Eigen::Vector3d normal =
+      (problem.task()->position_m - robot::pitchRollPivot(problem.parameters().geometry)).normalized();
+  Eigen::Index least = 0;
+  normal.cwiseAbs().minCoeff(&least);
+  const Eigen::Vector3d first = normal.cross(Eigen::Vector3d::Unit(least)).normalized();
+  hit_tangent_.col(0) = first;
+  hit_tangent_.col(1) = normal.cross(first);
+}
 
+void NloptSolver::groupJointConstraints(double sample_time_s) {
   // The joint-limit constraints over the states x_1..x_N (x_0 is given, not a variable).
+  const double h = settings_.knot_spacing_s;
   groups_.clear();
   switch (settings_.joint_limits) {
     case JointLimitConstraints::kIntervalSmoothMax: {
@@ -269,9 +293,11 @@ void NloptSolver::doSetup(const problems::BattingProblem& problem) {
       break;
     }
   }
+}
 
-  // The evaluation workspace.
-  const Eigen::Index variables = 3 * k_size;
+void NloptSolver::allocateWorkspace() {
+  const auto steps = static_cast<std::size_t>(steps_);
+  const Eigen::Index variables = 3 * static_cast<Eigen::Index>(knots_);
   states_.assign(steps + 1, State::Zero());
   inputs_.assign(steps, Input::Zero());
   a_.assign(steps, problems::StateMatrix::Zero());
@@ -284,12 +310,6 @@ void NloptSolver::doSetup(const problems::BattingProblem& problem) {
   scratch_knots_ = Eigen::VectorXd::Zero(variables);
   start_knots_ = Eigen::VectorXd::Zero(variables);
   values_valid_ = jacobians_valid_ = sensitivities_valid_ = false;
-
-  warm_start_solver_.reset();
-  if (settings_.warm_start != NloptWarmStart::kZero) {
-    warm_start_solver_ = makeSolver(warmStartSolverName(settings_.warm_start));
-    warm_start_solver_->setup(mutableProblem());
-  }
 }
 
 std::vector<Input> NloptSolver::interpolate(const Eigen::VectorXd& knots_Nm) const {
@@ -498,40 +518,146 @@ Eigen::VectorXd NloptSolver::hitConstraints(const State& x0, const Eigen::Vector
 }
 
 void NloptSolver::startingKnots(const State& x0, const WarmStart& warm_start, Eigen::VectorXd& knots_Nm) {
-  knots_Nm.setZero();
-  report_.warm_start = "zero knots";
-  if (warm_start.policy != nullptr && warm_start.policy->steps() > 0) {
-    // Roll the policy out from the new x0 (beyond its end it holds its last gain, as TLOC does)
-    // and fit knots to its inputs.
-    const AffinePolicy& policy = *warm_start.policy;
-    const auto& f = problem().dynamics();
-    State x = x0;
-    bool finite = true;
-    for (std::size_t n = 0; n < static_cast<std::size_t>(steps_) && finite; ++n) {
-      inputs_[n] = policy.evaluate(std::min(static_cast<int>(n), policy.steps() - 1), x);
-      x = f.step(x, inputs_[n]);
-      finite = x.allFinite() && inputs_[n].allFinite();
-    }
-    if (finite) {
+  // The policy rolled out from the new x0 (beyond its end it holds its last gain, as TLOC does),
+  // else the warm-start solver, else zero knots; inputs_ and states_ serve as scratch. A policy
+  // whose rollout fails goes straight to zero knots.
+  const StartingGuess guess = warm_start_.start(x0, warm_start, AfterFailedPolicy::kZeroTorque, states_, inputs_);
+  values_valid_ = false;
+  switch (guess.source) {
+    case WarmStartSource::kPolicy:
       knots_Nm = fitKnots(inputs_);
       report_.warm_start = "the warm-start policy";
-    } else {
-      report_.warm_start = "zero knots (the warm-start policy's rollout was not finite)";
-    }
-  } else if (warm_start_solver_ != nullptr) {
-    const SolveResult& tloc = warm_start_solver_->solve(x0);
-    if (hasPolicy(tloc.status) && tloc.inputs.size() == static_cast<std::size_t>(steps_)) {
-      knots_Nm = fitKnots(tloc.inputs);
-      report_.warm_start = std::string(warm_start_solver_->name());
-    } else {
-      report_.warm_start = "zero knots (" + std::string(warm_start_solver_->name()) + " failed: " +
-                           toString(tloc.status) + (tloc.message.empty() ? "" : ", " + tloc.message) + ")";
-    }
+      break;
+    case WarmStartSource::kSolver:
+      knots_Nm = fitKnots(inputs_);
+      report_.warm_start = warm_start_.solverName();
+      break;
+    case WarmStartSource::kZeroTorque:
+      knots_Nm.setZero();
+      report_.warm_start = "zero knots";
+      if (guess.policy_rollout_failed) {
+        report_.warm_start = "zero knots (the warm-start policy's rollout was not finite)";
+      } else if (guess.solver_result != nullptr) {
+        const SolveResult& failed = *guess.solver_result;
+        report_.warm_start = "zero knots (" + warm_start_.solverName() + " failed: " + toString(failed.status) +
+                             (failed.message.empty() ? "" : ", " + failed.message) + ")";
+      }
+      break;
   }
   // NLopt needs a start inside the bounds: a least-squares knot can overshoot τ_lim next to a
   // sharp change of the inputs, and the thesis' four TLOC steps can exceed τ_lim themselves.
   knots_Nm = knots_Nm.cwiseMax(-torque_limit_Nm_).cwiseMin(torque_limit_Nm_);
-  values_valid_ = false;  // inputs_ served as scratch
+}
+
+struct NloptSolver::NloptRun {
+  bool ran = false;                        // NLopt ran (else the starting knots stand)
+  nlopt::result outcome = nlopt::FAILURE;
+  std::string failure;                     // why NLopt failed, empty if it did not
+};
+
+NloptSolver::NloptRun NloptSolver::runNlopt(std::vector<double>& y, double scale, double remaining_s,
+                                           SolveResult& result) {
+  NloptRun run;
+  NloptCallbacks callbacks;
+  callbacks.solver = this;
+  callbacks.scale = scale;
+  cost_log_ = &result.cost_per_iteration;
+  try {
+    nlopt::opt opt(settings_.algorithm == NloptAlgorithm::kMma ? nlopt::LD_MMA : nlopt::LD_SLSQP,
+                   static_cast<unsigned>(y.size()));
+    opt.set_lower_bounds(-1.0);  // |z| ≤ τ_lim, so |u_n| ≤ τ_lim at every sample
+    opt.set_upper_bounds(1.0);
+    opt.set_min_objective(&NloptCallbacks::objective, &callbacks);
+    if (!groups_.empty()) {
+      std::vector<double> tolerance(groups_.size());
+      for (std::size_t j = 0; j < groups_.size(); ++j) {
+        tolerance[j] = settings_.joint_limit_tolerance_rad / joint_half_range_rad_(groups_[j].joint);
+      }
+      opt.add_inequality_mconstraint(&NloptCallbacks::joints, &callbacks, tolerance);
+    }
+    if (hit_constraints_) {
+      const double p = settings_.hit_position_tolerance_m, v = settings_.hit_velocity_tolerance_mps;
+      opt.add_equality_mconstraint(&NloptCallbacks::hit, &callbacks, {p, p, v, v});
+    }
+    opt.set_ftol_rel(settings_.relative_tolerance);
+    opt.set_maxeval(settings_.max_evaluations);
+    if (remaining_s > 0.0) opt.set_maxtime(remaining_s);
+    double minimum = 0.0;
+    run.ran = true;
+    run.outcome = opt.optimize(y, minimum);
+    report_.nlopt_result = resultName(run.outcome);
+  } catch (const nlopt::roundoff_limited&) {
+    report_.nlopt_result = "NLOPT_ROUNDOFF_LIMITED";
+    run.failure = "NLopt stopped, roundoff-limited (SLSQP: a singular least-squares subproblem or no descent along "
+                  "the search direction)";
+  } catch (const nlopt::forced_stop&) {
+    report_.nlopt_result = "NLOPT_FORCED_STOP";
+    run.failure = "NLopt was stopped (an evaluation raised an exception)";
+  } catch (const std::bad_alloc&) {
+    report_.nlopt_result = "NLOPT_OUT_OF_MEMORY";
+    run.failure = "NLopt ran out of memory";
+  } catch (const std::invalid_argument& e) {
+    report_.nlopt_result = "NLOPT_INVALID_ARGS";
+    run.failure = std::string("NLopt rejected the problem: ") + e.what();
+  } catch (const std::exception& e) {
+    report_.nlopt_result = "NLOPT_FAILURE";
+    // NLopt's SLSQP reports incompatible linearised constraints and the LSQ subproblem's
+    // iteration limit as one generic failure.
+    run.failure = std::string("NLopt failed (SLSQP: incompatible linearised constraints or the QP's iteration "
+                              "limit): ") + e.what();
+  }
+  cost_log_ = nullptr;
+  report_.evaluations = callbacks.evaluations;
+  report_.gradient_evaluations = callbacks.gradient_evaluations;
+  result.iterations = callbacks.evaluations;
+  return run;
+}
+
+void NloptSolver::judgeAnswer(const NloptRun& run, SolveResult& result) {
+  if (!run.failure.empty()) {
+    result.status = SolveStatus::kNumericalFailure;
+    result.message = run.failure;
+    return;
+  }
+  switch (run.outcome) {
+    case nlopt::SUCCESS:
+    case nlopt::STOPVAL_REACHED:
+    case nlopt::FTOL_REACHED:
+    case nlopt::XTOL_REACHED: result.status = SolveStatus::kConverged; break;
+    case nlopt::MAXEVAL_REACHED: result.status = SolveStatus::kMaxIterations; break;
+    case nlopt::MAXTIME_REACHED: result.status = SolveStatus::kDeadline; break;
+    default:
+      result.status = SolveStatus::kNumericalFailure;
+      result.message = std::string("NLopt returned ") + resultName(run.outcome);
+      return;
+  }
+
+  // NLopt's feasibility is its own (the smooth max, the tolerances, and SLSQP can stop at an
+  // infeasible point): measure the answer at every sample.
+  double joint_violation_rad = 0.0, torque_violation_Nm = 0.0;
+  measureViolations(problem().hardConstraints(), states_, inputs_, joint_violation_rad, torque_violation_Nm);
+  std::string violation;
+  if (joint_violation_rad > settings_.joint_limit_tolerance_rad) {
+    violation = "the joint limits are exceeded by " + number(joint_violation_rad) + " rad (tolerance " +
+                number(settings_.joint_limit_tolerance_rad) + " rad)";
+  }
+  if (hit_constraints_) {
+    // Against what the equalities demand: the tangential parts (see doSetup).
+    const double p = (hit_tangent_.transpose() * report_.hit_position_error_m).cwiseAbs().maxCoeff();
+    const double v = (hit_tangent_.transpose() * report_.hit_velocity_error_mps).cwiseAbs().maxCoeff();
+    if (p > settings_.hit_position_tolerance_m || v > settings_.hit_velocity_tolerance_mps) {
+      violation += std::string(violation.empty() ? "" : "; ") + "the hit misses by " + number(p) + " m, " + number(v) +
+                   " m/s (tolerances " + number(settings_.hit_position_tolerance_m) + " m, " +
+                   number(settings_.hit_velocity_tolerance_mps) + " m/s)";
+    }
+  }
+  if (violation.empty()) return;
+  if (result.status == SolveStatus::kConverged) {
+    result.status = SolveStatus::kInfeasible;
+    result.message = std::string(resultName(run.outcome)) + " at an infeasible point: " + violation;
+    return;
+  }
+  result.message = violation;  // the budget ended before feasibility: usable, but say so
 }
 
 void NloptSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveResult& result) {
@@ -561,72 +687,20 @@ void NloptSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveRes
   // identity as Hessian) and its line search work best on an O(1) objective. The floor of 1 (a
   // cost of order one per horizon) keeps a start at zero cost (hit as constraint, zero knots
   // from rest) from scaling the objective by 10¹², which makes SLSQP's subproblem fail.
-  NloptCallbacks callbacks;
-  callbacks.solver = this;
-  callbacks.scale = 1.0 / std::max(objective_value_, 1.0);
-
-  nlopt::result outcome = nlopt::FAILURE;
-  std::string failure;
-  bool ran = false;
+  const double scale = 1.0 / std::max(objective_value_, 1.0);
+  NloptRun run;
   const double remaining_s = settings_.deadline_s > 0.0 ? settings_.deadline_s - elapsed_s() : 0.0;
   if (settings_.deadline_s > 0.0 && remaining_s <= 0.0) {
-    outcome = nlopt::MAXTIME_REACHED;  // the warm start used the whole budget: its answer stands
+    run.outcome = nlopt::MAXTIME_REACHED;  // the warm start used the whole budget: its answer stands
     report_.nlopt_result = "not run (the warm start used the deadline)";
   } else {
-    cost_log_ = &result.cost_per_iteration;
-    try {
-      nlopt::opt opt(settings_.algorithm == NloptAlgorithm::kMma ? nlopt::LD_MMA : nlopt::LD_SLSQP, variables);
-      opt.set_lower_bounds(-1.0);  // |z| ≤ τ_lim, so |u_n| ≤ τ_lim at every sample
-      opt.set_upper_bounds(1.0);
-      opt.set_min_objective(&NloptCallbacks::objective, &callbacks);
-      if (!groups_.empty()) {
-        std::vector<double> tolerance(groups_.size());
-        for (std::size_t j = 0; j < groups_.size(); ++j) {
-          tolerance[j] = settings_.joint_limit_tolerance_rad / joint_half_range_rad_(groups_[j].joint);
-        }
-        opt.add_inequality_mconstraint(&NloptCallbacks::joints, &callbacks, tolerance);
-      }
-      if (hit_constraints_) {
-        const double p = settings_.hit_position_tolerance_m, v = settings_.hit_velocity_tolerance_mps;
-        opt.add_equality_mconstraint(&NloptCallbacks::hit, &callbacks, {p, p, v, v});
-      }
-      opt.set_ftol_rel(settings_.relative_tolerance);
-      opt.set_maxeval(settings_.max_evaluations);
-      if (remaining_s > 0.0) opt.set_maxtime(remaining_s);
-      double minimum = 0.0;
-      ran = true;
-      outcome = opt.optimize(y, minimum);
-      report_.nlopt_result = resultName(outcome);
-    } catch (const nlopt::roundoff_limited&) {
-      report_.nlopt_result = "NLOPT_ROUNDOFF_LIMITED";
-      failure = "NLopt stopped, roundoff-limited (SLSQP: a singular least-squares subproblem or no descent along "
-                "the search direction)";
-    } catch (const nlopt::forced_stop&) {
-      report_.nlopt_result = "NLOPT_FORCED_STOP";
-      failure = "NLopt was stopped (an evaluation raised an exception)";
-    } catch (const std::bad_alloc&) {
-      report_.nlopt_result = "NLOPT_OUT_OF_MEMORY";
-      failure = "NLopt ran out of memory";
-    } catch (const std::invalid_argument& e) {
-      report_.nlopt_result = "NLOPT_INVALID_ARGS";
-      failure = std::string("NLopt rejected the problem: ") + e.what();
-    } catch (const std::exception& e) {
-      report_.nlopt_result = "NLOPT_FAILURE";
-      // NLopt's SLSQP reports incompatible linearised constraints and the LSQ subproblem's
-      // iteration limit as one generic failure.
-      failure = std::string("NLopt failed (SLSQP: incompatible linearised constraints or the QP's iteration "
-                            "limit): ") + e.what();
-    }
-    cost_log_ = nullptr;
+    run = runNlopt(y, scale, remaining_s, result);
   }
-  report_.evaluations = callbacks.evaluations;
-  report_.gradient_evaluations = callbacks.gradient_evaluations;
-  result.iterations = callbacks.evaluations;
 
   // The answer: NLopt leaves its best point in y, also when it throws (nlopt_optimize writes
   // into the vector before the C++ wrapper raises).
   Eigen::VectorXd knots(variables);
-  if (ran) {
+  if (run.ran) {
     for (unsigned i = 0; i < variables; ++i) knots(i) = torque_limit_Nm_ * std::clamp(y[i], -1.0, 1.0);
   } else {
     knots = start_knots_;
@@ -637,7 +711,7 @@ void NloptSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveRes
   report_.final_objective = objective_value_;
   if (!finite) {
     result.status = SolveStatus::kNumericalFailure;
-    result.message = failure.empty() ? "the rollout of NLopt's answer is not finite" : failure;
+    result.message = run.failure.empty() ? "the rollout of NLopt's answer is not finite" : run.failure;
     return;
   }
   if (hit_step_ >= 0) {
@@ -649,61 +723,16 @@ void NloptSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveRes
   }
   // The full thesis cost (barriers included, the command damping referenced to the answer itself
   // and so zero), so that costs compare across solvers; NLopt minimised the smooth part.
-  mutableProblem().setCommandReference(inputs_);
-  result.cost = problem().totalCost(states_, inputs_);
+  answer_data_.setCommandReference(inputs_);
+  result.cost = problem().totalCost(states_, inputs_, answer_data_);
 
-  if (!failure.empty()) {
-    result.status = SolveStatus::kNumericalFailure;
-    result.message = failure;
-    return;
-  }
-  switch (outcome) {
-    case nlopt::SUCCESS:
-    case nlopt::STOPVAL_REACHED:
-    case nlopt::FTOL_REACHED:
-    case nlopt::XTOL_REACHED: result.status = SolveStatus::kConverged; break;
-    case nlopt::MAXEVAL_REACHED: result.status = SolveStatus::kMaxIterations; break;
-    case nlopt::MAXTIME_REACHED: result.status = SolveStatus::kDeadline; break;
-    default:
-      result.status = SolveStatus::kNumericalFailure;
-      result.message = std::string("NLopt returned ") + resultName(outcome);
-      return;
-  }
-
-  // NLopt's feasibility is its own (the smooth max, the tolerances, and SLSQP can stop at an
-  // infeasible point): measure the answer at every sample.
-  double joint_violation_rad = 0.0, torque_violation_Nm = 0.0;
-  measureViolations(problem().hardConstraints(), states_, inputs_, joint_violation_rad, torque_violation_Nm);
-  std::string violation;
-  if (joint_violation_rad > settings_.joint_limit_tolerance_rad) {
-    violation = "the joint limits are exceeded by " + number(joint_violation_rad) + " rad (tolerance " +
-                number(settings_.joint_limit_tolerance_rad) + " rad)";
-  }
-  if (hit_constraints_) {
-    // Against what the equalities demand: the tangential parts (see doSetup).
-    const double p = (hit_tangent_.transpose() * report_.hit_position_error_m).cwiseAbs().maxCoeff();
-    const double v = (hit_tangent_.transpose() * report_.hit_velocity_error_mps).cwiseAbs().maxCoeff();
-    if (p > settings_.hit_position_tolerance_m || v > settings_.hit_velocity_tolerance_mps) {
-      violation += std::string(violation.empty() ? "" : "; ") + "the hit misses by " + number(p) + " m, " + number(v) +
-                   " m/s (tolerances " + number(settings_.hit_position_tolerance_m) + " m, " +
-                   number(settings_.hit_velocity_tolerance_mps) + " m/s)";
-    }
-  }
-  if (!violation.empty()) {
-    if (result.status == SolveStatus::kConverged) {
-      result.status = SolveStatus::kInfeasible;
-      result.message = std::string(resultName(outcome)) + " at an infeasible point: " + violation;
-      return;
-    }
-    result.message = violation;  // the budget ended before feasibility: usable, but say so
-  }
-
+  judgeAnswer(run, result);
+  if (!hasPolicy(result.status)) return;
   // The feedback policy by the shared TVLQR step about the answer.
   std::string tvlqr_failure;
-  if (!tvlqrPolicy(mutableProblem(), states_, inputs_, result.policy, &tvlqr_failure)) {
+  if (!tvlqrPolicy(problem(), states_, inputs_, result.policy, &tvlqr_failure)) {
     result.status = SolveStatus::kNumericalFailure;
     result.message = "TVLQR about NLopt's answer failed: " + tvlqr_failure;
-    return;
   }
 }
 

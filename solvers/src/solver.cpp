@@ -5,9 +5,6 @@
 #include <stdexcept>
 #include <string>
 
-#include "doggy/solvers/ipopt.hpp"
-#include "doggy/solvers/nlopt.hpp"
-#include "doggy/solvers/tloc.hpp"
 
 namespace doggy::solvers {
 
@@ -28,7 +25,7 @@ bool hasPolicy(SolveStatus status) {
          status == SolveStatus::kDeadline;
 }
 
-void Solver::setup(problems::BattingProblem& problem) {
+void Solver::setup(const problems::BattingProblem& problem) {
   problem_ = &problem;
   const auto steps = static_cast<std::size_t>(problem.horizonSteps());
   result_.states.reserve(steps + 1);
@@ -78,53 +75,5 @@ void measureViolations(const problems::HardConstraints& limits, const std::vecto
   }
   for (const Input& u : inputs) torque_violation_Nm = std::max(torque_violation_Nm, u.cwiseAbs().maxCoeff() - limits.torque_limit_Nm);
 }
-
-std::unique_ptr<Solver> makeSolver(std::string_view name, const SolverOverrides& overrides) {
-  if (overrides.iterations && *overrides.iterations < 1) {
-    throw std::invalid_argument("solver '" + std::string(name) + "': the iteration count must be positive, got " +
-                                std::to_string(*overrides.iterations));
-  }
-  const auto tloc = [&overrides](TlocSettings settings) {
-    if (overrides.iterations) settings.iterations = *overrides.iterations;
-    return std::make_unique<TlocSolver>(settings);
-  };
-  const auto ipopt = [&overrides](IpoptSettings settings) {
-    if (overrides.iterations) settings.max_iterations = *overrides.iterations;
-    return std::make_unique<IpoptSolver>(settings);
-  };
-  const auto nlopt = [&overrides, name](NloptSettings settings) {
-    if (overrides.iterations) {
-      throw std::invalid_argument("solver '" + std::string(name) +
-                                  "' has no iteration count to set (it counts objective evaluations)");
-    }
-    return std::make_unique<NloptSolver>(settings);
-  };
-  if (name == "tloc") return tloc(TlocSettings{});
-  if (name == "tloc-ls") {
-    TlocSettings settings;
-    settings.mode = TlocMode::kImproved;
-    settings.iterations = 20;
-    settings.linearisation = Linearisation::kExact;
-    settings.command_damping = false;
-    return tloc(settings);
-  }
-  if (name == "ipopt") return ipopt(IpoptSettings{});
-  if (name == "ipopt-hit") {
-    IpoptSettings settings;
-    settings.hit_as_equality = true;
-    return ipopt(settings);
-  }
-  if (name == "nlopt") return nlopt(NloptSettings{});
-  if (name == "nlopt-hit") {
-    NloptSettings settings;
-    settings.hit_as_equality = true;
-    return nlopt(settings);
-  }
-  std::string known;
-  for (const auto& n : registeredSolverNames()) known += (known.empty() ? "" : ", ") + n;
-  throw std::invalid_argument("unknown solver '" + std::string(name) + "' (known: " + known + ")");
-}
-
-std::vector<std::string> registeredSolverNames() { return {"tloc", "tloc-ls", "ipopt", "ipopt-hit", "nlopt", "nlopt-hit"}; }
 
 }  // namespace doggy::solvers

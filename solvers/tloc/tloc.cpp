@@ -1,8 +1,11 @@
 #include "doggy/solvers/tloc.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 
+#include "doggy/solvers/rollout.hpp"
 
 namespace doggy::solvers {
 namespace {
@@ -29,6 +32,7 @@ void TlocSolver::doSetup(const problems::BattingProblem& problem) {
   inputs_.assign(n, Input::Zero());
   candidate_inputs_.assign(n, Input::Zero());
   riccati_.resize(steps_);
+  data_ = problem.makeData();
 }
 
 double TlocSolver::rollout(const State& x0, double step) {
@@ -42,7 +46,7 @@ double TlocSolver::rollout(const State& x0, double step) {
     const Input on_prediction = k.leftCols<kX>() * states_[n] + k.col(kX);
     const Input u = inputs_[n] + step * (on_prediction - inputs_[n]) + k.leftCols<kX>() * (x - states_[n]);
     candidate_inputs_[n] = u;
-    cost += problem().stageCost(static_cast<int>(n), x, u, costSelection());
+    cost += problem().stageCost(static_cast<int>(n), x, u, data_, costSelection());
     candidate_states_[n + 1] = f.step(x, u);
     if (!candidate_states_[n + 1].allFinite()) return std::numeric_limits<double>::quiet_NaN();
   }
@@ -51,97 +55,90 @@ double TlocSolver::rollout(const State& x0, double step) {
 }
 
 void TlocSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveResult& result) {
-  const auto& f = problem().dynamics();
-  const auto steps = static_cast<std::size_t>(steps_);
-
   // Initial prediction (Pseudo Code 1/2, lines 3–4): the warm-start policy from x0, else u = 0.
-  states_[0] = x0;
-  for (std::size_t n = 0; n < steps; ++n) {
-    if (warm_start.policy != nullptr && warm_start.policy->steps() > 0) {
-      const int m = std::min(static_cast<int>(n), warm_start.policy->steps() - 1);
-      inputs_[n] = warm_start.policy->evaluate(m, states_[n]);
-    } else {
-      inputs_[n].setZero();
-    }
-    states_[n + 1] = f.step(states_[n], inputs_[n]);
-    if (!states_[n + 1].allFinite()) {
-      result.status = SolveStatus::kNumericalFailure;
-      result.message = "the initial prediction is not finite";
-      return;
-    }
+  const bool have_policy = warm_start.policy != nullptr && warm_start.policy->steps() > 0;
+  const bool finite = have_policy ? rollOut(problem(), x0, *warm_start.policy, states_, inputs_)
+                                  : rollOutZeroTorque(problem(), x0, states_, inputs_);
+  if (!finite) {
+    result.status = SolveStatus::kNumericalFailure;
+    result.message = "the initial prediction is not finite";
+    return;
   }
 
-  const bool thesis = settings_.mode == TlocMode::kThesis;
-  double regularisation = thesis ? 0.0 : settings_.initial_regularisation;
-  problems::BattingProblem& problem_ref = mutableProblem();
-  double cost = 0.0;
+  Iteration state;
+  state.regularisation = settings_.mode == TlocMode::kThesis ? 0.0 : settings_.initial_regularisation;
   result.status = SolveStatus::kMaxIterations;
-
   for (int iteration = 0; iteration < settings_.iterations; ++iteration) {
-    // The damping term penalises the change against this iteration's prediction. The line search
-    // compares against the current cost under that reference; the thesis' full steps never
-    // compare, so they skip this extra pass over the horizon.
-    problem_ref.setCommandReference(inputs_);
-    if (!thesis) cost = problem().totalCost(states_, inputs_, costSelection());
-    if (!riccati_.run(problem(), states_, inputs_, settings_.linearisation, regularisation, costSelection())) {
-      if (thesis || regularisation > 1e6) {
-        result.status = SolveStatus::kNumericalFailure;
-        result.message = "the Riccati recursion failed (R + BᵀPB not positive definite or non-finite gain)";
-        return;
-      }
-      regularisation *= 10.0;
-      continue;
-    }
-    double step = 1.0;
-    double new_cost = rollout(x0, step);
-    if (!thesis) {
-      while (!(new_cost < cost) && step > settings_.min_step) {
-        step *= 0.5;
-        new_cost = rollout(x0, step);
-      }
-    }
-    if (!std::isfinite(new_cost)) {
-      if (thesis) {
-        result.status = SolveStatus::kNumericalFailure;
-        result.message = "the prediction diverged";
-        return;
-      }
-      regularisation = std::max(regularisation * 10.0, 1e-6);
-      continue;
-    }
-    ++result.iterations;
-    if (!thesis && !(new_cost < cost)) {
-      // No step decreases the cost: the current trajectory is (locally) optimal at this μ.
-      regularisation *= 10.0;
-      result.cost_per_iteration.push_back(cost);
-      if (regularisation > 1e6) {
-        result.status = SolveStatus::kConverged;
-        break;
-      }
-      continue;
-    }
-    const double decrease = (cost - new_cost) / std::max(1.0, std::abs(cost));
-    std::swap(states_, candidate_states_);
-    std::swap(inputs_, candidate_inputs_);
-    cost = new_cost;
-    result.cost_per_iteration.push_back(cost);
-    if (!thesis) {
-      regularisation = std::max(regularisation / 10.0, settings_.initial_regularisation);
-      if (decrease < settings_.relative_tolerance) {
-        result.status = SolveStatus::kConverged;
-        break;
-      }
+    const StepOutcome outcome = step(x0, state, result);
+    if (outcome == StepOutcome::kFailed) return;
+    if (outcome == StepOutcome::kConverged) {
+      result.status = SolveStatus::kConverged;
+      break;
     }
   }
+  finalise(state.cost, result);
+}
 
+TlocSolver::StepOutcome TlocSolver::step(const State& x0, Iteration& state, SolveResult& result) {
+  const bool thesis = settings_.mode == TlocMode::kThesis;
+  // The damping term penalises the change against this iteration's prediction. The line search
+  // compares against the current cost under that reference; the thesis' full steps never
+  // compare, so they skip this extra pass over the horizon.
+  data_.setCommandReference(inputs_);
+  if (!thesis) state.cost = problem().totalCost(states_, inputs_, data_, costSelection());
+  if (!riccati_.run(problem(), data_, states_, inputs_, settings_.linearisation, state.regularisation,
+                    costSelection())) {
+    if (thesis || state.regularisation > 1e6) {
+      result.status = SolveStatus::kNumericalFailure;
+      result.message = "the Riccati recursion failed (R + BᵀPB not positive definite or non-finite gain)";
+      return StepOutcome::kFailed;
+    }
+    state.regularisation *= 10.0;
+    return StepOutcome::kContinue;
+  }
+  double step_length = 1.0;
+  double new_cost = rollout(x0, step_length);
+  if (!thesis) {
+    while (!(new_cost < state.cost) && step_length > settings_.min_step) {
+      step_length *= 0.5;
+      new_cost = rollout(x0, step_length);
+    }
+  }
+  if (!std::isfinite(new_cost)) {
+    if (thesis) {
+      result.status = SolveStatus::kNumericalFailure;
+      result.message = "the prediction diverged";
+      return StepOutcome::kFailed;
+    }
+    state.regularisation = std::max(state.regularisation * 10.0, 1e-6);
+    return StepOutcome::kContinue;
+  }
+  ++result.iterations;
+  if (!thesis && !(new_cost < state.cost)) {
+    // No step decreases the cost: the current trajectory is (locally) optimal at this μ.
+    state.regularisation *= 10.0;
+    result.cost_per_iteration.push_back(state.cost);
+    return state.regularisation > 1e6 ? StepOutcome::kConverged : StepOutcome::kContinue;
+  }
+  const double decrease = (state.cost - new_cost) / std::max(1.0, std::abs(state.cost));
+  std::swap(states_, candidate_states_);
+  std::swap(inputs_, candidate_inputs_);
+  state.cost = new_cost;
+  result.cost_per_iteration.push_back(state.cost);
+  if (thesis) return StepOutcome::kContinue;
+  state.regularisation = std::max(state.regularisation / 10.0, settings_.initial_regularisation);
+  return decrease < settings_.relative_tolerance ? StepOutcome::kConverged : StepOutcome::kContinue;
+}
+
+void TlocSolver::finalise(double cost, SolveResult& result) {
   result.states = states_;
   result.inputs = inputs_;
   result.cost = cost;
   // The policy: the last gains' feedback about the accepted prediction, u_ff = predicted inputs.
   AffinePolicy& policy = result.policy;
-  policy.sample_time_s = f.sampleTime_s();
+  policy.sample_time_s = problem().sampleTime_s();
   policy.resize(steps_);
-  for (std::size_t n = 0; n < steps; ++n) {
+  for (std::size_t n = 0; n < static_cast<std::size_t>(steps_); ++n) {
     policy.gain[n] = riccati_.gains()[n].leftCols<kX>();
     policy.x_ref[n] = states_[n];
     policy.u_ff[n] = inputs_[n];

@@ -14,7 +14,8 @@ void RiccatiRecursion::resize(int steps) {
   scratch_ = gains_;
 }
 
-bool RiccatiRecursion::run(const problems::BattingProblem& problem, const std::vector<State>& states,
+bool RiccatiRecursion::run(const problems::BattingProblem& problem, const problems::ProblemData& data,
+                           const std::vector<State>& states,
                            const std::vector<Input>& inputs, Linearisation linearisation, double regularisation,
                            problems::CostSelection selection) {
   const auto& f = problem.dynamics();
@@ -49,7 +50,7 @@ bool RiccatiRecursion::run(const problems::BattingProblem& problem, const std::v
 
     // Quadratise the stage cost in absolute coordinates: ½ x̄ᵀQ̄x̄ + ½ uᵀRu + uᵀS̄x̄ with
     // Q̄ = [Q q; qᵀ ·], S̄ = [S s].
-    problem.stageExpansion(static_cast<int>(i), xp, up, e, selection);
+    problem.stageExpansion(static_cast<int>(i), xp, up, data, e, selection);
     const State q_affine = e.lx - e.lxx * xp - e.lux.transpose() * up;
     const Input s_affine = e.lu - e.luu * up - e.lux * xp;
 
@@ -81,7 +82,7 @@ bool RiccatiRecursion::run(const problems::BattingProblem& problem, const std::v
   return true;
 }
 
-bool tvlqrPolicy(problems::BattingProblem& problem, const std::vector<State>& states, const std::vector<Input>& inputs,
+bool tvlqrPolicy(const problems::BattingProblem& problem, const std::vector<State>& states, const std::vector<Input>& inputs,
                  AffinePolicy& policy, std::string* failure) {
   const int steps = problem.horizonSteps();
   const auto fail = [&](const std::string& why) {
@@ -98,9 +99,11 @@ bool tvlqrPolicy(problems::BattingProblem& problem, const std::vector<State>& st
   for (const Input& u : inputs) {
     if (!u.allFinite()) return fail("tvlqr: the trajectory has a non-finite input");
   }
-  problem.setCommandReference(inputs);
+  // The damping referenced to the trajectory itself: zero value and slope, only its curvature.
+  problems::ProblemData data = problem.makeData();
+  data.setCommandReference(inputs);
   RiccatiRecursion recursion(steps);
-  if (!recursion.run(problem, states, inputs, Linearisation::kExact, 0.0)) {
+  if (!recursion.run(problem, data, states, inputs, Linearisation::kExact, 0.0)) {
     return fail("tvlqr: the Riccati recursion failed (R + BᵀPB not positive definite or a non-finite gain)");
   }
   policy.sample_time_s = problem.sampleTime_s();

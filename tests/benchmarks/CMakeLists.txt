@@ -1,4 +1,4 @@
-# Google Benchmark programs: `build/release/bin/doggy_benchmarks` (figures in the README).
+# Google Benchmark programs: `build/release/bin/doggy_benchmarks` (figures in docs/benchmarks.md).
 add_executable(doggy_benchmarks bench_model.cpp bench_tloc.cpp bench_nlopt.cpp bench_ipopt.cpp)
 target_link_libraries(doggy_benchmarks PRIVATE doggy::plant doggy::solvers benchmark::benchmark benchmark::benchmark_main doggy::warnings)
 # The test fixtures (tests/support) are shared with the benchmarks.

@@ -2,10 +2,16 @@
 // registered settings (adaptive finite-difference Hessian, TLOC warm start). The time includes
 // the warm start and the TVLQR step; the label gives the status, the Ipopt iterations, the
 // dynamics defect and the hit error of Ipopt's answer.
-// Run: build/release/bin/doggy_benchmarks --benchmark_filter=Ipopt
+// Run: build/release/bin/doggy_benchmarks --benchmark_filter='BM_Ipopt/'
+//
+// BM_IpoptHessian measures docs/solvers.md's table "The Ipopt Hessian, measured": one solve of
+// each Hessian choice on the same task, from each warm start; the counter `ipopt_iterations` and
+// the label give the figures (200 = max_iter, Maximum_Iterations_Exceeded). About two minutes:
+// build/release/bin/doggy_benchmarks --benchmark_filter=IpoptHessian
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
+#include <string>
 
 #include "doggy/problems/batting_problem.hpp"
 #include "doggy/solvers/ipopt.hpp"
@@ -36,5 +42,53 @@ void BM_Ipopt(benchmark::State& state) {
 }
 
 BENCHMARK(BM_Ipopt)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Repetitions(3)->ReportAggregatesOnly(true);
+
+// The rows of the Hessian table: a Hessian and the Gauss–Newton iterations before it.
+struct HessianRow {
+  const char* name;
+  solvers::IpoptHessian hessian;
+  int gauss_newton_iterations;
+};
+constexpr HessianRow kHessianRows[] = {
+    {"kGaussNewton", solvers::IpoptHessian::kGaussNewton, 0},
+    {"kFiniteDifference", solvers::IpoptHessian::kFiniteDifference, 0},
+    {"kConvexifiedFiniteDifference", solvers::IpoptHessian::kConvexifiedFiniteDifference, 0},
+    {"kAdaptiveFiniteDifference", solvers::IpoptHessian::kAdaptiveFiniteDifference, 0},
+    {"kAdaptiveFiniteDifference after 10 Gauss-Newton (default)", solvers::IpoptHessian::kAdaptiveFiniteDifference, 10},
+    {"kLimitedMemory", solvers::IpoptHessian::kLimitedMemory, 0},
+};
+// The warm starts of the table's columns: tloc / tloc-ls / zero torques.
+const char* const kWarmStarts[] = {"tloc", "tloc-ls", ""};
+
+// Arguments: the row, ipopt (0) or ipopt-hit (1), the warm start.
+void BM_IpoptHessian(benchmark::State& state) {
+  const HessianRow& row = kHessianRows[state.range(0)];
+  problems::BattingProblem problem(test::shippedParameters(), test::configWithHorizon(1.0), test::thesisTask());
+  solvers::IpoptSettings settings;
+  settings.hit_as_equality = state.range(1) != 0;
+  settings.hessian = row.hessian;
+  settings.gauss_newton_iterations = row.gauss_newton_iterations;
+  settings.warm_start = solvers::WarmStartSettings{kWarmStarts[state.range(2)]};
+  solvers::IpoptSolver solver(settings);
+  solver.setup(problem);
+  const solvers::SolveResult* result = nullptr;
+  for (auto _ : state) {
+    result = &solver.solve(problems::State::Zero());
+    benchmark::DoNotOptimize(result->cost);
+  }
+  state.counters["ipopt_iterations"] = result->iterations;
+  const std::string warm = *kWarmStarts[state.range(2)] != '\0' ? kWarmStarts[state.range(2)] : "zero torques";
+  char label[240];
+  std::snprintf(label, sizeof label, "%s, %s, from %s: %s, %d iterations, defect %.1e", row.name,
+                settings.hit_as_equality ? "ipopt-hit" : "ipopt", warm.c_str(),
+                solver.lastReport().ipopt_status_name.c_str(), result->iterations,
+                solver.lastReport().max_dynamics_defect);
+  state.SetLabel(label);
+}
+
+BENCHMARK(BM_IpoptHessian)
+    ->ArgsProduct({{0, 1, 2, 3, 4, 5}, {0, 1}, {0, 1, 2}})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -9,20 +9,29 @@
 //     elastic joint of constant inertia), with friction;
 //  3. the batting task of thesis Table 5.1.
 //
-// Each solver must return a finite policy that reproduces its prediction through F; where the
-// problems coincide the solvers must agree. TLOC minimises the thesis' soft-constrained cost,
+// Each solver must return a finite policy that reproduces its prediction through F and keep
+// what its traits promise (solver_registry.hpp; the checks are in solver_checks.hpp, one
+// function per promise); where the problems coincide the solvers must agree. A row whose traits
+// lie is caught (LyingRows), and solvers sharing one const problem answer as each alone. TLOC minimises the thesis' soft-constrained cost,
 // Ipopt and NLopt the smooth task cost under hard limits; away from the limits the barriers are
 // negligible, so the comparisons use the smooth task cost of each answer. NLopt optimises over
 // piecewise-linear torque knots, a subset of the inputs the others choose from: it may not beat
 // them, and must come close.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "doggy/problems/batting_problem.hpp"
 #include "doggy/solvers/solver.hpp"
+#include "doggy/solvers/solver_registry.hpp"
+#include "doggy/solvers/tloc.hpp"
+#include "conformance/solver_checks.hpp"
 #include "support/lq_reference.hpp"
 #include "support/test_parameters.hpp"
 #include "support/thesis_task.hpp"
@@ -36,10 +45,11 @@ using doggy::problems::HitTask;
 using doggy::problems::Input;
 using doggy::problems::State;
 using doggy::solvers::SolveResult;
+using doggy::solvers::SolverEntry;
+using doggy::solvers::SolverRegistry;
+using doggy::solvers::solverRegistry;
 using doggy::test::configWithHorizon;
-
-bool hitIsEquality(const std::string& name) { return name.size() > 4 && name.substr(name.size() - 4) == "-hit"; }
-bool knotParameterised(const std::string& name) { return name.rfind("nlopt", 0) == 0; }
+using doggy::test::joinFailures;
 
 // The same task for every solver: without the barriers TLOC's cost is the smooth task cost the
 // NLP solvers minimise, and where no hard limit is active at the optimum the problems coincide.
@@ -53,24 +63,11 @@ BattingConfig coincidingConfig(double horizon_s, bool command_damping = true) {
   return c;
 }
 
-std::vector<State> rollOutPolicy(const BattingProblem& problem, const doggy::solvers::AffinePolicy& policy,
-                                 const State& x0) {
-  std::vector<State> states{x0};
-  for (int n = 0; n < policy.steps(); ++n) states.push_back(problem.dynamics().step(states.back(), policy.evaluate(n, states.back())));
-  return states;
-}
-
-// The checks every answer must pass: a policy, finite, and its rollout through F reproducing the
-// prediction (to the solver's dynamics tolerance: Ipopt's defects are constraints).
+// Every answer: usable (solver_checks.hpp).
 void expectUsablePolicy(const std::string& name, const BattingProblem& problem, const SolveResult& result,
                         const State& x0) {
-  ASSERT_TRUE(doggy::solvers::hasPolicy(result.status)) << name << ": " << toString(result.status) << " " << result.message;
-  ASSERT_TRUE(result.policy.allFinite()) << name;
-  ASSERT_EQ(result.policy.steps(), problem.horizonSteps()) << name;
-  const std::vector<State> replay = rollOutPolicy(problem, result.policy, x0);
-  double worst = 0.0;
-  for (std::size_t n = 0; n < replay.size(); ++n) worst = std::max(worst, (replay[n] - result.states[n]).cwiseAbs().maxCoeff());
-  EXPECT_LT(worst, 1e-5) << name << ": the policy's rollout leaves the prediction";
+  const doggy::test::Failures failures = doggy::test::usablePolicyFailures(problem, result, x0);
+  EXPECT_TRUE(failures.empty()) << name << ":" << joinFailures(failures);
 }
 
 double smoothCost(const BattingProblem& problem, const SolveResult& result, bool with_hit = true) {
@@ -98,16 +95,17 @@ TEST(SolverConformance, UnconstrainedLqProblemMatchesTheKktSolution) {
   std::printf("LQ: optimal cost %.6g (zero input %.6g)\n", optimum, passive);
   ASSERT_LT(optimum, 0.9 * passive);  // the problem is not trivial
 
-  for (const std::string& name : doggy::solvers::registeredSolverNames()) {
-    if (hitIsEquality(name)) continue;  // no hit here: the -hit variants coincide with their base
-    const auto solver = doggy::solvers::makeSolver(name);
+  for (const SolverEntry& row : solverRegistry().rows()) {
+    if (row.traits.hit_as_equality) continue;  // no hit here: those coincide with their hit-as-cost kin
+    const std::string& name = row.name;
+    const auto solver = solverRegistry().make(name);
     solver->setup(problem);
     const SolveResult& result = solver->solve(x0);
     expectUsablePolicy(name, problem, result, x0);
     const double cost = problem.totalCost(result.states, result.inputs);
     std::printf("LQ: %-8s cost %.6g (%+.2e relative to the KKT optimum)\n", name.c_str(), cost, cost / optimum - 1.0);
     EXPECT_GT(cost, optimum * (1.0 - 1e-5)) << name << " beats the optimum of an LQ problem";
-    EXPECT_LT(cost, optimum * (1.0 + (knotParameterised(name) ? 5e-2 : 1e-3))) << name;
+    EXPECT_LT(cost, optimum * (1.0 + doggy::test::knotTolerance(row.traits, 1e-3, 5e-2))) << name;
   }
 }
 
@@ -124,8 +122,9 @@ TEST(SolverConformance, SingleElasticJointAgreesAcrossSolvers) {
   BattingProblem problem(parameters, coincidingConfig(0.6, false), task);
 
   std::map<std::string, double> costs;
-  for (const std::string& name : doggy::solvers::registeredSolverNames()) {
-    const auto solver = doggy::solvers::makeSolver(name);
+  for (const SolverEntry& row : solverRegistry().rows()) {
+    const std::string& name = row.name;
+    const auto solver = solverRegistry().make(name);
     solver->setup(problem);
     const SolveResult& result = solver->solve(State::Zero());
     expectUsablePolicy(name, problem, result, State::Zero());
@@ -157,11 +156,15 @@ TEST_P(BattingTaskConformance, EverySolverAnswersAndTheyAgree) {
   task.velocity_mps = {1.7629, 1.7629, 0.0};
   BattingProblem problem(doggy::test::shippedParameters(), coinciding ? coincidingConfig(1.0) : configWithHorizon(1.0), task);
   std::map<std::string, double> costs;
-  for (const std::string& name : doggy::solvers::registeredSolverNames()) {
-    const auto solver = doggy::solvers::makeSolver(name);
+  for (const SolverEntry& row : solverRegistry().rows()) {
+    const std::string& name = row.name;
+    const auto solver = solverRegistry().make(name);
     solver->setup(problem);
     const SolveResult& result = solver->solve(State::Zero());
-    expectUsablePolicy(name, problem, result, State::Zero());
+    // Every check the traits call for (hard limits, the hit as equality, the iteration count,
+    // reentrancy, real time) and a usable policy.
+    const doggy::test::Failures failures = doggy::test::traitFailures(solverRegistry(), row, problem, State::Zero(), result);
+    EXPECT_TRUE(failures.empty()) << name << ":" << joinFailures(failures);
     const State& at_hit = result.states[static_cast<std::size_t>(problem.hitStep())];
     const double hit_error_m = (problem.dynamics().model().chain().headPosition(at_hit.head<3>()) - task.position_m).norm();
     costs[name] = smoothCost(problem, result);
@@ -171,15 +174,10 @@ TEST_P(BattingTaskConformance, EverySolverAnswersAndTheyAgree) {
                 "max |u| %.2f N m (limit %.2f)\n", coinciding ? "no soft terms" : "thesis costs", name.c_str(),
                 toString(result.status), result.iterations, result.solve_time_s, costs[name], 1e3 * hit_error_m,
                 max_torque_Nm, problem.hardConstraints().torque_limit_Nm);
-    if (name != "tloc") {  // the thesis' four iterations are not converged (README, TLOC)
+    // A converged answer hits (the thesis' four TLOC iterations are not converged: status
+    // max iterations, docs/solvers.md, TLOC).
+    if (result.status == doggy::solvers::SolveStatus::kConverged) {
       EXPECT_LT(hit_error_m, 1e-3) << name;
-    }
-    if (hitIsEquality(name)) {
-      EXPECT_LT(hit_error_m, 5e-5) << name;  // the equality tolerance of the NLopt variant
-    }
-    if (name.rfind("ipopt", 0) == 0 || knotParameterised(name)) {
-      EXPECT_LE(result.max_torque_violation_Nm, 1e-6) << name << " breaks the hard torque limit";
-      EXPECT_LE(result.max_joint_limit_violation_rad, 1e-4) << name << " breaks a hard joint limit";
     }
   }
   ASSERT_TRUE(costs.count("tloc-ls") && costs.count("ipopt"));
@@ -202,5 +200,116 @@ TEST_P(BattingTaskConformance, EverySolverAnswersAndTheyAgree) {
 
 INSTANTIATE_TEST_SUITE_P(ThesisAndCoincidingCosts, BattingTaskConformance, ::testing::Values(false, true),
                          [](const ::testing::TestParamInfo<bool>& param_info) { return param_info.param ? "NoSoftTerms" : "ThesisCosts"; });
+
+// --- one const problem, many solvers (the problem/data split) -------------------------------------
+
+// Every registered solver set up on one shared const problem, solved in turn (twice, so each
+// solve follows another solver's), answers as each alone on its own problem; the reentrant ones
+// also in parallel threads on the shared problem (traitFailures checks that on the batting task).
+TEST(SolverConformance, SolversSharingOneConstProblemAnswerAsEachAlone) {
+  const BattingConfig config = configWithHorizon(0.6);
+  HitTask task = doggy::test::thesisTask();
+  task.hit_time_s = 0.4;
+  const auto& parameters = doggy::test::shippedParameters();
+  std::vector<SolveResult> alone;
+  for (const SolverEntry& row : solverRegistry().rows()) {
+    const BattingProblem own(parameters, config, task);
+    const auto solver = solverRegistry().make(row.name);
+    solver->setup(own);
+    alone.push_back(solver->solve(State::Zero()));
+    expectUsablePolicy(row.name, own, alone.back(), State::Zero());
+  }
+
+  const BattingProblem shared(parameters, config, task);
+  std::vector<std::unique_ptr<doggy::solvers::Solver>> solvers;
+  for (const SolverEntry& row : solverRegistry().rows()) {
+    solvers.push_back(solverRegistry().make(row.name));
+    solvers.back()->setup(shared);
+  }
+  for (int round = 0; round < 2; ++round) {
+    for (std::size_t i = 0; i < solvers.size(); ++i) {
+      EXPECT_TRUE(doggy::test::sameAnswer(solvers[i]->solve(State::Zero()), alone[i]))
+          << solverRegistry().rows()[i].name << ", round " << round << ": the shared problem changed the answer";
+    }
+  }
+
+  // The reentrant ones all at once, one thread each, on the shared problem.
+  std::vector<SolveResult> in_thread(solvers.size());
+  std::vector<std::thread> threads;
+  for (std::size_t i = 0; i < solvers.size(); ++i) {
+    if (!solverRegistry().rows()[i].traits.reentrant) continue;
+    threads.emplace_back([&, i] { in_thread[i] = solvers[i]->solve(State::Zero()); });
+  }
+  for (std::thread& thread : threads) thread.join();
+  for (std::size_t i = 0; i < solvers.size(); ++i) {
+    if (!solverRegistry().rows()[i].traits.reentrant) continue;
+    EXPECT_TRUE(doggy::test::sameAnswer(in_thread[i], alone[i]))
+        << solverRegistry().rows()[i].name << ": the parallel solve on the shared problem changed the answer";
+  }
+}
+
+// --- traits that lie are caught ----------------------------------------------------------------
+
+// task-001 of experiments/tasks/default.csv: the thesis' four TLOC iterations leave the joint
+// range there by 0.57 rad (docs/benchmarks.md).
+HitTask defaultTask001() {
+  HitTask task;
+  task.hit_time_s = 0.3357812774578618;
+  task.position_m = {-0.1573887665022062, 0.4899035424676131, 1.882373561504029};
+  task.velocity_mps = {0.04580602119484393, 1.2685502570252714, -0.7067149056832003};
+  return task;
+}
+
+SolverEntry tlocRowClaiming(const std::string& name, doggy::solvers::SolverTraits traits) {
+  return {name, "the thesis' TLOC under false traits", traits,
+          [](const doggy::solvers::SolverOverrides& overrides) {
+            doggy::solvers::TlocSettings settings;
+            if (overrides.iterations) settings.iterations = *overrides.iterations;
+            return std::make_unique<doggy::solvers::TlocSolver>(settings);
+          },
+          {}};
+}
+
+bool mentions(const doggy::test::Failures& failures, const std::string& what) {
+  return std::any_of(failures.begin(), failures.end(),
+                     [&what](const std::string& f) { return f.find(what) != std::string::npos; });
+}
+
+TEST(SolverConformance, LyingRowsAreCaught) {
+  doggy::solvers::SolverTraits hard_limits = solverRegistry().find("tloc")->traits;
+  hard_limits.hard_limits = true;
+  doggy::solvers::SolverTraits hit_as_equality = solverRegistry().find("tloc")->traits;
+  hit_as_equality.hit_as_equality = true;
+  hit_as_equality.real_time = false;
+  // Claims an iteration count, but its factory ignores the override.
+  SolverEntry deaf = tlocRowClaiming("tloc-deaf", solverRegistry().find("tloc")->traits);
+  deaf.factory = [](const doggy::solvers::SolverOverrides&) { return std::make_unique<doggy::solvers::TlocSolver>(); };
+  // tloc-ls claiming real time: its line search and convergence test make its work vary.
+  SolverEntry not_fixed = *solverRegistry().find("tloc-ls");
+  not_fixed.name = "tloc-ls-real-time";
+  not_fixed.traits.real_time = true;
+  const SolverRegistry liars({tlocRowClaiming("tloc-hard", hard_limits), tlocRowClaiming("tloc-hit", hit_as_equality),
+                              deaf, not_fixed});
+
+  const BattingProblem task_001(doggy::test::shippedParameters(), configWithHorizon(1.0), defaultTask001());
+  const BattingProblem table_5_1(doggy::test::shippedParameters(), configWithHorizon(1.0), doggy::test::thesisTask());
+  const auto check = [&liars](const std::string& name, const BattingProblem& problem) {
+    const auto solver = liars.make(name);
+    solver->setup(problem);
+    const SolveResult& result = solver->solve(State::Zero());
+    const doggy::test::Failures failures = doggy::test::traitFailures(liars, *liars.find(name), problem, State::Zero(), result);
+    std::printf("%s:%s\n", name.c_str(), joinFailures(failures).c_str());
+    return failures;
+  };
+  EXPECT_TRUE(mentions(check("tloc-hard", task_001), "hard limits: a joint leaves its range"));
+  EXPECT_TRUE(mentions(check("tloc-hit", table_5_1), "hit as equality: the head misses p_d"));
+  EXPECT_TRUE(mentions(check("tloc-deaf", table_5_1), "iteration count: 4 iterations with an override of 1"));
+  EXPECT_TRUE(mentions(check("tloc-ls-real-time", table_5_1), "real time: the work is not fixed"));
+  // The same solver under its true traits passes the same checks.
+  const auto tloc = solverRegistry().make("tloc");
+  tloc->setup(task_001);
+  const SolveResult& honest = tloc->solve(State::Zero());
+  EXPECT_TRUE(doggy::test::traitFailures(solverRegistry(), *solverRegistry().find("tloc"), task_001, State::Zero(), honest).empty());
+}
 
 }  // namespace

@@ -327,7 +327,7 @@ TEST(BattingProblem, ZeroWeightsLeaveTermsOut) {
   EXPECT_TRUE(problem->activeTerms(problem->horizonSteps()).empty());
   std::mt19937_64 generator(3);
   EXPECT_EQ(problem->terminalCost(randomState(generator)), 0.0);
-  EXPECT_NO_THROW(problem->setCommandReference(std::vector<Input>(250, Input::Ones())));
+  EXPECT_NO_THROW(problem->makeData().setCommandReference(std::vector<Input>(250, Input::Ones())));
 }
 
 TEST(BattingProblem, TerminalCostIsTheScaledReturnCost) {
@@ -407,11 +407,14 @@ TEST(BattingProblem, StageAndTerminalCostsAllocateNothing) {
   const State x = randomState(generator);
   const Input u = randomInput(generator);
   CostExpansion e;
+  const ProblemData data = problem->makeData();
   double sum = 0.0;
   const long before = g_allocations.load();
   for (int n = 0; n < problem->horizonSteps(); ++n) {
     problem->stageExpansion(n, x, u, e);
     sum += e.value + problem->stageCost(n, x, u);
+    problem->stageExpansion(n, x, u, data, e);
+    sum += e.value + problem->stageCost(n, x, u, data);
   }
   problem->terminalExpansion(x, e);
   sum += e.value + problem->terminalCost(x);
@@ -420,7 +423,7 @@ TEST(BattingProblem, StageAndTerminalCostsAllocateNothing) {
   EXPECT_TRUE(std::isfinite(sum));
 }
 
-TEST(BattingProblem, CommandReferenceSetsTheDamping) {
+TEST(BattingProblem, ProblemDataSetsTheDamping) {
   const auto problem = makeProblem();
   const double delta = shippedConfig().weights.command_damping_per_Nm2;
   std::mt19937_64 generator(8);
@@ -428,15 +431,25 @@ TEST(BattingProblem, CommandReferenceSetsTheDamping) {
   const Input u = randomInput(generator);
   const int n = 42;
   const double with_zero_reference = problem->stageCost(n, x, u);
+  ProblemData data = problem->makeData();
+  EXPECT_EQ(problem->stageCost(n, x, u, data), with_zero_reference);  // fresh data: u_ref = 0
   std::vector<Input> reference(static_cast<std::size_t>(problem->horizonSteps()), Input::Zero());
   reference[static_cast<std::size_t>(n)] = u;
-  problem->setCommandReference(reference);
-  const double with_reference_u = problem->stageCost(n, x, u);
+  data.setCommandReference(reference);
+  const double with_reference_u = problem->stageCost(n, x, u, data);
   EXPECT_NEAR(with_zero_reference - with_reference_u, delta * u.squaredNorm(), 1e-9);
   // The other steps keep their (zero) reference.
-  EXPECT_NEAR(problem->stageCost(n + 1, x, u) - problem->stageCost(n, x, u), delta * u.squaredNorm(), 1e-9);
+  EXPECT_NEAR(problem->stageCost(n + 1, x, u, data) - problem->stageCost(n, x, u, data), delta * u.squaredNorm(), 1e-9);
+  // The problem itself is untouched: without the data the reference is still zero.
+  EXPECT_EQ(problem->stageCost(n, x, u), with_zero_reference);
+  // The expansion and the total cost read the same reference.
+  CostExpansion e;
+  problem->stageExpansion(n, x, u, data, e);
+  EXPECT_NEAR(e.value, with_reference_u, 1e-12 * with_reference_u);
 
-  EXPECT_THROW(problem->setCommandReference(std::vector<Input>(10)), std::invalid_argument);
+  EXPECT_THROW(data.setCommandReference(std::vector<Input>(10)), std::invalid_argument);
+  EXPECT_THROW(problem->stageCost(n, x, u, ProblemData(10)), std::invalid_argument);
+  EXPECT_THROW(problem->stageCost(problem->horizonSteps(), x, u, data), std::out_of_range);
 }
 
 TEST(BattingProblem, HardConstraintsComeFromTheParameters) {

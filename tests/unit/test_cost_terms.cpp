@@ -106,9 +106,7 @@ std::vector<TermCase> allTerms() {
   }
   cases.push_back({"command_damping",
                    [](const Targets& t) {
-                     auto damping = std::make_unique<CommandDamping>(1e-2);
-                     damping->setReference(t.reference_Nm);
-                     return damping;
+                     return std::make_unique<CommandDamping>(1e-2, t.reference_Nm);
                    },
                    {},
                    0.0});

@@ -247,8 +247,9 @@ void expectFeasibleTrajectoryAndPolicy(BattingProblem& problem, const IpoptSolve
   EXPECT_GE(result.iterations, 1);
   EXPECT_EQ(result.cost_per_iteration.size(), static_cast<std::size_t>(result.iterations));
   // The reported cost is the full thesis cost of the reported trajectory.
-  problem.setCommandReference(result.inputs);
-  EXPECT_NEAR(result.cost, problem.totalCost(result.states, result.inputs), 1e-9 * result.cost);
+  doggy::problems::ProblemData answer_data = problem.makeData();
+  answer_data.setCommandReference(result.inputs);
+  EXPECT_NEAR(result.cost, problem.totalCost(result.states, result.inputs, answer_data), 1e-9 * result.cost);
   // The reported states are Ipopt's answer, a trajectory of F to the constraint tolerance...
   double defect = 0.0;
   for (int n = 0; n < problem.horizonSteps(); ++n) {
@@ -448,10 +449,10 @@ TEST(Ipopt, BadInputIsAStatusOrAClearError) {
   settings.deadline_s = -1.0;
   EXPECT_THROW(IpoptSolver{settings}, std::invalid_argument);
   settings = {};
-  settings.warm_start_solver = "ipopt";
+  settings.warm_start.solver = "ipopt";
   EXPECT_THROW(IpoptSolver{settings}, std::invalid_argument);
   settings = {};
-  settings.warm_start_solver = "no-such-solver";
+  settings.warm_start.solver = "no-such-solver";
   EXPECT_THROW(IpoptSolver{settings}, std::invalid_argument);
   settings = {};
   settings.ipopt_options = "no_such_option 3";

@@ -26,7 +26,7 @@ using doggy::problems::State;
 using doggy::solvers::JointLimitConstraints;
 using doggy::solvers::NloptSettings;
 using doggy::solvers::NloptSolver;
-using doggy::solvers::NloptWarmStart;
+using doggy::solvers::WarmStartSettings;
 using doggy::solvers::SolveStatus;
 using doggy::test::shippedParameters;
 using doggy::test::thesisTask;
@@ -153,7 +153,7 @@ TEST(NloptKnots, InterpolationRespectsTheKnotBoundsAndFitsBackExactly) {
   for (const double spacing : {0.02, 0.018, 0.004}) {
     NloptSettings s;
     s.knot_spacing_s = spacing;
-    s.warm_start = NloptWarmStart::kZero;
+    s.warm_start = WarmStartSettings::zeroTorque();
     NloptSolver solver(s);
     solver.setup(problem);
     // The fewest knots that cover u_{N−1} at t = 0.996 s.
@@ -181,7 +181,7 @@ TEST(NloptGradients, ObjectiveGradientMatchesCentralDifferences) {
     NloptSettings s;
     s.hit_as_equality = hit_as_equality;  // the objective with and without the hit terms
     s.knot_spacing_s = 0.018;             // interpolation weights that are not multiples of 1/5
-    s.warm_start = NloptWarmStart::kZero;
+    s.warm_start = WarmStartSettings::zeroTorque();
     NloptSolver solver(s);
     solver.setup(problem);
     State x0 = State::Zero();
@@ -208,7 +208,7 @@ TEST(NloptGradients, JointLimitJacobiansMatchCentralDifferences) {
     NloptSettings s;
     s.joint_limits = mode;
     s.smooth_max_sharpness = 20.0;  // soft enough that several samples share the weight
-    s.warm_start = NloptWarmStart::kZero;
+    s.warm_start = WarmStartSettings::zeroTorque();
     NloptSolver solver(s);
     solver.setup(problem);
     // Large torques swing the joints well into their ranges (and beyond: values of either sign).
@@ -231,7 +231,7 @@ TEST(NloptGradients, HitEqualityJacobianMatchesCentralDifferences) {
   BattingProblem problem(shippedParameters(), shortConfig(), thesisTask());
   NloptSettings s;
   s.hit_as_equality = true;
-  s.warm_start = NloptWarmStart::kZero;
+  s.warm_start = WarmStartSettings::zeroTorque();
   NloptSolver solver(s);
   solver.setup(problem);
   ASSERT_EQ(solver.hitConstraintCount(), 4);
@@ -339,7 +339,7 @@ TEST(Nlopt, DeadlineEndsTheSolveWithAUsableAnswer) {
 
   // From zero knots, NLopt's own maxtime ends it.
   s.deadline_s = 0.05;
-  s.warm_start = NloptWarmStart::kZero;
+  s.warm_start = WarmStartSettings::zeroTorque();
   NloptSolver solver(s);
   solver.setup(problem);
   const auto& r = solver.solve(State::Zero());
@@ -356,7 +356,7 @@ TEST(Nlopt, EvaluationBudgetAndInvalidInputAreStatuses) {
   BattingProblem problem(shippedParameters(), shortConfig(), thesisTask());
   NloptSettings s;
   s.max_evaluations = 5;
-  s.warm_start = NloptWarmStart::kZero;
+  s.warm_start = WarmStartSettings::zeroTorque();
   NloptSolver solver(s);
   EXPECT_THROW(solver.solve(State::Zero()), std::logic_error);  // before setup
   solver.setup(problem);
@@ -378,7 +378,7 @@ TEST(Nlopt, WarmStartsFromAGivenPolicy) {
   const doggy::solvers::AffinePolicy policy = tloc->solve(State::Zero()).policy;
   ASSERT_GT(policy.steps(), 0);
   NloptSettings s;
-  s.warm_start = NloptWarmStart::kZero;  // the policy must win over this
+  s.warm_start = WarmStartSettings::zeroTorque();  // the policy must win over this
   NloptSolver solver(s);
   solver.setup(problem);
   doggy::solvers::WarmStart warm;
@@ -414,7 +414,7 @@ TEST(Nlopt, WaitingTaskReturnsToRestWithoutHitConstraints) {
   BattingProblem problem(shippedParameters(), shortConfig(), std::nullopt);
   NloptSettings s;
   s.hit_as_equality = true;  // nothing to hit: no equalities, and no crash for the missing task
-  s.warm_start = NloptWarmStart::kZero;
+  s.warm_start = WarmStartSettings::zeroTorque();
   NloptSolver solver(s);
   solver.setup(problem);
   EXPECT_EQ(solver.hitConstraintCount(), 0);

@@ -41,7 +41,8 @@ class RiccatiAgainstKkt : public ::testing::TestWithParam<Linearisation> {};
 
 TEST_P(RiccatiAgainstKkt, GainsReproduceTheLqOptimum) {
   // A short waiting horizon from a displaced, moving state: the return, torque, vibration and
-  // both barriers are active, with the command damping referenced to the trajectory.
+  // both barriers are active, with the command damping referenced away from the trajectory (to
+  // zero: fresh ProblemData, the reference the KKT solution's data-less expansions use).
   const BattingConfig config = configWithHorizon(0.08);  // 20 steps
   BattingProblem problem(shippedParameters(), config, std::nullopt);
   State x0 = State::Zero();
@@ -50,12 +51,10 @@ TEST_P(RiccatiAgainstKkt, GainsReproduceTheLqOptimum) {
   x0.segment<3>(6) << 0.31, -0.19, 0.26;
   std::vector<Input> up(static_cast<std::size_t>(problem.horizonSteps()), Input(2.0, -1.0, 0.5));
   const std::vector<State> xp = rollOut(problem, x0, up);
-  std::vector<Input> reference = up;
-  for (Input& u : reference) u *= 0.5;  // a damping reference away from the trajectory
-  problem.setCommandReference(reference);
+  const doggy::problems::ProblemData zero_reference = problem.makeData();
 
   RiccatiRecursion recursion(problem.horizonSteps());
-  ASSERT_TRUE(recursion.run(problem, xp, up, GetParam(), 0.0));
+  ASSERT_TRUE(recursion.run(problem, zero_reference, xp, up, GetParam(), 0.0));
   const std::vector<Input> u_kkt = doggy::test::solveLqByKkt(problem, xp, up, GetParam());
 
   // Roll the linear model forward under u = K̄ x̄ and compare with the KKT optimum.

@@ -42,7 +42,9 @@ struct BattingWeights {
 
 struct BattingConfig {
   double horizon_s = 0.0;                     ///< T; N = round(T / T_s) steps
-  int model_substeps = 0;                     ///< RK4 substeps of F
+  /// RK4 substeps of the controllers' F. No default in code: batting.yaml's model.substeps (a
+  /// required key) is their one source; robot::kDefaultSubsteps is the model's own default.
+  int model_substeps = 0;
   robot::InputHold input_hold = robot::InputHold::kTorque;
   TaskTolerances task_tolerances;
   BattingWeights weights;
@@ -76,6 +78,23 @@ struct CostSelection {
   static CostSelection smoothTask(bool with_hit) { return {with_hit, false, false}; }
 };
 
+/// The per-solve data of a BattingProblem (crocoddyl's model/data split): what a solver's
+/// iteration sets, kept out of the problem so that one const problem serves several solvers and
+/// threads at once. Today that is the command-damping reference u_ref,n of §5.4.2 (the previous
+/// iteration's commands), zero until set. Make one with BattingProblem::makeData().
+class ProblemData {
+ public:
+  /// Sized for a horizon of `horizon_steps` steps, every reference zero.
+  explicit ProblemData(int horizon_steps = 0);
+  int horizonSteps() const { return static_cast<int>(command_reference_Nm_.size()); }
+  /// Sets u_ref,n = inputs[n], n = 0..N−1. Throws std::invalid_argument for another count.
+  void setCommandReference(const std::vector<Input>& inputs);
+  const Input& commandReference(int n) const { return command_reference_Nm_[static_cast<std::size_t>(n)]; }
+
+ private:
+  std::vector<Input> command_reference_Nm_;
+};
+
 class BattingProblem {
  public:
   /// Validates the task (TaskError) and builds the cost terms. `model_parameters` is the
@@ -94,34 +113,50 @@ class BattingProblem {
   /// n_d, or −1 when waiting.
   int hitStep() const { return hit_step_; }
 
-  /// Stage cost ℓ_n(x_n, u_n), n = 0..N−1, and its expansion. The expansion functions overwrite
+  /// Per-solve data for this problem: command-damping references zero.
+  ProblemData makeData() const { return ProblemData(horizon_steps_); }
+
+  /// Stage cost ℓ_n(x_n, u_n), n = 0..N−1, and its expansion, the command damping referenced to
+  /// `data` (the overloads without it: to u_ref = 0). The expansion functions overwrite
   /// `expansion` (unlike CostTerm::addExpansion, which adds). Neither allocates. n outside the
-  /// range throws std::out_of_range.
+  /// range throws std::out_of_range, data of another horizon std::invalid_argument.
   double stageCost(int n, const State& x, const Input& u, CostSelection selection = {}) const;
+  double stageCost(int n, const State& x, const Input& u, const ProblemData& data, CostSelection selection = {}) const;
   void stageExpansion(int n, const State& x, const Input& u, CostExpansion& expansion,
+                      CostSelection selection = {}) const;
+  void stageExpansion(int n, const State& x, const Input& u, const ProblemData& data, CostExpansion& expansion,
                       CostSelection selection = {}) const;
   /// Terminal cost ℓ_N(x_N) (the return cost, scaled), and its expansion (lu, luu, lux zero).
   double terminalCost(const State& x) const;
   void terminalExpansion(const State& x, CostExpansion& expansion) const;
-  /// Total cost of a trajectory (x_0..x_N, u_0..u_{N−1}).
+  /// Total cost of a trajectory (x_0..x_N, u_0..u_{N−1}), the command damping as stageCost's.
   double totalCost(const std::vector<State>& states, const std::vector<Input>& inputs,
                    CostSelection selection = {}) const;
+  double totalCost(const std::vector<State>& states, const std::vector<Input>& inputs, const ProblemData& data,
+                   CostSelection selection = {}) const;
 
-  /// The terms active at step n (0..N; N is terminal), for reporting and tests.
+  /// The terms active at step n (0..N; N is terminal), for reporting and tests. The command
+  /// damping among them is referenced to u_ref = 0 (its per-solve reference is ProblemData's).
   std::vector<const CostTerm*> activeTerms(int n, CostSelection selection = {}) const;
-
-  /// Sets the command-damping references u_ref,n (the previous iteration's commands).
-  void setCommandReference(const std::vector<Input>& inputs);
 
   HardConstraints hardConstraints(bool hit_as_equality = false) const;
 
  private:
   // The terms of one stage in a fixed-size list, so stageCost/stageExpansion allocate nothing.
+  // The command damping is not among them: its reference comes with each call (dampingActive).
   struct StageTerms {
-    std::array<const CostTerm*, 8> term{};
+    std::array<const CostTerm*, 7> term{};
     std::size_t count = 0;
   };
   StageTerms stageTerms(int n, CostSelection selection) const;
+  bool dampingActive(CostSelection selection) const { return selection.command_damping && damping_ != nullptr; }
+  // The shared bodies of the overloads; data == nullptr: u_ref = 0.
+  double stageCostAbout(int n, const State& x, const Input& u, const ProblemData* data, CostSelection selection) const;
+  void stageExpansionAbout(int n, const State& x, const Input& u, const ProblemData* data, CostExpansion& expansion,
+                           CostSelection selection) const;
+  double totalCostAbout(const std::vector<State>& states, const std::vector<Input>& inputs, const ProblemData* data,
+                        CostSelection selection) const;
+  void requireData(const ProblemData& data) const;
 
   BattingConfig config_;
   Task task_;
@@ -137,7 +172,7 @@ class BattingProblem {
   std::unique_ptr<VibrationCost> vibration_;
   std::unique_ptr<JointLimitBarrier> joint_barrier_;
   std::unique_ptr<TorqueBarrier> torque_barrier_;
-  std::vector<CommandDamping> damping_;  // one per step (its reference differs per step)
+  std::unique_ptr<CommandDamping> damping_;  // referenced to zero; per solve: ProblemData
 };
 
 }  // namespace doggy::problems

@@ -165,18 +165,24 @@ class TorqueBarrier final : public CostTerm {
 
 /// Damping of the command change between nonlinear iterations: δ ‖u − u_ref‖², with u_ref the
 /// previous iteration's command at this step (thesis §5.4.2, "Damping"). Exact.
+///
+/// The reference belongs to a solve, not to the task: BattingProblem keeps one term and passes
+/// each step's u_ref from the solver's ProblemData to valueAbout/addExpansionAbout. The
+/// CostTerm interface (value(x, u), addExpansion(x, u, e)) uses the reference given here.
 class CommandDamping final : public CostTerm {
  public:
-  explicit CommandDamping(double weight_per_Nm2);
+  explicit CommandDamping(double weight_per_Nm2, const Input& reference_Nm = Input::Zero());
   std::string_view name() const override { return "command_damping"; }
-  void setReference(const Input& reference_Nm) { reference_Nm_ = reference_Nm; }
   double value(const State& x, const Input& u) const override;
   void addExpansion(const State& x, const Input& u, CostExpansion& e) const override;
   bool exactHessian() const override { return true; }
+  /// The same term about another reference u_ref (N m).
+  double valueAbout(const Input& u, const Input& reference_Nm) const;
+  void addExpansionAbout(const Input& u, const Input& reference_Nm, CostExpansion& e) const;
 
  private:
   double weight_;
-  Input reference_Nm_ = Input::Zero();
+  Input reference_Nm_;
 };
 
 }  // namespace doggy::problems

@@ -1,5 +1,5 @@
 #pragma once
-// From the PC's double-precision world to the firmware's float32 one (architecture.md: "every
+// From the PC's double-precision world to the firmware's float32 one (docs/architecture.md: "every
 // solver feeds the same exporter"):
 //   - firmwareConfig: the robot model the microcontroller's Kalman filter, motor driver and
 //     fallback controller need (firmware_config.hpp), computed once from a parameter file;

@@ -9,38 +9,15 @@
 // the thesis' barriers of §5.4.2), and the hit is either the task cost of §5.4.1 ("ipopt") or the
 // equalities f_kin(q_{n_d}) = p_d, f_vel(q_{n_d}, q̇_{n_d}) = v_d (eq. (3.1), (5.6); "ipopt-hit").
 //
-// Hessian (IpoptHessian). The friction sigmoid of eq. (3.14) (tanh(200 θ̇)) makes F nearly
-// non-smooth where a motor velocity crosses zero, which the batting motion does twice per joint.
-// Measured on the Table 5.1 task (250 steps, 3750 variables), Ipopt iterations and wall time on
-// the shared 2-core machine, from the warm starts tloc / tloc-ls / zero torques (tests/benchmarks
-// has the default's timing):
-//                                    ipopt                        ipopt-hit
-//   kGaussNewton                    200+ / 200+ / 200+            200+ / 200+ / 200+
-//   kFiniteDifference               200+ / 65 / 200+              44 / 40 / 181
-//   kConvexifiedFiniteDifference    25 / 19 / 21                  32 / 15 / 78
-//   kAdaptiveFiniteDifference       26 / 17 / 31                  17 / 18 / 73
-//     with 10 Gauss–Newton first    21 / 17 / 19  (0.4–0.5 s)     16 / 17 / 55  (0.3–2.8 s)
-//   kLimitedMemory                  200+ (defects 0.1–0.3)        200+
-// (200+: Maximum_Iterations_Exceeded.) Gauss–Newton cycles: near the zero crossings the neglected
-// curvature λᵀ∂²F is larger than the cost Hessian, so its full steps overshoot and the filter
-// accepts them (with Ipopt's monotone barrier it converged in 122 iterations from "tloc", with
-// the adaptive one not at all). The exact curvature is strongly indefinite away from the answer
-// (at the derivative test's point the most negative eigenvalue is −671 against a largest entry
-// of 309), so Ipopt regularises the whole Hessian and creeps; clipping each stage block to positive semidefinite fixes that, but where
-// the clipping stays active at the answer it converges only linearly (a gentle task from TLOC's
-// optimum: 152 iterations against 27 exact). L-BFGS cannot resolve the curvature with a short
-// history. The default, kAdaptiveFiniteDifference after 10 Gauss–Newton iterations (each a
-// fifth of the cost of a finite-difference one: 15 Jacobians of F per stage), converged in every
-// case above and on the gentle task (27). mu_strategy is "adaptive" (from "tloc", convexified:
-// 17 iterations against 23 with the monotone update for ipopt, 20 against 20 for ipopt-hit).
+// Hessian (IpoptHessian): see docs/solvers.md, section "The Ipopt Hessian, measured".
 //
-// Warm start: the policy given (rolled out from x_0 through F), otherwise an internal solve of
-// `warm_start_solver` ("tloc-ls", 40 ms) on the same problem, or (none or failed) the
-// zero-torque rollout. Only the primal point is passed (no multipliers); Ipopt moves it into the
+// Warm start (warm_start.hpp): the policy given (rolled out from x_0 through F), otherwise an
+// internal solve of `warm_start.solver` ("tloc-ls", 40 ms) on the same problem, or (none or
+// failed) the zero-torque rollout. Only the primal point is passed (no multipliers); Ipopt moves it into the
 // bounds. Why tloc-ls: on 100 random tasks (`doggy bench --random 100 --seed 2`) Ipopt converged
 // on 97 from the thesis' "tloc" (whose four steps leave the joint range by up to 1.1 rad and
 // τ_lim by 300 N m on such tasks: two Restoration_Failed, one iteration cap), on more from
-// tloc-ls's answer, which is inside every limit (README, `doggy bench`).
+// tloc-ls's answer, which is inside every limit (docs/benchmarks.md, `doggy bench`).
 //
 // Result: states and inputs are Ipopt's answer (a trajectory of F to constraint_tolerance); if
 // Ipopt stopped early with larger defects, the rollout from x_0 of the TVLQR policy about its
@@ -49,17 +26,21 @@
 // itself, i.e. zero) so that it compares across solvers; Ipopt's own objective (the smooth task
 // costs) is lastReport().smooth_objective.
 
+#include <chrono>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <Eigen/Core>
 
 #include "doggy/solvers/multiple_shooting_nlp.hpp"
 #include "doggy/solvers/solver.hpp"
+#include "doggy/solvers/warm_start.hpp"
 
 namespace doggy::solvers {
 
-/// How Ipopt gets the Lagrangian Hessian (see the file comment for the measurements).
+/// How Ipopt gets the Lagrangian Hessian (measured against each other in docs/solvers.md, "The
+/// Ipopt Hessian, measured").
 enum class IpoptHessian {
   kGaussNewton,                  ///< lxx, luu, lux of the costs (Gauss–Newton for the hit terms)
   kFiniteDifference,             ///< plus Σλᵀ∂²F (and the hit equalities' curvature) by differences
@@ -90,9 +71,9 @@ struct IpoptSettings {
   /// Ipopt is stopped between iterations as soon as one more iteration plus the TVLQR step
   /// (the durations last measured) would exceed it.
   double deadline_s = 0.0;
-  /// Without a warm-start policy, the registered solver whose prediction starts Ipopt ("tloc",
-  /// "tloc-ls"); empty: the zero-torque rollout (also the fall-back if that solver fails).
-  std::string warm_start_solver = "tloc-ls";
+  /// Without a warm-start policy, the registered solver whose prediction starts Ipopt (default
+  /// "tloc-ls"); none: the zero-torque rollout (also the fall-back if that solver fails).
+  WarmStartSettings warm_start;
   /// Further Ipopt options, one "name value" per line as in an ipopt.opt file, applied after the
   /// solver's own (for studies; output options have no effect, Ipopt has no console here).
   /// setup() throws std::invalid_argument if Ipopt rejects one.
@@ -129,6 +110,15 @@ class IpoptSolver final : public Solver {
   struct Impl;
   void doSetup(const problems::BattingProblem& problem) override;
   void doSolve(const State& x0, const WarmStart& warm_start, SolveResult& result) override;
+  // The sections of doSolve.
+  /// The starting point into the NLP; false (result says why) if there is none.
+  bool startingPoint(const State& x0, const WarmStart& warm_start, SolveResult& result);
+  /// Ipopt from the starting point: status, iterations and cost per iteration into `result`.
+  void runIpopt(std::optional<std::chrono::steady_clock::time_point> deadline, SolveResult& result);
+  /// Ipopt's answer into the report and `result` (states, inputs, the early-stop message).
+  void measureAnswer(SolveResult& result);
+  /// The TVLQR policy about the answer (about its rollout if the answer has defects).
+  void policyAboutAnswer(const State& x0, std::chrono::steady_clock::time_point ipopt_end, SolveResult& result);
 
   IpoptSettings settings_;
   IpoptReport report_;

@@ -51,6 +51,7 @@
 #include <Eigen/Core>
 
 #include "doggy/solvers/solver.hpp"
+#include "doggy/solvers/warm_start.hpp"
 
 namespace doggy::solvers {
 
@@ -75,17 +76,6 @@ enum class JointLimitConstraints {
   /// Both limits at the samples nearest the knot times only (6 (K − 1) constraints); nothing
   /// guards the samples between knots, so the answer can violate the limit there.
   kAtKnots,
-};
-
-/// Where the starting knots come from when the caller gives no warm-start policy. Measured on the
-/// Table 5.1 task (1 s, 51 knots): from "tloc-ls" 218 evaluations to objective 862.6; from "tloc"
-/// 349 evaluations to 864.3 (its four full steps end at |u| up to 55 N m, twice τ_lim, and the
-/// clipped knots start at 6·10⁵); from zero knots 508 evaluations to 868.8. On the redundancy task
-/// (roll at its limit) "tloc" ran into the 600-evaluation budget at 5629, "tloc-ls" converged to 2705.
-enum class NloptWarmStart {
-  kTloc,          ///< a solve of the registered "tloc" (the thesis' four iterations), knots fitted
-  kTlocImproved,  ///< a solve of "tloc-ls" (about 0.1–0.2 s), knots fitted (the default)
-  kZero,          ///< all knots zero
 };
 
 struct NloptSettings {
@@ -114,7 +104,14 @@ struct NloptSettings {
   int max_evaluations = 600;         ///< objective evaluations (NLopt's maxeval)
   /// Wall-clock limit of the whole solve, warm start included (0 = none). Reached → kDeadline.
   double deadline_s = 0.0;
-  NloptWarmStart warm_start = NloptWarmStart::kTlocImproved;
+  /// Where the starting knots come from when the caller gives no warm-start policy: the knots
+  /// fitted to a solve of this registered solver (warm_start.hpp), or zero knots. Measured on the
+  /// Table 5.1 task (1 s, 51 knots): from "tloc-ls" (the default, about 0.1–0.2 s) 218
+  /// evaluations to objective 862.6; from "tloc" 349 evaluations to 864.3 (its four full steps
+  /// end at |u| up to 55 N m, twice τ_lim, and the clipped knots start at 6·10⁵); from zero knots
+  /// 508 evaluations to 868.8. On the redundancy task (roll at its limit) "tloc" ran into the
+  /// 600-evaluation budget at 5629, "tloc-ls" converged to 2705.
+  WarmStartSettings warm_start;
 };
 
 /// Empty if the settings are usable, else one line naming the offending field.
@@ -176,6 +173,17 @@ class NloptSolver final : public Solver {
 
   void doSetup(const problems::BattingProblem& problem) override;
   void doSolve(const State& x0, const WarmStart& warm_start, SolveResult& result) override;
+  // The sections of doSetup.
+  void layOutKnots(const problems::BattingProblem& problem);
+  void setUpLimitsAndHit(const problems::BattingProblem& problem);
+  void groupJointConstraints(double sample_time_s);
+  void allocateWorkspace();
+  // The sections of doSolve.
+  struct NloptRun;  // what one NLopt run returned (nlopt_solver.cpp)
+  /// NLopt from the scaled starting point y (overwritten with its answer).
+  NloptRun runNlopt(std::vector<double>& y, double scale, double remaining_s, SolveResult& result);
+  /// The status of a finite answer from NLopt's outcome and the answer's own feasibility.
+  void judgeAnswer(const NloptRun& run, SolveResult& result);
 
   /// Rolls out the knots (cached: repeated calls at the same point do nothing). False if the
   /// rollout is not finite.
@@ -185,7 +193,7 @@ class NloptSolver final : public Solver {
   void objectiveGradient(double* gradient_per_Nm);
   void jointValues(double* values, double* jacobian_per_Nm);
   void hitValues(double* values, double* jacobian_per_Nm);
-  /// Starting knots: from the caller's policy, else per settings_.warm_start.
+  /// Starting knots: from the caller's policy, else per settings_.warm_start (warm_start.hpp).
   void startingKnots(const State& x0, const WarmStart& warm_start, Eigen::VectorXd& knots_Nm);
 
   NloptSettings settings_;
@@ -203,7 +211,8 @@ class NloptSolver final : public Solver {
   Eigen::Matrix<double, 3, 2> hit_tangent_ = Eigen::Matrix<double, 3, 2>::Zero();  // T_d
   Eigen::Vector3d joint_centre_rad_ = Eigen::Vector3d::Zero(), joint_half_range_rad_ = Eigen::Vector3d::Ones();
   Eigen::MatrixXd fit_projection_;  // (WᵀW)⁻¹Wᵀ, W the N × K interpolation matrix
-  std::unique_ptr<Solver> warm_start_solver_;
+  WarmStartChain warm_start_;
+  problems::ProblemData answer_data_;  // the command damping referenced to the answer (zero)
 
   // The evaluation cache.
   State x0_ = State::Zero();

@@ -58,22 +58,24 @@ class Solver {
   virtual std::string_view name() const = 0;
 
   /// Binds the problem (which must outlive the solve calls) and allocates the workspace. The
-  /// solver may set the problem's per-iteration data (the command-damping references).
-  void setup(problems::BattingProblem& problem);
+  /// problem is only read: the per-solve data (the command-damping references, ProblemData) lives
+  /// in the solver, so one problem may serve several solvers, in turn or (reentrant ones) in
+  /// parallel threads.
+  void setup(const problems::BattingProblem& problem);
+  void setup(problems::BattingProblem&&) = delete;  // the problem must outlive the solves
   /// Solves from x0. The returned reference stays valid until the next solve() or setup().
   const SolveResult& solve(const State& x0, const WarmStart& warm_start = {});
 
  protected:
   Solver() = default;
   const problems::BattingProblem& problem() const { return *problem_; }
-  problems::BattingProblem& mutableProblem() { return *problem_; }
 
  private:
   virtual void doSetup(const problems::BattingProblem& problem) = 0;
   /// Fills status, states, inputs, policy, iterations and cost_per_iteration.
   virtual void doSolve(const State& x0, const WarmStart& warm_start, SolveResult& result) = 0;
 
-  problems::BattingProblem* problem_ = nullptr;
+  const problems::BattingProblem* problem_ = nullptr;
   SolveResult result_;
 };
 
@@ -81,15 +83,16 @@ class Solver {
 /// registered solver's own.
 struct SolverOverrides {
   /// The iteration count: tloc's fixed number of full steps (thesis: 4), tloc-ls's and
-  /// ipopt/ipopt-hit's maximum. nlopt/nlopt-hit count objective evaluations, not iterations, so
-  /// they refuse it (std::invalid_argument). Must be positive.
+  /// ipopt/ipopt-hit's maximum. A solver without one (SolverTraits::has_iteration_count: nlopt and
+  /// nlopt-hit count objective evaluations) refuses it (std::invalid_argument). Must be positive.
   std::optional<int> iterations;
 
   bool operator==(const SolverOverrides&) const = default;
 };
 
-/// Solver names and their factories. Names: see registeredSolverNames(). Throws
-/// std::invalid_argument for an unknown name or an override the solver does not have.
+/// A registered solver by name, and the names, from the one table of solvers
+/// (solver_registry.hpp, which also has each solver's traits). Throws std::invalid_argument for
+/// an unknown name or an override the solver does not have.
 std::unique_ptr<Solver> makeSolver(std::string_view name, const SolverOverrides& overrides = {});
 std::vector<std::string> registeredSolverNames();
 

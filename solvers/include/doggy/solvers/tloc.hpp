@@ -51,14 +51,28 @@ class TlocSolver final : public Solver {
   problems::CostSelection costSelection() const;
 
   /// Rolls out u_n = u_p,n + α (K̄_n x̄_p,n − u_p,n) + K_n (x_n − x_p,n) from x0 into the
-  /// candidate buffers; α = 1 is u_n = K̄_n x̄_n. Returns the cost, or NaN if non-finite.
+  /// candidate buffers; α = 1 is u_n = K̄_n x̄_n. Returns the cost, or NaN if non-finite. (The
+  /// line search's law about the prediction, with the cost summed on the way: not the policy
+  /// rollout of rollout.hpp.)
   double rollout(const State& x0, double step);
+
+  // One iteration of doSolve: steps 2–4 and the step onto the new prediction (with the line
+  // search in the improved mode).
+  struct Iteration {
+    double regularisation = 0.0;  // μ (improved mode)
+    double cost = 0.0;            // of the accepted prediction
+  };
+  enum class StepOutcome { kContinue, kConverged, kFailed };
+  StepOutcome step(const State& x0, Iteration& state, SolveResult& result);
+  /// The accepted prediction and the policy about it into `result`.
+  void finalise(double cost, SolveResult& result);
 
   TlocSettings settings_;
   int steps_ = 0;
   std::vector<State> states_, candidate_states_;
   std::vector<Input> inputs_, candidate_inputs_;
   RiccatiRecursion riccati_;  // steps 2–4, shared with TVLQR
+  problems::ProblemData data_;  // the command damping's reference: this iteration's prediction
 };
 
 }  // namespace doggy::solvers

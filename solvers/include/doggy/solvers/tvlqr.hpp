@@ -34,11 +34,11 @@ class RiccatiRecursion {
   int steps() const { return static_cast<int>(gains_.size()); }
 
   /// Runs the recursion around (states x_0..x_N, inputs u_0..u_{N−1}) with the problem's costs
-  /// (`selection` chooses the terms; the command damping, if selected, is referenced to whatever
-  /// the problem holds). With kContinuous, x_{n+1} = F(x_n, u_n) is taken from `states` (a
+  /// (`selection` chooses the terms; the command damping, if selected, is referenced to `data`'s
+  /// u_ref). With kContinuous, x_{n+1} = F(x_n, u_n) is taken from `states` (a
   /// rollout); with kExact, F is evaluated. `regularisation` is added to the diagonal of
   /// R + B̄ᵀP̄B̄. Returns false if that matrix is not positive definite or a gain is not finite.
-  bool run(const problems::BattingProblem& problem, const std::vector<State>& states,
+  bool run(const problems::BattingProblem& problem, const problems::ProblemData& data, const std::vector<State>& states,
            const std::vector<Input>& inputs, Linearisation linearisation, double regularisation,
            problems::CostSelection selection = {});
 
@@ -54,7 +54,7 @@ class RiccatiRecursion {
 /// Jacobians of F and the problem's full cost (barriers and, referenced to `inputs`, the command
 /// damping included), feedforward u_ff = inputs, reference x_ref = states. Returns false with
 /// `policy` emptied and a reason in `failure` if the recursion fails or a gain is non-finite.
-bool tvlqrPolicy(problems::BattingProblem& problem, const std::vector<State>& states,
+bool tvlqrPolicy(const problems::BattingProblem& problem, const std::vector<State>& states,
                  const std::vector<Input>& inputs, AffinePolicy& policy, std::string* failure = nullptr);
 
 }  // namespace doggy::solvers
