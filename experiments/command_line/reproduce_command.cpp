@@ -1,12 +1,15 @@
 #include "reproduce_command.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <stdexcept>
+#include <system_error>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
 #include "bat_outputs.hpp"
@@ -17,6 +20,7 @@
 #include "doggy/problems/batting_problem.hpp"
 #include "doggy/problems/random_tasks.hpp"
 #include "doggy/robot/parameters.hpp"
+#include "doggy/solvers/solver_registry.hpp"
 #include "excitation.hpp"
 #include "json_summary.hpp"
 #include "logging.hpp"
@@ -143,7 +147,37 @@ struct ResolvedReproduce {
   std::filesystem::path out_dir;
   double duration_s = kDefaultRandomGoalsDuration_s;  // random-goals
   double calibration_duration_s = 0.0;  // the calibration log
+  std::vector<std::uint64_t> seeds;  // random-goals --seeds, in order; empty: the one --seed
 };
+
+/// Longest --seeds range: 1000 runs of 14 s of MPC are about an hour with tloc.
+constexpr std::uint64_t kMaxSeeds = 1000;
+
+/// --seeds "A-B": A ≤ B, non-negative integers, at most kMaxSeeds of them (UsageError).
+std::vector<std::uint64_t> parseSeedRange(const std::string& text) {
+  const auto fail = [&text](const std::string& why) {
+    return UsageError(fmt::format("--seeds: expected A-B with 0 <= A <= B and at most {} seeds, got '{}' ({})",
+                                  kMaxSeeds, text, why));
+  };
+  const std::size_t dash = text.find('-');
+  if (dash == std::string::npos || dash == 0 || dash + 1 == text.size()) throw fail("no A-B");
+  std::uint64_t bounds[2] = {0, 0};
+  const std::string parts[2] = {text.substr(0, dash), text.substr(dash + 1)};
+  for (int i = 0; i < 2; ++i) {
+    const std::string& part = parts[i];
+    const char* end = part.data() + part.size();
+    const auto [at, error] = std::from_chars(part.data(), end, bounds[i]);
+    if (error != std::errc() || at != end) throw fail("'" + part + "' is not a non-negative integer in range");
+  }
+  if (bounds[0] > bounds[1]) throw fail("A > B");
+  if (bounds[1] - bounds[0] >= kMaxSeeds) throw fail("too many seeds");
+  std::vector<std::uint64_t> seeds;
+  for (std::uint64_t s = bounds[0];; ++s) {
+    seeds.push_back(s);
+    if (s == bounds[1]) break;
+  }
+  return seeds;
+}
 
 ResolvedReproduce resolveReproduce(const ReproduceOptions& options) {
   const std::vector<std::string>& names = reproduceNames();
@@ -160,6 +194,18 @@ ResolvedReproduce resolveReproduce(const ReproduceOptions& options) {
     if (!std::isfinite(d) || d <= 0.0 || d > 3600.0) {
       throw UsageError(fmt::format("--duration: must be in (0, 3600] s, got {}", d));
     }
+  }
+  std::vector<std::uint64_t> seeds;
+  if (!options.seeds.empty()) {
+    if (options.name != "random-goals") throw UsageError("--seeds: only with random-goals");
+    seeds = parseSeedRange(options.seeds);
+  }
+  if (options.solver != "tloc" && options.name != "random-goals") {
+    throw UsageError("--solver: only with random-goals (the tables are the thesis' TLOC)");
+  }
+  if (solvers::findSolver(options.solver) == nullptr) {
+    throw UsageError(fmt::format("--solver: unknown solver '{}' (known: {})", options.solver,
+                                 fmt::join(solvers::registeredSolverNames(), ", ")));
   }
   robot::RobotParameters parameters = loadCommonParameters(options.common);
   const std::filesystem::path config_file =
@@ -183,7 +229,8 @@ ResolvedReproduce resolveReproduce(const ReproduceOptions& options) {
                            absoluteOrAsGiven(config_file),
                            out_dir,
                            options.duration_s.value_or(kDefaultRandomGoalsDuration_s),
-                           options.duration_s.value_or(defaultExcitationDuration_s(Excitation::kCalibration))};
+                           options.duration_s.value_or(defaultExcitationDuration_s(Excitation::kCalibration)),
+                           std::move(seeds)};
 }
 
 // --- shared outputs ---------------------------------------------------------------------------
@@ -232,6 +279,10 @@ std::string configYaml(const ReproduceOptions& options, const ResolvedReproduce&
       doggyVersion(), doggyVersion(), name, yamlString(run.params_file.string()),
       yamlString(absoluteOrAsGiven(out_dir).string()), yamlString(run.config_file.string()), options.seed,
       durationYaml(options, run, name));
+  if (name == "random-goals") {
+    yaml += fmt::format("  solver: {}\n", options.solver);
+    if (!run.seeds.empty()) yaml += fmt::format("  seeds: [{}, {}]\n", run.seeds.front(), run.seeds.back());
+  }
   if (name == "random-goals") {
     yaml += fmt::format(
         "random_goals:\n"
@@ -353,11 +404,44 @@ bool reproduceTable(const ReproduceOptions& options, const ResolvedReproduce& ru
 
 // --- random goals -----------------------------------------------------------------------------
 
-GoalSequenceSettings randomGoalsSettings(const ResolvedReproduce& run) {
+GoalSequenceSettings randomGoalsSettings(const ResolvedReproduce& run, const std::string& solver) {
   GoalSequenceSettings settings;
   settings.loop = mpcSettings(true, true, false);
+  settings.loop.solver = solver;
   settings.loop.duration_s = run.duration_s;
   return settings;
+}
+
+/// One random-goals run: the goals of `seed` in one continuous MPC run.
+GoalSequenceResult runRandomGoals(const ResolvedReproduce& run, const GoalSequenceSettings& settings,
+                                  std::uint64_t seed) {
+  problems::RandomTaskGenerator generator(run.parameters, seed, kGoalRanges);
+  return runGoalSequence(run.parameters, run.config, [&generator] { return generator.next(); }, settings);
+}
+
+/// The largest |u_i| the controller commanded over the run, N m.
+double maxAbsTorqueCommand_Nm(const ClosedLoopResult& result) {
+  double peak = 0.0;
+  for (const ClosedLoopSample& sample : result.samples) {
+    const double here = sample.torque_command_Nm.cwiseAbs().maxCoeff();
+    peak = std::isfinite(here) ? std::max(peak, here) : std::numeric_limits<double>::infinity();
+  }
+  return peak;
+}
+
+/// The joint-range excess of a run, rad (0 when the joints stayed inside).
+double jointLimitExcess_rad(const ClosedLoopResult& result) { return std::max(0.0, -result.min_joint_limit_margin_rad); }
+
+/// The first line of a random-goals report: whether the run succeeded, its failed solves and its
+/// limit figures.
+std::string runStatusLine(const ClosedLoopResult& result) {
+  const double excess_rad = jointLimitExcess_rad(result);
+  return fmt::format("Status: **{}**: {} of {} solves failed{}; max |u| commanded {:.3g} N m ({:.3g} N m over τ_lim); "
+                     "joint range {}.",
+                     result.ok() ? "ok" : result.status(), result.failed_solves, result.solves.size(),
+                     result.failed_solves > 0 ? " (first: " + result.first_solver_failure + ")" : std::string(),
+                     maxAbsTorqueCommand_Nm(result), std::max(0.0, result.max_torque_over_limit_Nm),
+                     excess_rad > 0.0 ? fmt::format("exceeded by {:.3g} rad", excess_rad) : std::string("kept"));
 }
 
 nlohmann::ordered_json goalJson(const GoalOutcome& g) {
@@ -398,8 +482,9 @@ struct ReachedGoals {
   std::vector<double> hit_times_s;
 };
 
-/// Logs each reached goal's errors as it tallies them.
-ReachedGoals tallyReachedGoals(const GoalSequenceResult& sequence, const std::string& name, spdlog::logger& log) {
+/// Logs each reached goal's errors as it tallies them (with `log_goals`).
+ReachedGoals tallyReachedGoals(const GoalSequenceResult& sequence, const std::string& name, spdlog::logger& log,
+                               bool log_goals = true) {
   ReachedGoals goals;
   Eigen::Vector3d sum_p = Eigen::Vector3d::Zero();
   Eigen::Vector3d sum_v = Eigen::Vector3d::Zero();
@@ -410,7 +495,7 @@ ReachedGoals tallyReachedGoals(const GoalSequenceResult& sequence, const std::st
     sum_p += g.position_error_m.cwiseAbs();
     sum_v += g.velocity_error_mps.cwiseAbs();
     goals.hit_times_s.push_back(g.hit_time_s);
-    log.info("reproduce {}: goal {} issued at t = {:.3f} s, t_d = {:.3f} s: position error {} mm, velocity "
+    if (log_goals) log.info("reproduce {}: goal {} issued at t = {:.3f} s, t_d = {:.3f} s: position error {} mm, velocity "
              "error {} m/s",
              name, i + 1, g.issue_time_s, g.task.hit_time_s, formatTriple(g.position_error_m, 1e3, "{:.2f}"),
              formatTriple(g.velocity_error_mps, 1.0, "{:.3f}"));
@@ -424,10 +509,12 @@ ReachedGoals tallyReachedGoals(const GoalSequenceResult& sequence, const std::st
 }
 
 std::string randomGoalsReport(const ReproduceOptions& options, const ResolvedReproduce& run,
-                              const GoalSequenceSettings& settings, const ReachedGoals& goals) {
+                              const GoalSequenceSettings& settings, const ReachedGoals& goals,
+                              const std::string& status_line) {
   return fmt::format(
       "# Random goals (thesis §5.5.1, Fig. 5.4)\n\n"
-      "{} s of random goals in one continuous MPC run (tloc, nominal plant, full model), seed {}. Each goal: "
+      "{}\n\n"
+      "{} s of random goals in one continuous MPC run ({}, nominal plant, full model), seed {}. Each goal: "
       "joint angles drawn uniformly inside {:.0f} % of every joint range and mapped through the rigid "
       "kinematics to p_d (on the reachable head sphere, inside the joint limits); v_d tangent to the sphere "
       "in a uniformly random tangent direction with a speed uniform in [{}, {}] m/s; t_d uniform in "
@@ -440,7 +527,8 @@ std::string randomGoalsReport(const ReproduceOptions& options, const ResolvedRep
       "| mean \\|Δv\\| / m s⁻¹ | {} | {} |\n\n"
       "Per goal: goals.csv; the whole run: random-goals.csv and random-goals.png (hit times marked).\n\n"
       "![random goals](random-goals.png)\n",
-      run.duration_s, options.seed, 100.0 * kGoalRanges.joint_range_fraction, kGoalRanges.min_speed_mps,
+      status_line, run.duration_s, options.solver, options.seed, 100.0 * kGoalRanges.joint_range_fraction,
+      kGoalRanges.min_speed_mps,
       kGoalRanges.max_speed_mps, kGoalRanges.min_hit_time_s, kGoalRanges.max_hit_time_s,
       settings.return_position_rad, settings.return_velocity_rad_per_s, settings.max_wait_after_hit_s, kEstimateNote,
       goals.count, kThesisGoals, fmtVector(goals.mean_abs_position_error_m), fmtVector(kThesisMeanPositionError_m),
@@ -452,7 +540,13 @@ Summary randomGoalsSummary(const std::string& name, const ReproduceOptions& opti
                            ReachedGoals& goals) {
   Summary summary = summaryHead(name, result.ok(), options);
   summary["message"] = result.message();
+  summary["solver"] = options.solver;
   summary["duration_s"] = result.samples.empty() ? 0.0 : result.samples.back().time_s;
+  summary["solves"] = result.solves.size();
+  summary["failed_solves"] = result.failed_solves;
+  summary["max_abs_torque_command_Nm"] = maxAbsTorqueCommand_Nm(result);
+  summary["max_torque_over_limit_Nm"] = result.max_torque_over_limit_Nm;
+  summary["max_joint_limit_excess_rad"] = jointLimitExcess_rad(result);
   summary["goals"] = goals.count;
   summary["thesis_goals"] = kThesisGoals;
   summary["mean_abs_position_error_m"] = toJson(goals.mean_abs_position_error_m);
@@ -470,12 +564,10 @@ bool reproduceRandomGoals(const ReproduceOptions& options, const ResolvedReprodu
   const OutputDirectory out = OutputDirectory::create(out_dir);
   out.writeFile("config.yaml", configYaml(options, run, name, out_dir));
 
-  const GoalSequenceSettings settings = randomGoalsSettings(run);
-  problems::RandomTaskGenerator generator(run.parameters, options.seed, kGoalRanges);
-  log.info("reproduce {}: {} s of random goals (seed {}), mpc tloc, nominal plant", name, run.duration_s,
-           options.seed);
-  const GoalSequenceResult sequence =
-      runGoalSequence(run.parameters, run.config, [&generator] { return generator.next(); }, settings);
+  const GoalSequenceSettings settings = randomGoalsSettings(run, options.solver);
+  log.info("reproduce {}: {} s of random goals (seed {}), mpc {}, nominal plant", name, run.duration_s,
+           options.seed, options.solver);
+  const GoalSequenceResult sequence = runRandomGoals(run, settings, options.seed);
   const ClosedLoopResult& result = sequence.run;
   const bool ok = result.ok();
   if (!ok) log.error("reproduce {}: {}: {}", name, result.status(), result.message());
@@ -487,13 +579,14 @@ bool reproduceRandomGoals(const ReproduceOptions& options, const ResolvedReprodu
   writeTrajectory(out, result, name + ".csv");
   renderLogged(out,
                batPlot(name,
-                       fmt::format("doggy reproduce random-goals: {} goals in {} s (seed {}), mpc tloc, nominal "
+                       fmt::format("doggy reproduce random-goals: {} goals in {} s (seed {}), mpc {}, nominal "
                                    "plant; mean |error| position {} mm, velocity {} m/s",
-                                   goals.count, run.duration_s, options.seed, formatTriple(mean_p, 1e3, "{:.2f}"),
+                                   goals.count, run.duration_s, options.seed, options.solver,
+                                   formatTriple(mean_p, 1e3, "{:.2f}"),
                                    formatTriple(mean_v, 1.0, "{:.3f}")),
                        goals.hit_times_s, result),
                batPlotData(result), log);
-  out.writeFile("report.md", randomGoalsReport(options, run, settings, goals));
+  out.writeFile("report.md", randomGoalsReport(options, run, settings, goals, runStatusLine(result)));
 
   Summary summary = randomGoalsSummary(name, options, result, goals);
   summary["wall_time_s"] = secondsSince(started);
@@ -503,6 +596,167 @@ bool reproduceRandomGoals(const ReproduceOptions& options, const ResolvedReprodu
            formatTriple(kThesisMeanPositionError_m, 1e3, "{:.2f}"),
            formatTriple(kThesisMeanVelocityError_mps, 1.0, "{:.3f}"));
   return ok;
+}
+
+// --- random goals over many seeds -------------------------------------------------------------
+
+/// One seed's run, as seeds.csv and summary.json give it.
+struct SeedOutcome {
+  std::uint64_t seed = 0;
+  std::string status;
+  std::size_t solves = 0;
+  int failed_solves = 0;
+  int goals = 0;
+  Eigen::Vector3d mean_abs_position_error_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d mean_abs_velocity_error_mps = Eigen::Vector3d::Zero();
+  double max_abs_torque_command_Nm = 0.0;
+  double max_torque_over_limit_Nm = 0.0;
+  double max_joint_limit_excess_rad = 0.0;
+};
+
+SeedOutcome seedOutcome(std::uint64_t seed, const GoalSequenceResult& sequence, spdlog::logger& log) {
+  const ClosedLoopResult& result = sequence.run;
+  const ReachedGoals goals = tallyReachedGoals(sequence, "random-goals", log, false);
+  return SeedOutcome{seed,
+                     result.ok() ? "ok" : result.status(),
+                     result.solves.size(),
+                     result.failed_solves,
+                     goals.count,
+                     goals.mean_abs_position_error_m,
+                     goals.mean_abs_velocity_error_mps,
+                     maxAbsTorqueCommand_Nm(result),
+                     std::max(0.0, result.max_torque_over_limit_Nm),
+                     jointLimitExcess_rad(result)};
+}
+
+std::string seedsCsv(const std::vector<SeedOutcome>& outcomes) {
+  std::string csv =
+      "seed,status,solves,failed_solves,goals,mean_abs_error_x_m,mean_abs_error_y_m,mean_abs_error_z_m,"
+      "mean_abs_error_vx_mps,mean_abs_error_vy_mps,mean_abs_error_vz_mps,max_abs_torque_command_Nm,"
+      "max_torque_over_limit_Nm,max_joint_limit_excess_rad\n";
+  for (const SeedOutcome& o : outcomes) {
+    csv += fmt::format("{},{},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", o.seed,
+                       o.status, o.solves, o.failed_solves, o.goals, o.mean_abs_position_error_m.x(),
+                       o.mean_abs_position_error_m.y(), o.mean_abs_position_error_m.z(),
+                       o.mean_abs_velocity_error_mps.x(), o.mean_abs_velocity_error_mps.y(),
+                       o.mean_abs_velocity_error_mps.z(), o.max_abs_torque_command_Nm, o.max_torque_over_limit_Nm,
+                       o.max_joint_limit_excess_rad);
+  }
+  return csv;
+}
+
+/// The figures over all seeds: the failed ones, and the worst of each column.
+struct SeedTotals {
+  int failed_seeds = 0;
+  int failed_solves = 0;
+  double max_abs_torque_command_Nm = 0.0;
+  double max_torque_over_limit_Nm = 0.0;
+  double max_joint_limit_excess_rad = 0.0;
+  Eigen::Vector3d worst_position_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d worst_velocity_mps = Eigen::Vector3d::Zero();
+};
+
+SeedTotals seedTotals(const std::vector<SeedOutcome>& outcomes) {
+  SeedTotals t;
+  for (const SeedOutcome& o : outcomes) {
+    t.failed_seeds += o.status == "ok" ? 0 : 1;
+    t.failed_solves += o.failed_solves;
+    t.max_abs_torque_command_Nm = std::max(t.max_abs_torque_command_Nm, o.max_abs_torque_command_Nm);
+    t.max_torque_over_limit_Nm = std::max(t.max_torque_over_limit_Nm, o.max_torque_over_limit_Nm);
+    t.max_joint_limit_excess_rad = std::max(t.max_joint_limit_excess_rad, o.max_joint_limit_excess_rad);
+    t.worst_position_m = t.worst_position_m.cwiseMax(o.mean_abs_position_error_m);
+    t.worst_velocity_mps = t.worst_velocity_mps.cwiseMax(o.mean_abs_velocity_error_mps);
+  }
+  return t;
+}
+
+std::string seedsReport(const ReproduceOptions& options, const ResolvedReproduce& run,
+                        const std::vector<SeedOutcome>& outcomes, const SeedTotals& t) {
+  std::string md = fmt::format(
+      "# Random goals over seeds {}–{} (thesis §5.5.1)\n\n"
+      "Status: **{}**: {} of {} seeds failed, {} solves failed in all; max |u| commanded {:.3g} N m ({:.3g} N m over "
+      "τ_lim); joint range {}. Worst per-axis mean error over the seeds: {} mm, {} m/s.\n\n"
+      "Each seed: {} s of random goals in one continuous MPC run ({}, nominal plant, full model), as "
+      "`doggy reproduce random-goals --seed S` runs it. Per seed: seeds.csv.\n\n"
+      "| seed | status | failed solves | goals | mean \\|Δp\\| x/y/z (mm) | mean \\|Δv\\| x/y/z (m/s) | max \\|u\\| "
+      "(N m) | joint excess (rad) |\n|---|---|---|---|---|---|---|---|\n",
+      run.seeds.front(), run.seeds.back(), t.failed_seeds == 0 ? "ok" : "failure", t.failed_seeds, outcomes.size(),
+      t.failed_solves, t.max_abs_torque_command_Nm, t.max_torque_over_limit_Nm,
+      t.max_joint_limit_excess_rad > 0.0 ? fmt::format("exceeded by up to {:.3g} rad", t.max_joint_limit_excess_rad)
+                                         : std::string("kept in every seed"),
+      formatTriple(t.worst_position_m, 1e3, "{:.2f}"), formatTriple(t.worst_velocity_mps, 1.0, "{:.3f}"),
+      run.duration_s, options.solver);
+  for (const SeedOutcome& o : outcomes) {
+    md += fmt::format("| {} | {} | {} of {} | {} | {} | {} | {:.3g} | {:.3g} |\n", o.seed, o.status, o.failed_solves,
+                      o.solves, o.goals, formatTriple(o.mean_abs_position_error_m, 1e3, "{:.2f}"),
+                      formatTriple(o.mean_abs_velocity_error_mps, 1.0, "{:.3f}"), o.max_abs_torque_command_Nm,
+                      o.max_joint_limit_excess_rad);
+  }
+  return md;
+}
+
+Summary seedsSummary(const ReproduceOptions& options, const ResolvedReproduce& run,
+                     const std::vector<SeedOutcome>& outcomes, const SeedTotals& t) {
+  Summary summary = summaryHead("random-goals", t.failed_seeds == 0, options);
+  summary["solver"] = options.solver;
+  summary["seeds"] = {run.seeds.front(), run.seeds.back()};
+  summary["failed_seeds"] = t.failed_seeds;
+  summary["failed_solves"] = t.failed_solves;
+  summary["max_abs_torque_command_Nm"] = t.max_abs_torque_command_Nm;
+  summary["max_torque_over_limit_Nm"] = t.max_torque_over_limit_Nm;
+  summary["max_joint_limit_excess_rad"] = t.max_joint_limit_excess_rad;
+  summary["worst_mean_abs_position_error_m"] = toJson(t.worst_position_m);
+  summary["worst_mean_abs_velocity_error_mps"] = toJson(t.worst_velocity_mps);
+  nlohmann::ordered_json per_seed = nlohmann::ordered_json::array();
+  for (const SeedOutcome& o : outcomes) {
+    per_seed.push_back({{"seed", o.seed},
+                        {"status", o.status},
+                        {"solves", o.solves},
+                        {"failed_solves", o.failed_solves},
+                        {"goals", o.goals},
+                        {"mean_abs_position_error_m", toJson(o.mean_abs_position_error_m)},
+                        {"mean_abs_velocity_error_mps", toJson(o.mean_abs_velocity_error_mps)},
+                        {"max_abs_torque_command_Nm", o.max_abs_torque_command_Nm},
+                        {"max_torque_over_limit_Nm", o.max_torque_over_limit_Nm},
+                        {"max_joint_limit_excess_rad", o.max_joint_limit_excess_rad}});
+  }
+  summary["per_seed"] = std::move(per_seed);
+  return summary;
+}
+
+bool reproduceRandomGoalSeeds(const ReproduceOptions& options, const ResolvedReproduce& run,
+                              const std::filesystem::path& out_dir, spdlog::logger& log) {
+  const Clock::time_point started = Clock::now();
+  const GoalSequenceSettings settings = randomGoalsSettings(run, options.solver);
+  std::vector<SeedOutcome> outcomes;
+  for (const std::uint64_t seed : run.seeds) {
+    outcomes.push_back(seedOutcome(seed, runRandomGoals(run, settings, seed), log));
+    const SeedOutcome& o = outcomes.back();
+    const double elapsed_s = secondsSince(started);
+    const double eta_s = elapsed_s / static_cast<double>(outcomes.size()) *
+                         static_cast<double>(run.seeds.size() - outcomes.size());
+    const std::string line = fmt::format(
+        "reproduce random-goals: [{}/{}] seed {}: {}, {} of {} solves failed, mean |error| {} mm, {} m/s; ETA {}",
+        outcomes.size(), run.seeds.size(), seed, o.status, o.failed_solves, o.solves,
+        formatTriple(o.mean_abs_position_error_m, 1e3, "{:.2f}"), formatTriple(o.mean_abs_velocity_error_mps, 1.0, "{:.3f}"),
+        durationText(eta_s));
+    if (o.status == "ok") {
+      log.info("{}", line);
+    } else {
+      log.error("{}", line);
+    }
+  }
+  const SeedTotals totals = seedTotals(outcomes);
+  const OutputDirectory out = OutputDirectory::create(out_dir);
+  out.writeFile("config.yaml", configYaml(options, run, "random-goals", out_dir));
+  out.writeFile("seeds.csv", seedsCsv(outcomes));
+  out.writeFile("report.md", seedsReport(options, run, outcomes, totals));
+  Summary summary = seedsSummary(options, run, outcomes, totals);
+  summary["wall_time_s"] = secondsSince(started);
+  writeSummary(out, summary);
+  log.info("reproduce random-goals: {} of {} seeds failed, {} solves failed", totals.failed_seeds, outcomes.size(),
+           totals.failed_solves);
+  return totals.failed_seeds == 0;
 }
 
 // --- calibration and state estimation (thesis ch. 4) --------------------------------------------
@@ -898,6 +1152,7 @@ std::string thesisSection(const std::string& name) {
 
 bool reproduceOne(const ReproduceOptions& options, const ResolvedReproduce& run, const std::string& name,
                   const std::filesystem::path& out_dir, spdlog::logger& log, const CommandStreams& streams) {
+  if (name == "random-goals" && !run.seeds.empty()) return reproduceRandomGoalSeeds(options, run, out_dir, log);
   if (name == "random-goals") return reproduceRandomGoals(options, run, out_dir, log);
   if (name == "calibration") return reproduceCalibration(options, run, out_dir, log, streams);
   return reproduceTable(options, run, name, out_dir, log);
@@ -992,6 +1247,18 @@ Subcommand addReproduceCommand(CLI::App& parent) {
                    "integer; default: 1")
       ->type_name("N")
       ->check(nonNegativeInteger());
+  command
+      ->add_option("--seeds", options->seeds,
+                   fmt::format("random-goals over the seeds A to B (inclusive, at most {}): seeds.csv and a report.md "
+                               "of every seed's status, failed solves, limit figures and mean errors instead of one "
+                               "run's files",
+                               kMaxSeeds))
+      ->type_name("A-B")
+      ->excludes("--seed");
+  command
+      ->add_option("--solver", options->solver,
+                   "random-goals' solver, a registered name (doggy bat --help lists them); default: tloc")
+      ->type_name("NAME");
   command
       ->add_option_function<double>(
           "--duration", [options](const double& value) { options->duration_s = value; },

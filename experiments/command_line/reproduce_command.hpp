@@ -28,6 +28,13 @@
 //                 firmware's Kalman filter against the calibrated and true states
 //                 (calibrate/estimator.png) beside the thesis' statements (§4.4.1: positions
 //                 < 0.041°, velocities < 0.2 °/s against SLoM's states; bearing within ±1°).
+//                 --solver NAME runs it with another registered solver (default tloc). --seeds A-B
+//                 runs one such run per seed (at most 1000) and writes, instead of the one run's
+//                 files, seeds.csv (one row per seed: seed, status, solves, failed_solves, goals,
+//                 mean |Δp| x/y/z in m, mean |Δv| x/y/z in m/s, max |u| commanded in N m, the
+//                 largest torque over τ_lim in N m, the largest joint-range excess in rad) and a
+//                 report.md whose first lines say how many seeds failed, how many solves failed and
+//                 the worst limit figures.
 //   all           the five into subfolders of --out, and an index report.md linking each, with
 //                 its wall time and the total.
 //
@@ -39,7 +46,8 @@
 // summary.json keys: command ("reproduce"), name, doggy_version, status ("ok" or "failure"),
 // seed, and per table `rows` [{id, label, status, message, achieved_position_m,
 // achieved_velocity_mps, thesis_position_m, thesis_velocity_mps, position_error_m,
-// velocity_error_mps, wall_time_s}]; random-goals: duration_s, goals (count), thesis_goals,
+// velocity_error_mps, wall_time_s}]; random-goals: solver, duration_s, solves, failed_solves,
+// max_abs_torque_command_Nm, max_torque_over_limit_Nm, max_joint_limit_excess_rad, goals (count), thesis_goals,
 // mean_abs_position_error_m [3], mean_abs_velocity_error_mps [3], thesis_mean_abs_position_error_m,
 // thesis_mean_abs_velocity_error_mps, per_goal [{issue_time_s, hit_time_s, t_d_s, p_d_m, v_d_mps,
 // achieved_position_m, achieved_velocity_mps, position_error_m, velocity_error_mps}];
@@ -54,7 +62,11 @@
 // and vs_truth, RMS and max in deg and deg/s), thesis_estimator_position_max_deg (0.041),
 // thesis_estimator_velocity_max_deg_per_s (0.2), thesis_bearing_range_deg (1); all: parts
 // [{name, status, wall_time_s}]; then wall_time_s. The seed is random-goals' goal seed and the
-// calibration log's noise seed; the tables are deterministic and ignore it.
+// calibration log's noise seed; the tables are deterministic and ignore it. random-goals with
+// --seeds: solver, seeds [A, B], failed_seeds, failed_solves, max_abs_torque_command_Nm,
+// max_torque_over_limit_Nm, max_joint_limit_excess_rad, worst_mean_abs_position_error_m [3],
+// worst_mean_abs_velocity_error_mps [3], per_seed [{the columns of seeds.csv}]; report.md's first
+// lines state the status, the failed seeds and solves.
 //
 // Exit status: kExitOk; kExitFailure when a run reported a solver or plant failure or the
 // calibration did not identify the model (everything is written) or an output cannot be written; kExitUsage for an unknown name (the message lists
@@ -79,6 +91,10 @@ struct ReproduceOptions {
   CommonOptions common;               ///< out_dir empty = doggy-out/reproduce/<name>
   std::filesystem::path config_file;  ///< empty = problems::defaultBattingConfigFile()
   std::uint64_t seed = 1;             ///< random-goals' goal seed, the calibration log's noise seed
+  /// random-goals over several seeds, "A-B" (inclusive; empty: the one --seed)
+  std::string seeds;
+  /// random-goals' solver (a registered name)
+  std::string solver = "tloc";
   /// random-goals' run length (default 14 s) and the calibration log's (default 60 s)
   std::optional<double> duration_s;
 };

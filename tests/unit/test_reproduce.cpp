@@ -101,6 +101,54 @@ TEST_F(DoggyReproduce, ShortRandomGoalsHaveFiniteBoundedMeanErrors) {
   for (const char* text : {"(0.0043, 0.0031, 0.0032)", "(0.1221, 0.0350, 0.0664)", "estimates"}) {
     EXPECT_NE(report.find(text), std::string::npos) << text;
   }
+  // The run's status and its failed solves come first, before any figure.
+  EXPECT_EQ(report.find("Status: **ok**: 0 of "), report.find('\n') + 2) << report.substr(0, 300);
+  EXPECT_EQ(summary["failed_solves"], 0);
+  EXPECT_EQ(summary["solver"], "tloc");
+}
+
+// --seeds A-B: one run per seed, each seed's status, failed solves and limit figures in
+// seeds.csv, summary.json and report.md, whose first lines say how many seeds and solves failed.
+// Seed 3's 4 s run has one failed thesis-TLOC solve (issue 15): it must be reported, not hidden
+// behind its mean errors.
+TEST_F(DoggyReproduce, RandomGoalsOverSeedsReportEverySeedAndItsFailedSolves) {
+  const fs::path out = path("seeds");
+  const CliResult result =
+      runCli({"reproduce", "random-goals", "--seeds", "1-3", "--duration", "4", "--out", out.string()});
+  EXPECT_EQ(result.status, doggy::experiments::kExitFailure) << result.err;
+  const std::string csv = readFile(out / "seeds.csv");
+  EXPECT_EQ(countLines(csv), 4u) << csv;
+  EXPECT_NE(csv.find("\n3,solver failure,200,1,"), std::string::npos) << csv;
+  const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  EXPECT_EQ(summary["status"], "failure");
+  EXPECT_EQ(summary["failed_seeds"], 1);
+  EXPECT_EQ(summary["failed_solves"], 1);
+  ASSERT_EQ(summary["per_seed"].size(), 3u);
+  EXPECT_EQ(summary["per_seed"][2]["seed"], 3);
+  const std::string report = readFile(out / "report.md");
+  EXPECT_NE(report.find("Status: **failure**: 1 of 3 seeds failed, 1 solves failed in all"), std::string::npos)
+      << report.substr(0, 400);
+  EXPECT_FALSE(fs::exists(out / "random-goals.csv"));  // the per-seed runs' files are not kept
+}
+
+TEST_F(DoggyReproduce, BadSeedRangesAndSolversWriteNothing) {
+  const fs::path out = path("bad-seeds");
+  for (const std::vector<std::string>& arguments :
+       {std::vector<std::string>{"reproduce", "random-goals", "--seeds", "5-3"},
+        {"reproduce", "random-goals", "--seeds", "0-1000"},
+        {"reproduce", "random-goals", "--seeds", "a-b"},
+        {"reproduce", "random-goals", "--seeds", "-3"},
+        {"reproduce", "random-goals", "--seeds", "1-99999999999999999999999"},
+        {"reproduce", "table-5.1", "--seeds", "1-2"},
+        {"reproduce", "random-goals", "--solver", "tlocc"},
+        {"reproduce", "table-5.1", "--solver", "tloc-ls"}}) {
+    std::vector<std::string> with_out = arguments;
+    with_out.insert(with_out.end(), {"--out", out.string()});
+    const CliResult result = runCli(with_out);
+    EXPECT_EQ(result.status, doggy::experiments::kExitUsage) << arguments[3];
+    EXPECT_EQ(countLines(result.err), 1u) << result.err;
+    EXPECT_FALSE(fs::exists(out)) << arguments[3];
+  }
 }
 
 TEST_F(DoggyReproduce, CalibrationWritesTheChapter4FiguresAndSummary) {
