@@ -1,7 +1,20 @@
 #include "sweep_store.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <ctime>
+#include <fstream>
+#include <sstream>
+#include <system_error>
+#include <thread>
 
 #include <fmt/format.h>
 #include <sqlite3.h>
@@ -26,6 +39,136 @@ std::string utcNow() {
   char text[32];
   std::strftime(text, sizeof(text), "%Y-%m-%dT%H:%M:%SZ", &utc);
   return text;
+}
+
+std::string errnoText(int error) { return std::error_code(error, std::generic_category()).message(); }
+
+std::string hostName() {
+  char name[256] = {};
+  if (::gethostname(name, sizeof(name) - 1) != 0) return "";
+  return name;
+}
+
+std::filesystem::path withSuffix(const std::filesystem::path& path, const char* suffix) {
+  std::filesystem::path file = path;
+  file += suffix;
+  return file;
+}
+
+/// Syncs the folder holding `path`, so that a link or rename in it survives a crash.
+void syncFolder(const std::filesystem::path& path) {
+  const std::filesystem::path parent = path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path();
+  const int fd = ::open(parent.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return;
+  ::fsync(fd);
+  ::close(fd);
+}
+
+/// Whether `path` is an SQLite file in WAL mode (header bytes 18 and 19 are 2).
+bool walModeFile(const std::filesystem::path& path) {
+  std::ifstream file(path, std::ios::binary);
+  char header[20] = {};
+  if (!file.read(header, sizeof(header))) return false;
+  return std::memcmp(header, "SQLite format 3", 16) == 0 && header[18] == 2 && header[19] == 2;
+}
+
+/// The `file:` URI of `path` for sqlite3_open_v2 with SQLITE_OPEN_URI, with `query`.
+std::string fileUri(const std::filesystem::path& path, const char* query) {
+  std::string uri = "file://";
+  for (const char c : std::filesystem::absolute(path).lexically_normal().string()) {
+    if (c == '%' || c == '?' || c == '#') {
+      uri += fmt::format("%{:02X}", static_cast<unsigned char>(c));
+    } else {
+      uri += c;
+    }
+  }
+  return uri + "?" + query;
+}
+
+void closeQuietly(sqlite3* db) { sqlite3_close(db); }
+
+[[noreturn]] void sqliteFailure(sqlite3* db, const std::filesystem::path& path, const char* what) {
+  const std::string message = db != nullptr ? sqlite3_errmsg(db) : "out of memory";
+  closeQuietly(db);
+  throw SweepStoreError(fmt::format("{}: {}: {}", path.string(), what, message));
+}
+
+/// Creates `path` with the sweep tables, whole (issue 15): the tables go into a temporary file
+/// beside it, synced, then linked into place only if the name is still free (else the database
+/// that appeared is used). An existing empty (0-byte) file holds nothing SQLite would read (it
+/// even drops a -wal beside an empty file), so it is replaced, with any -wal and -shm of it.
+/// Returns at once when `path` exists and is not empty.
+void createWhole(const std::filesystem::path& path) {
+  std::error_code error;
+  const bool exists = std::filesystem::exists(path, error);
+  if (exists && (!std::filesystem::is_regular_file(path, error) || std::filesystem::file_size(path, error) != 0)) return;
+
+  std::string temporary = withSuffix(path, ".new-XXXXXX").string();
+  const int fd = ::mkstemp(temporary.data());
+  if (fd < 0) {
+    throw SweepStoreError(fmt::format("{}: cannot create the database: {}", path.string(), errnoText(errno)));
+  }
+  ::close(fd);
+  const auto discard = [&temporary] { ::unlink(temporary.c_str()); };
+  try {
+    sqlite3* db = nullptr;
+    if (sqlite3_open_v2(temporary.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX, nullptr) != SQLITE_OK) {
+      sqliteFailure(db, path, "cannot create the database");
+    }
+    // In WAL mode from the start, so that no writer ever switches the journal mode (a kill
+    // during a switch leaves a hot rollback journal, which a read-only opener cannot undo).
+    // Closing checkpoints the tables into the file and removes its -wal and -shm; a kill leaves
+    // only temporaries (`<db>.new-*`), which the next SweepStoreLock::acquire removes.
+    char* message = nullptr;
+    const std::string sql = std::string("PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL; BEGIN;") + kSchema + "COMMIT;";
+    if (sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &message) != SQLITE_OK) {
+      const std::string text = message != nullptr ? message : sqlite3_errmsg(db);
+      sqlite3_free(message);
+      closeQuietly(db);
+      throw SweepStoreError(fmt::format("{}: cannot create the database: {}", path.string(), text));
+    }
+    if (sqlite3_close(db) != SQLITE_OK) {
+      throw SweepStoreError(fmt::format("{}: cannot create the database: closing the new file failed", path.string()));
+    }
+    const int sync_fd = ::open(temporary.c_str(), O_RDWR | O_CLOEXEC);
+    if (sync_fd < 0 || ::fsync(sync_fd) != 0) {
+      const int code = errno;
+      if (sync_fd >= 0) ::close(sync_fd);
+      throw SweepStoreError(fmt::format("{}: cannot create the database: {}", path.string(), errnoText(code)));
+    }
+    ::close(sync_fd);
+
+    if (!exists) {
+      if (::link(temporary.c_str(), path.c_str()) == 0) {
+        discard();
+        syncFolder(path);
+        return;
+      }
+      const int code = errno;
+      if (code != EEXIST) {
+        // A file system without hard links: rename, as long as the name is free.
+        if (std::filesystem::exists(path, error) || ::rename(temporary.c_str(), path.c_str()) != 0) {
+          throw SweepStoreError(fmt::format("{}: cannot create the database: {}", path.string(), errnoText(code)));
+        }
+        syncFolder(path);
+        return;
+      }
+    }
+    // The name is taken: by an empty file (replaced) or by a database another writer made (used).
+    if (std::filesystem::is_regular_file(path, error) && std::filesystem::file_size(path, error) == 0 && !error) {
+      std::filesystem::remove(withSuffix(path, "-wal"), error);
+      std::filesystem::remove(withSuffix(path, "-shm"), error);
+      if (::rename(temporary.c_str(), path.c_str()) != 0) {
+        throw SweepStoreError(fmt::format("{}: cannot replace the empty file: {}", path.string(), errnoText(errno)));
+      }
+      syncFolder(path);
+      return;
+    }
+    discard();
+  } catch (...) {
+    discard();
+    throw;
+  }
 }
 
 // One prepared statement, finalised with its scope.
@@ -83,10 +226,138 @@ void insertRow(sqlite3* db, const std::filesystem::path& path, const SweepRow& r
 
 }  // namespace
 
+// --- the lock -----------------------------------------------------------------------------------
+
+SweepStoreBusy::SweepStoreBusy(const std::filesystem::path& db, long owner_pid, std::string since, std::string owner_host)
+    : SweepStoreError(fmt::format("{}: in use by {}{}{}", db.string(),
+                                  owner_pid > 0 ? fmt::format("process {}", owner_pid) : std::string("another process"),
+                                  owner_host.empty() ? std::string() : " on " + owner_host,
+                                  since.empty() ? std::string() : " since " + since)),
+      pid(owner_pid),
+      since_utc(std::move(since)),
+      host(std::move(owner_host)) {}
+
+std::filesystem::path SweepStoreLock::lockFile(const std::filesystem::path& db) { return withSuffix(db, ".lock"); }
+
+namespace {
+
+/// Whether `fd` is still the file at `path` (a releasing owner removes the lock file).
+bool sameFile(int fd, const std::filesystem::path& path) {
+  struct stat open_file {};
+  struct stat named {};
+  return ::fstat(fd, &open_file) == 0 && ::stat(path.c_str(), &named) == 0 && open_file.st_dev == named.st_dev &&
+         open_file.st_ino == named.st_ino;
+}
+
+struct LockOwner {
+  long pid = 0;
+  std::string since_utc, host;
+};
+
+std::optional<LockOwner> readOwner(int fd) {
+  char text[512] = {};
+  const ssize_t n = ::pread(fd, text, sizeof(text) - 1, 0);
+  if (n <= 0 || text[n - 1] != '\n') return std::nullopt;  // not (fully) written yet
+  std::istringstream line(std::string(text, static_cast<std::size_t>(n)));
+  LockOwner owner;
+  if (!(line >> owner.pid >> owner.since_utc)) return std::nullopt;
+  line >> owner.host;
+  if (owner.host == hostName()) owner.host.clear();
+  return owner;
+}
+
+}  // namespace
+
+SweepStoreLock SweepStoreLock::acquire(const std::filesystem::path& db) {
+  const std::filesystem::path file = lockFile(db);
+  for (int attempt = 0;; ++attempt) {
+    const int fd = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
+    if (fd < 0) {
+      throw SweepStoreError(fmt::format("{}: cannot create the lock file {}: {}", db.string(), file.string(),
+                                        errnoText(errno)));
+    }
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      const int code = errno;
+      if (code != EWOULDBLOCK) {
+        ::close(fd);
+        throw SweepStoreError(fmt::format("{}: cannot lock {}: {}", db.string(), file.string(), errnoText(code)));
+      }
+      // Held: the owner writes its line right after it takes the lock; wait a little for it.
+      std::optional<LockOwner> owner = readOwner(fd);
+      for (int i = 0; !owner && i < 100 && sameFile(fd, file); ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        owner = readOwner(fd);
+      }
+      const bool still_there = sameFile(fd, file);
+      ::close(fd);
+      if (!still_there && attempt < 100) continue;  // released meanwhile: try again
+      throw SweepStoreBusy(db, owner ? owner->pid : 0, owner ? owner->since_utc : "", owner ? owner->host : "");
+    }
+    if (!sameFile(fd, file)) {  // locked a file its owner removed on release: take the new one
+      ::close(fd);
+      if (attempt < 100) continue;
+      throw SweepStoreError(fmt::format("{}: cannot lock {}: it keeps being replaced", db.string(), file.string()));
+    }
+    const std::string line = fmt::format("{} {} {}\n", static_cast<long>(::getpid()), utcNow(), hostName());
+    if (::ftruncate(fd, 0) != 0 || ::pwrite(fd, line.data(), line.size(), 0) != static_cast<ssize_t>(line.size())) {
+      const int code = errno;
+      ::unlink(file.c_str());
+      ::close(fd);
+      throw SweepStoreError(fmt::format("{}: cannot write the lock file {}: {}", db.string(), file.string(),
+                                        errnoText(code)));
+    }
+    SweepStoreLock lock(file, fd);
+    // What a killed creation left (only a lock holder creates, so these have no living owner).
+    const std::filesystem::path folder = db.parent_path().empty() ? std::filesystem::path(".") : db.parent_path();
+    const std::string stale_prefix = db.filename().string() + ".new-";
+    std::error_code ignored;
+    for (std::filesystem::directory_iterator it(folder, ignored), end; !ignored && it != end; it.increment(ignored)) {
+      if (it->path().filename().string().rfind(stale_prefix, 0) == 0) std::filesystem::remove(it->path(), ignored);
+    }
+    return lock;
+  }
+}
+
+SweepStoreLock::SweepStoreLock(SweepStoreLock&& other) noexcept : file_(std::move(other.file_)), fd_(other.fd_) {
+  other.fd_ = -1;
+}
+
+SweepStoreLock& SweepStoreLock::operator=(SweepStoreLock&& other) noexcept {
+  if (this != &other) {
+    release();
+    file_ = std::move(other.file_);
+    fd_ = other.fd_;
+    other.fd_ = -1;
+  }
+  return *this;
+}
+
+SweepStoreLock::~SweepStoreLock() { release(); }
+
+void SweepStoreLock::release() noexcept {
+  if (fd_ < 0) return;
+  ::unlink(file_.c_str());  // while still holding it: a waiting writer then sees a new file
+  ::close(fd_);
+  fd_ = -1;
+}
+
+// --- the store ----------------------------------------------------------------------------------
+
 SweepStore::SweepStore(const std::filesystem::path& path, SweepStoreAccess access) : path_(path) {
   const bool read_only = access == SweepStoreAccess::kReadOnly;
-  const int flags = (read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE) | SQLITE_OPEN_NOMUTEX;
-  if (sqlite3_open_v2(path.c_str(), &db_, flags, nullptr) != SQLITE_OK) {
+  if (!read_only) createWhole(path);
+  // Reading creates nothing beside the file: mode=ro, and for a WAL-mode file without its -wal
+  // immutable=1 (no writer has it open, and none was killed with rows in its -wal; opened
+  // otherwise SQLite would create -wal and -shm and, read-only, leave them). With a -wal there (a
+  // writer at work, or a killed one's) the reader shares the writer's -wal and -shm.
+  std::error_code ignored;
+  const std::string uri =
+      read_only ? fileUri(path, walModeFile(path) && !std::filesystem::exists(withSuffix(path, "-wal"), ignored)
+                                    ? "mode=ro&immutable=1"
+                                    : "mode=ro")
+                : std::string();
+  const int flags = (read_only ? SQLITE_OPEN_READONLY | SQLITE_OPEN_URI : SQLITE_OPEN_READWRITE) | SQLITE_OPEN_NOMUTEX;
+  if (sqlite3_open_v2(read_only ? uri.c_str() : path.c_str(), &db_, flags, nullptr) != SQLITE_OK) {
     const std::string message = db_ != nullptr ? sqlite3_errmsg(db_) : "out of memory";
     sqlite3_close(db_);
     db_ = nullptr;

@@ -13,8 +13,20 @@
 //   meta(name TEXT PRIMARY KEY, value TEXT)  -- the sweep's description (e.g. its config), once
 //
 // The database runs in WAL mode (readers, e.g. a report, never block the writer) with
-// synchronous=FULL: a committed row survives a crash or a kill. Shards of one sweep write one file
-// each; merge() combines them, refusing two rows of one key that disagree.
+// synchronous=FULL: a committed row survives a crash or a kill. Shards of one sweep write one
+// file each; merge() combines them, refusing two rows of one key that disagree.
+//
+// Issue 15 (sweeps resumable from any kill, safe against a second writer):
+//  - A new database is created whole: its tables (in WAL mode already) in a temporary file beside
+//    it (`<db>.new-XXXXXX`), linked into place only while the name is free. A kill during
+//    creation leaves no database or a complete one; an empty (0-byte) file, which holds nothing
+//    SQLite would read, is taken as a fresh database and replaced.
+//  - One writer per database: SweepStoreLock, an exclusive flock(2) on `<db>.lock` holding the
+//    owner's pid and start time, held for the writer's life; a second writer is refused with
+//    SweepStoreBusy ("in use by process N since <UTC time>"). Readers take no lock.
+//  - kReadOnly opens with SQLITE_OPEN_READONLY and a `mode=ro` URI, and with `immutable=1` for a
+//    WAL-mode file that has no -wal beside it (no writer has it open), so that reading creates no
+//    -wal or -shm file (with a -wal there, a writer's or a killed one's, it shares those files).
 
 #include <cstddef>
 #include <filesystem>
@@ -37,6 +49,43 @@ class SweepStoreError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// The database's lock is held by another writer (SweepStoreLock); what() is
+/// "<db>: in use by process N since <UTC time>" (" on HOST" after N when it is another machine).
+class SweepStoreBusy : public SweepStoreError {
+ public:
+  SweepStoreBusy(const std::filesystem::path& db, long pid, std::string since_utc, std::string host);
+  long pid;               ///< the owner's process id, 0 when it could not be read
+  std::string since_utc;  ///< when the owner took the lock, ISO 8601 UTC; "" when unknown
+  std::string host;       ///< the owner's host name when it is not this one, else ""
+};
+
+/// The one writer's exclusive advisory lock on a sweep database: flock(2) on `<db>.lock` (a
+/// separate file: SQLite's own POSIX locks on the database are not disturbed, and it works before
+/// the database exists), which holds "PID UTC-TIME HOST" of the owner. Held for the object's
+/// life (the kernel drops it when the process dies, however it dies); on release the lock file is
+/// removed. A kill leaves the file, unlocked: the next writer takes it over. On acquiring it also
+/// removes what a killed creation left (`<db>.new-*`, SweepStore's temporary files).
+class SweepStoreLock {
+ public:
+  /// Takes the lock without waiting. Throws SweepStoreBusy when another writer holds it (also one
+  /// in this process), SweepStoreError when the lock file cannot be created or locked.
+  static SweepStoreLock acquire(const std::filesystem::path& db);
+  /// `<db>.lock`.
+  static std::filesystem::path lockFile(const std::filesystem::path& db);
+
+  SweepStoreLock(SweepStoreLock&& other) noexcept;
+  SweepStoreLock& operator=(SweepStoreLock&& other) noexcept;
+  SweepStoreLock(const SweepStoreLock&) = delete;
+  SweepStoreLock& operator=(const SweepStoreLock&) = delete;
+  ~SweepStoreLock();
+
+ private:
+  SweepStoreLock(std::filesystem::path file, int fd) : file_(std::move(file)), fd_(fd) {}
+  void release() noexcept;
+  std::filesystem::path file_;
+  int fd_ = -1;
+};
+
 struct SweepRow {
   std::string key;
   std::string settings_json;
@@ -47,14 +96,14 @@ struct SweepRow {
 };
 
 enum class SweepStoreAccess {
-  kReadWrite,  ///< creates the file and its tables if missing
-  kReadOnly,   ///< the file must exist and be a sweep database; nothing is written to it
+  kReadWrite,  ///< creates the file with its tables, whole, if missing or empty (0 bytes)
+  kReadOnly,   ///< the file must exist and be a sweep database; nothing is written to it or beside it
 };
 
 class SweepStore {
  public:
   /// Opens `path`. Throws SweepStoreError (also for kReadOnly on a missing file or a database
-  /// without the sweep tables).
+  /// without the sweep tables). A writer (kReadWrite) should hold the SweepStoreLock of `path`.
   explicit SweepStore(const std::filesystem::path& path, SweepStoreAccess access = SweepStoreAccess::kReadWrite);
   ~SweepStore();
   SweepStore(const SweepStore&) = delete;

@@ -1,16 +1,23 @@
 // The sweep results database (issue 7, experiments/campaigns/sweep_store.hpp): rows survive reopening
 // and a killed writer, a key is never written twice, a database of another sweep is refused,
-// shards merge into what one writer would have written, and bad files get a clear error.
+// shards merge into what one writer would have written, and bad files get a clear error. Issue 15:
+// a database is created whole (a kill during creation leaves none or a complete one), the
+// writer's lock is exclusive and names its owner, and reading leaves no -wal/-shm beside the file.
 #include <gtest/gtest.h>
 
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <string>
+#include <vector>
+
+#include <fmt/format.h>
 
 #include "support/cli_fixture.hpp"
 #include "sweep_store.hpp"
@@ -20,7 +27,17 @@ namespace {
 namespace fs = std::filesystem;
 using doggy::experiments::SweepRow;
 using doggy::experiments::SweepStore;
+using doggy::experiments::SweepStoreAccess;
+using doggy::experiments::SweepStoreBusy;
 using doggy::experiments::SweepStoreError;
+using doggy::experiments::SweepStoreLock;
+
+std::vector<std::string> filesIn(const fs::path& folder) {
+  std::vector<std::string> names;
+  for (const fs::directory_entry& entry : fs::directory_iterator(folder)) names.push_back(entry.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
 
 class SweepStoreTest : public doggy::test::TempFolderTest {
  protected:
@@ -167,6 +184,149 @@ TEST_F(SweepStoreTest, AFileThatIsNotADatabaseIsAClearError) {
     EXPECT_NE(message.find("not a database"), std::string::npos) << message;
   }
   EXPECT_THROW(SweepStore(path("no-such-folder") / "x.sqlite"), SweepStoreError);
+}
+
+// Issue 15: a writer killed while creating the database left a 0-byte file without the tables.
+// Killed at random points of its creation, it now leaves no database or a complete one, and the
+// next writer's lock removes its temporary file.
+TEST_F(SweepStoreTest, AWriterKilledWhileCreatingLeavesNoDatabaseOrAWholeOne) {
+  const fs::path file = path("new.sqlite");
+  std::mt19937 random(15);
+  int absent = 0, whole = 0;
+  for (int attempt = 0; attempt < 24; ++attempt) {
+    std::error_code ignored;
+    for (const std::string& name : filesIn(root_)) fs::remove(path(name), ignored);
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      try {
+        SweepStore store(file);
+      } catch (...) {
+      }
+      ::pause();  // created: wait for the kill
+      std::_Exit(3);
+    }
+    ::usleep(static_cast<useconds_t>(std::uniform_int_distribution<int>(0, 30000)(random)));
+    ::kill(child, SIGKILL);
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    if (!fs::exists(file)) {
+      ++absent;
+      continue;
+    }
+    ++whole;
+    try {
+      EXPECT_EQ(SweepStore(file, SweepStoreAccess::kReadOnly).size(), 0U);
+    } catch (const SweepStoreError& error) {
+      ADD_FAILURE() << "attempt " << attempt << ": a killed creation left " << fs::file_size(file)
+                    << " bytes that are not a sweep database: " << error.what();
+    }
+  }
+  EXPECT_GT(absent + whole, 0);
+  // The next writer cleans up after a killed creation and leaves one file.
+  {
+    const SweepStoreLock lock = SweepStoreLock::acquire(file);
+    SweepStore store(file);
+    store.insert(row(1));
+  }
+  EXPECT_EQ(filesIn(root_), std::vector<std::string>{"new.sqlite"});
+}
+
+TEST_F(SweepStoreTest, AnEmptyFileIsAFreshDatabase) {
+  const fs::path file = path("empty.sqlite");
+  std::ofstream(file).close();
+  std::ofstream(path("empty.sqlite-wal")) << "stale";  // SQLite drops a -wal beside an empty file
+  {
+    SweepStore store(file);
+    store.insert(row(7));
+  }
+  EXPECT_EQ(SweepStore(file, SweepStoreAccess::kReadOnly).rows().at(0).key, row(7).key);
+  EXPECT_EQ(filesIn(root_), std::vector<std::string>{"empty.sqlite"});
+}
+
+// Issue 15: one writer per database. The lock is exclusive (across processes and within one),
+// names its owner's process and start time, and ends with its owner.
+TEST_F(SweepStoreTest, TheWritersLockIsExclusiveAndNamesItsOwner) {
+  const fs::path file = path("locked.sqlite");
+  {
+    const SweepStoreLock lock = SweepStoreLock::acquire(file);
+    EXPECT_TRUE(fs::exists(SweepStoreLock::lockFile(file)));
+    try {
+      SweepStoreLock::acquire(file);
+      ADD_FAILURE() << "locked twice";
+    } catch (const SweepStoreBusy& busy) {
+      EXPECT_EQ(busy.pid, static_cast<long>(::getpid()));
+      EXPECT_EQ(busy.since_utc.size(), 20U) << busy.since_utc;  // 2026-12-22T01:00:00Z
+      EXPECT_NE(std::string(busy.what()).find(fmt::format("in use by process {} since {}", ::getpid(), busy.since_utc)),
+                std::string::npos)
+          << busy.what();
+    }
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      int code = 1;
+      try {
+        SweepStoreLock::acquire(file);
+      } catch (const SweepStoreBusy& busy) {
+        code = busy.pid == static_cast<long>(::getppid()) ? 0 : 2;
+      } catch (...) {
+        code = 3;
+      }
+      std::_Exit(code);
+    }
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 0) << "another process took the lock (1), or named another owner (2)";
+  }
+  EXPECT_FALSE(fs::exists(SweepStoreLock::lockFile(file)));
+  // A killed owner's lock file is taken over.
+  const pid_t owner = ::fork();
+  ASSERT_GE(owner, 0);
+  if (owner == 0) {
+    const SweepStoreLock lock = SweepStoreLock::acquire(file);
+    ::pause();
+    std::_Exit(0);
+  }
+  while (!fs::exists(SweepStoreLock::lockFile(file)) || fs::file_size(SweepStoreLock::lockFile(file)) == 0) ::usleep(1000);
+  EXPECT_THROW(SweepStoreLock::acquire(file), SweepStoreBusy);
+  ::kill(owner, SIGKILL);
+  ASSERT_EQ(::waitpid(owner, nullptr, 0), owner);
+  EXPECT_TRUE(fs::exists(SweepStoreLock::lockFile(file)));
+  EXPECT_NO_THROW(SweepStoreLock::acquire(file));
+}
+
+// Issue 15: reading a closed database (and one a writer has open) created -wal and -shm files
+// beside it and, read-only, left them there.
+TEST_F(SweepStoreTest, ReadingLeavesNothingBesideTheDatabase) {
+  const fs::path file = path("read.sqlite");
+  {
+    SweepStore store(file);
+    store.setMetaOnce("sweep", "grid: w_p");
+    store.insert(row(1));
+  }
+  EXPECT_EQ(filesIn(root_), std::vector<std::string>{"read.sqlite"});
+  {
+    const SweepStore reader(file, SweepStoreAccess::kReadOnly);
+    EXPECT_EQ(reader.size(), 1U);
+    EXPECT_EQ(reader.meta("sweep"), "grid: w_p");
+  }
+  EXPECT_EQ(filesIn(root_), std::vector<std::string>{"read.sqlite"});
+  {
+    // A reader beside a writer sees its committed rows.
+    SweepStore writer(file);
+    writer.insert(row(2));
+    const SweepStore reader(file, SweepStoreAccess::kReadOnly);
+    EXPECT_EQ(reader.size(), 2U);
+    writer.insert(row(3));
+    EXPECT_EQ(reader.size(), 3U);
+  }
+  EXPECT_EQ(filesIn(root_), std::vector<std::string>{"read.sqlite"});
+  EXPECT_EQ(SweepStore(file, SweepStoreAccess::kReadOnly).size(), 3U);
+  // Not a database: refused, and nothing created beside it.
+  std::ofstream(path("text.sqlite")) << "text\n";
+  EXPECT_THROW(SweepStore(path("text.sqlite"), SweepStoreAccess::kReadOnly), SweepStoreError);
+  EXPECT_EQ(filesIn(root_), (std::vector<std::string>{"read.sqlite", "text.sqlite"}));
 }
 
 }  // namespace
