@@ -90,6 +90,27 @@ void requireParentFolder(const std::filesystem::path& file, const char* option) 
   if (std::filesystem::is_directory(file, ignored)) throw UsageError(fmt::format("{}: {} is a folder", option, file.string()));
 }
 
+/// The writer's lock on `file` (SweepStoreLock), held by the caller for the whole run; another
+/// writer holding it, or a lock file that cannot be made, is a UsageError (exit 2, nothing
+/// written).
+SweepStoreLock lockDatabase(const std::filesystem::path& file) {
+  try {
+    return SweepStoreLock::acquire(file);
+  } catch (const SweepStoreBusy& busy) {
+    throw UsageError(fmt::format("--db {}", busy.what()));
+  } catch (const SweepStoreError& error) {
+    throw UsageError(fmt::format("--db: {}", error.what()));
+  }
+}
+
+/// Whether `file` is there and more than an empty (0-byte) file, which SweepStore takes as a
+/// fresh database (what a sweep killed while creating it used to leave).
+bool holdsDatabase(const std::filesystem::path& file) {
+  std::error_code ignored;
+  if (!std::filesystem::exists(file, ignored)) return false;
+  return !std::filesystem::is_regular_file(file, ignored) || std::filesystem::file_size(file, ignored) != 0;
+}
+
 /// An existing sweep database, opened read-only; a missing or foreign file is a UsageError.
 std::unique_ptr<SweepStore> openExisting(const std::filesystem::path& file, const char* what) {
   std::error_code ignored;
@@ -113,6 +134,7 @@ struct ResolvedSweep {
   std::map<std::string, std::string> meta;
   Shard shard;
   int jobs = 1;
+  std::optional<SweepStoreLock> lock;  // held until the sweep ends
 };
 
 ResolvedSweep resolveSweep(const SweepOptions& options) {
@@ -133,8 +155,8 @@ ResolvedSweep resolveSweep(const SweepOptions& options) {
   run.points = designPoints(run.config, run.parameters);
   run.evaluations = sweepEvaluations(run.config, run.points, run.parameters);
   run.meta = sweepMeta(run.config, run.parameters, run.evaluations.size());
-  std::error_code ignored;
-  if (std::filesystem::exists(options.db_file, ignored)) {
+  run.lock = lockDatabase(options.db_file);
+  if (holdsDatabase(options.db_file)) {
     const std::unique_ptr<SweepStore> existing = openExisting(options.db_file, "--db");
     if (const std::string name = metaConflict(run.meta, existing->allMeta()); !name.empty()) {
       throw UsageError(fmt::format("--db: {} belongs to another sweep (its meta '{}' differs from this config's)",
@@ -246,6 +268,7 @@ struct MergeOptions {
 
 struct ResolvedMerge {
   std::vector<std::unique_ptr<SweepStore>> inputs;
+  std::optional<SweepStoreLock> lock;  // on --db, held until the merge ends
 };
 
 ResolvedMerge resolveMerge(const MergeOptions& options) {
@@ -269,7 +292,8 @@ ResolvedMerge resolveMerge(const MergeOptions& options) {
                                    options.inputs.front().string(), options.inputs[i].string()));
     }
   }
-  if (std::filesystem::exists(options.db_file, ignored)) {
+  merge.lock = lockDatabase(options.db_file);
+  if (holdsDatabase(options.db_file)) {
     const std::unique_ptr<SweepStore> existing = openExisting(options.db_file, "--db");
     if (const std::string name = metaConflict(meta, existing->allMeta()); !name.empty()) {
       throw UsageError(fmt::format("--db: {} belongs to another sweep (its meta '{}' differs from the inputs')",

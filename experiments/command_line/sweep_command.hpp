@@ -19,18 +19,24 @@
 //     the job count or the shard split (only the solve and wall times do). Progress on the error
 //     stream every --progress-interval seconds (default 5; 0: every row): done/total of the
 //     shard, the rate in evaluations/s, the ETA; the last line gives the evaluations/s.
+//     One writer per database (issue 15): the run holds SweepStoreLock on --db from before it
+//     reads the database until it ends; a second sweep or merge on it is refused ("--db X: in
+//     use by process N since <UTC time>", exit 2, nothing written). A missing database is
+//     created whole (SweepStore), an empty (0-byte) file taken as a fresh one.
 //     Exit 0 when every evaluation of the shard is in the database (unsuccessful evaluations
 //     are results, counted in the log), 1 when the database could not be written, 2 for a bad
-//     option or config.
+//     option or config, a database of another sweep or one in use.
 //   doggy sweep merge --db OUT.sqlite IN.sqlite...
 //     Copies every row of the inputs into OUT (created if missing) with SweepStore::merge. The
 //     inputs must be sweep databases of one sweep (equal meta), and OUT, if it exists, of the
-//     same sweep; otherwise exit 2 and nothing written. Two rows of one key that differ: exit 1.
+//     same sweep; otherwise exit 2 and nothing written. OUT is locked as a sweep locks --db (in
+//     use: exit 2); the inputs are opened read-only, nothing written beside them. Two rows of
+//     one key that differ: exit 1.
 //   doggy sweep compare A.sqlite B.sqlite
 //     Whether two databases hold the same evaluations: the same keys, each with the same
 //     settings, status and metrics apart from the wall-clock ones (wallClockMetricNames()).
 //     Exit 0 when they do, 1 when not (the first differences listed), 2 for a missing or
-//     invalid database.
+//     invalid database. Both are opened read-only: nothing is written beside them.
 //   doggy sweep report --db FILE --out DIR  (sweep_report_command.hpp)
 
 #include "command.hpp"

@@ -2,14 +2,19 @@
 // bench metric), resuming (nothing computed twice), the same rows whatever the job count and the
 // shard split, merge and compare, the meta guard against another sweep's database, the report's
 // files, the user errors (exit 2, one line, nothing written), and a sweep killed with SIGKILL at
-// random points and restarted, which must end with the rows of an uninterrupted run.
+// random points and restarted, which must end with the rows of an uninterrupted run. Issue 15:
+// an empty --db file is a fresh database, a second writer is refused while the first runs (and
+// the rows stay intact), and reading commands leave no -wal/-shm beside the databases.
 #include <gtest/gtest.h>
 
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <fstream>
+#include <map>
 #include <random>
 #include <set>
 #include <string>
@@ -34,6 +39,27 @@ using doggy::experiments::SweepStore;
 using doggy::experiments::SweepStoreAccess;
 
 const fs::path kTinyConfig = fs::path(DOGGY_SOURCE_DIR) / "experiments" / "sweeps" / "tiny.yaml";
+
+/// The names in `folder`, sorted.
+std::vector<std::string> filesIn(const fs::path& folder) {
+  std::vector<std::string> names;
+  for (const fs::directory_entry& entry : fs::directory_iterator(folder)) names.push_back(entry.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+/// The names in `folder` that end in -wal, -shm or .lock.
+std::vector<std::string> leftovers(const fs::path& folder) {
+  std::vector<std::string> names;
+  for (const std::string& name : filesIn(folder)) {
+    for (const std::string suffix : {"-wal", "-shm", ".lock"}) {
+      if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
+        names.push_back(name);
+      }
+    }
+  }
+  return names;
+}
 
 /// key → (settings, status, metrics without the wall-clock ones).
 std::map<std::string, std::string> deterministicRows(const fs::path& db) {
@@ -259,6 +285,133 @@ TEST_F(DoggySweep, ASweepKilledAtRandomPointsAndRestartedEndsWithTheUninterrupte
   const CliResult finish = sweep(db, {"--jobs", "2"});
   ASSERT_EQ(finish.status, 0) << finish.err;
   EXPECT_EQ(deterministicRows(db), deterministicRows(reference));
+}
+
+// Issue 15: a sweep killed while creating its database used to leave a 0-byte file that the rerun
+// refused ("not a sweep database"); an empty file is a fresh database.
+TEST_F(DoggySweep, AnEmptyDbFileIsTakenAsAFreshDatabase) {
+  const fs::path reference = path("reference.sqlite");
+  ASSERT_EQ(sweep(reference, {"--jobs", "2"}).status, 0);
+  const fs::path db = writeFile("empty.sqlite", "");
+  ASSERT_EQ(fs::file_size(db), 0U);
+  const CliResult result = sweep(db, {"--jobs", "2"});
+  ASSERT_EQ(result.status, 0) << result.err;
+  EXPECT_EQ(deterministicRows(db), deterministicRows(reference));
+  EXPECT_EQ(filesIn(root_), (std::vector<std::string>{"empty.sqlite", "reference.sqlite"}));
+  // An empty merge output likewise.
+  const fs::path merged = writeFile("merged.sqlite", "");
+  const CliResult merge = runCli({"sweep", "merge", "--db", merged.string(), reference.string()});
+  ASSERT_EQ(merge.status, 0) << merge.err;
+  EXPECT_EQ(deterministicRows(merged), deterministicRows(reference));
+}
+
+// Issue 15: two sweeps on one --db (1 s apart the second redid finished work and died with exit
+// 1). The first holds the database's lock for its run: a second one, while the first is stopped
+// half-way (SIGSTOP), is refused with exit 2 naming the first's process, and writes nothing;
+// after the first ends a rerun proceeds, and the rows are those of one uninterrupted run.
+TEST_F(DoggySweep, ASecondWriterIsRefusedWhileTheFirstRuns) {
+  const fs::path reference = path("reference.sqlite");
+  ASSERT_EQ(sweep(reference, {"--jobs", "2"}).status, 0);
+  const std::size_t total = SweepStore(reference, SweepStoreAccess::kReadOnly).size();
+  const fs::path db = path("shared.sqlite");
+  const pid_t first = ::fork();
+  ASSERT_GE(first, 0);
+  if (first == 0) ::_exit(sweep(db, {"--jobs", "1"}).status);
+  // Stop the first once it has written a row (it is half-way: 8 evaluations of ~50 ms each).
+  bool running = false;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!running && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    try {
+      running = fs::exists(db) && SweepStore(db, SweepStoreAccess::kReadOnly).size() > 0;
+    } catch (const doggy::experiments::SweepStoreError&) {
+    }
+  }
+  ASSERT_TRUE(running) << "the first sweep wrote no row";
+  ASSERT_EQ(::kill(first, SIGSTOP), 0);
+  const CliResult second = sweep(db, {"--jobs", "1"});
+  ASSERT_EQ(::kill(first, SIGCONT), 0);
+  EXPECT_EQ(second.status, doggy::experiments::kExitUsage) << second.err;
+  EXPECT_EQ(countLines(second.err), 1U) << second.err;
+  EXPECT_NE(second.err.find(fmt::format("--db {}: in use by process {} since 20", db.string(), first)), std::string::npos)
+      << second.err;
+  int status = 0;
+  ASSERT_EQ(::waitpid(first, &status, 0), first);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "the first sweep failed: the second wrote into its database";
+  EXPECT_EQ(deterministicRows(db), deterministicRows(reference));
+  // The lock ends with its owner: a rerun proceeds (and finds everything done).
+  const CliResult rerun = sweep(db, {"--jobs", "1"});
+  ASSERT_EQ(rerun.status, 0) << rerun.err;
+  EXPECT_NE(rerun.err.find(fmt::format("{} already in", total)), std::string::npos) << rerun.err;
+  EXPECT_EQ(leftovers(root_), std::vector<std::string>{});
+}
+
+// Issue 15: two sweeps started together on one new --db (one used to exit 2 in the creation
+// race). Each either runs (exit 0) or is refused as the second writer (exit 2, "in use by
+// process"); none fails, and the database ends with the rows of one run.
+TEST_F(DoggySweep, TwoSweepsStartedTogetherLeaveTheRowsIntact) {
+  const fs::path reference = path("reference.sqlite");
+  ASSERT_EQ(sweep(reference, {"--jobs", "2"}).status, 0);
+  for (int round = 0; round < 3; ++round) {
+    const fs::path db = path(fmt::format("together-{}.sqlite", round));
+    std::vector<pid_t> children;
+    for (int k = 0; k < 2; ++k) {
+      const pid_t child = ::fork();
+      ASSERT_GE(child, 0);
+      if (child == 0) {
+        const CliResult result = sweep(db, {"--jobs", "1"});
+        std::ofstream(path(fmt::format("err-{}-{}.txt", round, k))) << result.err;
+        ::_exit(result.status);
+      }
+      children.push_back(child);
+    }
+    int ran = 0;
+    for (int k = 0; k < 2; ++k) {
+      int status = 0;
+      ASSERT_EQ(::waitpid(children[static_cast<std::size_t>(k)], &status, 0), children[static_cast<std::size_t>(k)]);
+      ASSERT_TRUE(WIFEXITED(status));
+      const std::string err = readFile(path(fmt::format("err-{}-{}.txt", round, k)));
+      if (WEXITSTATUS(status) == 0) {
+        ++ran;
+      } else {
+        EXPECT_EQ(WEXITSTATUS(status), doggy::experiments::kExitUsage) << err;
+        EXPECT_NE(err.find("in use by process"), std::string::npos) << err;
+      }
+    }
+    EXPECT_GE(ran, 1) << "round " << round;
+    EXPECT_EQ(deterministicRows(db), deterministicRows(reference)) << "round " << round;
+  }
+  EXPECT_EQ(leftovers(root_), std::vector<std::string>{});
+}
+
+// Issue 15: refusals and read-only commands (compare, report, a refused merge's inputs, a sweep
+// refusing a database of another sweep) left -wal and -shm files beside the databases.
+TEST_F(DoggySweep, ReadingCommandsLeaveNoWalOrShmFilesBesideTheDatabases) {
+  const fs::path db = path("tiny.sqlite");
+  ASSERT_EQ(sweep(db, {"--shard", "1/2"}).status, 0);
+  const fs::path other = path("other.sqlite");
+  ASSERT_EQ(sweep(other, {"--shard", "2/2"}).status, 0);
+  EXPECT_EQ(leftovers(root_), std::vector<std::string>{}) << "after the sweeps";
+
+  EXPECT_EQ(runCli({"sweep", "compare", db.string(), other.string()}).status, 1);
+  EXPECT_EQ(leftovers(root_), std::vector<std::string>{}) << "after sweep compare";
+
+  const CliResult report = runCli({"sweep", "report", "--db", db.string(), "--out", path("report").string()});
+  EXPECT_EQ(report.status, 0) << report.err;
+  EXPECT_EQ(leftovers(root_), std::vector<std::string>{}) << "after sweep report";
+
+  const fs::path text = writeFile("notes.sqlite", "not a database\n");
+  const CliResult merge = runCli({"sweep", "merge", "--db", text.string(), db.string(), other.string()});
+  EXPECT_EQ(merge.status, doggy::experiments::kExitUsage) << merge.err;
+  EXPECT_EQ(leftovers(root_), std::vector<std::string>{}) << "after a refused sweep merge";
+
+  const fs::path other_config = writeFile("other.yaml", readFile(kTinyConfig) + "repeats: 2\n");
+  fs::copy_file(fs::path(kTinyConfig).parent_path() / "tiny-tasks.csv", path("tiny-tasks.csv"));
+  EXPECT_EQ(sweep(db, {}, other_config).status, doggy::experiments::kExitUsage);
+  EXPECT_EQ(leftovers(root_), std::vector<std::string>{}) << "after a refused sweep";
+  EXPECT_EQ(SweepStore(db, SweepStoreAccess::kReadOnly).size(), 4U);
+  EXPECT_EQ(leftovers(root_), std::vector<std::string>{}) << "after reading with SweepStore";
 }
 
 }  // namespace
