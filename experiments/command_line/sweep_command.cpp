@@ -413,9 +413,12 @@ Subcommand addSweepCommand(CLI::App& parent) {
       "Each row: key (16 hex digits, the FNV-1a hash of the canonical settings JSON), settings (the resolved batting "
       "config, the swept values, the task, plant, solver, iteration count, mode), metrics (every doggy bench metric "
       "plus the RMS and peak commanded torque), status, wall_time_s.\n"
+      "One writer per database: a sweep or merge holds an exclusive lock on it (the file FILE.sqlite.lock, with "
+      "its process id and start time, removed when it ends); a second one is refused. A database killed while "
+      "being created is an empty file, taken as a fresh one.\n"
       "Exit status: 0 every evaluation of the shard is in the database (unsuccessful evaluations are results); 1 the "
-      "database could not be written; 2 bad option or sweep config, or a database of another sweep (nothing "
-      "written).");
+      "database could not be written; 2 bad option or sweep config, a database of another sweep, or one in use by "
+      "another process (nothing written).");
 
   CLI::App* merge = command->add_subcommand(
       "merge", "Combine shard databases of one sweep into --db (created if missing); refuses databases of different "
@@ -423,6 +426,12 @@ Subcommand addSweepCommand(CLI::App& parent) {
   auto merge_options = std::make_shared<MergeOptions>();
   merge->add_option("--db", merge_options->db_file, "the merged database")->required()->type_name("OUT.sqlite");
   merge->add_option("inputs", merge_options->inputs, "the shard databases")->required()->type_name("IN.sqlite");
+  merge->footer(
+      "The inputs are only read (nothing is written beside them); --db is locked as doggy sweep locks it.\n"
+      "Exit status: 0 every row of the inputs is in --db; 1 --db could not be written, or a row of an input differs "
+      "from the one of its key in --db (nothing of that input added); 2 bad option, a missing input or one that is "
+      "not a sweep database, inputs of different sweeps or a --db of another sweep, or --db in use by another "
+      "process (nothing written).");
 
   CLI::App* compare = command->add_subcommand(
       "compare", "Whether two sweep databases hold the same evaluations (keys, settings, status, metrics apart from "
@@ -430,6 +439,10 @@ Subcommand addSweepCommand(CLI::App& parent) {
   auto compare_options = std::make_shared<CompareOptions>();
   compare->add_option("first", compare_options->first, "a sweep database")->required()->type_name("A.sqlite");
   compare->add_option("second", compare_options->second, "another sweep database")->required()->type_name("B.sqlite");
+  compare->footer(
+      "Both databases are only read (nothing is written beside them).\n"
+      "Exit status: 0 the same evaluations; 1 different (the first 10 differences listed on stdout); 2 bad option, a "
+      "missing file or one that is not a sweep database.");
 
   const Subcommand report = addSweepReportCommand(*command);
 

@@ -4,7 +4,8 @@
 // files, the user errors (exit 2, one line, nothing written), and a sweep killed with SIGKILL at
 // random points and restarted, which must end with the rows of an uninterrupted run. Issue 15:
 // an empty --db file is a fresh database, a second writer is refused while the first runs (and
-// the rows stay intact), and reading commands leave no -wal/-shm beside the databases.
+// the rows stay intact), reading commands leave no -wal/-shm beside the databases, and merge and
+// compare show their own exit statuses.
 #include <gtest/gtest.h>
 
 #include <signal.h>
@@ -412,6 +413,19 @@ TEST_F(DoggySweep, ReadingCommandsLeaveNoWalOrShmFilesBesideTheDatabases) {
   EXPECT_EQ(leftovers(root_), std::vector<std::string>{}) << "after a refused sweep";
   EXPECT_EQ(SweepStore(db, SweepStoreAccess::kReadOnly).size(), 4U);
   EXPECT_EQ(leftovers(root_), std::vector<std::string>{}) << "after reading with SweepStore";
+}
+
+// Issue 15: `sweep merge --help` and `sweep compare --help` showed the sweep's own exit statuses.
+TEST_F(DoggySweep, MergeAndCompareHelpShowTheirOwnExitStatuses) {
+  const CliResult merge = runCli({"sweep", "merge", "--help"});
+  EXPECT_EQ(merge.status, 0) << merge.err;
+  EXPECT_NE(merge.out.find("Exit status: 0 every row of the inputs is in --db"), std::string::npos) << merge.out;
+  const CliResult compare = runCli({"sweep", "compare", "--help"});
+  EXPECT_EQ(compare.status, 0) << compare.err;
+  EXPECT_NE(compare.out.find("Exit status: 0 the same evaluations; 1 different"), std::string::npos) << compare.out;
+  for (const CliResult* help : {&merge, &compare}) {
+    EXPECT_EQ(help->out.find("every evaluation of the shard"), std::string::npos) << help->out;
+  }
 }
 
 }  // namespace
