@@ -118,9 +118,10 @@ void createWhole(const std::filesystem::path& path) {
     // In WAL mode from the start, so that no writer ever switches the journal mode (a kill
     // during a switch leaves a hot rollback journal, which a read-only opener cannot undo).
     // Closing checkpoints the tables into the file and removes its -wal and -shm; a kill leaves
-    // only temporaries (`<db>.new-*`), which the next SweepStoreLock::acquire removes.
+    // only temporaries (`<db>.new-*`), which the next SweepStoreLock::acquire removes. SQLite
+    // need not sync a file nobody sees: it is synced once below, before it is linked into place.
     char* message = nullptr;
-    const std::string sql = std::string("PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL; BEGIN;") + kSchema + "COMMIT;";
+    const std::string sql = std::string("PRAGMA journal_mode=WAL; PRAGMA synchronous=OFF; BEGIN;") + kSchema + "COMMIT;";
     if (sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &message) != SQLITE_OK) {
       const std::string text = message != nullptr ? message : sqlite3_errmsg(db);
       sqlite3_free(message);
