@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -267,6 +268,17 @@ std::optional<LockOwner> readOwner(int fd) {
   return owner;
 }
 
+/// Whether `name` is `prefix` + mkstemp's 6 characters, alone or with -wal, -shm or -journal:
+/// a temporary of createWhole(), not a file of the user's that happens to start alike.
+bool isCreationTemporary(const std::string& name, const std::string& prefix) {
+  if (name.size() < prefix.size() + 6 || name.compare(0, prefix.size(), prefix) != 0) return false;
+  for (std::size_t i = prefix.size(); i < prefix.size() + 6; ++i) {
+    if (std::isalnum(static_cast<unsigned char>(name[i])) == 0) return false;
+  }
+  const std::string rest = name.substr(prefix.size() + 6);
+  return rest.empty() || rest == "-wal" || rest == "-shm" || rest == "-journal";
+}
+
 }  // namespace
 
 SweepStoreLock SweepStoreLock::acquire(const std::filesystem::path& db) {
@@ -313,7 +325,7 @@ SweepStoreLock SweepStoreLock::acquire(const std::filesystem::path& db) {
     const std::string stale_prefix = db.filename().string() + ".new-";
     std::error_code ignored;
     for (std::filesystem::directory_iterator it(folder, ignored), end; !ignored && it != end; it.increment(ignored)) {
-      if (it->path().filename().string().rfind(stale_prefix, 0) == 0) std::filesystem::remove(it->path(), ignored);
+      if (isCreationTemporary(it->path().filename().string(), stale_prefix)) std::filesystem::remove(it->path(), ignored);
     }
     return lock;
   }

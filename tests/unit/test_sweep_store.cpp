@@ -223,13 +223,15 @@ TEST_F(SweepStoreTest, AWriterKilledWhileCreatingLeavesNoDatabaseOrAWholeOne) {
     }
   }
   EXPECT_GT(absent + whole, 0);
-  // The next writer cleans up after a killed creation and leaves one file.
+  // The next writer cleans up after a killed creation and leaves one file (and a file of the
+  // user's that merely starts alike).
+  std::ofstream(path("new.sqlite.new-backup.sqlite")) << "mine";
   {
     const SweepStoreLock lock = SweepStoreLock::acquire(file);
     SweepStore store(file);
     store.insert(row(1));
   }
-  EXPECT_EQ(filesIn(root_), std::vector<std::string>{"new.sqlite"});
+  EXPECT_EQ(filesIn(root_), (std::vector<std::string>{"new.sqlite", "new.sqlite.new-backup.sqlite"}));
 }
 
 TEST_F(SweepStoreTest, AnEmptyFileIsAFreshDatabase) {
