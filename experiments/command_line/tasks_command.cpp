@@ -38,10 +38,15 @@ ResolvedTasksGenerate resolveTasksGenerate(const TasksGenerateOptions& options) 
   }
   const std::filesystem::path& out = options.out_file;
   if (out.empty()) throw UsageError("--out: the task-set file name is empty");
-  std::error_code error;
-  if (std::filesystem::is_directory(out, error)) {
+  // --force replaces a regular file only: never a link (even to a regular file), device, fifo,
+  // socket or folder, whatever it points to.
+  if (const std::string kind = nonRegularKind(out); kind == "a folder") {
     throw UsageError(fmt::format("--out: {} is a folder; name the task-set file to write", out.string()));
+  } else if (!kind.empty()) {
+    throw UsageError(fmt::format("--out: {} is {}, not a regular file; --force replaces regular files only",
+                                 out.string(), kind));
   }
+  std::error_code error;
   if (std::filesystem::exists(out, error) && !options.force) {
     throw UsageError(fmt::format("--out: {} exists; pass --force to replace it", out.string()));
   }
@@ -120,7 +125,9 @@ Subcommand addTasksCommand(CLI::App& parent) {
                    "missing; required")
       ->type_name("FILE")
       ->required();
-  generate->add_flag("--force", options->force, "replace --out if it exists; default: refuse");
+  generate->add_flag("--force", options->force,
+                    "replace --out if it exists and is a regular file (never a link, folder, device, fifo or "
+                    "socket); default: refuse");
   generate
       ->add_option("--params", options->params_file,
                    fmt::format("robot parameter file (geometry and joint limits the tasks are drawn from); "
@@ -134,7 +141,8 @@ Subcommand addTasksCommand(CLI::App& parent) {
       ->type_name("FILE");
   generate->footer(
       "Exit status: 0 success; 1 the file could not be written; 2 bad option value, --out exists (without "
-      "--force) or is a folder, bad parameter file or batting config (nothing is written).");
+      "--force) or is not a regular file (a folder, link, device, fifo or socket), bad parameter file or batting "
+      "config (nothing is written).");
 
   return Subcommand{tasks, [options, generate](const CommandStreams& streams) {
                       if (!generate->parsed()) {

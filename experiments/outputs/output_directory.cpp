@@ -1,6 +1,7 @@
 #include "output_directory.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -27,9 +28,47 @@ std::filesystem::path temporaryPath(const std::filesystem::path& target, unsigne
   return name;
 }
 
+/// The path without trailing separators ("out/" → "out"), so that lstat looks at a link itself
+/// rather than at the folder it points to.
+std::filesystem::path withoutTrailingSeparators(const std::filesystem::path& path) {
+  std::string text = path.string();
+  while (text.size() > 1 && text.back() == '/') text.pop_back();
+  return text;
+}
+
+/// Throws OutputError when `target` must not be replaced by a result file.
+void requireReplaceable(const std::filesystem::path& target) {
+  if (const std::string kind = nonRegularKind(target); !kind.empty()) {
+    throw OutputError(fmt::format("{}: is {}, not a regular file; doggy replaces regular files only "
+                                  "(remove it or write elsewhere)",
+                                  target.string(), kind));
+  }
+}
+
 }  // namespace
 
+std::string nonRegularKind(const std::filesystem::path& path) {
+  const std::filesystem::path bare = withoutTrailingSeparators(path);
+  struct stat info {};
+  // Missing (or not reachable, which the write reports itself): nothing to protect.
+  if (bare.empty() || ::lstat(bare.c_str(), &info) != 0) return {};
+  const mode_t mode = info.st_mode;
+  if (S_ISREG(mode)) return {};
+  if (S_ISLNK(mode)) {
+    std::error_code error;
+    const std::filesystem::path to = std::filesystem::read_symlink(bare, error);
+    return error ? std::string("a symbolic link") : fmt::format("a symbolic link (to {})", to.string());
+  }
+  if (S_ISDIR(mode)) return "a folder";
+  if (S_ISFIFO(mode)) return "a fifo";
+  if (S_ISSOCK(mode)) return "a socket";
+  if (S_ISCHR(mode)) return "a character device";
+  if (S_ISBLK(mode)) return "a block device";
+  return "not a regular file";
+}
+
 AtomicFile::AtomicFile(std::filesystem::path target) : target_(std::move(target)) {
+  requireReplaceable(target_);
   for (unsigned attempt = 0; attempt < 100; ++attempt) {
     temporary_ = temporaryPath(target_, attempt);
     descriptor_ = ::open(temporary_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
@@ -98,6 +137,9 @@ void AtomicFile::commit() {
   if (::close(descriptor) != 0) {
     throw OutputError(fmt::format("{}: cannot close: {}", target_.string(), errnoText(errno)));
   }
+  // Again just before the rename: something may have been put there while the file was written.
+  // (An uncommitted AtomicFile removes its temporary file when destroyed.)
+  requireReplaceable(target_);
   std::error_code error;
   std::filesystem::rename(temporary_, target_, error);
   if (error) {
@@ -109,10 +151,16 @@ void AtomicFile::commit() {
 
 std::string OutputDirectory::problemWith(const std::filesystem::path& dir) {
   if (dir.empty()) return "--out: the output folder must not be empty";
+  const std::string kind = nonRegularKind(dir);
+  if (kind == "a folder") return {};
+  // A link, even to a folder, is refused: the files would be replaced wherever it points.
+  if (kind.rfind("a symbolic link", 0) == 0) {
+    return fmt::format("--out {}: is {}; name a real folder, not a link", dir.string(), kind);
+  }
+  if (!kind.empty()) return fmt::format("--out {}: exists and is not a folder (it is {})", dir.string(), kind);
   std::error_code error;
-  const auto status = std::filesystem::status(dir, error);
-  if (std::filesystem::exists(status) && !std::filesystem::is_directory(status)) {
-    return fmt::format("--out {}: exists and is not a folder", dir.string());
+  if (std::filesystem::is_regular_file(std::filesystem::symlink_status(withoutTrailingSeparators(dir), error))) {
+    return fmt::format("--out {}: exists and is not a folder (it is a regular file)", dir.string());
   }
   return {};
 }

@@ -5,6 +5,11 @@
 // (".simulation.csv.tmp-<pid>-<n>") and renamed over the target only once it is complete and
 // flushed to disk, so a crash or a full disk never leaves a half-written file under the real
 // name (at worst a stray temporary file).
+//
+// Only regular files are ever replaced: a symbolic link (even to a regular file), folder, device,
+// fifo or socket where a result file should go is refused (checked before writing and again just
+// before the rename), and so is an output folder that is a symbolic link or not a folder. Nothing
+// outside the output folder is ever replaced through it.
 
 #include <filesystem>
 #include <stdexcept>
@@ -20,12 +25,18 @@ class OutputError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// What sits at `path` when it is something a result file must never replace: "a symbolic link
+/// (to T)", "a folder", "a fifo", "a socket", "a character device", "a block device" (the path
+/// itself, links not followed). "" when nothing is there or it is a regular file.
+std::string nonRegularKind(const std::filesystem::path& path);
+
 /// One file written atomically. Text passed to write() is buffered and goes to the temporary
 /// file; commit() flushes, syncs and renames it over the target. Destroying an uncommitted
 /// AtomicFile removes the temporary file and leaves any previous target untouched.
 class AtomicFile {
  public:
-  /// Creates the temporary file beside `target`. Throws OutputError.
+  /// Creates the temporary file beside `target`. Throws OutputError, also when `target` exists
+  /// and is not a regular file (see nonRegularKind).
   explicit AtomicFile(std::filesystem::path target);
   ~AtomicFile();
   AtomicFile(AtomicFile&& other) noexcept;
@@ -34,8 +45,9 @@ class AtomicFile {
   AtomicFile& operator=(const AtomicFile&) = delete;
 
   void write(std::string_view text);
-  /// Makes the file appear under its target name. Throws OutputError; calling it twice is a
-  /// programming error (std::logic_error).
+  /// Makes the file appear under its target name. Throws OutputError, also when something other
+  /// than a regular file now sits at the target (which is then left as it is, and the temporary
+  /// file removed on destruction); calling it twice is a programming error (std::logic_error).
   void commit();
 
   const std::filesystem::path& target() const { return target_; }
@@ -55,8 +67,9 @@ class AtomicFile {
 class OutputDirectory {
  public:
   /// Why `dir` cannot be an output folder (it is empty, or something other than a folder sits
-  /// there), or "" if it can. Creates nothing: subcommands call it while validating, before
-  /// they write anything, and report the reason as a usage error.
+  /// there: a file, fifo, device, or a symbolic link even to a folder), or "" if it can. Creates
+  /// nothing: subcommands call it while validating, before they write anything, and report the
+  /// reason as a usage error.
   static std::string problemWith(const std::filesystem::path& dir);
 
   /// Creates the folder and its parents if missing. Throws OutputError.

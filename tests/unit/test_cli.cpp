@@ -7,6 +7,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <stdlib.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <cctype>
@@ -21,6 +22,7 @@
 #include "cli.hpp"
 #include "command.hpp"
 #include "doggy/robot/parameters.hpp"
+#include "output_directory.hpp"
 #include "simulate_command.hpp"
 #include "support/cli_fixture.hpp"
 
@@ -425,6 +427,114 @@ TEST_F(DoggyCli, PlantFailureWritesTheOutputsAndExitsWithOne) {
   EXPECT_EQ(summary["status"], "solver failure");
   EXPECT_FALSE(summary["message"].get<std::string>().empty());
   EXPECT_EQ(summary["samples"].get<std::size_t>(), readCsv(out / "simulation.csv").rows.size());
+}
+
+// --- nothing outside the output is replaced (issue 15 §3) -------------------------------------
+
+/// The hidden temporary files AtomicFile leaves if it fails to clean up (".NAME.tmp-PID-N").
+std::vector<std::string> temporaryFilesIn(const fs::path& folder) {
+  std::vector<std::string> found;
+  for (const fs::directory_entry& entry : fs::directory_iterator(folder)) {
+    const std::string name = entry.path().filename().string();
+    if (name.find(".tmp-") != std::string::npos) found.push_back(name);
+  }
+  return found;
+}
+
+/// A user error of `command`: exit status 2 and one line "doggy COMMAND: …" holding `fragments`.
+void expectOneLineUsageError(const CliResult& result, const std::string& command,
+                             const std::vector<std::string>& fragments) {
+  EXPECT_EQ(result.status, doggy::experiments::kExitUsage) << result.err;
+  EXPECT_EQ(countLines(result.err), 1u) << result.err;
+  EXPECT_EQ(result.err.rfind("doggy " + command + ": ", 0), 0u) << result.err;
+  for (const std::string& fragment : fragments) {
+    EXPECT_NE(result.err.find(fragment), std::string::npos) << fragment << " in " << result.err;
+  }
+}
+
+// `--force` replaces a regular file only: a link (here to a regular file) given as --out stays a
+// link to the untouched file, and no temporary file is left beside it.
+TEST_F(DoggyCli, TasksGenerateForceRefusesASymbolicLink) {
+  const fs::path victim = writeFile("victim.txt", "keep me");
+  const fs::path link = path("tasks.csv");
+  fs::create_symlink(victim, link);
+  const CliResult result = runCli({"tasks", "generate", "--n", "5", "--out", link.string(), "--force"});
+  expectOneLineUsageError(result, "tasks generate", {link.string(), "is a symbolic link"});
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(link)));
+  EXPECT_EQ(fs::read_symlink(link), victim);
+  EXPECT_EQ(readFile(victim), "keep me");
+  EXPECT_TRUE(temporaryFilesIn(root_).empty());
+}
+
+// A fifo (standing in for a device node, which a test must not create) is not replaced either.
+TEST_F(DoggyCli, TasksGenerateForceRefusesAFifo) {
+  const fs::path fifo = path("pipe");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const CliResult result = runCli({"tasks", "generate", "--n", "5", "--out", fifo.string(), "--force"});
+  expectOneLineUsageError(result, "tasks generate", {fifo.string(), "is a fifo"});
+  EXPECT_TRUE(fs::is_fifo(fs::symlink_status(fifo)));
+  EXPECT_TRUE(temporaryFilesIn(root_).empty());
+  // Without --force the same refusal (not "pass --force", which would not help).
+  const CliResult unforced = runCli({"tasks", "generate", "--n", "5", "--out", fifo.string()});
+  expectOneLineUsageError(unforced, "tasks generate", {fifo.string(), "is a fifo"});
+}
+
+// An --out folder that is a link (even to a folder) or a fifo is refused up front: exit 2, one
+// line, nothing written where it points.
+TEST_F(DoggyCli, AnOutputFolderThatIsALinkOrAFifoIsRefused) {
+  const fs::path real = path("real");
+  fs::create_directory(real);
+  const fs::path link = path("link");
+  fs::create_directory_symlink(real, link);
+  for (const std::string& given : std::vector<std::string>{link.string(), link.string() + "/"}) {
+    SCOPED_TRACE(given);
+    const CliResult result = runCli({"simulate", "--duration", "0.1", "--out", given});
+    expectOneLineUsageError(result, "simulate", {link.string(), "is a symbolic link"});
+    EXPECT_TRUE(fs::is_empty(real));
+  }
+  const fs::path fifo = path("pipe");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const CliResult result = runCli({"simulate", "--duration", "0.1", "--out", fifo.string()});
+  expectOneLineUsageError(result, "simulate", {fifo.string(), "exists and is not a folder (it is a fifo)"});
+  EXPECT_TRUE(fs::is_fifo(fs::symlink_status(fifo)));
+}
+
+// A link planted in an output folder where a result file goes is refused, not written through
+// or replaced: the file it points to and the link stay as they were, no temporary is left.
+TEST_F(DoggyCli, ALinkInsideTheOutputFolderIsNotReplaced) {
+  const fs::path victim = writeFile("victim.txt", "keep me");
+  const fs::path out = path("out");
+  fs::create_directory(out);
+  fs::create_symlink(victim, out / "summary.json");
+  const CliResult result = runCli({"simulate", "--duration", "0.1", "--out", out.string()});
+  EXPECT_EQ(result.status, doggy::experiments::kExitFailure) << result.err;
+  EXPECT_NE(result.err.find("doggy simulate: " + (out / "summary.json").string() + ": is a symbolic link"),
+            std::string::npos)
+      << result.err;
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(out / "summary.json")));
+  EXPECT_EQ(readFile(victim), "keep me");
+  EXPECT_TRUE(temporaryFilesIn(out).empty());
+}
+
+// The check is made again just before the rename: a link that appears while the file is being
+// written is not replaced either, and the temporary file is removed.
+TEST_F(DoggyCli, AtomicFileRefusesALinkThatAppearsBeforeTheRename) {
+  const fs::path victim = writeFile("victim.txt", "keep me");
+  const doggy::experiments::OutputDirectory dir = doggy::experiments::OutputDirectory::create(path("out"));
+  {
+    doggy::experiments::AtomicFile file = dir.open("result.txt");
+    file.write("new contents");
+    fs::create_symlink(victim, dir.file("result.txt"));
+    EXPECT_THROW(file.commit(), doggy::experiments::OutputError);
+  }
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(dir.file("result.txt"))));
+  EXPECT_EQ(readFile(victim), "keep me");
+  EXPECT_TRUE(temporaryFilesIn(dir.path()).empty());
+  // A regular file there is replaced as before.
+  fs::remove(dir.file("result.txt"));
+  dir.writeFile("result.txt", "old");
+  dir.writeFile("result.txt", "new");
+  EXPECT_EQ(readFile(dir.file("result.txt")), "new");
 }
 
 }  // namespace
