@@ -1,5 +1,11 @@
 #include "common_options.hpp"
 
+#include <charconv>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <system_error>
+
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
@@ -78,12 +84,23 @@ CLI::Option* addChoiceOption(CLI::App& command, const std::string& name, std::st
       ->type_name(joinChoices(choices, "|"));
 }
 
-CLI::Validator nonNegativeInteger() {
+CLI::Validator nonNegativeInteger(std::uint64_t maximum) {
   return CLI::Validator(
-      [](std::string& value) -> std::string {
-        if (value.empty() || value.find_first_not_of("0123456789") != std::string::npos) {
-          return fmt::format("must be a non-negative integer, got '{}'", value);
+      [maximum](std::string& value) -> std::string {
+        const auto refuse = [&] {
+          return fmt::format("must be a non-negative integer in [0, {}], got '{}'", maximum, value);
+        };
+        if (value.empty() || value.find_first_not_of("0123456789") != std::string::npos) return refuse();
+        // Checked here because CLI11 clamps a value past the type's range to its maximum (so two
+        // seeds would give one run) and reads a leading zero as octal ("010" as 8).
+        if (value.size() > 1 && value.front() == '0') {
+          return fmt::format("must be a non-negative integer in [0, {}] without leading zeros, got '{}'",
+                             maximum, value);
         }
+        std::uint64_t number = 0;
+        const char* end = value.data() + value.size();
+        const auto [stop, error] = std::from_chars(value.data(), end, number);
+        if (error != std::errc() || stop != end || number > maximum) return refuse();
         return {};
       },
       "");

@@ -2,7 +2,9 @@
 // Options every subcommand takes (--params, --out) and small helpers that declare options the
 // same way everywhere (on|off switches, fixed choices), so `doggy <cmd> --help` reads alike.
 
+#include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -44,9 +46,11 @@ CLI::Option* addOnOffOption(CLI::App& command, const std::string& name, bool& va
 CLI::Option* addChoiceOption(CLI::App& command, const std::string& name, std::string& value,
                              const std::vector<std::string>& choices, const std::string& help);
 
-/// A check accepting only non-negative decimal integers ("must be a non-negative integer, got
-/// 'x'"), for --seed and sample counts.
-CLI::Validator nonNegativeInteger();
+/// A check accepting only non-negative decimal integers up to `maximum` ("must be a non-negative
+/// integer in [0, 18446744073709551615], got 'x'"), for --seed and sample counts. A value out of
+/// range is refused, never clamped, and so is a leading zero (which CLI11 would read as octal:
+/// "010" as 8). An option of a narrower type than std::uint64_t should pass its type's maximum.
+CLI::Validator nonNegativeInteger(std::uint64_t maximum = std::numeric_limits<std::uint64_t>::max());
 
 /// "on" or "off".
 const char* onOff(bool value);

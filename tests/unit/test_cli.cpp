@@ -537,4 +537,31 @@ TEST_F(DoggyCli, AtomicFileRefusesALinkThatAppearsBeforeTheRename) {
   EXPECT_EQ(readFile(dir.file("result.txt")), "new");
 }
 
+// --- nothing silently changed (issue 15 §4) ---------------------------------------------------
+
+// A seed past 2^64 - 1 was clamped to it (two seeds, one run); now refused with the range.
+TEST_F(DoggyCli, ASeedOutOfRangeIsRefusedNotClamped) {
+  const fs::path file = path("tasks.csv");
+  for (const std::string seed : {"99999999999999999999999", "18446744073709551616"}) {
+    SCOPED_TRACE(seed);
+    const CliResult result = runCli({"tasks", "generate", "--n", "2", "--seed", seed, "--out", file.string()});
+    expectOneLineUsageError(result, "tasks generate",
+                            {"--seed", "must be a non-negative integer in [0, 18446744073709551615]", seed});
+    EXPECT_FALSE(fs::exists(file));
+  }
+  const CliResult simulate =
+      runCli({"simulate", "--seed", "99999999999999999999999", "--out", path("sim").string()});
+  expectOneLineUsageError(simulate, "simulate", {"--seed", "[0, 18446744073709551615]"});
+  EXPECT_FALSE(fs::exists(path("sim")));
+  // A leading zero was read as octal ("010" gave seed 8): refused too.
+  const CliResult octal = runCli({"tasks", "generate", "--n", "2", "--seed", "010", "--out", file.string()});
+  expectOneLineUsageError(octal, "tasks generate", {"--seed", "without leading zeros, got '010'"});
+  EXPECT_FALSE(fs::exists(file));
+  // The largest seed and 0 are accepted.
+  for (const std::string seed : {"18446744073709551615", "0"}) {
+    ASSERT_EQ(runCli({"tasks", "generate", "--n", "2", "--seed", seed, "--out", file.string(), "--force"}).status, 0);
+    EXPECT_NE(readFile(file).find("--seed " + seed + "\n"), std::string::npos);
+  }
+}
+
 }  // namespace
