@@ -9,6 +9,8 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "doggy/robot/csv_text.hpp"
+
 namespace doggy::experiments {
 namespace {
 
@@ -101,6 +103,16 @@ CLI::Validator nonNegativeInteger(std::uint64_t maximum) {
         const char* end = value.data() + value.size();
         const auto [stop, error] = std::from_chars(value.data(), end, number);
         if (error != std::errc() || stop != end || number > maximum) return refuse();
+        return {};
+      },
+      "");
+}
+
+CLI::Validator finiteNumber(const std::string& what) {
+  return CLI::Validator(
+      [what](std::string& value) -> std::string {
+        double number = 0.0;
+        if (csv::parseFiniteNumber(value, number)) return fmt::format("must be {}, got '{}'", what, value);
         return {};
       },
       "");

@@ -52,6 +52,10 @@ CLI::Option* addChoiceOption(CLI::App& command, const std::string& name, std::st
 /// "010" as 8). An option of a narrower type than std::uint64_t should pass its type's maximum.
 CLI::Validator nonNegativeInteger(std::uint64_t maximum = std::numeric_limits<std::uint64_t>::max());
 
+/// A check accepting exactly one finite decimal number ("must be <what>, got ''"), for
+/// double-valued options: CLI11 alone reads an empty value as 0.
+CLI::Validator finiteNumber(const std::string& what = "a finite number");
+
 /// "on" or "off".
 const char* onOff(bool value);
 

@@ -11,6 +11,7 @@
 #include "doggy/robot/csv_text.hpp"
 
 #include "command.hpp"
+#include "common_options.hpp"
 
 namespace doggy::experiments {
 namespace {
@@ -41,7 +42,8 @@ void addTaskOptions(CLI::App& command, TaskOptions& options) {
                   fmt::format("desired hit time t_d in s from the start (must lie in the horizon "
                               "of the batting config); default: {}",
                               kDefaultHitTime_s))
-      ->type_name("SECONDS");
+      ->type_name("SECONDS")
+      ->check(finiteNumber("a finite time in s"));  // CLI11 alone reads --t-d '' as 0
   CLI::Option* p_d = command
       .add_option("--p-d", options.position,
                   fmt::format("desired head centre p_d in m, world frame, three comma-separated "

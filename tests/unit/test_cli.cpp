@@ -564,4 +564,15 @@ TEST_F(DoggyCli, ASeedOutOfRangeIsRefusedNotClamped) {
   }
 }
 
+// --t-d '' was read as 0 s (and then reported as a task outside the horizon); now it is refused
+// as what it is, naming the option.
+TEST_F(DoggyCli, AnEmptyOrNonNumericHitTimeIsRefused) {
+  for (const std::string value : {"", " ", "abc", "0.5s", "nan"}) {
+    SCOPED_TRACE("'" + value + "'");
+    const CliResult result = runCli({"bat", "--t-d", value, "--out", path("bat").string()});
+    expectOneLineUsageError(result, "bat", {"--t-d: must be a finite time in s, got '" + value + "'"});
+    EXPECT_FALSE(fs::exists(path("bat")));
+  }
+}
+
 }  // namespace
