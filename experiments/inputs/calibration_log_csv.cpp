@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <array>
+#include <cerrno>
 #include <cmath>
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <system_error>
 
 #include <fmt/format.h>
 
@@ -216,8 +218,31 @@ CalibrationLogFile parseCalibrationLog(std::string_view text, const std::string&
 }
 
 CalibrationLogFile readCalibrationLog(const std::filesystem::path& path, double sample_time_s, std::size_t minimum_rows) {
+  // Say what is wrong before opening: a folder would read as an empty file (":0: no header
+  // line") and a fifo would block the open until something writes to it.
+  std::error_code error;
+  const std::filesystem::file_status status = std::filesystem::status(path, error);
+  if (!std::filesystem::exists(status)) {
+    throw CalibrationLogError(fmt::format("--log: {} does not exist", path.string()));
+  }
+  if (std::filesystem::is_directory(status)) {
+    throw CalibrationLogError(fmt::format("--log: {} is a folder, not a file", path.string()));
+  }
+  if (!std::filesystem::is_regular_file(status)) {
+    const char* kind = std::filesystem::is_fifo(status)            ? "a fifo"
+                       : std::filesystem::is_socket(status)         ? "a socket"
+                       : std::filesystem::is_character_file(status) ? "a character device"
+                       : std::filesystem::is_block_file(status)     ? "a block device"
+                                                                    : "not a regular file";
+    throw CalibrationLogError(fmt::format("--log: {} is {}, not a file", path.string(), kind));
+  }
+  errno = 0;
   std::ifstream stream(path, std::ios::binary);
-  if (!stream) throw CalibrationLogError(fmt::format("{}: cannot be read", path.string()));
+  if (!stream) {
+    const int reason = errno;
+    throw CalibrationLogError(fmt::format("--log: {} cannot be read{}", path.string(),
+                                          reason != 0 ? ": " + std::generic_category().message(reason) : ""));
+  }
   std::ostringstream text;
   text << stream.rdbuf();
   if (stream.bad()) throw CalibrationLogError(fmt::format("{}: read error", path.string()));

@@ -3,6 +3,9 @@
 // written; what `doggy simulate` writes reads back to the last digit. Parsing: label sanitize.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -77,9 +80,37 @@ TEST_F(DoggyCalibrateLog, BadLogsAreRefusedWithTheLineAndTheReason) {
     EXPECT_NE(r.err.find(c.expected), std::string::npos) << c.name << ": " << r.err;
     EXPECT_FALSE(fs::exists(path("never"))) << c.name;
   }
-  const auto missing = runCli({"calibrate", "--log", path("no-such.csv").string(), "--out", path("never").string()});
-  EXPECT_EQ(missing.status, 2);
-  EXPECT_NE(missing.err.find("cannot be read"), std::string::npos) << missing.err;
+}
+
+// A --log that is not a readable file says what it is (a folder read as an empty file and said
+// ":0: no header line"; a fifo blocked the open): exit 2, one line, nothing written.
+TEST_F(DoggyCalibrateLog, ALogThatIsNotAFileSaysWhatItIs) {
+  fs::create_directory(path("logs"));
+  ASSERT_EQ(::mkfifo(path("pipe").c_str(), 0600), 0);
+  struct Case {
+    fs::path log;
+    std::string expected;
+  };
+  const std::vector<Case> cases = {
+      {path("logs"), "--log: " + path("logs").string() + " is a folder, not a file"},
+      {path("no-such.csv"), "--log: " + path("no-such.csv").string() + " does not exist"},
+      {path("pipe"), "--log: " + path("pipe").string() + " is a fifo, not a file"},
+  };
+  for (const Case& c : cases) {
+    const auto r = runCli({"calibrate", "--log", c.log.string(), "--out", path("never").string()});
+    EXPECT_EQ(r.status, 2) << c.log;
+    EXPECT_EQ(r.err, "doggy calibrate: " + c.expected + "\n");
+    EXPECT_FALSE(fs::exists(path("never"))) << c.log;
+  }
+  // Unreadable (only testable without root, who reads anything).
+  if (::geteuid() != 0) {
+    const fs::path locked = writeFile("locked.csv", "time_s\n");
+    fs::permissions(locked, fs::perms::none);
+    const auto r = runCli({"calibrate", "--log", locked.string(), "--out", path("never").string()});
+    EXPECT_EQ(r.status, 2);
+    EXPECT_EQ(r.err, "doggy calibrate: --log: " + locked.string() + " cannot be read: Permission denied\n");
+    EXPECT_FALSE(fs::exists(path("never")));
+  }
 }
 
 // The log file format round-trips: what simulate writes, the reader gives back to the last digit.
