@@ -241,6 +241,12 @@ std::string renderPlot(const OutputDirectory& dir, const PngPlot& plot, const Pl
                                 detail.empty() ? std::string() : ": " + detail));
   }
   syncFile(temporary);
+  // Only a regular file is ever replaced (a link planted as the PNG keeps its target).
+  if (const std::string kind = nonRegularKind(dir.file(png_name)); !kind.empty()) {
+    std::filesystem::remove(temporary, error);
+    throw OutputError(fmt::format("{}: is {}, not a regular file; only regular files are replaced",
+                                  dir.file(png_name).string(), kind));
+  }
   std::filesystem::rename(temporary, dir.file(png_name), error);
   if (error) {
     const std::string reason = error.message();

@@ -516,6 +516,22 @@ TEST_F(DoggyCli, ALinkInsideTheOutputFolderIsNotReplaced) {
   EXPECT_TRUE(temporaryFilesIn(out).empty());
 }
 
+// The same for a plot: gnuplot draws into a temporary file, which does not replace a link planted
+// as the PNG.
+TEST_F(DoggyCli, ALinkPlantedAsAPlotIsNotReplaced) {
+  const fs::path victim = writeFile("victim.png", "keep me");
+  const fs::path out = path("out");
+  fs::create_directory(out);
+  fs::create_symlink(victim, out / "simulation.png");
+  const CliResult result = runCli({"simulate", "--duration", "0.1", "--out", out.string()});
+  EXPECT_EQ(result.status, doggy::experiments::kExitFailure) << result.err;
+  EXPECT_NE(result.err.find((out / "simulation.png").string() + ": is a symbolic link"), std::string::npos)
+      << result.err;
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(out / "simulation.png")));
+  EXPECT_EQ(readFile(victim), "keep me");
+  EXPECT_TRUE(temporaryFilesIn(out).empty());
+}
+
 // The check is made again just before the rename: a link that appears while the file is being
 // written is not replaced either, and the temporary file is removed.
 TEST_F(DoggyCli, AtomicFileRefusesALinkThatAppearsBeforeTheRename) {
