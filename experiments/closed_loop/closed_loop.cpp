@@ -438,6 +438,8 @@ void ClosedLoopRun::solve(int k, double time_s, const robot::RigidModel::State& 
   record.hit_task = task_now.has_value();
   record.hit_time_s = task_now ? task_now->hit_time_s : 0.0;
   record.iterations = solved.iterations;
+  record.damped_steps = solved.damped_steps;
+  record.refused_warm_starts = solved.refused_warm_starts;
   record.solve_time_s = solved.solve_time_s;
   record.cost = solved.cost;
   record.predicted_max_torque_violation_Nm = solved.max_torque_violation_Nm;

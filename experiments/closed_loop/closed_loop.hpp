@@ -190,6 +190,8 @@ struct ClosedLoopSolve {
   bool hit_task = false;         ///< false when it solved the "wait" problem
   double hit_time_s = 0.0;       ///< remaining t_d of its problem (0 when waiting)
   int iterations = 0;
+  int damped_steps = 0;          ///< tloc: diverging full steps caught and damped
+  int refused_warm_starts = 0;   ///< tloc: 1 when the warm start diverged (began from u = 0)
   double solve_time_s = 0.0;     ///< wall-clock time of solve()
   double cost = 0.0;             ///< cost of its predicted trajectory
   double predicted_max_torque_violation_Nm = 0.0;

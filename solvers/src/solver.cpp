@@ -41,6 +41,8 @@ const SolveResult& Solver::solve(const State& x0, const WarmStart& warm_start) {
   r.status = SolveStatus::kInvalidInput;
   r.message.clear();
   r.iterations = 0;
+  r.damped_steps = 0;
+  r.refused_warm_starts = 0;
   r.cost_per_iteration.clear();
   r.cost = 0.0;
   r.max_joint_limit_violation_rad = 0.0;

@@ -57,8 +57,28 @@ double TlocSolver::rollout(const State& x0, double step) {
 void TlocSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveResult& result) {
   // Initial prediction (Pseudo Code 1/2, lines 3–4): the warm-start policy from x0, else u = 0.
   const bool have_policy = warm_start.policy != nullptr && warm_start.policy->steps() > 0;
-  const bool finite = have_policy ? rollOut(problem(), x0, *warm_start.policy, states_, inputs_)
-                                  : rollOutZeroTorque(problem(), x0, states_, inputs_);
+  bool finite = have_policy ? rollOut(problem(), x0, *warm_start.policy, states_, inputs_)
+                            : rollOutZeroTorque(problem(), x0, states_, inputs_);
+  if (have_policy && settings_.mode == TlocMode::kThesis && settings_.damp_divergence) {
+    // A warm start that diverges from x0 (the shifted policy of a wild prediction, its gains
+    // about states the plant is not in) is not iterated from: where its prediction is not
+    // finite, or its cost exceeds divergence_ratio × the passive motion's (u = 0), the solve
+    // starts from the passive motion, as a solve without a warm start does.
+    bool refuse = !finite;
+    if (!refuse && std::isfinite(settings_.divergence_ratio)) {
+      problems::CostSelection no_damping = costSelection();
+      no_damping.command_damping = false;
+      const double warm_cost = problem().totalCost(states_, inputs_, data_, no_damping);
+      (void)rollOutZeroTorque(problem(), x0, candidate_states_, candidate_inputs_);
+      const double passive_cost = problem().totalCost(candidate_states_, candidate_inputs_, data_, no_damping);
+      refuse = !std::isfinite(warm_cost) || (std::isfinite(passive_cost) &&
+                                             warm_cost > settings_.divergence_ratio * std::max(passive_cost, 1.0));
+    }
+    if (refuse) {
+      ++result.refused_warm_starts;
+      finite = rollOutZeroTorque(problem(), x0, states_, inputs_);
+    }
+  }
   if (!finite) {
     result.status = SolveStatus::kNumericalFailure;
     result.message = "the initial prediction is not finite";
@@ -71,6 +91,7 @@ void TlocSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveResu
   for (int iteration = 0; iteration < settings_.iterations; ++iteration) {
     const StepOutcome outcome = step(x0, state, result);
     if (outcome == StepOutcome::kFailed) return;
+    if (outcome == StepOutcome::kStalled) break;  // thesis: no damped step helps; keep the prediction
     if (outcome == StepOutcome::kConverged) {
       result.status = SolveStatus::kConverged;
       break;
@@ -86,8 +107,16 @@ TlocSolver::StepOutcome TlocSolver::step(const State& x0, Iteration& state, Solv
   // compare, so they skip this extra pass over the horizon.
   data_.setCommandReference(inputs_);
   if (!thesis) state.cost = problem().totalCost(states_, inputs_, data_, costSelection());
-  if (!riccati_.run(problem(), data_, states_, inputs_, settings_.linearisation, state.regularisation,
-                    costSelection())) {
+  bool riccati_ok = riccati_.run(problem(), data_, states_, inputs_, settings_.linearisation, state.regularisation,
+                                 costSelection());
+  if (!riccati_ok && thesis && settings_.damp_divergence) {
+    // Where the thesis' recursion fails (R + B̄ᵀP̄B̄ not positive definite about a wild
+    // prediction), regularise it as kImproved does, for this iteration only.
+    for (double mu = settings_.initial_regularisation; !riccati_ok && mu <= 1e6; mu *= 10.0) {
+      riccati_ok = riccati_.run(problem(), data_, states_, inputs_, settings_.linearisation, mu, costSelection());
+    }
+  }
+  if (!riccati_ok) {
     if (thesis || state.regularisation > 1e6) {
       result.status = SolveStatus::kNumericalFailure;
       result.message = "the Riccati recursion failed (R + BᵀPB not positive definite or non-finite gain)";
@@ -98,10 +127,34 @@ TlocSolver::StepOutcome TlocSolver::step(const State& x0, Iteration& state, Solv
   }
   double step_length = 1.0;
   double new_cost = rollout(x0, step_length);
+
   if (!thesis) {
     while (!(new_cost < state.cost) && step_length > settings_.min_step) {
       step_length *= 0.5;
       new_cost = rollout(x0, step_length);
+    }
+  }
+  if (thesis && settings_.damp_divergence) {
+    // The thesis' full step unless it diverges: a non-finite prediction, or (with a finite
+    // divergence_ratio) a cost that explodes against the current one. The current cost is one
+    // more pass over the horizon; an accepted full step is the thesis' to the bit.
+    bool diverging = !std::isfinite(new_cost);
+    double current_cost = std::numeric_limits<double>::quiet_NaN();
+    if (!diverging && std::isfinite(settings_.divergence_ratio)) {
+      current_cost = problem().totalCost(states_, inputs_, data_, costSelection());
+      diverging = new_cost > settings_.divergence_ratio * std::max(current_cost, 1.0);
+    }
+    if (diverging) {
+      if (std::isnan(current_cost)) current_cost = problem().totalCost(states_, inputs_, data_, costSelection());
+      ++result.damped_steps;
+      if (!dampDivergingStep(x0, current_cost, step_length, new_cost)) {
+        // No damped step is finite and not worse: the current prediction stays (its gains are
+        // this iteration's, about it), and further full steps from it would only repeat this.
+        ++result.iterations;
+        state.cost = current_cost;
+        result.cost_per_iteration.push_back(current_cost);
+        return StepOutcome::kStalled;
+      }
     }
   }
   if (!std::isfinite(new_cost)) {
@@ -128,6 +181,15 @@ TlocSolver::StepOutcome TlocSolver::step(const State& x0, Iteration& state, Solv
   if (thesis) return StepOutcome::kContinue;
   state.regularisation = std::max(state.regularisation / 10.0, settings_.initial_regularisation);
   return decrease < settings_.relative_tolerance ? StepOutcome::kConverged : StepOutcome::kContinue;
+}
+
+bool TlocSolver::dampDivergingStep(const State& x0, double current_cost, double& step_length, double& new_cost) {
+  // Halve α as kImproved's line search does, from the full step that diverged.
+  while (!(new_cost <= current_cost) && step_length > settings_.min_step) {
+    step_length *= 0.5;
+    new_cost = rollout(x0, step_length);
+  }
+  return new_cost <= current_cost;  // false for NaN too
 }
 
 void TlocSolver::finalise(double cost, SolveResult& result) {

@@ -21,6 +21,7 @@
 
 #include "closed_loop.hpp"
 #include "doggy/problems/batting_problem.hpp"
+#include "doggy/problems/random_tasks.hpp"
 #include "doggy/problems/task.hpp"
 #include "doggy/robot/parameters.hpp"
 #include "support/test_parameters.hpp"
@@ -358,5 +359,32 @@ TEST(ClosedLoopFirmware, SoftwareInTheLoopHitsByMpcAndOpenLoop) {
     EXPECT_LT(r.position_error_m->norm(), 2e-3) << doggy::experiments::toString(mode);
     // Every sample's controller state is the firmware's estimate, not the truth.
     EXPECT_NE(r.samples[100].controller_state, doggy::robot::toRigidState(r.samples[100].state));
+  }
+}
+
+// Issue 15 §1: random goals of seed 2 (doggy reproduce random-goals --seed 2). Before the
+// thesis mode caught its diverging full steps, goal 6 (issued at t = 6.04 s) diverged ("the
+// prediction diverged"), a finite but wild policy (cost 1e77, 3.8e8 N m predicted) was applied and
+// then replayed by 397 failed solves: the joints wound 43 rad past their limits. With the damping:
+// 0 failed solves, joint margin 0.054 rad, mean |Δp| ≤ 0.26 mm per axis (14 s).
+TEST(ClosedLoopRandomGoals, TheThesisIterationCatchesItsDivergenceAtANewGoal) {
+  const auto& parameters = doggy::test::shippedParameters();
+  const doggy::problems::BattingConfig config =
+      doggy::problems::loadBattingConfig(doggy::problems::defaultBattingConfigFile());
+  doggy::experiments::GoalSequenceSettings settings;
+  settings.loop.solver = "tloc";
+  settings.loop.duration_s = 7.0;  // goal 6 is issued at 6.04 s and hit at 6.41 s
+  doggy::problems::RandomTaskGenerator generator(parameters, 2, doggy::problems::RandomTaskRanges{});
+  const auto sequence = doggy::experiments::runGoalSequence(
+      parameters, config, [&generator] { return generator.next(); }, settings);
+  EXPECT_EQ(sequence.run.failed_solves, 0) << sequence.run.message();
+  EXPECT_GT(sequence.run.min_joint_limit_margin_rad, 0.0);
+  int damped = 0;
+  for (const auto& solve : sequence.run.solves) damped += solve.damped_steps;
+  EXPECT_GE(damped, 1);  // goal 6's first full step is the one caught
+  ASSERT_GE(sequence.goals.size(), 6U);
+  for (const auto& goal : sequence.goals) {
+    if (!goal.reached) continue;
+    EXPECT_LT(goal.position_error_m.cwiseAbs().maxCoeff(), 2e-3) << "goal issued at " << goal.issue_time_s;
   }
 }

@@ -36,6 +36,10 @@ struct SolveResult {
   std::vector<Input> inputs;         ///< predicted u_0..u_{N−1}
   AffinePolicy policy;               ///< empty unless hasPolicy(status)
   int iterations = 0;
+  /// tloc (thesis mode): iterations whose diverging full step was caught and damped.
+  int damped_steps = 0;
+  /// tloc (thesis mode): 1 when the warm start diverged and the solve began from u = 0.
+  int refused_warm_starts = 0;
   std::vector<double> cost_per_iteration;  ///< cost of the trajectory after each iteration
   double cost = 0.0;                       ///< cost of the predicted trajectory
   double solve_time_s = 0.0;

@@ -13,7 +13,17 @@
 //
 // Modes:
 //   kThesis    Pseudo Code 2: a fixed number of iterations (4), each a full step. Status
-//              kMaxIterations.
+//              kMaxIterations. A diverging full step is caught and damped instead of replayed
+//              (issue 15): when the full step's prediction is not finite, or its cost exceeds
+//              divergence_ratio × the current cost, α is halved (the line search of kImproved)
+//              until the prediction is finite and not worse than the current one; if no α down to
+//              min_step is, the current prediction is kept and the iteration stops there. A
+//              warm start whose rollout is not finite or costs more than divergence_ratio × the
+//              passive motion's (u = 0) is replaced by the passive motion. A failed Riccati
+//              recursion is retried with Levenberg–Marquardt regularisation
+//              (μ = initial_regularisation, ×10 up to 1e6) before it fails the solve. All three act
+//              only where the plain thesis iteration would fail or explode: ordinary solves are the
+//              thesis' full steps, bit for bit.
 //   kImproved  the same iteration with Levenberg–Marquardt regularisation of R + B̄ᵀP̄B̄, a
 //              backtracking line search on the feedforward change (α = 1 is the thesis' full
 //              step) accepted on sufficient cost decrease, and a convergence test on the relative
@@ -32,7 +42,12 @@ struct TlocSettings {
   Linearisation linearisation = Linearisation::kContinuous;
   double relative_tolerance = 1e-4;       ///< improved: stop when the cost falls by less
   double initial_regularisation = 1e-6;   ///< improved: μ added to R + B̄ᵀP̄B̄ (N m)⁻²
-  double min_step = 1.0 / 64.0;           ///< improved: smallest line-search step
+  double min_step = 1.0 / 64.0;           ///< smallest line-search step (thesis: of the damped step)
+  /// Thesis mode: catch a diverging full step and damp it (see kThesis) instead of failing.
+  bool damp_divergence = true;
+  /// Thesis mode: a full step whose cost exceeds this multiple of the current cost counts as
+  /// diverging. Infinity: only a non-finite prediction does.
+  double divergence_ratio = 1e6;
   /// Whether the iteration carries the thesis' command damping δ‖u − u_prev‖² (§5.4). The
   /// improved mode steers its steps by line search and regularisation instead: the damping would
   /// only cap every step's length (δ = 1 against w_u = 1e-3), so it is off there by default.
@@ -62,8 +77,11 @@ class TlocSolver final : public Solver {
     double regularisation = 0.0;  // μ (improved mode)
     double cost = 0.0;            // of the accepted prediction
   };
-  enum class StepOutcome { kContinue, kConverged, kFailed };
+  enum class StepOutcome { kContinue, kConverged, kFailed, kStalled };
   StepOutcome step(const State& x0, Iteration& state, SolveResult& result);
+  /// Thesis mode, where the full step diverged: the damped step (see kThesis). Returns the
+  /// accepted cost in new_cost and the step length, or false to keep the current prediction.
+  bool dampDivergingStep(const State& x0, double current_cost, double& step_length, double& new_cost);
   /// The accepted prediction and the policy about it into `result`.
   void finalise(double cost, SolveResult& result);
 
