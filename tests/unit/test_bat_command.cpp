@@ -254,14 +254,16 @@ TEST_F(DoggyBat, BadConfigParametersAndOptionsAreUsageErrors) {
 
 TEST_F(DoggyBat, ASolverFailureWritesTheOutputsAndExitsWithOne) {
   // One RK4 step per 4 ms sample is unstable near standstill (the friction sigmoid's eigenvalue,
-  // robot/discrete_model.hpp), so the thesis' TLOC reports a diverging prediction.
+  // robot/discrete_model.hpp): tloc-ls's Riccati recursion fails there. (The thesis' TLOC damps
+  // such a diverging step instead of failing since issue 15.)
   std::string text = readFile(doggy::problems::defaultBattingConfigFile());
   const std::size_t at = text.find("substeps: 2");
   ASSERT_NE(at, std::string::npos);
   text.replace(at, 11, "substeps: 1");
   const fs::path config = writeFile("diverging.yaml", text);
   const fs::path out = path("failed");
-  const CliResult result = runBat(out, {"--config", config.string(), "--duration", "0.6", "--t-d", "0.5"});
+  const CliResult result =
+      runBat(out, {"--config", config.string(), "--duration", "0.6", "--t-d", "0.5", "--solver", "tloc-ls"});
   EXPECT_EQ(result.status, doggy::experiments::kExitFailure) << result.err;
   for (const char* file : {"config.yaml", "trajectory.csv", "solves.csv", "summary.json", "bat.png"}) {
     EXPECT_TRUE(fs::is_regular_file(out / file)) << file;

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "command.hpp"
+#include "doggy/problems/batting_problem.hpp"
 #include "doggy/robot/parameters.hpp"
 #include "support/cli_fixture.hpp"
 
@@ -109,26 +110,42 @@ TEST_F(DoggyReproduce, ShortRandomGoalsHaveFiniteBoundedMeanErrors) {
 
 // --seeds A-B: one run per seed, each seed's status, failed solves and limit figures in
 // seeds.csv, summary.json and report.md, whose first lines say how many seeds and solves failed.
-// Seed 3's 4 s run has one failed thesis-TLOC solve (issue 15): it must be reported, not hidden
-// behind its mean errors.
+// Seeds 1-3 are all ok since the thesis TLOC damps its diverging steps (issue 15; seed 3 had a
+// failed solve before). With one RK4 substep per sample tloc-ls's solves fail: every failed seed
+// and solve must be reported, not hidden behind the mean errors.
 TEST_F(DoggyReproduce, RandomGoalsOverSeedsReportEverySeedAndItsFailedSolves) {
   const fs::path out = path("seeds");
   const CliResult result =
       runCli({"reproduce", "random-goals", "--seeds", "1-3", "--duration", "4", "--out", out.string()});
-  EXPECT_EQ(result.status, doggy::experiments::kExitFailure) << result.err;
+  EXPECT_EQ(result.status, 0) << result.err;
   const std::string csv = readFile(out / "seeds.csv");
   EXPECT_EQ(countLines(csv), 4u) << csv;
-  EXPECT_NE(csv.find("\n3,solver failure,200,1,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("\n3,ok,200,0,"), std::string::npos) << csv;
   const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
-  EXPECT_EQ(summary["status"], "failure");
-  EXPECT_EQ(summary["failed_seeds"], 1);
-  EXPECT_EQ(summary["failed_solves"], 1);
+  EXPECT_EQ(summary["status"], "ok");
+  EXPECT_EQ(summary["failed_seeds"], 0);
   ASSERT_EQ(summary["per_seed"].size(), 3u);
   EXPECT_EQ(summary["per_seed"][2]["seed"], 3);
-  const std::string report = readFile(out / "report.md");
-  EXPECT_NE(report.find("Status: **failure**: 1 of 3 seeds failed, 1 solves failed in all"), std::string::npos)
-      << report.substr(0, 400);
+  EXPECT_NE(readFile(out / "report.md").find("Status: **ok**: 0 of 3 seeds failed, 0 solves failed in all"),
+            std::string::npos);
   EXPECT_FALSE(fs::exists(out / "random-goals.csv"));  // the per-seed runs' files are not kept
+
+  std::string text = readFile(doggy::problems::defaultBattingConfigFile());
+  const std::size_t at = text.find("substeps: 2");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 11, "substeps: 1");
+  const fs::path config = path("one-substep.yaml");
+  std::ofstream(config) << text;
+  const fs::path failing = path("failing-seeds");
+  const CliResult failed = runCli({"reproduce", "random-goals", "--seeds", "1-2", "--duration", "1", "--solver",
+                                   "tloc-ls", "--config", config.string(), "--out", failing.string()});
+  EXPECT_EQ(failed.status, doggy::experiments::kExitFailure) << failed.err;
+  const nlohmann::json failures = nlohmann::json::parse(readFile(failing / "summary.json"));
+  EXPECT_EQ(failures["status"], "failure");
+  EXPECT_EQ(failures["failed_seeds"], 2);
+  EXPECT_GT(failures["failed_solves"].get<int>(), 0);
+  const std::string report = readFile(failing / "report.md");
+  EXPECT_NE(report.find("Status: **failure**: 2 of 2 seeds failed, "), std::string::npos) << report.substr(0, 400);
 }
 
 TEST_F(DoggyReproduce, BadSeedRangesAndSolversWriteNothing) {

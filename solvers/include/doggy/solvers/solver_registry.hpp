@@ -34,8 +34,9 @@ struct SolverTraits {
   bool reentrant = true;
   /// SolverOverrides::iterations applies (else the override is refused).
   bool has_iteration_count = true;
-  /// The work of a solve is fixed in advance (a fixed iteration count, no convergence test), and
-  /// that work fits the 20 ms camera period of MPC on the 2-core machine. The conformance test
+  /// The work of a solve is bounded in advance (a fixed iteration count, no convergence test; a
+  /// damped step at most min_step's halvings more), and that work fits the 20 ms camera period
+  /// of MPC on the 2-core machine. The conformance test
   /// checks the first; `doggy_benchmarks --benchmark_filter=Tloc` measures the second
   /// (docs/benchmarks.md).
   bool real_time = false;
