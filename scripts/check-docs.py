@@ -5,8 +5,10 @@
    level, and the folders of firmware/, robot/, solvers/ and experiments/ that hold code; and
    every `folder/` path they name exists.
 2. Every relative link of README.md and docs/*.md points at a file or folder that exists.
-3. No source, build, script or parameter file cites notes outside the repository
-   (shared/reference, shared/design, doggy-parameters.md) or architecture.md without docs/.
+3. Every Markdown file a source, build, script or parameter file cites exists in the repository
+   (from the top folder, e.g. docs/model.md, or beside the citing file): no citation of notes a
+   reader of the repository does not have. The commands' own outputs (report.md, summary.md) are
+   not citations.
 4. With --doggy PROGRAM: the "Every option" section of docs/command-line.md is what the program's
    `--help` prints now (scripts/docs-figures.sh --help-text regenerates it).
 
@@ -83,20 +85,24 @@ def check_links(problems):
                 problems.append(f"{page}: the link {target} points at nothing")
 
 
+# Markdown files the commands write into their --out folders: named in code, not cited.
+OUTPUT_PAGES = {"report.md", "summary.md"}
+
+
 def check_citations(problems):
-    outside = re.compile(r"shared/reference|shared/design|doggy-parameters\.md|(?<!docs/)\barchitecture\.md")
+    cited = re.compile(r"(?<![\w./-])((?:[\w.-]+/)*[\w-]+\.md)\b")
     for folder, dirs, files in os.walk(ROOT):
         dirs[:] = [d for d in dirs if d not in SKIP and not d.startswith(".")]
         for name in files:
             if not (name.endswith(CODE_ENDINGS) or name == "CMakeLists.txt"):
                 continue
             relative = os.path.relpath(os.path.join(folder, name), ROOT)
-            if relative == "scripts/check-docs.py":
-                continue
             for number, line in enumerate(read(relative).splitlines(), start=1):
-                if outside.search(line):
-                    problems.append(f"{relative}:{number}: cites a note outside the repository or "
-                                    f"architecture.md without docs/: {line.strip()[:80]}")
+                for page in cited.findall(line):
+                    if page in OUTPUT_PAGES:
+                        continue
+                    if not (os.path.isfile(os.path.join(ROOT, page)) or os.path.isfile(os.path.join(folder, page))):
+                        problems.append(f"{relative}:{number}: cites {page}, which is not in the repository")
 
 
 def check_help_text(problems):
