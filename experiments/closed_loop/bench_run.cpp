@@ -108,19 +108,15 @@ void recordPlantRun(const ClosedLoopResult& loop, BenchRow& row) {
     row.repeats_identical = row.repeats_identical && s0.status == row.status && s0.iterations == row.iterations &&
                             sameBits(&s0.cost, &row.cost, 1);
   }
-  row.plant_joint_violation_rad = std::max(0.0, -loop.min_joint_limit_margin_rad);
+  row.plant_joint_violation_rad = loop.jointLimitExcess_rad();
   row.plant_torque_over_limit_Nm = loop.max_torque_over_limit_Nm;
   if (loop.position_error_m) row.position_error_m = loop.position_error_m->norm();
   if (loop.velocity_error_mps) row.velocity_error_mps = loop.velocity_error_mps->norm();
   if (!loop.samples.empty()) {
     double sum_of_squares = 0.0;
-    double peak = 0.0;
-    for (const ClosedLoopSample& sample : loop.samples) {
-      sum_of_squares += sample.torque_command_Nm.squaredNorm();
-      peak = std::max(peak, sample.torque_command_Nm.cwiseAbs().maxCoeff());
-    }
+    for (const ClosedLoopSample& sample : loop.samples) sum_of_squares += sample.torque_command_Nm.squaredNorm();
     row.rms_torque_command_Nm = std::sqrt(sum_of_squares / (3.0 * static_cast<double>(loop.samples.size())));
-    row.max_abs_torque_command_Nm = peak;
+    row.max_abs_torque_command_Nm = loop.maxAbsTorqueCommand_Nm();
   }
   row.success = loop.ok();
   if (!loop.ok()) row.message = loop.message();

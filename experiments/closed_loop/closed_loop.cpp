@@ -155,6 +155,15 @@ AffinePolicy zeroPolicy(int steps, double sample_time_s) {
   return policy;
 }
 
+double ClosedLoopResult::maxAbsTorqueCommand_Nm() const {
+  double peak = 0.0;
+  for (const ClosedLoopSample& sample : samples) {
+    const double here = sample.torque_command_Nm.cwiseAbs().maxCoeff();
+    peak = std::isfinite(here) ? std::max(peak, here) : std::numeric_limits<double>::infinity();
+  }
+  return peak;
+}
+
 std::string ClosedLoopResult::status() const {
   if (plantFailed()) return "plant failure";
   if (failed_solves > 0) return "solver failure";

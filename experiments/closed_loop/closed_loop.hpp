@@ -27,6 +27,7 @@
 //
 // This is library code without I/O: `doggy bat` and `doggy reproduce` write its records.
 
+#include <algorithm>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -215,6 +216,10 @@ struct ClosedLoopResult {
   double max_torque_over_limit_Nm = 0.0;
   /// min over samples and joints of the distance to the nearest joint limit (negative outside).
   double min_joint_limit_margin_rad = 0.0;
+  /// How far the joints left their range, rad: max(0, −min_joint_limit_margin_rad).
+  double jointLimitExcess_rad() const { return std::max(0.0, -min_joint_limit_margin_rad); }
+  /// max over samples and motors of the commanded |u_k,i|, N m; infinite if one was not finite.
+  double maxAbsTorqueCommand_Nm() const;
 
   double solve_time_median_s = 0.0;
   double solve_time_max_s = 0.0;

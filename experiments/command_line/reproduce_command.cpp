@@ -419,28 +419,15 @@ GoalSequenceResult runRandomGoals(const ResolvedReproduce& run, const GoalSequen
   return runGoalSequence(run.parameters, run.config, [&generator] { return generator.next(); }, settings);
 }
 
-/// The largest |u_i| the controller commanded over the run, N m.
-double maxAbsTorqueCommand_Nm(const ClosedLoopResult& result) {
-  double peak = 0.0;
-  for (const ClosedLoopSample& sample : result.samples) {
-    const double here = sample.torque_command_Nm.cwiseAbs().maxCoeff();
-    peak = std::isfinite(here) ? std::max(peak, here) : std::numeric_limits<double>::infinity();
-  }
-  return peak;
-}
-
-/// The joint-range excess of a run, rad (0 when the joints stayed inside).
-double jointLimitExcess_rad(const ClosedLoopResult& result) { return std::max(0.0, -result.min_joint_limit_margin_rad); }
-
 /// The first line of a random-goals report: whether the run succeeded, its failed solves and its
 /// limit figures.
 std::string runStatusLine(const ClosedLoopResult& result) {
-  const double excess_rad = jointLimitExcess_rad(result);
+  const double excess_rad = result.jointLimitExcess_rad();
   return fmt::format("Status: **{}**: {} of {} solves failed{}; max |u| commanded {:.3g} N m ({:.3g} N m over τ_lim); "
                      "joint range {}.",
                      result.ok() ? "ok" : result.status(), result.failed_solves, result.solves.size(),
                      result.failed_solves > 0 ? " (first: " + result.first_solver_failure + ")" : std::string(),
-                     maxAbsTorqueCommand_Nm(result), std::max(0.0, result.max_torque_over_limit_Nm),
+                     result.maxAbsTorqueCommand_Nm(), std::max(0.0, result.max_torque_over_limit_Nm),
                      excess_rad > 0.0 ? fmt::format("exceeded by {:.3g} rad", excess_rad) : std::string("kept"));
 }
 
@@ -544,9 +531,9 @@ Summary randomGoalsSummary(const std::string& name, const ReproduceOptions& opti
   summary["duration_s"] = result.samples.empty() ? 0.0 : result.samples.back().time_s;
   summary["solves"] = result.solves.size();
   summary["failed_solves"] = result.failed_solves;
-  summary["max_abs_torque_command_Nm"] = maxAbsTorqueCommand_Nm(result);
+  summary["max_abs_torque_command_Nm"] = result.maxAbsTorqueCommand_Nm();
   summary["max_torque_over_limit_Nm"] = result.max_torque_over_limit_Nm;
-  summary["max_joint_limit_excess_rad"] = jointLimitExcess_rad(result);
+  summary["max_joint_limit_excess_rad"] = result.jointLimitExcess_rad();
   summary["goals"] = goals.count;
   summary["thesis_goals"] = kThesisGoals;
   summary["mean_abs_position_error_m"] = toJson(goals.mean_abs_position_error_m);
@@ -624,9 +611,9 @@ SeedOutcome seedOutcome(std::uint64_t seed, const GoalSequenceResult& sequence, 
                      goals.count,
                      goals.mean_abs_position_error_m,
                      goals.mean_abs_velocity_error_mps,
-                     maxAbsTorqueCommand_Nm(result),
+                     result.maxAbsTorqueCommand_Nm(),
                      std::max(0.0, result.max_torque_over_limit_Nm),
-                     jointLimitExcess_rad(result)};
+                     result.jointLimitExcess_rad()};
 }
 
 std::string seedsCsv(const std::vector<SeedOutcome>& outcomes) {
