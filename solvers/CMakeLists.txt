@@ -6,6 +6,7 @@ add_library(doggy_solvers
   src/solver_registry.cpp
   src/rollout.cpp
   src/warm_start.cpp
+  src/policy_guard.cpp
   tloc/tloc.cpp
   tvlqr/tvlqr.cpp
   ipopt/multiple_shooting_nlp.cpp

@@ -49,6 +49,7 @@ doggy_add_test(test_task_set SOURCES unit/test_task_set.cpp LIBS doggy::problems
 doggy_add_test(test_cost_terms SOURCES unit/test_cost_terms.cpp LIBS doggy::problems)
 doggy_add_test(test_batting_problem SOURCES unit/test_batting_problem.cpp LIBS doggy::problems LABELS sanitize)
 doggy_add_test(test_tloc SOURCES unit/test_tloc.cpp LIBS doggy::solvers)
+doggy_add_test(test_policy_guard SOURCES unit/test_policy_guard.cpp LIBS doggy::solvers)
 doggy_add_test(test_firmware_model SOURCES unit/test_firmware_model.cpp LIBS doggy::solvers doggy::plant)
 doggy_add_test(test_firmware_estimator SOURCES unit/test_firmware_estimator.cpp LIBS doggy::solvers)
 doggy_add_test(test_tvlqr SOURCES unit/test_tvlqr.cpp LIBS doggy::solvers)

@@ -101,6 +101,8 @@ void recordPlantRun(const ClosedLoopResult& loop, BenchRow& row) {
   row.plant_status = robot::toString(loop.plant_status);
   row.closed_loop_solves = static_cast<int>(loop.solves.size());
   row.closed_loop_failed_solves = loop.failed_solves;
+  row.closed_loop_refused_policies = loop.refused_policies;
+  row.closed_loop_hold_pose_entries = loop.hold_pose_entries;
   // The run's solve at t = 0 starts from the same state without warm start: it must be the
   // solution measured above, or the plant ran a policy other than the one benchmarked.
   if (!loop.solves.empty()) {
@@ -179,6 +181,8 @@ nlohmann::ordered_json benchRowMetrics(const BenchRow& r) {
   j["policy_finite"] = r.policy_finite;
   j["closed_loop_solves"] = r.closed_loop_solves;
   j["closed_loop_failed_solves"] = r.closed_loop_failed_solves;
+  j["closed_loop_refused_policies"] = r.closed_loop_refused_policies;
+  j["closed_loop_hold_pose_entries"] = r.closed_loop_hold_pose_entries;
   j["rms_torque_command_Nm"] = numberOrNull(r.rms_torque_command_Nm);
   j["max_abs_torque_command_Nm"] = numberOrNull(r.max_abs_torque_command_Nm);
   j["message"] = r.message;

@@ -5,6 +5,7 @@
 #include <deque>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <utility>
 
@@ -34,7 +35,8 @@ constexpr double kMaxClosedLoopDuration_s = 3600.0;
 struct ScheduledPolicy {
   AffinePolicy policy;
   int origin_sample = 0;
-  int solve = -1;  // index of the solve that produced it, −1 for the zero policy
+  int solve = -1;  // index of the solve that produced it, −1 for the zero and hold policies
+  PolicySource source = PolicySource::kZero;
 };
 
 struct PendingPolicy {
@@ -103,6 +105,15 @@ const char* toString(FirmwareLoop loop) {
   return "unknown";
 }
 
+const char* toString(PolicySource source) {
+  switch (source) {
+    case PolicySource::kZero: return "zero";
+    case PolicySource::kSolver: return "solver";
+    case PolicySource::kHoldPose: return "hold pose";
+  }
+  return "unknown";
+}
+
 const char* toString(ClosedLoopMode mode) {
   switch (mode) {
     case ClosedLoopMode::kMpc: return "mpc";
@@ -167,6 +178,7 @@ double ClosedLoopResult::maxAbsTorqueCommand_Nm() const {
 std::string ClosedLoopResult::status() const {
   if (plantFailed()) return "plant failure";
   if (failed_solves > 0) return "solver failure";
+  if (hold_pose_entries > 0) return "policy refused";
   if (policyMismatch()) return "policy mismatch";
   return "ok";
 }
@@ -183,6 +195,10 @@ std::string ClosedLoopResult::message() const {
     text += fmt::format("{} of {} solves failed (their previous shifted policy kept running); first: {}",
                         failed_solves, solves.size(), first_solver_failure);
   }
+  if (failed_solves == 0 && hold_pose_entries > 0) {
+    if (!text.empty()) text += "; ";
+    text += guardReport();
+  }
   if (policyMismatch()) {
     if (!text.empty()) text += "; ";
     text += fmt::format("the firmware's compiled-in policy differs from this run's by up to {:.3g} N m (> {} N m): "
@@ -191,6 +207,14 @@ std::string ClosedLoopResult::message() const {
                         firmware->max_policy_mismatch_Nm, kCompiledInPolicyTolerance_Nm);
   }
   return text;
+}
+
+std::string ClosedLoopResult::guardReport() const {
+  if (refused_policies == 0) return {};
+  return fmt::format("the policy guard refused {} of {} policies (after a failed or refused solve the previous "
+                     "policy went on {} times, the pose was held {} times for {} samples); first: {}",
+                     refused_policies, solves.size(), kept_policies, hold_pose_entries, samples_holding_pose,
+                     first_refusal);
 }
 
 double closedLoopDuration_s(const problems::Task& task, const problems::BattingConfig& config,
@@ -271,6 +295,10 @@ class ClosedLoopRun {
   void startFirmware();
   const ScheduledPolicy& policyAt(int s) const;
   void solve(int k, double time_s, const robot::RigidModel::State& x_from, const ActiveTask& active);
+  solvers::PolicyAssessment guard(const problems::BattingProblem& problem, const solvers::SolveResult& solved) const;
+  void keepOrHold(int k, const robot::RigidModel::State& x_from, ClosedLoopSolve& record);
+  bool stillValid(const ScheduledPolicy& policy, int k, const robot::RigidModel::State& x_from) const;
+  const solvers::Gain& fallbackGain();
   void compileInLatestPolicy();
   /// The firmware's exchange of sample k; writes its estimate (rigid view) into x_ctrl.
   FirmwareExchange exchangeWithFirmware(int k, const robot::PlantSample& now, const robot::RigidModel::State& x_true,
@@ -294,6 +322,7 @@ class ClosedLoopRun {
   const fw::MotorDriverConstants<double> controller_driver_;
   const fw::MotorDriverConstants<double> plant_driver_;
   const HeadKinematics head_;
+  const problems::HardConstraints limits_;  // the controller's joint range and τ_lim
   const std::unique_ptr<solvers::Solver> solver_;
   robot::Plant plant_;
 
@@ -302,6 +331,7 @@ class ClosedLoopRun {
   ScheduledPolicy latest_;  // the PC's newest policy, shifted into every warm start
   std::deque<PendingPolicy> pending_;
   std::vector<double> solve_times_s_;
+  std::optional<solvers::Gain> fallback_gain_;  // the hold's K_fb, computed at the first hold
 
   std::unique_ptr<FirmwareTransport> transport_;
   InProcessFirmware* in_process_ = nullptr;  // kSil: the transport, for compileIn
@@ -331,6 +361,7 @@ ClosedLoopRun::ClosedLoopRun(const robot::RobotParameters& plant_parameters, con
       controller_driver_(model_parameters_.driver()),
       plant_driver_(plant_parameters.driver()),
       head_(plant_parameters, settings.plant.bearing),
+      limits_(problems::BattingProblem(model_parameters_, config, std::nullopt).hardConstraints()),
       solver_(solvers::makeSolver(settings.solver, settings.solver_overrides)),
       plant_(plant_parameters, settings.plant) {
   result_.sample_time_s = sample_time_s_;
@@ -376,6 +407,7 @@ ClosedLoopResult ClosedLoopRun::run(TaskAt&& task_at, Observe&& observe) {
 
     ClosedLoopSample sample = actuate(k, now, x_ctrl, exchanged);
     recordLimits(sample);
+    if (sample.policy_source == PolicySource::kHoldPose) ++result_.samples_holding_pose;
     observe(k, sample);
     const Eigen::Vector3d pwm_command = sample.pwm_command;
     result_.samples.push_back(std::move(sample));
@@ -453,21 +485,73 @@ void ClosedLoopRun::solve(int k, double time_s, const robot::RigidModel::State& 
   record.cost = solved.cost;
   record.predicted_max_torque_violation_Nm = solved.max_torque_violation_Nm;
   record.predicted_max_joint_limit_violation_rad = solved.max_joint_limit_violation_rad;
+  if (record.applied && settings_.guard_policies) {
+    record.guard = guard(problem, solved);
+    record.applied = record.guard.accepted();
+    record.refused = !record.applied;
+  }
   const int solve_index = static_cast<int>(result_.solves.size());
-  result_.solves.push_back(record);
   solve_times_s_.push_back(solved.solve_time_s);
 
   if (record.applied) {
-    latest_ = ScheduledPolicy{solved.policy, k, solve_index};
+    latest_ = ScheduledPolicy{solved.policy, k, solve_index, PolicySource::kSolver};
     pending_.push_back(PendingPolicy{latest_, k + delay_});
+  } else if (record.refused) {
+    ++result_.refused_policies;
+    if (result_.first_refusal.empty()) result_.first_refusal = fmt::format("t = {} s: {}", time_s, record.guard.detail);
+    keepOrHold(k, x_from, record);
   } else {
-    // The running policy goes on (its index keeps advancing: the shifted previous policy).
     ++result_.failed_solves;
     if (result_.first_solver_failure.empty()) {
       result_.first_solver_failure = fmt::format("t = {} s: {}{}{}", time_s, record.status,
                                                  record.message.empty() ? "" : ": ", record.message);
     }
+    keepOrHold(k, x_from, record);
   }
+  result_.solves.push_back(std::move(record));
+}
+
+// The guard's played window: in MPC the steps a policy may run before it is replaced (it is kept
+// over failed solves up to that), in open loop the whole policy.
+solvers::PolicyAssessment ClosedLoopRun::guard(const problems::BattingProblem& problem,
+                                               const solvers::SolveResult& solved) const {
+  const int played_steps = mpc_ ? settings_.policy_guard.played_steps : 0;
+  return solvers::assessPolicy(problem.hardConstraints(), solved, played_steps, settings_.policy_guard);
+}
+
+// A kept policy is valid inside its played window — it must still cover the samples until the
+// next solve can take over — and while the state read is near its reference.
+bool ClosedLoopRun::stillValid(const ScheduledPolicy& policy, int k, const robot::RigidModel::State& x_from) const {
+  if (policy.source == PolicySource::kHoldPose) return true;
+  if (policy.source != PolicySource::kSolver || !mpc_ || policy.policy.steps() == 0) return false;
+  const int j = k - policy.origin_sample;
+  const int covered_until = j + delay_ + settings_.update_period_samples;
+  if (covered_until > settings_.policy_guard.played_steps) return false;
+  const solvers::State& reference = policy.policy.x_ref[static_cast<std::size_t>(std::min(j, policy.policy.steps() - 1))];
+  const double tracking_error_rad =
+      (x_from.segment<3>(robot::RigidModel::kQ) - reference.segment<3>(robot::RigidModel::kQ)).cwiseAbs().maxCoeff();
+  return tracking_error_rad <= settings_.policy_guard.max_tracking_error_rad;
+}
+
+// After a failed or refused solve: the previous shifted policy goes on while valid (PC1), else
+// the loop holds the pose it read.
+void ClosedLoopRun::keepOrHold(int k, const robot::RigidModel::State& x_from, ClosedLoopSolve& record) {
+  if (!settings_.guard_policies || stillValid(latest_, k, x_from)) {
+    record.fallback = "kept";
+    ++result_.kept_policies;
+    return;
+  }
+  record.fallback = "hold";
+  ++result_.hold_pose_entries;
+  latest_ = ScheduledPolicy{solvers::holdPosePolicy(fallbackGain(), x_from, limits_, settings_.policy_guard,
+                                                    latest_.policy.steps(), sample_time_s_),
+                            k, -1, PolicySource::kHoldPose};
+  pending_.push_back(PendingPolicy{latest_, k + delay_});
+}
+
+const solvers::Gain& ClosedLoopRun::fallbackGain() {
+  if (!fallback_gain_) fallback_gain_ = solvers::fallbackLqrGain(model_parameters_, settings_.firmware_tuning);
+  return *fallback_gain_;
 }
 
 void ClosedLoopRun::compileInLatestPolicy() {
@@ -534,6 +618,7 @@ ClosedLoopSample ClosedLoopRun::actuate(int k, const robot::PlantSample& now, co
   sample.state = x_plant;
   sample.controller_state = x_ctrl;
   sample.policy_solve = running_.solve;
+  sample.policy_source = running_.source;
   if (running_.policy.steps() > 0) {
     const int j = std::min(k - running_.origin_sample, running_.policy.steps() - 1);
     sample.policy_index = j;

@@ -17,9 +17,14 @@
 // ideal state; no estimator yet), u_k = policy(j, x_ctrl) (after the policy's last step its
 // last law is held), p_k = pwmFromTorque(u_k, θ̇_k) per motor (eq. (3.12) inverted), and the plant
 // integrates one sample with p_k held; the plant applies the current limitation (eq. (2.6)).
-// The initial policy is zero (PC1 line 3: K̄ = 0), so a failed first solve commands u = 0.
-// A failed solve (no policy: !solvers::hasPolicy) is counted and the running policy goes on,
-// i.e. the previous policy shifted by the elapsed samples.
+// The initial policy is zero (PC1 line 3: K̄ = 0).
+//
+// The policy guard (solvers/policy_guard.hpp, docs/safety.md) stands between the solver and the
+// plant or firmware: a policy that is not finite, leaves the joint range or exceeds the torque
+// bounds by its own prediction is refused. After a failed or refused solve the previous
+// shifted policy goes on while it is still valid (inside its played window, and the state read
+// still near its reference); otherwise the loop holds the current pose with the firmware's
+// fallback position controller (the thesis' microcontroller falls back to position control).
 //
 // Past the horizon of the open-loop policy the last law K̄_{N−1} is held. It only sees the
 // terminal cost one sample ahead, so it commands almost nothing and the robot coasts; the thesis
@@ -43,6 +48,7 @@
 #include "doggy/robot/plant.hpp"
 #include "doggy/solvers/affine_policy.hpp"
 #include "doggy/solvers/firmware_export.hpp"
+#include "doggy/solvers/policy_guard.hpp"
 #include "doggy/solvers/solver.hpp"
 
 namespace doggy::experiments {
@@ -118,6 +124,10 @@ struct ClosedLoopSettings {
   /// header` files of the same task (doggy_fw_hardcoded, docs/firmware.md); kSil hands the steps
   /// to the in-process core.
   bool compiled_in_policy = false;
+  /// The policy guard's bounds; guard_policies = false hands every solver policy on (to study a
+  /// solver's raw behaviour; never on the robot).
+  solvers::PolicyGuardSettings policy_guard;
+  bool guard_policies = true;
   /// kPil: makes the transport to the board (doggy pil: QEMU). kSil ignores it.
   std::function<std::unique_ptr<FirmwareTransport>()> firmware_transport;
 };
@@ -130,6 +140,15 @@ solvers::AffinePolicy shiftPolicy(const solvers::AffinePolicy& policy, int steps
 
 /// The zero policy of `steps` steps (u = 0, K = 0): PC1 line 3.
 solvers::AffinePolicy zeroPolicy(int steps, double sample_time_s);
+
+/// Where the running policy came from.
+enum class PolicySource {
+  kZero = 0,      ///< PC1 line 3, before the first accepted solve
+  kSolver = 1,    ///< a solve the guard accepted
+  kHoldPose = 2,  ///< the guard's fallback: hold the pose of the moment (solvers::holdPosePolicy)
+};
+/// "zero", "solver" or "hold pose".
+const char* toString(PolicySource source);
 
 /// One 4 ms sample k at time t_k = k T_s. The command (u, pwm, applied pwm, current, produced
 /// torque) is the one issued at t_k and held over [t_k, t_k+1); the applied pwm, current and
@@ -146,7 +165,8 @@ struct ClosedLoopSample {
   Eigen::Vector3d head_position_m = Eigen::Vector3d::Zero();    ///< true head centre (world)
   Eigen::Vector3d head_velocity_mps = Eigen::Vector3d::Zero();
   int policy_index = 0;    ///< j: the step of the running policy that produced u_k
-  int policy_solve = -1;   ///< index into ClosedLoopResult::solves of that policy (−1: zero policy)
+  int policy_solve = -1;   ///< index into ClosedLoopResult::solves of that policy (−1: zero or hold)
+  PolicySource policy_source = PolicySource::kZero;
   /// With the firmware in the loop: the controller's view of the state (the Kalman filter's
   /// rigid part) and the firmware's mode; else the true rigid state and "schedule".
   robot::RigidModel::State controller_state = robot::RigidModel::State::Zero();
@@ -187,7 +207,13 @@ struct ClosedLoopSolve {
   int sample = 0;                ///< k of that state
   std::string status;            ///< solvers::toString of the status
   std::string message;           ///< the solver's detail for a non-success status
-  bool applied = false;          ///< hasPolicy(status): its policy was handed on
+  bool applied = false;          ///< hasPolicy(status) and the guard accepted it: handed on
+  bool refused = false;          ///< hasPolicy(status) but the guard refused it
+  /// The guard's measurement of its policy (all zero without a policy or with the guard off).
+  solvers::PolicyAssessment guard;
+  /// After a failed or refused solve: "kept" (the previous shifted policy goes on) or "hold"
+  /// (the loop holds the pose); empty when applied.
+  std::string fallback;
   bool hit_task = false;         ///< false when it solved the "wait" problem
   double hit_time_s = 0.0;       ///< remaining t_d of its problem (0 when waiting)
   int iterations = 0;
@@ -227,6 +253,14 @@ struct ClosedLoopResult {
   int failed_solves = 0;
   /// "status: message" of the first failed solve, empty if none failed.
   std::string first_solver_failure;
+  /// Policies the guard refused, and "t = …: detail" of the first.
+  int refused_policies = 0;
+  std::string first_refusal;
+  /// Failed or refused solves after which the previous shifted policy went on / the loop began
+  /// to hold the pose; samples commanded by the hold.
+  int kept_policies = 0;
+  int hold_pose_entries = 0;
+  int samples_holding_pose = 0;
 
   std::optional<FirmwareRunReport> firmware;  ///< kSil / kPil only
 
@@ -240,11 +274,19 @@ struct ClosedLoopResult {
   bool policyMismatch() const {
     return firmware && firmware->max_policy_mismatch_Nm > kCompiledInPolicyTolerance_Nm;
   }
-  bool ok() const { return !plantFailed() && failed_solves == 0 && !policyMismatch(); }
-  /// "ok", "plant failure", "solver failure" or "policy mismatch" (in that precedence).
+  /// A refused policy after which the previous one went on is the guard at work, not a failure of
+  /// the run (it is counted beside the status: guardReport); a run that had to hold the pose
+  /// abandoned its task for a while and is not ok.
+  bool ok() const {
+    return !plantFailed() && failed_solves == 0 && hold_pose_entries == 0 && !policyMismatch();
+  }
+  /// "ok", "plant failure", "solver failure", "policy refused" (the pose was held after a refusal)
+  /// or "policy mismatch" (in that precedence).
   std::string status() const;
   /// One line of detail for a status other than "ok", else "".
   std::string message() const;
+  /// "the policy guard refused N of M policies (…); first: …", or "" when it refused none.
+  std::string guardReport() const;
 };
 
 /// The simulated duration of a run, s (whole samples): settings.duration_s, else t_d + 1 s for a

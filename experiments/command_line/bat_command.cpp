@@ -293,6 +293,7 @@ Summary makeSummary(const BatOptions& options, const ResolvedBat& run, const Clo
   summary["solve_time_total_s"] = result.solve_time_total_s;
   summary["solves"] = result.solves.size();
   summary["failed_solves"] = result.failed_solves;
+  summary["policy_guard"] = policyGuardJson(result);
   int iterations = 0;
   for (const ClosedLoopSolve& s : result.solves) iterations += s.iterations;
   summary["iterations_total"] = iterations;

@@ -16,7 +16,9 @@
 //                   motor_torque_1..3_Nm (τ_m produced); the true head centre head_x/y/z_m and
 //                   velocity head_vx/vy/vz_mps (bearing chain when the plant has the bearing);
 //                   policy_solve (row of solves.csv whose policy produced u_k, −1 = the initial
-//                   zero policy) and policy_index (its step j); the controller's view of the
+//                   zero policy or the guard's hold), policy_index (its step j) and
+//                   policy_source (0 zero policy, 1 a solver's, 2 the policy guard's hold pose);
+//                   the controller's view of the
 //                   rigid state ctrl_q1_rad…ctrl_dtheta3_rad_per_s (the firmware's Kalman
 //                   estimate with --firmware sil, else the true state) and firmware_mode (0 idle,
 //                   1 schedule, 2 fallback; 1 without firmware). The last row's command is issued
@@ -24,7 +26,12 @@
 // - solves.csv      one row per solve: solve, sample, time_s, task (hit|wait), hit_time_s
 //                   (remaining t_d, 0 when waiting), status (solvers::toString), applied (1 if
 //                   its policy was handed on), iterations, solve_time_s, cost,
-//                   predicted_max_torque_violation_Nm, predicted_max_joint_limit_violation_rad.
+//                   predicted_max_torque_violation_Nm, predicted_max_joint_limit_violation_rad,
+//                   guard (the policy guard's verdict: accepted or the refusal,
+//                   solvers::toString(PolicyRefusal); "accepted" also without a policy), fallback
+//                   (after a failed or refused solve: kept or hold, else -), and the guard's
+//                   figures played_joint_excess_rad, played_feed_forward_Nm,
+//                   horizon_joint_excess_rad, horizon_feed_forward_Nm (0 without a policy).
 // - summary.json    keys, in this order: command ("bat"), doggy_version, status ("ok", "solver
 //                   failure" or "plant failure"), message ("" when ok), task {kind ("hit" or
 //                   "wait"), hit_time_s, position_m [3], velocity_mps [3]} (null entries when
@@ -40,7 +47,9 @@
 //                   |u| − τ_lim, 0 if never over), torque_limit_nm, min_joint_limit_margin_rad
 //                   (min over samples and joints of the distance to the nearest limit, negative
 //                   outside), solve_time_s (median per solve), solve_time_max_s,
-//                   solve_time_total_s, solves, failed_solves, iterations_total, wall_time_s,
+//                   solve_time_total_s, solves, failed_solves, policy_guard {refused_policies,
+//                   kept_policies, hold_pose_entries, samples_holding_pose, first_refusal (null
+//                   when none)}, iterations_total, wall_time_s,
 //                   firmware ("ideal"|"sil"|"pil"), sensor_noise (boolean), and with the firmware
 //                   in the loop firmware_report {samples_in_fallback, samples_idle, fallbacks,
 //                   estimation_rms_error and estimation_max_error {q_rad, dq_rad_per_s, theta_rad,
@@ -52,7 +61,9 @@
 // - bat.png         3×3 panels in the style of thesis Fig. 5.4–5.6: rows joint positions (link q
 //                   solid, motor θ dashed, deg), joint velocities (deg/s), torques (commanded u
 //                   solid, produced τ_m dashed, ±τ_lim dotted; N m); columns yaw, pitch, roll; a
-//                   vertical line at t_d; the title gives the task and the errors. Drawn by
+//                   vertical line at t_d; refused policies (orange circles) and the hold-pose
+//                   fallback (a purple bar) on the torque panels' zero line; the title gives the
+//                   task, the errors and the guard's counts. Drawn by
 //                   gnuplot from bat.dat with bat.gp (kept for restyling).
 //
 // Exit status: kExitOk; kExitFailure when a solve failed or the plant failed (all outputs are

@@ -311,7 +311,9 @@ void writeResults(const OutputDirectory& out, const std::vector<std::vector<Benc
                        "velocity_error_mps",
                        "policy_finite",
                        "closed_loop_solves",
-                       "closed_loop_failed_solves"});
+                       "closed_loop_failed_solves",
+                       "closed_loop_refused_policies",
+                       "closed_loop_hold_pose_entries"});
   for (const std::vector<BenchRow>& task_rows : rows) {
     for (const BenchRow& r : task_rows) {
       csv.addText(r.task).addText(r.solver).addText(r.status).add(std::int64_t{r.success});
@@ -321,6 +323,7 @@ void writeResults(const OutputDirectory& out, const std::vector<std::vector<Benc
       csv.add(r.plant_joint_violation_rad).add(r.plant_torque_over_limit_Nm);
       csv.add(r.position_error_m).add(r.velocity_error_mps).add(std::int64_t{r.policy_finite});
       csv.add(std::int64_t{r.closed_loop_solves}).add(std::int64_t{r.closed_loop_failed_solves});
+      csv.add(std::int64_t{r.closed_loop_refused_policies}).add(std::int64_t{r.closed_loop_hold_pose_entries});
       csv.endRow();
     }
   }

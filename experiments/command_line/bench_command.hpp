@@ -35,7 +35,9 @@
 //                 commanded |u| − τ_lim, 0 if never over), position_error_m and
 //                 velocity_error_mps (|p − p_d| and |v − v_d| of the plant's head at t_d),
 //                 policy_finite (0/1: the first solve handed on a policy whose entries are all
-//                 finite), closed_loop_solves, closed_loop_failed_solves. Numbers the run did not
+//                 finite), closed_loop_solves, closed_loop_failed_solves,
+//                 closed_loop_refused_policies, closed_loop_hold_pose_entries (the policy guard's
+//                 refusals, and how often the loop held the pose instead). Numbers the run did not
 //                 produce (no plant run, or it stopped before t_d) are "nan".
 // - summary.md    the settings and one row per solver: success rate, finite-policy rate, |Δp|
 //                 and |Δv| percentiles (50/90/max over the successful runs), solve-time

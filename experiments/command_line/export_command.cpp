@@ -14,6 +14,7 @@
 #include "doggy/robot/dynamics.hpp"
 #include "doggy/robot/kinematics.hpp"
 #include "doggy/solvers/firmware_export.hpp"
+#include "doggy/solvers/policy_guard.hpp"
 #include "doggy/solvers/solver.hpp"
 #include "json_summary.hpp"
 #include "logging.hpp"
@@ -98,6 +99,20 @@ int exportPolicy(const ExportOptions& options, const ResolvedExport& run, spdlog
     log.error("export: {} returned no policy: {}: {}", options.solver, solvers::toString(solved.status), solved.message);
     return kExitFailure;
   }
+  // The firmware plays the whole policy: every step is held to the guard's tight bounds.
+  const solvers::PolicyAssessment guard = solvers::assessPolicy(problem.hardConstraints(), solved, 0);
+  summary["policy_guard"] = {{"verdict", solvers::toString(guard.refusal)},
+                             {"joint_excess_rad", guard.played_joint_excess_rad},
+                             {"feed_forward_max_Nm", guard.played_feed_forward_Nm}};
+  if (!guard.accepted()) {
+    summary["status"] = "policy refused";
+    summary["message"] = "the policy guard refused the policy: " + guard.detail;
+    summary["steps"] = 0;
+    summary["files"] = nlohmann::ordered_json::array();
+    writeSummary(out, summary);
+    log.error("export: the policy guard refused {}'s policy: {}", options.solver, guard.detail);
+    return kExitFailure;
+  }
   const solvers::AffinePolicy& policy = solved.policy;
   const fw::FirmwareConfig config = solvers::firmwareConfig(run.parameters);
   std::vector<std::string> files;
@@ -170,9 +185,9 @@ Subcommand addExportCommand(CLI::App& parent) {
   addChoiceOption(*command, "--format", options->format, {"frames", "header"},
                   "frames: policy.frames for doggy deploy; header: doggy_config.h and doggy_gains.h; default: frames");
   command->footer(
-      "Exit status: 0 success; 1 the solver returned no policy (summary.json says why, no policy file is "
-      "written) or an output could not be written; 2 bad option value, parameter file, batting config or task "
-      "(nothing is written).");
+      "Exit status: 0 success; 1 the solver returned no policy or the policy guard refused it (summary.json says "
+      "why, no policy file is written) or an output could not be written; 2 bad option value, parameter file, "
+      "batting config or task (nothing is written).");
   return Subcommand{command, [options](const CommandStreams& streams) { return runExport(*options, streams); }};
 }
 

@@ -12,12 +12,18 @@
 // - policy.csv      always: one row per step n: step, u_ff_1..3_Nm, K_<i>_<j> (row i = motor,
 //                   column j = control-state entry 1..12 of (q, q̇, θ, θ̇)), x_ref_1..12, as
 //                   float32 — what the firmware plays.
-// - summary.json    command, doggy_version, status (the solver's), message, solver, task,
-//                   steps, sample_time_s, format, files [names], bytes (of policy.frames or the
-//                   headers), predicted_cost, predicted_position_error_m (the plan's, at t_d).
+// - summary.json    command, doggy_version, status (the solver's, or "policy refused"), message,
+//                   solver, task, format, policy_guard {verdict ("accepted" or the refusal),
+//                   joint_excess_rad, feed_forward_max_Nm} (when the solver gave a policy),
+//                   steps, sample_time_s, files [names], bytes (of policy.frames or the headers),
+//                   predicted_cost, predicted_position_error_m (the plan's, at t_d).
 //
-// Exit status: kExitOk; kExitFailure when the solver returned no policy (summary.json says why;
-// no policy file is written) or an output cannot be written; kExitUsage for a bad option,
+// The policy guard (solvers/policy_guard.hpp) holds every step to its tight bounds, since the
+// firmware plays the whole policy: a policy that leaves the joint range by its own prediction or
+// commands feed-forward beyond 10 τ_lim is not exported.
+//
+// Exit status: kExitOk; kExitFailure when the solver returned no policy or the guard refused it
+// (summary.json says why; no policy file is written) or an output cannot be written; kExitUsage for a bad option,
 // parameter file, batting config or task.
 
 #include <filesystem>

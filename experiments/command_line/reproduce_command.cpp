@@ -381,6 +381,7 @@ bool reproduceTable(const ReproduceOptions& options, const ResolvedReproduce& ru
     entry["label"] = row.label;
     entry["status"] = result.status();
     entry["message"] = result.message();
+    entry["policy_guard"] = policyGuardJson(result);
     entry["achieved_position_m"] = toJson(result.achieved_position_m);
     entry["achieved_velocity_mps"] = toJson(result.achieved_velocity_mps);
     entry["thesis_position_m"] = toJson(row.thesis_position_m);
@@ -423,10 +424,15 @@ GoalSequenceResult runRandomGoals(const ResolvedReproduce& run, const GoalSequen
 /// limit figures.
 std::string runStatusLine(const ClosedLoopResult& result) {
   const double excess_rad = result.jointLimitExcess_rad();
-  return fmt::format("Status: **{}**: {} of {} solves failed{}; max |u| commanded {:.3g} N m ({:.3g} N m over τ_lim); "
-                     "joint range {}.",
+  return fmt::format("Status: **{}**: {} of {} solves failed{}; {} policies refused by the guard{}; max |u| "
+                     "commanded {:.3g} N m ({:.3g} N m over τ_lim); joint range {}.",
                      result.ok() ? "ok" : result.status(), result.failed_solves, result.solves.size(),
                      result.failed_solves > 0 ? " (first: " + result.first_solver_failure + ")" : std::string(),
+                     result.refused_policies,
+                     result.refused_policies > 0
+                         ? fmt::format(" (the previous policy went on {} times, the pose was held {} times; first: {})",
+                                       result.kept_policies, result.hold_pose_entries, result.first_refusal)
+                         : std::string(),
                      result.maxAbsTorqueCommand_Nm(), std::max(0.0, result.max_torque_over_limit_Nm),
                      excess_rad > 0.0 ? fmt::format("exceeded by {:.3g} rad", excess_rad) : std::string("kept"));
 }
@@ -531,6 +537,7 @@ Summary randomGoalsSummary(const std::string& name, const ReproduceOptions& opti
   summary["duration_s"] = result.samples.empty() ? 0.0 : result.samples.back().time_s;
   summary["solves"] = result.solves.size();
   summary["failed_solves"] = result.failed_solves;
+  summary["policy_guard"] = policyGuardJson(result);
   summary["max_abs_torque_command_Nm"] = result.maxAbsTorqueCommand_Nm();
   summary["max_torque_over_limit_Nm"] = result.max_torque_over_limit_Nm;
   summary["max_joint_limit_excess_rad"] = result.jointLimitExcess_rad();
@@ -564,6 +571,7 @@ bool reproduceRandomGoals(const ReproduceOptions& options, const ResolvedReprodu
   const Eigen::Vector3d& mean_v = goals.mean_abs_velocity_error_mps;
   out.writeFile("goals.csv", goals.goals_csv);
   writeTrajectory(out, result, name + ".csv");
+  writeSolves(out, result, "solves.csv");
   renderLogged(out,
                batPlot(name,
                        fmt::format("doggy reproduce random-goals: {} goals in {} s (seed {}), mpc {}, nominal "
@@ -593,6 +601,8 @@ struct SeedOutcome {
   std::string status;
   std::size_t solves = 0;
   int failed_solves = 0;
+  int refused_policies = 0;
+  int hold_pose_entries = 0;
   int goals = 0;
   Eigen::Vector3d mean_abs_position_error_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d mean_abs_velocity_error_mps = Eigen::Vector3d::Zero();
@@ -608,6 +618,8 @@ SeedOutcome seedOutcome(std::uint64_t seed, const GoalSequenceResult& sequence, 
                      result.ok() ? "ok" : result.status(),
                      result.solves.size(),
                      result.failed_solves,
+                     result.refused_policies,
+                     result.hold_pose_entries,
                      goals.count,
                      goals.mean_abs_position_error_m,
                      goals.mean_abs_velocity_error_mps,
@@ -618,12 +630,12 @@ SeedOutcome seedOutcome(std::uint64_t seed, const GoalSequenceResult& sequence, 
 
 std::string seedsCsv(const std::vector<SeedOutcome>& outcomes) {
   std::string csv =
-      "seed,status,solves,failed_solves,goals,mean_abs_error_x_m,mean_abs_error_y_m,mean_abs_error_z_m,"
+      "seed,status,solves,failed_solves,refused_policies,hold_pose_entries,goals,mean_abs_error_x_m,mean_abs_error_y_m,mean_abs_error_z_m,"
       "mean_abs_error_vx_mps,mean_abs_error_vy_mps,mean_abs_error_vz_mps,max_abs_torque_command_Nm,"
       "max_torque_over_limit_Nm,max_joint_limit_excess_rad\n";
   for (const SeedOutcome& o : outcomes) {
-    csv += fmt::format("{},{},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", o.seed,
-                       o.status, o.solves, o.failed_solves, o.goals, o.mean_abs_position_error_m.x(),
+    csv += fmt::format("{},{},{},{},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n",
+                       o.seed, o.status, o.solves, o.failed_solves, o.refused_policies, o.hold_pose_entries, o.goals, o.mean_abs_position_error_m.x(),
                        o.mean_abs_position_error_m.y(), o.mean_abs_position_error_m.z(),
                        o.mean_abs_velocity_error_mps.x(), o.mean_abs_velocity_error_mps.y(),
                        o.mean_abs_velocity_error_mps.z(), o.max_abs_torque_command_Nm, o.max_torque_over_limit_Nm,
@@ -636,6 +648,8 @@ std::string seedsCsv(const std::vector<SeedOutcome>& outcomes) {
 struct SeedTotals {
   int failed_seeds = 0;
   int failed_solves = 0;
+  int refused_policies = 0;
+  int hold_pose_entries = 0;
   double max_abs_torque_command_Nm = 0.0;
   double max_torque_over_limit_Nm = 0.0;
   double max_joint_limit_excess_rad = 0.0;
@@ -648,6 +662,8 @@ SeedTotals seedTotals(const std::vector<SeedOutcome>& outcomes) {
   for (const SeedOutcome& o : outcomes) {
     t.failed_seeds += o.status == "ok" ? 0 : 1;
     t.failed_solves += o.failed_solves;
+    t.refused_policies += o.refused_policies;
+    t.hold_pose_entries += o.hold_pose_entries;
     t.max_abs_torque_command_Nm = std::max(t.max_abs_torque_command_Nm, o.max_abs_torque_command_Nm);
     t.max_torque_over_limit_Nm = std::max(t.max_torque_over_limit_Nm, o.max_torque_over_limit_Nm);
     t.max_joint_limit_excess_rad = std::max(t.max_joint_limit_excess_rad, o.max_joint_limit_excess_rad);
@@ -661,21 +677,23 @@ std::string seedsReport(const ReproduceOptions& options, const ResolvedReproduce
                         const std::vector<SeedOutcome>& outcomes, const SeedTotals& t) {
   std::string md = fmt::format(
       "# Random goals over seeds {}–{} (thesis §5.5.1)\n\n"
-      "Status: **{}**: {} of {} seeds failed, {} solves failed in all; max |u| commanded {:.3g} N m ({:.3g} N m over "
-      "τ_lim); joint range {}. Worst per-axis mean error over the seeds: {} mm, {} m/s.\n\n"
+      "Status: **{}**: {} of {} seeds failed, {} solves failed in all; the policy guard refused {} policies and held "
+      "the pose {} times; max |u| commanded {:.3g} N m ({:.3g} N m over τ_lim); joint range {}. Worst per-axis mean "
+      "error over the seeds: {} mm, {} m/s.\n\n"
       "Each seed: {} s of random goals in one continuous MPC run ({}, nominal plant, full model), as "
       "`doggy reproduce random-goals --seed S` runs it. Per seed: seeds.csv.\n\n"
-      "| seed | status | failed solves | goals | mean \\|Δp\\| x/y/z (mm) | mean \\|Δv\\| x/y/z (m/s) | max \\|u\\| "
-      "(N m) | joint excess (rad) |\n|---|---|---|---|---|---|---|---|\n",
+      "| seed | status | failed solves | refused / held | goals | mean \\|Δp\\| x/y/z (mm) | mean \\|Δv\\| x/y/z "
+      "(m/s) | max \\|u\\| (N m) | joint excess (rad) |\n|---|---|---|---|---|---|---|---|---|\n",
       run.seeds.front(), run.seeds.back(), t.failed_seeds == 0 ? "ok" : "failure", t.failed_seeds, outcomes.size(),
-      t.failed_solves, t.max_abs_torque_command_Nm, t.max_torque_over_limit_Nm,
+      t.failed_solves, t.refused_policies, t.hold_pose_entries, t.max_abs_torque_command_Nm,
+      t.max_torque_over_limit_Nm,
       t.max_joint_limit_excess_rad > 0.0 ? fmt::format("exceeded by up to {:.3g} rad", t.max_joint_limit_excess_rad)
                                          : std::string("kept in every seed"),
       formatTriple(t.worst_position_m, 1e3, "{:.2f}"), formatTriple(t.worst_velocity_mps, 1.0, "{:.3f}"),
       run.duration_s, options.solver);
   for (const SeedOutcome& o : outcomes) {
-    md += fmt::format("| {} | {} | {} of {} | {} | {} | {} | {:.3g} | {:.3g} |\n", o.seed, o.status, o.failed_solves,
-                      o.solves, o.goals, formatTriple(o.mean_abs_position_error_m, 1e3, "{:.2f}"),
+    md += fmt::format("| {} | {} | {} of {} | {} / {} | {} | {} | {} | {:.3g} | {:.3g} |\n", o.seed, o.status,
+                      o.failed_solves, o.solves, o.refused_policies, o.hold_pose_entries, o.goals, formatTriple(o.mean_abs_position_error_m, 1e3, "{:.2f}"),
                       formatTriple(o.mean_abs_velocity_error_mps, 1.0, "{:.3f}"), o.max_abs_torque_command_Nm,
                       o.max_joint_limit_excess_rad);
   }
@@ -689,6 +707,8 @@ Summary seedsSummary(const ReproduceOptions& options, const ResolvedReproduce& r
   summary["seeds"] = {run.seeds.front(), run.seeds.back()};
   summary["failed_seeds"] = t.failed_seeds;
   summary["failed_solves"] = t.failed_solves;
+  summary["refused_policies"] = t.refused_policies;
+  summary["hold_pose_entries"] = t.hold_pose_entries;
   summary["max_abs_torque_command_Nm"] = t.max_abs_torque_command_Nm;
   summary["max_torque_over_limit_Nm"] = t.max_torque_over_limit_Nm;
   summary["max_joint_limit_excess_rad"] = t.max_joint_limit_excess_rad;
@@ -700,6 +720,8 @@ Summary seedsSummary(const ReproduceOptions& options, const ResolvedReproduce& r
                         {"status", o.status},
                         {"solves", o.solves},
                         {"failed_solves", o.failed_solves},
+                        {"refused_policies", o.refused_policies},
+                        {"hold_pose_entries", o.hold_pose_entries},
                         {"goals", o.goals},
                         {"mean_abs_position_error_m", toJson(o.mean_abs_position_error_m)},
                         {"mean_abs_velocity_error_mps", toJson(o.mean_abs_velocity_error_mps)},
@@ -723,8 +745,9 @@ bool reproduceRandomGoalSeeds(const ReproduceOptions& options, const ResolvedRep
     const double eta_s = elapsed_s / static_cast<double>(outcomes.size()) *
                          static_cast<double>(run.seeds.size() - outcomes.size());
     const std::string line = fmt::format(
-        "reproduce random-goals: [{}/{}] seed {}: {}, {} of {} solves failed, mean |error| {} mm, {} m/s; ETA {}",
-        outcomes.size(), run.seeds.size(), seed, o.status, o.failed_solves, o.solves,
+        "reproduce random-goals: [{}/{}] seed {}: {}, {} of {} solves failed, {} refused, mean |error| {} mm, {} m/s; "
+        "ETA {}",
+        outcomes.size(), run.seeds.size(), seed, o.status, o.failed_solves, o.solves, o.refused_policies,
         formatTriple(o.mean_abs_position_error_m, 1e3, "{:.2f}"), formatTriple(o.mean_abs_velocity_error_mps, 1.0, "{:.3f}"),
         durationText(eta_s));
     if (o.status == "ok") {
@@ -741,8 +764,8 @@ bool reproduceRandomGoalSeeds(const ReproduceOptions& options, const ResolvedRep
   Summary summary = seedsSummary(options, run, outcomes, totals);
   summary["wall_time_s"] = secondsSince(started);
   writeSummary(out, summary);
-  log.info("reproduce random-goals: {} of {} seeds failed, {} solves failed", totals.failed_seeds, outcomes.size(),
-           totals.failed_solves);
+  log.info("reproduce random-goals: {} of {} seeds failed, {} solves failed, {} policies refused", totals.failed_seeds,
+           outcomes.size(), totals.failed_solves, totals.refused_policies);
   return totals.failed_seeds == 0;
 }
 

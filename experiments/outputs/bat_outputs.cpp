@@ -21,7 +21,7 @@ std::vector<std::string> trajectoryColumns() {
     for (int motor = 1; motor <= 3; ++motor) columns.push_back(fmt::format(fmt::runtime(name), motor));
   }
   for (const char* name : {"head_x_m", "head_y_m", "head_z_m", "head_vx_mps", "head_vy_mps", "head_vz_mps",
-                           "policy_solve", "policy_index"}) {
+                           "policy_solve", "policy_index", "policy_source"}) {
     columns.emplace_back(name);
   }
   // The controller's view of the rigid state: the firmware's Kalman filter estimate with
@@ -51,6 +51,7 @@ void writeTrajectory(const OutputDirectory& out, const ClosedLoopResult& result,
     csv.add(s.head_velocity_mps);
     csv.add(static_cast<std::int64_t>(s.policy_solve));
     csv.add(static_cast<std::int64_t>(s.policy_index));
+    csv.add(static_cast<std::int64_t>(s.policy_source));  // 0 zero, 1 solver, 2 hold pose
     for (Eigen::Index i = 0; i < s.controller_state.size(); ++i) csv.add(s.controller_state[i]);
     csv.add(static_cast<std::int64_t>(s.firmware_mode));
     csv.endRow();
@@ -62,13 +63,17 @@ void writeSolves(const OutputDirectory& out, const ClosedLoopResult& result, std
   // The status is text, so this table is written directly (same number format as CsvWriter).
   std::string text =
       "solve,sample,time_s,task,hit_time_s,status,applied,iterations,solve_time_s,cost,"
-      "predicted_max_torque_violation_Nm,predicted_max_joint_limit_violation_rad\n";
+      "predicted_max_torque_violation_Nm,predicted_max_joint_limit_violation_rad,guard,fallback,"
+      "played_joint_excess_rad,played_feed_forward_Nm,horizon_joint_excess_rad,horizon_feed_forward_Nm\n";
   for (std::size_t i = 0; i < result.solves.size(); ++i) {
     const ClosedLoopSolve& s = result.solves[i];
-    text += fmt::format("{},{},{:.9g},{},{:.9g},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g}\n", i, s.sample, s.time_s,
-                        s.hit_task ? "hit" : "wait", s.hit_time_s, s.status, s.applied ? 1 : 0, s.iterations,
-                        s.solve_time_s, s.cost, s.predicted_max_torque_violation_Nm,
-                        s.predicted_max_joint_limit_violation_rad);
+    text += fmt::format("{},{},{:.9g},{},{:.9g},{},{},{},{:.9g},{:.9g},{:.9g},{:.9g},{},{},{:.9g},{:.9g},{:.9g},{:.9g}\n",
+                        i, s.sample, s.time_s, s.hit_task ? "hit" : "wait", s.hit_time_s, s.status, s.applied ? 1 : 0,
+                        s.iterations, s.solve_time_s, s.cost, s.predicted_max_torque_violation_Nm,
+                        s.predicted_max_joint_limit_violation_rad, solvers::toString(s.guard.refusal),
+                        s.fallback.empty() ? "-" : s.fallback, s.guard.played_joint_excess_rad,
+                        s.guard.played_feed_forward_Nm, s.guard.horizon_joint_excess_rad,
+                        s.guard.horizon_feed_forward_Nm);
   }
   out.writeFile(std::string(name), text);
 }
@@ -76,15 +81,25 @@ void writeSolves(const OutputDirectory& out, const ClosedLoopResult& result, std
 PlotData batPlotData(const ClosedLoopResult& result) {
   PlotData data({"time_s", "q1_deg", "q2_deg", "q3_deg", "theta1_deg", "theta2_deg", "theta3_deg",
                  "dq1_deg_per_s", "dq2_deg_per_s", "dq3_deg_per_s", "dtheta1_deg_per_s", "dtheta2_deg_per_s",
-                 "dtheta3_deg_per_s", "u1_Nm", "u2_Nm", "u3_Nm", "tau_m1_Nm", "tau_m2_Nm", "tau_m3_Nm"});
+                 "dtheta3_deg_per_s", "u1_Nm", "u2_Nm", "u3_Nm", "tau_m1_Nm", "tau_m2_Nm", "tau_m3_Nm",
+                 "policy_refused", "holding_pose"});
+  // Samples at which the guard refused a policy: 1 there, else 0.
+  std::vector<char> refused(result.samples.size(), 0);
+  for (const ClosedLoopSolve& solve : result.solves) {
+    if (solve.refused && solve.sample >= 0 && static_cast<std::size_t>(solve.sample) < refused.size()) {
+      refused[static_cast<std::size_t>(solve.sample)] = 1;
+    }
+  }
   const double k = kDegreesPerRadian;
-  for (const ClosedLoopSample& s : result.samples) {
+  for (std::size_t n = 0; n < result.samples.size(); ++n) {
+    const ClosedLoopSample& s = result.samples[n];
     const auto& x = s.state;
     const auto& u = s.torque_command_Nm;
     const auto& tau = s.motor_torque_Nm;
     data.addRow({s.time_s, k * x[kLinkQ], k * x[kLinkQ + 1], k * x[kLinkQ + 2], k * x[kTheta], k * x[kTheta + 1],
                  k * x[kTheta + 2], k * x[kLinkQd], k * x[kLinkQd + 1], k * x[kLinkQd + 2], k * x[kThetad],
-                 k * x[kThetad + 1], k * x[kThetad + 2], u[0], u[1], u[2], tau[0], tau[1], tau[2]});
+                 k * x[kThetad + 1], k * x[kThetad + 2], u[0], u[1], u[2], tau[0], tau[1], tau[2],
+                 static_cast<double>(refused[n]), s.policy_source == PolicySource::kHoldPose ? 1.0 : 0.0});
   }
   return data;
 }
@@ -106,6 +121,10 @@ PngPlot batPlot(std::string name, const std::string& line1, const std::vector<do
   } else {
     line2 = fmt::format("status {}", result.status());
   }
+  if (result.refused_policies > 0) {
+    line2 += fmt::format("; policy guard: {} refused, pose held {} times", result.refused_policies,
+                         result.hold_pose_entries);
+  }
   const double end_s = result.samples.empty() ? 1.0 : std::max(result.samples.back().time_s, 1e-3);
   std::string hit_marker;
   for (std::size_t i = 0; i < hit_times_s.size(); ++i) {
@@ -121,7 +140,9 @@ PngPlot batPlot(std::string name, const std::string& line1, const std::vector<do
       R"gp(# Joint positions, velocities and torques as in thesis Fig. 5.4-5.6.
 # Columns of bat.dat: 1 time_s, 2-4 q1..q3 (deg), 5-7 theta1..theta3 (deg), 8-10 dq1..dq3
 # (deg/s), 11-13 dtheta1..dtheta3 (deg/s), 14-16 commanded u1..u3 (N m), 17-19 produced
-# tau_m1..tau_m3 (N m); joints 1, 2, 3 = yaw, pitch, roll.
+# tau_m1..tau_m3 (N m), 20 policy_refused (1 at a sample whose solve the policy guard refused),
+# 21 holding_pose (1 while the guard's hold-pose controller commands); joints 1, 2, 3 = yaw,
+# pitch, roll.
 array joint_name[3] = ["yaw", "pitch", "roll"]
 array joint_color[3] = ["#d62728", "#2ca02c", "#1f77b4"]  # red, green, blue as in the thesis
 tau_lim = {}
@@ -137,7 +158,9 @@ do for [j = 1:3] {{
   plot data_file using 1:(column(13 + j)) with lines lw 1.5 lc rgb joint_color[j] title "commanded u", \
        data_file using 1:(column(16 + j)) with lines lw 1.5 dt 2 lc rgb "black" title "produced τ_m", \
        tau_lim with lines dt 3 lc rgb "gray40" title "±τ_{{lim}}", \
-       -tau_lim with lines dt 3 lc rgb "gray40" notitle
+       -tau_lim with lines dt 3 lc rgb "gray40" notitle, \
+       data_file using 1:(column(20) > 0 ? 0 : NaN) with points pt 6 ps 1.5 lc rgb "#ff7f0e" title "policy refused", \
+       data_file using 1:(column(21) > 0 ? 0 : NaN) with lines lw 6 lc rgb "#9467bd" title "holding pose"
 }}
 unset multiplot
 )gp",
@@ -169,6 +192,15 @@ nlohmann::ordered_json normJson(const std::optional<Eigen::Vector3d>& values) {
 }  // namespace doggy::experiments
 
 namespace doggy::experiments {
+
+nlohmann::ordered_json policyGuardJson(const ClosedLoopResult& result) {
+  return {{"refused_policies", result.refused_policies},
+          {"kept_policies", result.kept_policies},
+          {"hold_pose_entries", result.hold_pose_entries},
+          {"samples_holding_pose", result.samples_holding_pose},
+          {"first_refusal", result.first_refusal.empty() ? nlohmann::ordered_json(nullptr)
+                                                         : nlohmann::ordered_json(result.first_refusal)}};
+}
 
 nlohmann::ordered_json firmwareReportJson(const FirmwareRunReport& report) {
   const auto errors = [](const Eigen::Vector4d& e) {

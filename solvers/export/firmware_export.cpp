@@ -101,8 +101,18 @@ void setEstimatorNoise(const robot::RobotParameters& parameters, const FirmwareT
   e.max_variance = toFloat(tuning.max_variance, "the divergence bound");
 }
 
-// Fallback: LQR about the rest pose (thesis §5.5.4, footnote 3: a position controller).
 void setFallbackGain(const robot::RobotParameters& parameters, const FirmwareTuning& tuning, fw::FirmwareConfig& c) {
+  const Gain k = fallbackLqrGain(parameters, tuning);
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < fw::kControlStates; ++j) c.fallback_gain[i][j] = toFloat(k(i, j), "the fallback gain");
+  }
+  for (float& v : c.rest_state) v = 0.0F;
+}
+
+}  // namespace
+
+// Fallback: LQR about the rest pose (thesis §5.5.4, footnote 3: a position controller).
+Gain fallbackLqrGain(const robot::RobotParameters& parameters, const FirmwareTuning& tuning) {
   robot::RobotParameters frictionless = parameters;
   frictionless.joints.coulomb_friction_Nm.setZero();
   const robot::DiscreteModel<3> model(robot::RigidModel(frictionless), parameters.sample_time_s);
@@ -114,15 +124,9 @@ void setFallbackGain(const robot::RobotParameters& parameters, const FirmwareTun
       Eigen::Vector3d::Constant(tuning.fallback_rate_weight_s2_per_rad2),
       Eigen::Vector3d::Constant(tuning.fallback_angle_weight_per_rad2),
       Eigen::Vector3d::Constant(tuning.fallback_rate_weight_s2_per_rad2);
-  const Gain k = infiniteHorizonLqr(a, b, weights.asDiagonal().toDenseMatrix(),
-                                    Eigen::Matrix3d::Identity() * tuning.fallback_input_weight_per_Nm2);
-  for (int i = 0; i < 3; ++i) {
-    for (int j = 0; j < fw::kControlStates; ++j) c.fallback_gain[i][j] = toFloat(k(i, j), "the fallback gain");
-  }
-  for (float& v : c.rest_state) v = 0.0F;
+  return infiniteHorizonLqr(a, b, weights.asDiagonal().toDenseMatrix(),
+                            Eigen::Matrix3d::Identity() * tuning.fallback_input_weight_per_Nm2);
 }
-
-}  // namespace
 
 fw::FirmwareConfig firmwareConfig(const robot::RobotParameters& parameters, const FirmwareTuning& tuning) {
   fw::FirmwareConfig c{};

@@ -44,6 +44,9 @@ const SolveResult& Solver::solve(const State& x0, const WarmStart& warm_start) {
   r.damped_steps = 0;
   r.refused_warm_starts = 0;
   r.cost_per_iteration.clear();
+  // A solve that fails before its answer must not report the previous solve's prediction.
+  r.states.clear();
+  r.inputs.clear();
   r.cost = 0.0;
   r.max_joint_limit_violation_rad = 0.0;
   r.max_torque_violation_Nm = 0.0;

@@ -139,7 +139,7 @@ TEST_F(DoggyBat, WritesConfigCsvSummaryAndPlot) {
   const std::vector<std::string> rows = splitLines(readFile(out / "trajectory.csv"));
   ASSERT_EQ(rows.size(), 177u);
   const std::vector<std::string> header = splitFields(rows[0]);
-  ASSERT_EQ(header.size(), 1u + 16u + 15u + 6u + 2u + 12u + 1u);
+  ASSERT_EQ(header.size(), 1u + 16u + 15u + 6u + 3u + 12u + 1u);
   EXPECT_EQ(header[0], "time_s");
   for (const char* column : {"q1_rad", "dtheta3_rad_per_s", "torque_command_1_Nm", "pwm_command_2",
                              "pwm_applied_3", "current_1_A", "motor_torque_2_Nm", "head_x_m", "head_vz_mps",

@@ -53,7 +53,9 @@ const std::vector<std::string> kResultColumns = {"task",
                                                  "velocity_error_mps",
                                                  "policy_finite",
                                                  "closed_loop_solves",
-                                                 "closed_loop_failed_solves"};
+                                                 "closed_loop_failed_solves",
+                                                 "closed_loop_refused_policies",
+                                                 "closed_loop_hold_pose_entries"};
 
 /// results.csv as rows of column name → field.
 std::vector<std::map<std::string, std::string>> readResults(const fs::path& file) {

@@ -388,3 +388,83 @@ TEST(ClosedLoopRandomGoals, TheThesisIterationCatchesItsDivergenceAtANewGoal) {
     EXPECT_LT(goal.position_error_m.cwiseAbs().maxCoeff(), 2e-3) << "goal issued at " << goal.issue_time_s;
   }
 }
+
+// --- the policy guard (issue 15 §1, docs/safety.md) -------------------------------------------------
+
+namespace {
+
+/// Random goals of `seed` for `duration_s` by tloc-ls on one RK4 substep per sample: the solver
+/// this repository knows to diverge (docs/safety.md), with or without the guard.
+doggy::experiments::GoalSequenceResult oneSubstepTlocLs(std::uint64_t seed, double duration_s, bool guard) {
+  const auto& parameters = doggy::test::shippedParameters();
+  doggy::problems::BattingConfig config =
+      doggy::problems::loadBattingConfig(doggy::problems::defaultBattingConfigFile());
+  config.model_substeps = 1;
+  doggy::experiments::GoalSequenceSettings settings;
+  settings.loop.solver = "tloc-ls";
+  settings.loop.duration_s = duration_s;
+  settings.loop.guard_policies = guard;
+  doggy::problems::RandomTaskGenerator generator(parameters, seed, doggy::problems::RandomTaskRanges{});
+  return doggy::experiments::runGoalSequence(parameters, config, [&generator] { return generator.next(); },
+                                             settings);
+}
+
+}  // namespace
+
+// tloc-ls on one substep fails again and again from t ≈ 1 s on random goals of seed 2. Without the
+// guard (the loop before issue 15) the previous shifted policy was replayed after every failed
+// solve: 374 failures, the joints 33 rad past their range, 5.8e7 N m commanded. With it, after a
+// failed solve whose previous policy no longer covers the next period the loop holds the pose:
+// 5 failures, one hold, every joint inside its range (margin 0.070 rad), about 1000 N m at most
+// (the hold's feedback on a fast joint; the current limit clips it).
+TEST(ClosedLoopPolicyGuard, AFailingSolverNoLongerWindsTheJointsThroughTheirRange) {
+  const auto unguarded = oneSubstepTlocLs(2, 8.0, false);
+  EXPECT_LT(unguarded.run.min_joint_limit_margin_rad, -1.0);  // the runaway the guard prevents
+  EXPECT_EQ(unguarded.run.hold_pose_entries, 0);
+
+  const auto guarded = oneSubstepTlocLs(2, 8.0, true);
+  EXPECT_GE(guarded.run.hold_pose_entries, 1);
+  EXPECT_GT(guarded.run.min_joint_limit_margin_rad, 0.0);
+  EXPECT_LT(guarded.run.maxAbsTorqueCommand_Nm(), 2000.0);
+  EXPECT_GT(guarded.run.samples_holding_pose, 0);
+  for (const auto& solve : guarded.run.solves) {
+    if (!solve.applied) {
+      EXPECT_TRUE(solve.fallback == "kept" || solve.fallback == "hold") << solve.fallback;
+    }
+  }
+}
+
+// The thesis TLOC's unconverged first solve of seed 6's second goal plans a feed-forward spike
+// of 276 N m (10.8 τ_lim, τ_lim = 25.5 N m; doggy reproduce random-goals --seed 6); the guard
+// refuses it and the previous policy goes on, at no cost in accuracy (14 s: mean |Δp| ≤ 0.26 mm
+// per axis, max |u| 207 N m instead of 276 N m).
+TEST(ClosedLoopPolicyGuard, AFeedForwardSpikeIsRefusedAndThePreviousPolicyGoesOn) {
+  const auto& parameters = doggy::test::shippedParameters();
+  const doggy::problems::BattingConfig config =
+      doggy::problems::loadBattingConfig(doggy::problems::defaultBattingConfigFile());
+  doggy::experiments::GoalSequenceSettings settings;
+  settings.loop.solver = "tloc";
+  settings.loop.duration_s = 2.0;  // the refusal is at t = 0.96 s (goal 2)
+  doggy::problems::RandomTaskGenerator generator(parameters, 6, doggy::problems::RandomTaskRanges{});
+  const auto sequence = doggy::experiments::runGoalSequence(
+      parameters, config, [&generator] { return generator.next(); }, settings);
+  const ClosedLoopResult& r = sequence.run;
+  EXPECT_TRUE(r.ok()) << r.message();  // a refusal covered by the previous policy is no failure
+  ASSERT_EQ(r.refused_policies, 1);
+  EXPECT_EQ(r.kept_policies, 1);
+  EXPECT_EQ(r.hold_pose_entries, 0);
+  EXPECT_NE(r.guardReport().find("refused 1 of"), std::string::npos) << r.guardReport();
+  const double tau_lim = r.torque_limit_Nm;
+  for (const auto& solve : r.solves) {
+    if (!solve.refused) continue;
+    EXPECT_EQ(solve.guard.refusal, doggy::solvers::PolicyRefusal::kPlayedFeedForward);
+    EXPECT_GT(solve.guard.played_feed_forward_Nm, 10.0 * tau_lim);
+    EXPECT_EQ(solve.fallback, "kept");
+  }
+  EXPECT_LT(r.maxAbsTorqueCommand_Nm(), 10.0 * tau_lim);
+  for (const auto& goal : sequence.goals) {
+    if (goal.reached) {
+      EXPECT_LT(goal.position_error_m.cwiseAbs().maxCoeff(), 2e-3);
+    }
+  }
+}

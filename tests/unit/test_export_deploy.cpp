@@ -48,6 +48,24 @@ TEST_F(ExportDeploy, ExportWritesAPolicyFileThatReadsBack) {
   EXPECT_NE(readFile(header / "doggy_config.h").find("compiledInConfig()"), std::string::npos);
 }
 
+// The firmware plays the whole exported policy, so the policy guard holds every step to its tight
+// bounds: the thesis TLOC's four iterations on a hit at 5 m/s plan the pitch 0.935 rad past its
+// limit, and that policy is not exported (exit 1, the summary says why, no policy file).
+TEST_F(ExportDeploy, ThePolicyGuardKeepsAPolicyThatLeavesTheJointRangeFromTheFirmware) {
+  const auto out = path("export");
+  const auto r = runCli({"export", "--solver", "tloc", "--v-d", "5,5,0", "--out", out.string()});
+  EXPECT_EQ(r.status, 1) << r.err;
+  EXPECT_NE(r.err.find("the policy guard refused tloc's policy: its played prediction leaves the joint range by"),
+            std::string::npos)
+      << r.err;
+  const auto summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  EXPECT_EQ(summary["status"], "policy refused");
+  EXPECT_EQ(summary["policy_guard"]["verdict"], "played joint range");
+  EXPECT_GT(summary["policy_guard"]["joint_excess_rad"].get<double>(), 0.1);
+  EXPECT_FALSE(std::filesystem::exists(out / "policy.frames"));
+  EXPECT_FALSE(std::filesystem::exists(out / "policy.csv"));
+}
+
 TEST_F(ExportDeploy, ADamagedPolicyFileIsRefusedWithItsOffset) {
   const auto out = path("export");
   ASSERT_EQ(runCli({"export", "--out", out.string()}).status, 0);

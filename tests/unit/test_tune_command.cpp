@@ -79,13 +79,22 @@ TEST_F(DoggyTune, TheTinyTuningWritesTheBestOfItsHistoryAndJudgesItOnTheHeldOutT
   // The start's training objective, recomputed from doggy bench's results on the same tasks.
   const CliResult bench = runCli({"bench", "--tasks", (fs::path(DOGGY_SOURCE_DIR) / "experiments/sweeps/tiny-tasks.csv").string(),
                                   "--solvers", "tloc", "--repeats", "1", "--out", path("bench").string()});
-  ASSERT_EQ(bench.status, doggy::experiments::kExitOk) << bench.err;
+  // task-001's open-loop policy at the shipped weights plans the pitch 0.57 rad past its range (as
+  // the plant ran it before the policy guard: 0.57 rad, 710 N m, |Δp| 290 mm); the guard refuses
+  // it, the robot holds its pose, and bench reports the run as failed. Its row still counts.
+  ASSERT_EQ(bench.status, doggy::experiments::kExitFailure) << bench.err;
+  EXPECT_NE(bench.err.find("the policy guard refused 1 of 1 policies"), std::string::npos) << bench.err;
   const std::string results = readFile(path("bench") / "results.csv");
   const std::vector<double> dp = column(results, "position_error_m"), dv = column(results, "velocity_error_mps"),
                             torque = column(results, "plant_max_torque_over_limit_Nm"),
                             joint = column(results, "plant_max_joint_limit_violation_rad");
+  const std::vector<double> success = column(results, "success");
   double expected = 0.0;
-  for (std::size_t i = 0; i < dp.size(); ++i) expected += dp[i] / 1e-3 + dv[i] / 1e-2 + torque[i] + 1e3 * joint[i];
+  for (std::size_t i = 0; i < dp.size(); ++i) {
+    // An unsuccessful run scores the miss (tune_config.hpp: 0.1 m, 1 m/s).
+    const double position_m = success[i] > 0.5 ? dp[i] : 0.1, velocity_mps = success[i] > 0.5 ? dv[i] : 1.0;
+    expected += position_m / 1e-3 + velocity_mps / 1e-2 + torque[i] + 1e3 * joint[i];
+  }
   expected /= static_cast<double>(dp.size());
   EXPECT_NEAR(summary["training"]["start"]["objective"].get<double>(), expected, 1e-6 * expected);
   EXPECT_NEAR(objectives[0], expected, 1e-6 * expected);

@@ -46,6 +46,11 @@ struct FirmwareTuning {
 /// does not converge or a number is not finite).
 fw::FirmwareConfig firmwareConfig(const robot::RobotParameters& parameters, const FirmwareTuning& tuning = {});
 
+/// K_fb of the firmware's fallback u = −K_fb (x − x_rest): the infinite-horizon LQR about the rest
+/// pose on the rigid model without Coulomb friction (throws std::invalid_argument if it does not
+/// converge). The PC's policy guard holds a pose with the same gain (policy_guard.hpp).
+Gain fallbackLqrGain(const robot::RobotParameters& parameters, const FirmwareTuning& tuning = {});
+
 /// Step n of `policy` in float32.
 fw::GainStep gainStep(const AffinePolicy& policy, int n);
 
