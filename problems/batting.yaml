@@ -3,9 +3,9 @@
 # Source of every number: thesis §5.4/§5.5 where marked, otherwise the project's estimate
 # (docs/parameters.md). Weights make each term dimensionless per sample.
 # Every key is required; unknown keys are rejected.
-horizon_s: 1.0                      # T; N = T / T_s = 250 steps at T_s = 4 ms
+horizon_s: 1.0                      # T; N = T / T_s = 250 steps at T_s = 4 ms (0.1 to 10 s)
 model:
-  substeps: 2                       # RK4 substeps of the controllers' F (2 ms; docs/model.md "Discrete model F"; the model's own default is 4, robot::kDefaultSubsteps)
+  substeps: 2                       # RK4 substeps of the controllers' F, 1 to 16 (2 ms; docs/model.md "Discrete model F"; the model's own default is 4, robot::kDefaultSubsteps)
   input_hold: torque                # thesis: the torque is held; "pwm" models the back EMF in the sample
 task_tolerances:
   sphere_distance_m: 0.001          # p_d may be this far off the reachable head sphere

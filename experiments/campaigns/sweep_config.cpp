@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <random>
 #include <set>
 
@@ -88,6 +89,11 @@ std::string joined(const std::vector<std::string>& names) {
   return text;
 }
 
+/// A whole number an int holds (1e12 substeps is refused here, before it is rounded to an int).
+bool isInteger(double number) {
+  return std::floor(number) == number && std::abs(number) <= static_cast<double>(std::numeric_limits<int>::max());
+}
+
 /// `value` as the point resolves it: the horizon on whole samples, integers as integers.
 nlohmann::json resolvedValue(const ParameterInfo& info, double number, double sample_time_s) {
   if (info.kind == Kind::kInteger) return static_cast<int>(std::lround(number));
@@ -141,7 +147,7 @@ SweptParameter readParameter(const Field& field, SweepDesign design, const probl
           value = text;
         } else {
           const double number = element.number();
-          if (info.kind == Kind::kInteger && std::floor(number) != number) element.fail("expected an integer");
+          if (info.kind == Kind::kInteger && !isInteger(number)) element.fail("expected an integer");
           value = resolvedValue(info, number, sample_time_s);
         }
         checkValue(element, info, value, base);
@@ -159,7 +165,7 @@ SweptParameter readParameter(const Field& field, SweepDesign design, const probl
       const std::array<double, 2> bounds = {ends[0].number(), ends[1].number()};
       if (!(bounds[0] <= bounds[1])) range->fail("low must not exceed high");
       for (std::size_t i = 0; i < 2; ++i) {
-        if (info.kind == Kind::kInteger && std::floor(bounds[i]) != bounds[i]) ends[i].fail("expected an integer");
+        if (info.kind == Kind::kInteger && !isInteger(bounds[i])) ends[i].fail("expected an integer");
         checkValue(ends[i], info, resolvedValue(info, bounds[i], sample_time_s), base);
       }
       parameter.range = bounds;

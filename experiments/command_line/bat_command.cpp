@@ -114,6 +114,9 @@ void resolveFirmwareLoop(const BatOptions& options, bool compiled_in, ClosedLoop
                         "-DDOGGY_POLICY_HEADER_DIR=DIR && cmake --build --preset m4' (docs/firmware.md)"
                       : "'cmake --preset m4 && cmake --build --preset m4'"));
     }
+    if (const std::string problem = firmwareImageProblem(qemu.image); !problem.empty()) {
+      throw UsageError(fmt::format("--image: {} {}", qemu.image.string(), problem));
+    }
     settings.firmware_transport = [qemu] { return std::make_unique<QemuLink>(qemu); };
   } else if (std::find(kFirmwareLoops.begin(), kFirmwareLoops.end(), options.firmware) != kFirmwareLoops.end()) {
     settings.firmware = options.firmware == "sil" ? FirmwareLoop::kSil : FirmwareLoop::kIdeal;

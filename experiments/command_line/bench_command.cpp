@@ -39,7 +39,6 @@ namespace {
 
 const std::vector<std::string> kModes = {"open-loop", "mpc"};
 constexpr int kMaxRepeats = 100;
-constexpr int kMaxJobs = 256;
 constexpr int kMaxRandomTasks = 10000;
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 

@@ -50,7 +50,9 @@ ResolvedCalibration resolveCalibration(const CalibrateOptions& options) {
   if (options.max_iterations < 1) {
     throw UsageError(fmt::format("--max-iterations: must be at least 1, got {}", options.max_iterations));
   }
-  if (options.threads < 0) throw UsageError(fmt::format("--threads: must be 0 (every core) or more, got {}", options.threads));
+  if (options.threads < 0 || options.threads > kMaxJobs) {
+    throw UsageError(fmt::format("--threads: must be in [0, {}] (0: every core), got {}", kMaxJobs, options.threads));
+  }
   if (std::string problem = OutputDirectory::problemWith(options.common.out_dir); !problem.empty()) {
     throw UsageError(problem);
   }
@@ -673,7 +675,9 @@ Subcommand addCalibrateCommand(CLI::App& parent) {
   command->add_option("--max-iterations", options->max_iterations,
                       "Levenberg-Marquardt iterations of the final solve; default: 100")
       ->type_name("N");
-  command->add_option("--threads", options->threads, "threads for Ceres; 0 = every core; default: 0")->type_name("N");
+  command->add_option("--threads", options->threads,
+                      fmt::format("threads for Ceres, in [0, {}]; 0 = every core; default: 0", kMaxJobs))
+      ->type_name("N");
   command->footer(
       "The --params file is the initial guess and supplies everything not estimated (geometry, inertia, "
       "friction slope, supply voltage, encoder resolution).\n"

@@ -31,6 +31,23 @@ std::string subcommandList(const std::vector<Subcommand>& subcommands) {
   return names;
 }
 
+/// The first option of a parsed (sub)command given an empty value, as "prefix: --name", or "".
+/// CLI11 reads an empty value as 0 for numbers (bench --jobs '' meant one job per core) and as
+/// an empty path for files; no option of doggy takes an empty value.
+std::string firstEmptyValue(const CLI::App& app, const std::string& prefix) {
+  for (const CLI::Option* option : app.get_options()) {
+    if (option->get_items_expected_min() == 0) continue;  // a flag
+    for (const std::string& value : option->results()) {
+      if (value.empty()) return fmt::format("{}: {}", prefix, option->get_name());
+    }
+  }
+  for (const CLI::App* sub : app.get_subcommands()) {
+    const std::string found = firstEmptyValue(*sub, prefix + " " + sub->get_name());
+    if (!found.empty()) return found;
+  }
+  return {};
+}
+
 }  // namespace
 
 int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream& err) {
@@ -96,6 +113,11 @@ int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream&
     } else {
       err << fmt::format("{}: {}; see '{}'\n", prefix, error.what(), help);
     }
+    return kExitUsage;
+  }
+
+  if (const std::string empty = firstEmptyValue(app, "doggy"); !empty.empty()) {
+    err << fmt::format("{}: expected a value, got ''\n", empty);
     return kExitUsage;
   }
 

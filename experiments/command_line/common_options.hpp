@@ -56,6 +56,10 @@ CLI::Validator nonNegativeInteger(std::uint64_t maximum = std::numeric_limits<st
 /// double-valued options: CLI11 alone reads an empty value as 0.
 CLI::Validator finiteNumber(const std::string& what = "a finite number");
 
+/// The most worker threads an option (--jobs, --threads) may ask for: beyond the cores they only
+/// cost memory (doggy calibrate --threads 100000 took 5.1 GB).
+inline constexpr int kMaxJobs = 256;
+
 /// "on" or "off".
 const char* onOff(bool value);
 

@@ -30,7 +30,6 @@
 namespace doggy::experiments {
 namespace {
 
-constexpr int kMaxJobs = 256;
 constexpr int kMaxShards = 1000000;
 
 struct SweepOptions {

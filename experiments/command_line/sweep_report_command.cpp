@@ -298,10 +298,33 @@ void renderLogged(const OutputDirectory& out, const PngPlot& plot, const PlotDat
   if (!messages.empty()) log.warn("sweep report: gnuplot ({}): {}", plot.name, distinctLines(messages));
 }
 
+/// The x axis of a trade-off panel over `values` (≥ 0, one per configuration) in column `column`:
+/// logarithmic when the positive values span more than two decades (one runaway configuration
+/// at 10⁷ N m made a linear axis unreadable), with zeros drawn at a floor a decade below the
+/// smallest positive value and said so in the label; linear otherwise. Sets `using_x` to the
+/// gnuplot column expression.
+std::string panelAxis(const std::vector<double>& values, int column, const std::string& label, std::string& using_x) {
+  double smallest = std::numeric_limits<double>::infinity(), largest = 0.0;
+  for (const double v : values) {
+    if (std::isfinite(v) && v > 0.0) {
+      smallest = std::min(smallest, v);
+      largest = std::max(largest, v);
+    }
+  }
+  if (!(largest > 100.0 * smallest)) {
+    using_x = fmt::format("{}", column);
+    return fmt::format("unset logscale x\nset xlabel \"{}\" noenhanced\n", label);
+  }
+  const double floor = smallest / 10.0;
+  using_x = fmt::format("(${0} > 0 ? ${0} : {1:.6g})", column, floor);
+  return fmt::format("set logscale x\nset xlabel \"{} (log; 0 drawn at {:.3g})\" noenhanced\n", label, floor);
+}
+
 void writeTradeoffPlot(const OutputDirectory& out, const std::vector<Configuration>& list,
                        const std::vector<std::vector<std::size_t>>& fronts, spdlog::logger& log) {
   PlotData data({"position_error_mm", "rms_torque_Nm", "torque_over_limit_Nm", "joint_limit_violation_rad",
                  "on_front_rms_torque", "on_front_torque_over_limit", "on_front_joint_limit_violation"});
+  std::vector<std::vector<double>> columns(3);
   for (std::size_t i = 0; i < list.size(); ++i) {
     if (!std::isfinite(list[i].error())) continue;
     const auto on = [&](std::size_t f) {
@@ -309,6 +332,22 @@ void writeTradeoffPlot(const OutputDirectory& out, const std::vector<Configurati
     };
     data.addRow({1e3 * list[i].error(), list[i].torque(), list[i].torque_over_limit_Nm, list[i].joint_violation_rad, on(0),
                  on(1), on(2)});
+    columns[0].push_back(list[i].torque());
+    columns[1].push_back(list[i].torque_over_limit_Nm);
+    columns[2].push_back(list[i].joint_violation_rad);
+  }
+  const char* const titles[3] = {"torque use", "torque over its limit", "joint limits"};
+  const char* const labels[3] = {"median RMS commanded torque (N m)", "max commanded torque over τ_lim (N m)",
+                                 "max joint-limit violation (rad)"};
+  std::string panels;
+  for (int panel = 0; panel < 3; ++panel) {
+    std::string using_x;
+    panels += fmt::format("set title \"{}\"\n", titles[panel]);
+    panels += panelAxis(columns[static_cast<std::size_t>(panel)], panel + 2, labels[panel], using_x);
+    panels += fmt::format(
+        "plot data_file using {0}:1 with points pt 7 ps 0.6 lc rgb \"gray40\" title \"configurations\", \\\n"
+        "     '' using {0}:(${1} > 0 ? $1 : NaN) with points pt 6 ps 2 lw 2 lc rgb \"red\" title \"Pareto front\"\n",
+        using_x, panel + 5);
   }
   PngPlot plot;
   plot.name = "tradeoffs";
@@ -317,27 +356,13 @@ void writeTradeoffPlot(const OutputDirectory& out, const std::vector<Configurati
   plot.commands = R"gp(# Per configuration (design point x plant x solver, over its tasks): columns of tradeoffs.dat:
 # 1 median |dp| at t_d (mm), 2 median RMS commanded torque (N m), 3 max commanded torque over
 # tau_lim (N m), 4 max joint-limit violation (rad), 5-7 on the Pareto front of panel 1-3 (1/0).
+# An x axis is logarithmic where its values span more than two decades (zeros drawn at a floor).
 set multiplot layout 1,3 title "doggy sweep report: hit error against torque use and constraint violations" font ",12"
 set grid
 set logscale y
 set ylabel "median |dp| at t_d (mm)"
 set key top right
-set title "torque use"
-set logscale x
-set xlabel "median RMS commanded torque (N m)"
-plot data_file using 2:1 with points pt 7 ps 0.6 lc rgb "gray40" title "configurations", \
-     '' using 2:($5 > 0 ? $1 : NaN) with points pt 6 ps 2 lw 2 lc rgb "red" title "Pareto front"
-unset logscale x
-set title "torque over its limit"
-set xlabel "max commanded torque over τ_lim (N m)" noenhanced
-plot data_file using 3:1 with points pt 7 ps 0.6 lc rgb "gray40" title "configurations", \
-     '' using 3:($6 > 0 ? $1 : NaN) with points pt 6 ps 2 lw 2 lc rgb "red" title "Pareto front"
-set title "joint limits"
-set xlabel "max joint-limit violation (rad)"
-plot data_file using 4:1 with points pt 7 ps 0.6 lc rgb "gray40" title "configurations", \
-     '' using 4:($7 > 0 ? $1 : NaN) with points pt 6 ps 2 lw 2 lc rgb "red" title "Pareto front"
-unset multiplot
-)gp";
+)gp" + panels + "unset multiplot\n";
   if (data.rows() == 0) {
     log.warn("sweep report: no configuration has a successful evaluation, so tradeoffs.png is not drawn");
     return;

@@ -32,7 +32,6 @@
 namespace doggy::experiments {
 namespace {
 
-constexpr int kMaxJobs = 256;
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 // The local algorithms' first steps, in the unit cube: a fifth of every range (a log range of
 // three decades: 0.6 of a decade), large enough to leave the start's basin of noise.

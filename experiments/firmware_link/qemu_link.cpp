@@ -12,6 +12,7 @@
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <sstream>
 #include <thread>
 
@@ -100,6 +101,31 @@ fs::path findQemu(const std::string& program) {
   return {};
 }
 
+std::string firmwareImageProblem(const fs::path& image, bool with_firmware_core) {
+  constexpr std::uintmax_t kMaxImageBytes = 64U << 20U;  // the boards have 4 MB of flash or less
+  std::error_code error;
+  if (!fs::is_regular_file(image, error)) return "is not a file";
+  const std::uintmax_t size = fs::file_size(image, error);
+  if (error || size > kMaxImageBytes) return "is larger than any firmware image (64 MB)";
+  std::string bytes(static_cast<std::size_t>(size), '\0');
+  std::ifstream stream(image, std::ios::binary);
+  if (!stream.read(bytes.data(), static_cast<std::streamsize>(size))) return "cannot be read";
+  // ELF header (System V ABI): magic, EI_CLASS 1 = 32-bit, EI_DATA 1 = little-endian, e_type 2 =
+  // executable, e_machine 40 = ARM (both little-endian 16-bit words at offsets 16 and 18).
+  if (bytes.size() < 52 || bytes.compare(0, 4, "\x7f" "ELF") != 0) return "is not an ELF file";
+  const auto word = [&bytes](std::size_t at) {
+    return static_cast<unsigned>(static_cast<unsigned char>(bytes[at])) |
+           static_cast<unsigned>(static_cast<unsigned char>(bytes[at + 1])) << 8U;
+  };
+  if (bytes[4] != 1 || bytes[5] != 1) return "is not a 32-bit little-endian ELF file (an ARM Cortex-M image is)";
+  if (word(18) != 40) return "is an ELF file for another machine (e_machine " + std::to_string(word(18)) + "), not ARM";
+  if (word(16) != 2) return "is an ARM ELF file but not an executable";
+  if (with_firmware_core && bytes.find("doggy2fw8Firmware") == std::string::npos) {
+    return "is an ARM executable without this project's firmware (no doggy::fw::Firmware in its symbols)";
+  }
+  return {};
+}
+
 QemuLink::QemuLink(QemuLinkOptions options) : options_(std::move(options)) {
   std::error_code error;
   if (!fs::is_regular_file(options_.image, error)) {
@@ -112,6 +138,9 @@ QemuLink::QemuLink(QemuLinkOptions options) : options_(std::move(options)) {
     throw QemuLinkError("doggy: QEMU ('" + options_.qemu +
                         "') was not found. Install the Debian package 'qemu-system-arm' "
                         "(scripts/install-deps.sh installs it).");
+  }
+  if (const std::string problem = firmwareImageProblem(options_.image, false); !problem.empty()) {
+    throw QemuLinkError("doggy: firmware image '" + options_.image.string() + "' " + problem);
   }
 
   command_ = qemuCommandLine(options_, qemu);

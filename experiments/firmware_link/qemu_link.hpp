@@ -45,6 +45,12 @@ std::filesystem::path m4FirmwareDirectory();
 /// m4FirmwareDirectory() / (name + ".elf"), e.g. m4FirmwareImage("doggy_fw_link_echo").
 std::filesystem::path m4FirmwareImage(std::string_view name);
 
+/// Why `image` cannot be a firmware image of this project, or "" if it can: it must be a 32-bit
+/// little-endian ARM ELF executable and, `with_firmware_core`, hold the firmware core (its symbol
+/// doggy::fw::Firmware; the link-echo test image does not). QEMU given anything else ends in a
+/// register dump (doggy pil --image /bin/true did).
+std::string firmwareImageProblem(const std::filesystem::path& image, bool with_firmware_core = true);
+
 /// The QEMU program: a path, or a name looked up in PATH. Empty if not found.
 std::filesystem::path findQemu(const std::string& program = "qemu-system-arm");
 

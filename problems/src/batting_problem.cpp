@@ -47,6 +47,12 @@ constexpr robot::yaml::FileKind kFileKind{"batting config file", "YAML document"
 
 // Sanity bounds that catch unit mistakes (ms for s) and values no barrier can use, not physics.
 constexpr double kMaxHorizon_s = 10.0;
+// A horizon must hold a hit and the return after it: the thesis' t_d are 0.3–0.8 s of a 1 s
+// horizon; below 0.1 s (25 samples) no batting task fits.
+constexpr double kMinHorizon_s = 0.1;
+// RK4 substeps of a 4 ms sample: 1 is the cheapest that stays stable (docs/model.md), 16 (0.25 ms)
+// is past where F stops changing; more only costs time (a solve scales with it).
+constexpr int kMaxSubsteps = 16;
 constexpr double kMinSteepness = 1.0;    // below 1 the barrier is not C² at z = 0 (power shape)
 constexpr double kMaxSteepness = 100.0;  // cosh(γ) overflows past about 710; 100 is already a wall
 
@@ -99,9 +105,9 @@ BattingWeights readWeights(const Field& field) {
 BattingConfig readBattingConfig(const Field& root) {
   return root.mapping([](Keys& keys) {
     BattingConfig config;
-    config.horizon_s = keys["horizon_s"].number(0.0, kMaxHorizon_s, /*lower_open=*/true);
+    config.horizon_s = keys["horizon_s"].number(kMinHorizon_s, kMaxHorizon_s);
     keys["model"].mapping([&config](Keys& model) {
-      config.model_substeps = model["substeps"].positiveInteger();
+      config.model_substeps = model["substeps"].integer(1, kMaxSubsteps);
       config.input_hold = model["input_hold"].choice(kInputHoldNames);
       return 0;
     });

@@ -43,6 +43,32 @@ constexpr double kMaxGyroBias_rad_per_s = 1.0;
 constexpr double kMaxMountingRotation_rad = 0.5;
 constexpr double kMaxSampleTime_s = 0.1;
 
+// Plausible ranges of the physical quantities (docs/parameters.md lists them beside each key):
+// wide around a robot of Doggy's kind — a metre tall, kilograms, tens of volts and newton
+// metres — so that a unit slip (mm for m, g for kg) or a typo (1e308 kg) is refused while any
+// real variant of the robot passes. (lower, upper] for quantities that must be positive.
+using yaml::Interval;
+constexpr Interval kLength_m{0.0, 5.0, true};
+constexpr Interval kSupplyVoltage_V{0.0, 1000.0, true};
+constexpr Interval kResistance_ohm{0.0, 1e4, true};
+constexpr Interval kCurrent_A{0.0, 1000.0, true};
+constexpr Interval kBackEmf_pwm_s_per_rad{0.0, 100.0, true};
+constexpr Interval kGearRatio{0.0, 1e4, true};
+constexpr Interval kMotorInertia_kgm2{0.0, 100.0, true};
+constexpr Interval kBeltStiffness_Nm_per_rad{0.0, 1e6, true};
+constexpr Interval kBeltDamping_Nms_per_rad{0.0, 1e4};
+constexpr Interval kFriction_Nm{0.0, 1000.0};
+constexpr Interval kSigmoidSlope_s_per_rad{0.0, 1e6, true};
+constexpr Interval kJointLimit_rad{-2.0 * std::numbers::pi, 2.0 * std::numbers::pi};
+constexpr Interval kBearingStiffness_Nm_per_rad{0.0, 1e8, true};
+constexpr Interval kBearingDamping_Nms_per_rad{0.0, 1e5};
+constexpr Interval kMass_kg{0.0, 100.0, true};
+constexpr Interval kCentreOfMass_m{-5.0, 5.0};
+constexpr Interval kInertiaEntry_kgm2{-100.0, 100.0};
+constexpr Interval kStribeckVelocity_rad_per_s{0.0, 100.0, true};
+constexpr int kMaxEncoderCountsPerRev = 10000000;
+constexpr Interval kGyroNoise_rad_per_s{0.0, 1.0};
+
 constexpr yaml::NameTable<BodyFrame, 3> kFrameNames{{
     {BodyFrame::kYaw, "yaw"},
     {BodyFrame::kPitch, "pitch"},
@@ -62,12 +88,12 @@ double readSampleTime(const Field& field) {
 Geometry readGeometry(const Field& field) {
   return field.mapping([](Keys& keys) {
     Geometry geometry;
-    geometry.base_to_yaw_m = keys["base_to_yaw_m"].number(Range::kPositive);
-    geometry.yaw_to_pitch_forward_m = keys["yaw_to_pitch_forward_m"].number(Range::kPositive);
-    geometry.yaw_to_pitch_up_m = keys["yaw_to_pitch_up_m"].number(Range::kPositive);
-    geometry.pitch_to_roll_x_m = keys["pitch_to_roll_x_m"].number(Range::kPositive);
-    geometry.pitch_to_roll_z_m = keys["pitch_to_roll_z_m"].number(Range::kPositive);
-    geometry.roll_to_head_m = keys["roll_to_head_m"].number(Range::kPositive);
+    geometry.base_to_yaw_m = keys["base_to_yaw_m"].number(kLength_m);
+    geometry.yaw_to_pitch_forward_m = keys["yaw_to_pitch_forward_m"].number(kLength_m);
+    geometry.yaw_to_pitch_up_m = keys["yaw_to_pitch_up_m"].number(kLength_m);
+    geometry.pitch_to_roll_x_m = keys["pitch_to_roll_x_m"].number(kLength_m);
+    geometry.pitch_to_roll_z_m = keys["pitch_to_roll_z_m"].number(kLength_m);
+    geometry.roll_to_head_m = keys["roll_to_head_m"].number(kLength_m);
     return geometry;
   });
 }
@@ -75,12 +101,12 @@ Geometry readGeometry(const Field& field) {
 MotorParameters readMotor(const Field& field) {
   return field.mapping([](Keys& keys) {
     MotorParameters motor;
-    motor.supply_voltage_V = keys["supply_voltage_V"].number(Range::kPositive);
-    motor.resistance_ohm = keys["resistance_ohm"].number(Range::kPositive);
-    motor.current_limit_A = keys["current_limit_A"].number(Range::kPositive);
-    motor.back_emf_pwm_s_per_rad = keys["back_emf_pwm_s_per_rad"].number(Range::kPositive);
-    motor.gear_ratio = keys["gear_ratio"].number(Range::kPositive);
-    motor.brake_resistance_ohm = keys["brake_resistance_ohm"].number(Range::kPositive);
+    motor.supply_voltage_V = keys["supply_voltage_V"].number(kSupplyVoltage_V);
+    motor.resistance_ohm = keys["resistance_ohm"].number(kResistance_ohm);
+    motor.current_limit_A = keys["current_limit_A"].number(kCurrent_A);
+    motor.back_emf_pwm_s_per_rad = keys["back_emf_pwm_s_per_rad"].number(kBackEmf_pwm_s_per_rad);
+    motor.gear_ratio = keys["gear_ratio"].number(kGearRatio);
+    motor.brake_resistance_ohm = keys["brake_resistance_ohm"].number(kResistance_ohm);
     return motor;
   });
 }
@@ -88,17 +114,17 @@ MotorParameters readMotor(const Field& field) {
 JointParameters readJoints(const Field& field) {
   return field.mapping([](Keys& keys) {
     JointParameters joints;
-    joints.motor_inertia_kgm2 = keys["motor_inertia_kgm2"].vector<3>(Range::kPositive);
+    joints.motor_inertia_kgm2 = keys["motor_inertia_kgm2"].vector<3>(kMotorInertia_kgm2);
     joints.belt_stiffness_Nm_per_rad =
-        keys["belt_stiffness_Nm_per_rad"].vector<3>(Range::kPositive);
+        keys["belt_stiffness_Nm_per_rad"].vector<3>(kBeltStiffness_Nm_per_rad);
     joints.belt_damping_Nms_per_rad =
-        keys["belt_damping_Nms_per_rad"].vector<3>(Range::kNonNegative);
-    joints.coulomb_friction_Nm = keys["coulomb_friction_Nm"].vector<3>(Range::kNonNegative);
+        keys["belt_damping_Nms_per_rad"].vector<3>(kBeltDamping_Nms_per_rad);
+    joints.coulomb_friction_Nm = keys["coulomb_friction_Nm"].vector<3>(kFriction_Nm);
     joints.friction_sigmoid_slope_s_per_rad =
-        keys["friction_sigmoid_slope_s_per_rad"].number(Range::kPositive);
+        keys["friction_sigmoid_slope_s_per_rad"].number(kSigmoidSlope_s_per_rad);
     const Field lower_limit = keys["lower_limit_rad"];
-    joints.lower_limit_rad = lower_limit.vector<3>(Range::kAnyFinite);
-    joints.upper_limit_rad = keys["upper_limit_rad"].vector<3>(Range::kAnyFinite);
+    joints.lower_limit_rad = lower_limit.vector<3>(kJointLimit_rad);
+    joints.upper_limit_rad = keys["upper_limit_rad"].vector<3>(kJointLimit_rad);
     for (Eigen::Index joint = 0; joint < 3; ++joint) {
       if (!(joints.lower_limit_rad[joint] < joints.upper_limit_rad[joint])) {
         lower_limit.element(static_cast<std::size_t>(joint))
@@ -113,8 +139,8 @@ JointParameters readJoints(const Field& field) {
 BearingParameters readBearing(const Field& field) {
   return field.mapping([](Keys& keys) {
     BearingParameters bearing;
-    bearing.stiffness_Nm_per_rad = keys["stiffness_Nm_per_rad"].vector<2>(Range::kPositive);
-    bearing.damping_Nms_per_rad = keys["damping_Nms_per_rad"].vector<2>(Range::kNonNegative);
+    bearing.stiffness_Nm_per_rad = keys["stiffness_Nm_per_rad"].vector<2>(kBearingStiffness_Nm_per_rad);
+    bearing.damping_Nms_per_rad = keys["damping_Nms_per_rad"].vector<2>(kBearingDamping_Nms_per_rad);
     return bearing;
   });
 }
@@ -131,7 +157,7 @@ BodyFrame readFrame(const Field& field) {
 /// semidefinite with principal moments obeying the triangle inequality. A violation usually means
 /// a typo or an entry about the wrong point, which would make M(q) indefinite later.
 Mat3 readInertia(const Field& field) {
-  const Eigen::Matrix<double, 6, 1> entries = field.vector<6>(Range::kAnyFinite);
+  const Eigen::Matrix<double, 6, 1> entries = field.vector<6>(kInertiaEntry_kgm2);
   constexpr std::array<std::string_view, 3> kDiagonalNames{"Ixx", "Iyy", "Izz"};
   for (Eigen::Index axis = 0; axis < 3; ++axis) {
     if (entries[axis] < 0.0) {
@@ -187,8 +213,8 @@ std::vector<InertialPart> readParts(const Field& field) {
         name.fail(fmt::format("duplicate part name '{}' (also {})", part.name, known->second));
       }
       part.frame = readFrame(keys["frame"]);
-      part.mass_kg = keys["mass_kg"].number(Range::kPositive);
-      part.com_m = keys["com_m"].vector<3>(Range::kAnyFinite);
+      part.mass_kg = keys["mass_kg"].number(kMass_kg);
+      part.com_m = keys["com_m"].vector<3>(kCentreOfMass_m);
       part.inertia_about_com_kgm2 = readInertia(keys["inertia_about_com_kgm2"]);
       return part;
     }));
@@ -200,7 +226,7 @@ PlantEffectParameters readPlantEffects(const Field& field, const Vec3& coulomb_f
   return field.mapping([&coulomb_friction_Nm](Keys& keys) {
     PlantEffectParameters effects;
     const Field static_friction = keys["static_friction_Nm"];
-    effects.static_friction_Nm = static_friction.vector<3>(Range::kNonNegative);
+    effects.static_friction_Nm = static_friction.vector<3>(kFriction_Nm);
     // The Stribeck curve falls from break-away to sliding friction; μ_s < μ_c would invert it.
     for (Eigen::Index joint = 0; joint < 3; ++joint) {
       if (effects.static_friction_Nm[joint] < coulomb_friction_Nm[joint]) {
@@ -210,7 +236,7 @@ PlantEffectParameters readPlantEffects(const Field& field, const Vec3& coulomb_f
       }
     }
     effects.stribeck_velocity_rad_per_s =
-        keys["stribeck_velocity_rad_per_s"].number(Range::kPositive);
+        keys["stribeck_velocity_rad_per_s"].number(kStribeckVelocity_rad_per_s);
     return effects;
   });
 }
@@ -233,7 +259,7 @@ GyroParameters readGyro(const Field& field) {
                               gyro.bias_rad_per_s[axis]));
       }
     }
-    gyro.noise_std_rad_per_s = keys["noise_std_rad_per_s"].number(Range::kNonNegative);
+    gyro.noise_std_rad_per_s = keys["noise_std_rad_per_s"].number(kGyroNoise_rad_per_s);
     return gyro;
   });
 }
@@ -241,7 +267,7 @@ GyroParameters readGyro(const Field& field) {
 SensorParameters readSensors(const Field& field) {
   return field.mapping([](Keys& keys) {
     SensorParameters sensors;
-    sensors.encoder_counts_per_motor_rev = keys["encoder_counts_per_motor_rev"].positiveInteger();
+    sensors.encoder_counts_per_motor_rev = keys["encoder_counts_per_motor_rev"].integer(1, kMaxEncoderCountsPerRev);
     sensors.body_gyro = readGyro(keys["body_gyro"]);
     sensors.head_gyro = readGyro(keys["head_gyro"]);
     return sensors;

@@ -125,6 +125,7 @@ double Field::number(Range range) const {
 double Field::number(double lower, double upper, bool lower_open) const {
   const double value = finiteNumber();
   const bool below = lower_open ? !(value > lower) : !(value >= lower);
+  if (below && lower == 0.0) fail(fmt::format("must be {}, got {}", lower_open ? "positive" : "non-negative", value));
   if (below || !(value <= upper)) {
     if (std::isinf(upper)) {
       fail(fmt::format("must be {} {}, got {}", lower_open ? "greater than" : "at least", lower,
@@ -136,16 +137,28 @@ double Field::number(double lower, double upper, bool lower_open) const {
 }
 
 int Field::positiveInteger() const {
+  const long long value = integerValue();
+  if (value < 1 || value > std::numeric_limits<int>::max()) {
+    fail(fmt::format("must be an integer of at least 1, got {}", value));
+  }
+  return static_cast<int>(value);
+}
+
+int Field::integer(int lower, int upper) const {
+  const long long value = integerValue();
+  if (value < lower && lower == 1) fail(fmt::format("must be an integer of at least 1, got {}", value));
+  if (value < lower || value > upper) fail(fmt::format("must be an integer in [{}, {}], got {}", lower, upper, value));
+  return static_cast<int>(value);
+}
+
+long long Field::integerValue() const {
   const std::string_view text = numericText("an integer");
   long long value = 0;
   const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
   if (error != std::errc{} || end != text.data() + text.size()) {
     fail(fmt::format("expected an integer, got {}", describeNode(node_->node)));
   }
-  if (value < 1 || value > std::numeric_limits<int>::max()) {
-    fail(fmt::format("must be an integer of at least 1, got {}", value));
-  }
-  return static_cast<int>(value);
+  return value;
 }
 
 std::string Field::text() const { return std::string(scalarText("a text")); }
@@ -166,6 +179,16 @@ std::vector<double> Field::numbers(std::size_t count, Range range) const {
   std::vector<double> values;
   values.reserve(count);
   for (const Field& item : items) values.push_back(item.number(range));
+  return values;
+}
+
+std::vector<double> Field::numbers(std::size_t count, const Interval& interval) const {
+  const std::string what = fmt::format("a sequence of {} numbers", count);
+  const std::vector<Field> items = elements(what);
+  if (items.size() != count) fail(fmt::format("expected {}, got {}", what, items.size()));
+  std::vector<double> values;
+  values.reserve(count);
+  for (const Field& item : items) values.push_back(item.number(interval));
   return values;
 }
 

@@ -187,14 +187,19 @@ TEST(BattingConfig, BadChoicesAreRejected) {
 
 TEST(BattingConfig, ValuesOutOfRangeAreRejected) {
   expectError(replacedText("vibration_s2_per_rad2: 50.0", "vibration_s2_per_rad2: -50.0"),
-              "weights.vibration_s2_per_rad2", "must be at least 0, got -50");
-  expectError(replacedText("horizon_s: 1.0", "horizon_s: 0"), "horizon_s", "must be in (0, 10], got 0");
-  expectError(replacedText("horizon_s: 1.0", "horizon_s: 12"), "horizon_s", "must be in (0, 10], got 12");
+              "weights.vibration_s2_per_rad2", "must be non-negative, got -50");
+  expectError(replacedText("horizon_s: 1.0", "horizon_s: 0"), "horizon_s", "must be in [0.1, 10], got 0");
+  expectError(replacedText("horizon_s: 1.0", "horizon_s: 12"), "horizon_s", "must be in [0.1, 10], got 12");
+  // Issue 15 §4: a horizon too short for any task failed later as an internal error.
+  expectError(replacedText("horizon_s: 1.0", "horizon_s: 0.001"), "horizon_s", "must be in [0.1, 10], got 0.001");
   expectError(replacedText("    steepness: 4.0", "    steepness: 0.5"), "weights.torque_barrier.steepness",
               "must be in [1, 100], got 0.5");
   expectError(replacedText("sphere_distance_m: 0.001", "sphere_distance_m: 0"), "task_tolerances.sphere_distance_m",
-              "must be greater than 0");
-  expectError(replacedText("substeps: 2", "substeps: 0"), "model.substeps", "must be an integer of at least 1");
+              "must be positive, got 0");
+  expectError(replacedText("substeps: 2", "substeps: 0"), "model.substeps", "must be an integer of at least 1, got 0");
+  // Issue 15 §4: 100000000 substeps ran for hours.
+  expectError(replacedText("substeps: 2", "substeps: 100000000"), "model.substeps",
+              "must be an integer in [1, 16], got 100000000");
   expectError(replacedText("substeps: 2", "substeps: 2.5"), "model.substeps", "expected an integer, got '2.5'");
 }
 

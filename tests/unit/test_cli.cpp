@@ -413,9 +413,15 @@ TEST_F(DoggyCli, MissingGnuplotNamesTheDebianPackage) {
 // --- a plant failure: exit status 1, outputs written with the failure recorded --------------
 
 TEST_F(DoggyCli, PlantFailureWritesTheOutputsAndExitsWithOne) {
-  // Valid but absurd: a 1e200 V supply makes the motor torque overflow in the first step.
-  const fs::path params =
-      editedParameters("huge.yaml", "supply_voltage_V: 32.0", "supply_voltage_V: 1e200");
+  // Inside the accepted ranges but absurd: motors of 1e-30 kg m² on 1e6 N m/rad belts oscillate
+  // at 10¹⁸ rad/s; CVODE's corrector fails in the first step (a 1e200 V supply did it before the
+  // plausible ranges of docs/parameters.md refused such a file).
+  const fs::path stiff =
+      editedParameters("stiff.yaml", "belt_stiffness_Nm_per_rad: [200.0, 230.0, 230.0]",
+                       "belt_stiffness_Nm_per_rad: [1e6, 1e6, 1e6]");
+  std::string text = readFile(stiff);
+  text.replace(text.find("motor_inertia_kgm2: [0.30, 0.25, 0.25]"), 39, "motor_inertia_kgm2: [1e-30, 1e-30, 1e-30]");
+  const fs::path params = writeFile("huge.yaml", text);
   const fs::path out = path("out");
   const CliResult result =
       runCli({"simulate", "--params", params.string(), "--duration", "0.1", "--out", out.string()});
@@ -588,6 +594,27 @@ TEST_F(DoggyCli, AnEmptyOrNonNumericHitTimeIsRefused) {
     const CliResult result = runCli({"bat", "--t-d", value, "--out", path("bat").string()});
     expectOneLineUsageError(result, "bat", {"--t-d: must be a finite time in s, got '" + value + "'"});
     EXPECT_FALSE(fs::exists(path("bat")));
+  }
+}
+
+// Issue 15 §4: CLI11 reads an empty value as 0 (bench --jobs '' meant one job per core) or an
+// empty path; every option refuses it, and the size-like ones are bounded.
+TEST_F(DoggyCli, EmptyValuesAndUnboundedSizesAreRefused) {
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"bench", "--jobs", ""}, "doggy bench: --jobs: expected a value, got ''"},
+      {{"simulate", "--duration", ""}, "doggy simulate: --duration: expected a value, got ''"},
+      {{"bat", "--out", ""}, "doggy bat: --out: expected a value, got ''"},
+      {{"calibrate", "--log", "x.csv", "--threads", "100000"}, "doggy calibrate: --threads: must be in [0, 256]"},
+      {{"bench", "--jobs", "100000"}, "--jobs: must be in [0, 256]"},
+  };
+  for (const auto& [arguments, message] : cases) {
+    std::vector<std::string> with_out = arguments;
+    if (arguments[1] != "--out") with_out.insert(with_out.end(), {"--out", path("out").string()});
+    const CliResult result = runCli(with_out);
+    EXPECT_EQ(result.status, doggy::experiments::kExitUsage) << arguments[0] << " " << arguments[1];
+    EXPECT_EQ(splitLines(result.err).size(), 1U) << result.err;
+    EXPECT_NE(result.err.find(message), std::string::npos) << result.err;
+    EXPECT_FALSE(fs::exists(path("out")));
   }
 }
 

@@ -99,6 +99,31 @@ TEST_F(ExportDeploy, PilRefusesAMissingImageBeforeRunning) {
   EXPECT_FALSE(std::filesystem::exists(path("pil")));
 }
 
+// Issue 15 §4: `doggy pil --image /bin/true` ended in "internal error" and 26 lines of QEMU's
+// register dump; an image that is not an ARM ELF of this firmware is refused before QEMU starts.
+TEST_F(ExportDeploy, PilRefusesAnImageThatIsNotThisFirmware) {
+  const auto text = writeFile("notes.elf", "not an image\n");
+  std::string x86 = std::string("\x7f" "ELF\x02\x01\x01", 7) + std::string(57, '\0');
+  const auto x86_64 = writeFile("x86.elf", x86);
+  std::string arm(64, '\0');
+  arm.replace(0, 7, std::string("\x7f" "ELF\x01\x01\x01", 7));
+  arm[16] = 2;   // e_type: executable
+  arm[18] = 40;  // e_machine: ARM
+  const auto foreign_arm = writeFile("foreign.elf", arm);
+  const std::pair<std::filesystem::path, std::string> cases[] = {
+      {text, "is not an ELF file"},
+      {x86_64, "is not a 32-bit little-endian ELF file"},
+      {foreign_arm, "is an ARM executable without this project's firmware"},
+  };
+  for (const auto& [image, problem] : cases) {
+    const auto r = runCli({"pil", "--image", image.string(), "--out", path("pil").string()});
+    EXPECT_EQ(r.status, 2) << image;
+    EXPECT_EQ(doggy::test::splitLines(r.err).size(), 1U) << r.err;
+    EXPECT_NE(r.err.find("doggy pil: --image: " + image.string() + " " + problem), std::string::npos) << r.err;
+    EXPECT_FALSE(std::filesystem::exists(path("pil")));
+  }
+}
+
 // The firmware on the far end of a pseudo-terminal, stepping every 4 ms by its own clock.
 class FreeRunningFirmware {
  public:

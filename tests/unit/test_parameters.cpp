@@ -213,11 +213,11 @@ TEST(FormatParameters, RoundTripOfTheShippedFileIsExact) {
 
 TEST(FormatParameters, RoundTripKeepsEveryBitAndAwkwardNames) {
   RobotParameters parameters = loadParameters(defaultParameterFile());
-  // Values whose shortest decimal form is long, and the extremes of the double range.
+  // Values whose shortest decimal form is long, and extremes of the plausible ranges.
   parameters.sample_time_s = 0.1 / 3.0;
   parameters.motor.gear_ratio = std::nextafter(42.0, 43.0);
   parameters.geometry.base_to_yaw_m = 1e-300;
-  parameters.joints.belt_stiffness_Nm_per_rad = Vec3(0.1 + 0.2, 1.7976931348623157e308, 5e-324);
+  parameters.joints.belt_stiffness_Nm_per_rad = Vec3(0.1 + 0.2, std::nextafter(1e6, 0.0), 5e-324);
   parameters.joints.lower_limit_rad[0] = -std::nextafter(2.0, 0.0);
   parameters.parts[0].com_m = Vec3(-0.0, 1.0 / 7.0, -2.0 / 3.0);
   parameters.parts[0].name = "null";
@@ -409,6 +409,21 @@ TEST(ParameterErrors, FileNameIsTheOneThePassedPath) {
 }
 
 // --- the remaining range checks -----------------------------------------------------------------
+
+// Issue 15 §4: masses of 1e308 kg were accepted; every physical quantity has a plausible range
+// (docs/parameters.md, "Accepted ranges").
+TEST(ParameterErrors, ImplausibleValuesAreRefused) {
+  expectRejected([](YAML::Node& root) { root["parts"][0]["mass_kg"] = 1e308; }, "parts[0].mass_kg",
+                 "must be in (0, 100], got 1e+308");
+  expectRejected([](YAML::Node& root) { root["geometry"]["roll_to_head_m"] = 1010.069; }, "geometry.roll_to_head_m",
+                 "must be in (0, 5], got 1010.069");  // mm for m
+  expectRejected([](YAML::Node& root) { root["joints"]["upper_limit_rad"][0] = 150; }, "joints.upper_limit_rad[0]",
+                 "must be in [-6.283185307179586, 6.283185307179586], got 150");  // degrees for radians
+  expectRejected([](YAML::Node& root) { root["sensors"]["encoder_counts_per_motor_rev"] = 100000000; },
+                 "sensors.encoder_counts_per_motor_rev", "must be an integer in [1, 10000000], got 100000000");
+  expectRejected([](YAML::Node& root) { root["bearing"]["stiffness_Nm_per_rad"][1] = 1e9; },
+                 "bearing.stiffness_Nm_per_rad[1]", "must be in (0, 100000000], got 1000000000");
+}
 
 TEST(ParameterErrors, OtherRanges) {
   expectRejected([](YAML::Node& root) { root["sample_time_s"] = 0.2; }, "sample_time_s",

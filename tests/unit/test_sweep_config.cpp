@@ -179,6 +179,12 @@ TEST_F(SweepConfigTest, BadInputNamesTheKey) {
               {"parameters[0].values[0]", "square"});
   expectError(withDesign("  type: grid\n", "  - name: iterations\n    values: [0]\n"), {"parameters[0].values[0]", "iterations"});
   expectError(withDesign("  type: grid\n", "  - name: substeps\n    values: [1.5]\n"), {"parameters[0].values[0]", "integer"});
+  // Issue 15 §4: substeps [1e9] ran for hours (and 1e12 overflowed the int it was rounded to).
+  expectError(withDesign("  type: grid\n", "  - name: substeps\n    values: [1e9]\n"),
+              {"parameters[0].values[0]", "model.substeps", "[1, 16]"});
+  expectError(withDesign("  type: grid\n", "  - name: substeps\n    values: [1e12]\n"), {"parameters[0].values[0]", "integer"});
+  expectError(withDesign("  type: random\n  n: 3\n  seed: 1\n", "  - name: substeps\n    range: [1, 100]\n"),
+              {"parameters[0].range[1]", "[1, 16]"});
   expectError(withDesign("  type: grid\n", "  - name: w_p\n    values: [1, 1]\n"), {"parameters[0].values[1]", "twice"});
   expectError(withDesign("  type: grid\n", "  - name: w_p\n    values: [1]\n  - name: w_p\n    values: [2]\n"),
               {"parameters[1].name", "twice"});

@@ -53,6 +53,13 @@ auto rethrowAs(Read&& read) -> decltype(std::forward<Read>(read)()) {
 /// Sign constraints for `Field::number` and `Field::vector`.
 enum class Range { kAnyFinite, kPositive, kNonNegative };
 
+/// A closed interval [lower, upper], or (lower, upper] with lower_open.
+struct Interval {
+  double lower = 0.0;
+  double upper = 0.0;
+  bool lower_open = false;
+};
+
 /// The YAML names of an enum's values, in the order they are listed in messages.
 template <typename Enum, std::size_t Count>
 using NameTable = std::array<std::pair<Enum, std::string_view>, Count>;
@@ -95,6 +102,8 @@ class Field {
 
   /// An integer in 1..INT_MAX.
   int positiveInteger() const;
+  /// An integer in [lower, upper].
+  int integer(int lower, int upper) const;
 
   /// Any scalar, as written.
   std::string text() const;
@@ -103,10 +112,22 @@ class Field {
   /// sequence in the message if the node is not one.
   std::vector<Field> elements(std::string_view what) const;
 
+  double number(const Interval& interval) const { return number(interval.lower, interval.upper, interval.lower_open); }
+
   /// A sequence of exactly `Size` numbers, each in `range`.
   template <int Size>
   Eigen::Matrix<double, Size, 1> vector(Range range) const {
-    const std::vector<double> values = numbers(static_cast<std::size_t>(Size), range);
+    return toVector<Size>(numbers(static_cast<std::size_t>(Size), range));
+  }
+  /// A sequence of exactly `Size` numbers, each in `interval`.
+  template <int Size>
+  Eigen::Matrix<double, Size, 1> vector(const Interval& interval) const {
+    return toVector<Size>(numbers(static_cast<std::size_t>(Size), interval));
+  }
+
+ private:
+  template <int Size>
+  static Eigen::Matrix<double, Size, 1> toVector(const std::vector<double>& values) {
     Eigen::Matrix<double, Size, 1> result;
     for (Eigen::Index index = 0; index < Size; ++index) {
       result[index] = values[static_cast<std::size_t>(index)];
@@ -114,6 +135,7 @@ class Field {
     return result;
   }
 
+ public:
   /// One of the named values, e.g. input_hold: torque | pwm.
   template <typename Enum, std::size_t Count>
   Enum choice(const NameTable<Enum, Count>& names) const {
@@ -132,9 +154,11 @@ class Field {
   Field(std::shared_ptr<const Node> node, std::string_view source_name, std::string key_path);
 
   std::vector<double> numbers(std::size_t count, Range range) const;
+  std::vector<double> numbers(std::size_t count, const Interval& interval) const;
   std::size_t choiceIndex(std::span<const std::string_view> spellings) const;
   std::string_view scalarText(std::string_view what) const;
   std::string_view numericText(std::string_view what) const;
+  long long integerValue() const;
   double finiteNumber() const;
 
   friend class Keys;
