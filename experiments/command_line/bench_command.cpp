@@ -242,6 +242,8 @@ struct SolverStats {
   std::vector<double> predicted_joint_violation_rad;
   double time_ratio_to_tloc = kNan;
   bool repeats_identical = true;
+  int refused_policies = 0;   // by the policy guard, over the plant runs
+  int hold_pose_entries = 0;
 
   double successRate() const { return tasks > 0 ? static_cast<double>(successes) / tasks : kNan; }
   double finitePolicyRate() const { return tasks > 0 ? static_cast<double>(finite_policies) / tasks : kNan; }
@@ -262,6 +264,8 @@ std::vector<SolverStats> solverStats(const ResolvedBench& run, const std::vector
       st.finite_policies += row.policy_finite ? 1 : 0;
       ++st.statuses[row.status];
       st.repeats_identical = st.repeats_identical && row.repeats_identical;
+      st.refused_policies += row.closed_loop_refused_policies;
+      st.hold_pose_entries += row.closed_loop_hold_pose_entries;
       if (std::isfinite(row.solve_time_s)) st.solve_times_s.push_back(row.solve_time_s);
       if (row.success && std::isfinite(row.position_error_m)) st.position_errors_m.push_back(row.position_error_m);
       if (row.success && std::isfinite(row.velocity_error_mps)) {
@@ -381,15 +385,17 @@ std::string summaryMarkdown(const BenchOptions& options, const ResolvedBench& ru
                       with_tloc ? figure(st.time_ratio_to_tloc, "{:.3g}") : std::string("–"));
   }
   md += "\n| solver | statuses of the first solve | plant: max torque over τ_lim (N m) | plant: max joint-limit "
-        "violation (rad) | predicted: max torque / joint-limit violation (N m / rad) | repeats identical |\n"
-        "|---|---|---|---|---|---|\n";
+        "violation (rad) | predicted: max torque / joint-limit violation (N m / rad) | policies refused / poses "
+        "held (docs/safety.md) | repeats identical |\n"
+        "|---|---|---|---|---|---|---|\n";
   for (std::size_t s = 0; s < run.solvers.size(); ++s) {
     const SolverStats& st = stats[s];
-    md += fmt::format("| {} | {} | {} | {} | {} / {} | {} |\n", run.solvers[s], statusList(st),
+    md += fmt::format("| {} | {} | {} | {} | {} / {} | {} / {} | {} |\n", run.solvers[s], statusList(st),
                       figure(maxOrNan(st.plant_torque_over_Nm), "{:.3g}"),
                       figure(maxOrNan(st.plant_joint_violation_rad), "{:.3g}"),
                       figure(maxOrNan(st.predicted_torque_violation_Nm), "{:.3g}"),
-                      figure(maxOrNan(st.predicted_joint_violation_rad), "{:.3g}"), st.repeats_identical ? "yes" : "no");
+                      figure(maxOrNan(st.predicted_joint_violation_rad), "{:.3g}"), st.refused_policies,
+                      st.hold_pose_entries, st.repeats_identical ? "yes" : "no");
   }
   std::string failures;
   for (const std::vector<BenchRow>& task_rows : rows) {
@@ -451,6 +457,8 @@ Summary makeSummary(const BenchOptions& options, const ResolvedBench& run, const
     j["max_predicted_joint_limit_violation_rad"] = numberOrNull(maxOrNan(st.predicted_joint_violation_rad));
     j["time_ratio_to_tloc"] = with_tloc ? numberOrNull(st.time_ratio_to_tloc) : nlohmann::ordered_json(nullptr);
     j["repeats_identical"] = st.repeats_identical;
+    j["refused_policies"] = st.refused_policies;
+    j["hold_pose_entries"] = st.hold_pose_entries;
     per_solver[run.solvers[s]] = std::move(j);
   }
   summary["solvers"] = std::move(per_solver);

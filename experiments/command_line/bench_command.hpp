@@ -43,8 +43,8 @@
 //                 and |Δv| percentiles (50/90/max over the successful runs), solve-time
 //                 percentiles (50/90/max over all tasks) and the time ratio against tloc (the
 //                 median over tasks of solve time ÷ tloc's solve time on the same task, when
-//                 tloc is among the solvers); then the statuses, the limit figures and the
-//                 failed runs.
+//                 tloc is among the solvers); then the statuses, the limit figures, the
+//                 policy guard's refusals and holds, and the failed runs.
 // - summary.json  keys, in this order: command ("bench"), doggy_version, status ("ok" or
 //                 "failure"), message ("" when ok), mode, plant, firmware ("ideal" or "sil"), repeats, task_source, tasks
 //                 (count), solver_names [in order], solvers {<name>: {tasks, successes,
@@ -55,7 +55,8 @@
 //                 max_torque_over_limit_nm, max_joint_limit_violation_rad (both in the plant,
 //                 over the runs), max_predicted_torque_violation_nm,
 //                 max_predicted_joint_limit_violation_rad, time_ratio_to_tloc (null without
-//                 tloc), repeats_identical}}, failures [{task, solver, status, plant_status,
+//                 tloc), repeats_identical, refused_policies, hold_pose_entries (the policy
+//                 guard's, summed over the plant runs)}}, failures [{task, solver, status, plant_status,
 //                 message}], skipped_rows [one line per task row skipped by --on-bad-row skip], jobs, wall_time_s. Figures without data (no successful run) are null.
 // - tasks.csv     the task set that was run (problems/task_set.hpp format).
 // - errors.png    the distribution (empirical CDF) of |Δp| (mm) and |Δv| (m/s) at t_d per
