@@ -233,10 +233,18 @@ inline void writeLe16(std::uint8_t* out, std::uint16_t value) {
   out[1] = static_cast<std::uint8_t>(value >> 8);
 }
 inline void writeLe32(std::uint8_t* out, std::uint32_t value) {
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+  // The word as it is in memory: one (unaligned) store on the Cortex-M4. GCC merges the four
+  // byte stores below only where it knows the address aligned, and most of STATE's words sit at
+  // offsets 6 + 4k: six instructions more a word, STATE's payload 330 instead of 115
+  // (docs/firmware.md, "Counting instructions").
+  __builtin_memcpy(out, &value, sizeof value);
+#else
   out[0] = static_cast<std::uint8_t>(value & 0xFFU);
   out[1] = static_cast<std::uint8_t>((value >> 8) & 0xFFU);
   out[2] = static_cast<std::uint8_t>((value >> 16) & 0xFFU);
   out[3] = static_cast<std::uint8_t>(value >> 24);
+#endif
 }
 inline std::uint16_t readLe16(const std::uint8_t* in) {
   return static_cast<std::uint16_t>(in[0] | (static_cast<std::uint16_t>(in[1]) << 8));
