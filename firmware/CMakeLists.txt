@@ -14,7 +14,7 @@ target_compile_features(doggy_fw_motor INTERFACE cxx_std_17)
 # doggy_fw_core: the firmware core shared by the host (tests, software in the loop) and the
 # Cortex-M4 target — no heap, no exceptions, no RTTI (the flags keep it honest on the host too).
 add_library(doggy_fw_core STATIC core/src/link_frame.cpp core/src/link_messages.cpp
-  core/src/gyro_model.cpp core/src/estimator.cpp core/src/gain_schedule.cpp core/src/firmware.cpp)
+  core/src/gyro_model.cpp core/src/estimator.cpp core/src/gain_schedule.cpp core/src/joint_range_guard.cpp core/src/firmware.cpp)
 add_library(doggy::fw_core ALIAS doggy_fw_core)
 target_include_directories(doggy_fw_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core/include)
 target_compile_features(doggy_fw_core PUBLIC cxx_std_17)

@@ -50,6 +50,8 @@ doggy_add_test(test_cost_terms SOURCES unit/test_cost_terms.cpp LIBS doggy::prob
 doggy_add_test(test_batting_problem SOURCES unit/test_batting_problem.cpp LIBS doggy::problems LABELS sanitize)
 doggy_add_test(test_tloc SOURCES unit/test_tloc.cpp LIBS doggy::solvers)
 doggy_add_test(test_firmware_model SOURCES unit/test_firmware_model.cpp LIBS doggy::solvers doggy::plant)
+# The joint-range guard in the loop: the firmware core with the plant, diverging policies.
+doggy_add_test(test_firmware_joint_range SOURCES unit/test_firmware_joint_range.cpp LIBS doggy::firmware_link doggy::plant)
 doggy_add_test(test_firmware_estimator SOURCES unit/test_firmware_estimator.cpp LIBS doggy::solvers)
 doggy_add_test(test_tvlqr SOURCES unit/test_tvlqr.cpp LIBS doggy::solvers)
 doggy_add_test(test_nlopt SOURCES unit/test_nlopt.cpp LIBS doggy::solvers)

@@ -229,7 +229,8 @@ Summary deploySummary(const DeployOptions& options, int steps, const Playback& p
     const fw::FirmwareCounters& c = playback.states.back().counters;
     summary["counters"] = {{"frames_accepted", c.frames_accepted}, {"messages_rejected", c.messages_rejected},
                            {"gain_steps_accepted", c.gain_steps_accepted}, {"gain_steps_stale", c.gain_steps_stale},
-                           {"fallbacks", c.fallbacks}, {"estimator_resets", c.estimator_resets}};
+                           {"fallbacks", c.fallbacks}, {"estimator_resets", c.estimator_resets},
+                           {"joint_range_activations", c.joint_range_activations}};
   }
   return summary;
 }

@@ -187,7 +187,8 @@ nlohmann::ordered_json firmwareReportJson(const FirmwareRunReport& report) {
                                   {"current_limit_activations", c.current_limit_activations},
                                   {"clamp_activations", c.clamp_activations},
                                   {"measurements_gated", c.measurements_gated},
-                                  {"estimator_resets", c.estimator_resets}};
+                                  {"estimator_resets", c.estimator_resets},
+                                  {"joint_range_activations", c.joint_range_activations}};
   return nlohmann::ordered_json{{"samples_in_fallback", report.samples_in_fallback},
                                 {"samples_idle", report.samples_idle},
                                 {"fallbacks", c.fallbacks},

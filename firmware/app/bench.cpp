@@ -53,7 +53,7 @@ fw::GainSchedule schedule_twin;
 fw::KalmanFilter kf_whole;
 fw::KalmanFilter kf_parts;
 std::uint8_t gains_wire[kMaxWire];
-std::uint8_t other_wire[1024];  // CONFIG (625 bytes on the wire), MODE and SENSORS
+std::uint8_t other_wire[1024];  // CONFIG (677 bytes on the wire), MODE and SENSORS
 std::uint8_t tx[fw::Firmware::kTxCapacity];
 std::uint8_t report_frame[fw::maxEncodedFrameSize(bench::kReportSize)];
 bench::Report report;

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 
 #include <Eigen/Cholesky>
@@ -122,7 +123,57 @@ void setFallbackGain(const robot::RobotParameters& parameters, const FirmwareTun
   for (float& v : c.rest_state) v = 0.0F;
 }
 
+// The joint-range guard: the range of the parameter file, the tuning's margins and the brake
+// deceleration the firmware may count on.
+void setJointRangeGuard(const robot::RobotParameters& parameters, const FirmwareTuning& tuning, fw::FirmwareConfig& c) {
+  const Eigen::Vector3d brake_deceleration_rad_per_s2 = guaranteedBrakeDeceleration_rad_per_s2(parameters);
+  fw::JointRangeGuardConfig& guard = c.joint_range;
+  for (int i = 0; i < fw::kJoints; ++i) {
+    guard.lower_limit_rad[i] = toFloat(parameters.joints.lower_limit_rad(i), "a lower joint limit");
+    guard.upper_limit_rad[i] = toFloat(parameters.joints.upper_limit_rad(i), "an upper joint limit");
+    guard.margin_rad[i] = toFloat(tuning.joint_range_margin_rad[static_cast<std::size_t>(i)], "a joint-range margin");
+    guard.brake_deceleration_rad_per_s2[i] = toFloat(brake_deceleration_rad_per_s2(i), "a brake deceleration");
+  }
+  if (!fw::usableJointRangeGuard(guard)) {
+    throw std::invalid_argument("firmware export: a joint-range margin is negative or wider than half the joint's range");
+  }
+}
+
 }  // namespace
+
+Eigen::Vector3d guaranteedBrakeDeceleration_rad_per_s2(const robot::RobotParameters& parameters) {
+  // M(q) does not depend on the yaw q1 (the first joint turns the whole chain about a fixed
+  // axis; gravity is compensated and not modelled), so a grid over pitch and roll covers every pose.
+  constexpr int kGridPoints = 61;
+  const robot::RigidModel model(parameters);
+  const double torque_limit_Nm = parameters.torqueLimit_Nm();
+  Eigen::Vector3d worst = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  for (int a = 0; a < kGridPoints; ++a) {
+    for (int b = 0; b < kGridPoints; ++b) {
+      const auto along = [&](int joint, int step) {
+        const double lower = parameters.joints.lower_limit_rad(joint), upper = parameters.joints.upper_limit_rad(joint);
+        return lower + (upper - lower) * step / (kGridPoints - 1);
+      };
+      robot::RigidModel::LinkMatrix inertia = model.massMatrix(Eigen::Vector3d(0.0, along(1, a), along(2, b)));
+      inertia.diagonal() += parameters.joints.motor_inertia_kgm2;
+      const Eigen::Matrix3d acceleration_per_torque = inertia.inverse();
+      for (int i = 0; i < 3; ++i) {
+        double deceleration = torque_limit_Nm * acceleration_per_torque(i, i);
+        for (int j = 0; j < 3; ++j) {
+          if (j == i) continue;
+          const double other_torque_Nm = torque_limit_Nm + parameters.joints.coulomb_friction_Nm(j);
+          deceleration -= std::abs(acceleration_per_torque(i, j)) * other_torque_Nm;
+        }
+        worst(i) = std::min(worst(i), deceleration);
+      }
+    }
+  }
+  if (!(worst.minCoeff() > 0.0)) {
+    throw std::invalid_argument(fmt::format("firmware export: full torque cannot brake every joint whatever the others do "
+                                            "(worst decelerations {}, {}, {} rad/s²)", worst(0), worst(1), worst(2)));
+  }
+  return worst;
+}
 
 fw::FirmwareConfig firmwareConfig(const robot::RobotParameters& parameters, const FirmwareTuning& tuning) {
   fw::FirmwareConfig c{};
@@ -136,6 +187,7 @@ fw::FirmwareConfig firmwareConfig(const robot::RobotParameters& parameters, cons
   setEstimatorModel(parameters, c.estimator);
   setEstimatorNoise(parameters, tuning, c.estimator);
   setFallbackGain(parameters, tuning, c);
+  setJointRangeGuard(parameters, tuning, c);
   c.bumpless_decay_per_sample = toFloat(std::exp(-parameters.sample_time_s / tuning.bumpless_time_constant_s), "the bumpless decay");
   if (tuning.link_timeout_s <= 0.0 || tuning.recovery_frames < 1 || tuning.recovery_frames > 255) {
     throw std::invalid_argument("firmware export: the link timeout must be positive and recovery_frames in [1, 255]");
@@ -237,6 +289,10 @@ std::string firmwareConfigHeader(const fw::FirmwareConfig& c, const std::string&
   matrix("fallback_gain", &c.fallback_gain[0][0], 3, 12);
   vector("rest_state", c.rest_state, 12);
   field("bumpless_decay_per_sample", hex(c.bumpless_decay_per_sample));
+  vector("joint_range.lower_limit_rad", c.joint_range.lower_limit_rad, 3);
+  vector("joint_range.upper_limit_rad", c.joint_range.upper_limit_rad, 3);
+  vector("joint_range.margin_rad", c.joint_range.margin_rad, 3);
+  vector("joint_range.brake_deceleration_rad_per_s2", c.joint_range.brake_deceleration_rad_per_s2, 3);
   field("link_timeout_samples", fmt::format("{}U", c.link_timeout_samples));
   field("recovery_frames", fmt::format("{}U", static_cast<unsigned>(c.recovery_frames)));
   h += "  return c;\n}\n";

@@ -134,6 +134,7 @@ inline fw::FirmwareCounters randomCounters(SplitMix64& random) {
   c.clamp_activations = random.u32();
   c.measurements_gated = random.u32();
   c.estimator_resets = random.u32();
+  c.joint_range_activations = random.u32();
   return c;
 }
 
@@ -141,7 +142,7 @@ inline fw::StateMessage randomState(SplitMix64& random) {
   fw::StateMessage m;
   m.sample = random.u32();
   m.mode = randomMode(random);
-  m.fallback_reason = static_cast<fw::FallbackReason>(random.below(6));
+  m.fallback_reason = static_cast<fw::FallbackReason>(random.below(7));
   m.schedule_end_sample = random.u32();
   randomFloats(random, m.x_estimate);
   randomFloats(random, m.pwm);
@@ -177,6 +178,10 @@ inline fw::FirmwareConfig randomConfig(SplitMix64& random) {
   randomFloats(random, c.fallback_gain);
   randomFloats(random, c.rest_state);
   c.bumpless_decay_per_sample = randomFloat(random);
+  randomFloats(random, c.joint_range.lower_limit_rad);
+  randomFloats(random, c.joint_range.upper_limit_rad);
+  randomFloats(random, c.joint_range.margin_rad);
+  randomFloats(random, c.joint_range.brake_deceleration_rad_per_s2);
   c.link_timeout_samples = random.u32();
   c.recovery_frames = random.u8();
   return c;

@@ -1,10 +1,11 @@
 // The firmware core on the host (firmware/core): its float trigonometry, the gain schedule of
-// thesis ch. 7, the mode logic (fallback timing, recovery) and the output guard
-// (|p| ≤ 1, |p − p_0| ≤ Δp_max, never non-finite). Only doggy::fw_core: the same code the
+// thesis ch. 7, the mode logic (fallback timing, recovery), the joint-range guard and the output
+// guard (|p| ≤ 1, |p − p_0| ≤ Δp_max, never non-finite). Only doggy::fw_core: the same code the
 // Cortex-M4 runs. The model-level checks (gyro maps against the robot chain, the Kalman filter
 // on the plant) are in test_firmware_model.cpp.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -15,6 +16,7 @@
 #include "doggy/fw/firmware.hpp"
 #include "doggy/fw/gain_schedule.hpp"
 #include "doggy/fw/gyro_model.hpp"
+#include "doggy/fw/joint_range_guard.hpp"
 #include "doggy/fw/link_messages.hpp"
 
 namespace {
@@ -139,6 +141,15 @@ FirmwareConfig testConfig() {
     c.fallback_gain[i][3 + i] = 5.0F;   // rate
   }
   c.bumpless_decay_per_sample = 0.92F;
+  // The shipped range (±150°, ±60°, ±35°) and guard figures of its order.
+  const float upper_rad[3] = {2.618F, 1.047F, 0.611F};
+  const float brake_deceleration_rad_per_s2[3] = {9.0F, 30.0F, 22.0F};
+  for (int i = 0; i < 3; ++i) {
+    c.joint_range.lower_limit_rad[i] = -upper_rad[i];
+    c.joint_range.upper_limit_rad[i] = upper_rad[i];
+    c.joint_range.margin_rad[i] = 0.04F;
+    c.joint_range.brake_deceleration_rad_per_s2[i] = brake_deceleration_rad_per_s2[i];
+  }
   c.link_timeout_samples = 15;
   c.recovery_frames = 3;
   return c;
@@ -322,6 +333,251 @@ TEST(Firmware, FallbackIsBumplessAndLeftOnlyAfterConsecutiveValidFrames) {
   ++k;
   bench.gains(k, 10);
   EXPECT_EQ(bench.step().mode, Mode::kSchedule);
+}
+
+// --- the joint-range guard (docs/firmware.md, "Joint-range guard") -----------------------------
+
+// A control state x = (q, q̇, θ, θ̇) with `joint` at angle q and rate q̇ (its motor alike) and the
+// other joints at rest at 0.
+std::array<float, kControlStates> jointAt(int joint, float q_rad, float rate_rad_per_s) {
+  std::array<float, kControlStates> x{};
+  x[static_cast<std::size_t>(joint)] = q_rad;
+  x[static_cast<std::size_t>(kJoints + joint)] = rate_rad_per_s;
+  x[static_cast<std::size_t>(2 * kJoints + joint)] = q_rad;
+  x[static_cast<std::size_t>(3 * kJoints + joint)] = rate_rad_per_s;
+  return x;
+}
+
+// The limit less the margin on the side `outward` (+1 upper, −1 lower) points to.
+float guardedLimit_rad(const JointRangeGuardConfig& range, int joint, float outward) {
+  return outward > 0.0F ? range.upper_limit_rad[joint] - range.margin_rad[joint]
+                        : range.lower_limit_rad[joint] + range.margin_rad[joint];
+}
+
+TEST(JointRangeGuard, BrakesFromTheStoppingPointCrossingOnNotBefore) {
+  const JointRangeGuardConfig range = testConfig().joint_range;
+  JointRangeGuard guard;
+  guard.configure(range);
+  for (int joint = 0; joint < kJoints; ++joint) {
+    const std::uint32_t this_joint = 1U << joint;
+    const float half_inverse_deceleration_s2_per_rad = 0.5F / range.brake_deceleration_rad_per_s2[joint];
+    EXPECT_NEAR(guard.stoppingPoint_rad(jointAt(joint, 0.1F, -2.0F).data(), joint),
+                0.1F - 4.0F * half_inverse_deceleration_s2_per_rad, 1e-6F);
+    for (const float speed_rad_per_s : {0.3F, 1.0F, 3.0F, 6.0F}) {
+      for (const float outward : {1.0F, -1.0F}) {
+        const float rate_rad_per_s = outward * speed_rad_per_s;
+        // Where q + q̇|q̇|/(2 a_brake) reaches the guarded limit.
+        const float crossing_rad = guardedLimit_rad(range, joint, outward) -
+                                   rate_rad_per_s * speed_rad_per_s * half_inverse_deceleration_s2_per_rad;
+        const float before_rad = crossing_rad - outward * 1e-3F, after_rad = crossing_rad + outward * 1e-3F;
+        EXPECT_EQ(guard.jointsToBrake(jointAt(joint, before_rad, rate_rad_per_s).data()), 0U) << joint;
+        EXPECT_EQ(guard.jointsToBrake(jointAt(joint, after_rad, rate_rad_per_s).data()), this_joint) << joint;
+        // Inward from the guarded limit never brakes (at these speeds the other limit is far);
+        // outward beyond the limit itself always does.
+        const float guarded_rad = guardedLimit_rad(range, joint, outward);
+        EXPECT_EQ(guard.jointsToBrake(jointAt(joint, guarded_rad, -rate_rad_per_s).data()), 0U) << joint;
+        const float beyond_rad = guarded_rad + outward * 0.2F;
+        EXPECT_EQ(guard.jointsToBrake(jointAt(joint, beyond_rad, rate_rad_per_s).data()), this_joint) << joint;
+        EXPECT_EQ(guard.jointsToBrake(jointAt(joint, beyond_rad, -rate_rad_per_s).data()), 0U) << joint;
+      }
+    }
+    // At rest at the limit: nothing to brake (the hold law moves the joint back).
+    EXPECT_EQ(guard.jointsToBrake(jointAt(joint, range.upper_limit_rad[joint], 0.0F).data()), 0U);
+  }
+  // Every joint at once; a NaN in the estimate brakes nothing (the estimator's guard resets it).
+  std::array<float, kControlStates> x{};
+  for (int i = 0; i < kJoints; ++i) {
+    x[static_cast<std::size_t>(i)] = range.upper_limit_rad[i];
+    x[static_cast<std::size_t>(kJoints + i)] = 1.0F;
+  }
+  EXPECT_EQ(guard.jointsToBrake(x.data()), 0b111U);
+  x[kJoints + 1] = std::numeric_limits<float>::quiet_NaN();
+  x[2] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_EQ(guard.jointsToBrake(x.data()), 0b001U);
+}
+
+TEST(JointRangeGuard, BrakesWithFullTorqueAgainstTheMotionOfItsJointsOnly) {
+  float x[kControlStates] = {};
+  x[kJoints + 0] = 2.0F;
+  x[kJoints + 1] = -1.0F;
+  x[kJoints + 2] = 0.5F;
+  float u_Nm[kJoints] = {7.0F, 7.0F, 7.0F};
+  JointRangeGuard::brake(0b011U, x, 25.0F, u_Nm);
+  EXPECT_EQ(u_Nm[0], -25.0F);
+  EXPECT_EQ(u_Nm[1], 25.0F);
+  EXPECT_EQ(u_Nm[2], 7.0F);
+}
+
+// A robot whose links move with their motors (no belt deflection) at constant rates: the
+// sensors testConfig's Kalman filter (identity gyro mountings, no bias) expects of it.
+struct ConstantRateMotion {
+  float start_rad[kJoints] = {};
+  float rate_rad_per_s[kJoints] = {};
+
+  float angle_rad(int joint, std::uint32_t sample) const {
+    return start_rad[joint] + rate_rad_per_s[joint] * 0.004F * static_cast<float>(sample);
+  }
+  SensorSample sensors(std::uint32_t sample, float encoder_resolution_rad) const {
+    float q_fb_rad[kBearingLinkCoordinates] = {};
+    float rate_fb_rad_per_s[kBearingLinkCoordinates] = {};
+    for (int i = 0; i < kJoints; ++i) {
+      q_fb_rad[2 + i] = angle_rad(i, sample);
+      rate_fb_rad_per_s[2 + i] = rate_rad_per_s[i];
+    }
+    const GyroMaps maps = gyroMaps(q_fb_rad);
+    SensorSample s;
+    for (int i = 0; i < kJoints; ++i) {
+      s.encoder_counts[i] = static_cast<std::int32_t>(std::lround(q_fb_rad[2 + i] / encoder_resolution_rad));
+      for (int j = 0; j < kBearingLinkCoordinates; ++j) {
+        s.body_gyro_rad_per_s[i] += maps.body[i][j] * rate_fb_rad_per_s[j];
+        s.head_gyro_rad_per_s[i] += maps.head[i][j] * rate_fb_rad_per_s[j];
+      }
+    }
+    return s;
+  }
+};
+
+// The PC's stream: the next 2·N_up steps of u_ff every N_up samples (Pseudo Code 1, line 14).
+void streamGains(Bench& bench, std::uint32_t k, float u_ff_Nm) {
+  if (k % kSamplesPerUpdate == 0) bench.gains(k + 1, kMaxGainStepsPerFrame, u_ff_Nm);
+}
+
+TEST(Firmware, JointRangeGuardLeavesMotionsInsideTheRangeAlone) {
+  Bench bench;
+  ConstantRateMotion motion;
+  const float start_rad[3] = {-1.0F, -0.5F, 0.3F}, rate_rad_per_s[3] = {2.0F, 1.5F, -1.0F};
+  for (int i = 0; i < kJoints; ++i) {
+    motion.start_rad[i] = start_rad[i];
+    motion.rate_rad_per_s[i] = rate_rad_per_s[i];
+  }
+  bench.gains(0, kMaxGainStepsPerFrame, 2.0F);
+  bench.mode(Mode::kSchedule);
+  JointRangeGuard guard;
+  guard.configure(bench.config().joint_range);
+  for (std::uint32_t k = 0; k < 100; ++k) {  // 0.4 s: yaw to −0.2, pitch to 0.1, roll to −0.1 rad
+    streamGains(bench, k, 2.0F);
+    const StepOutput out = bench.step(motion.sensors(k, bench.config().encoder_resolution_rad));
+    ASSERT_EQ(out.mode, Mode::kSchedule) << "sample " << k;
+    for (int i = 0; i < kJoints; ++i) EXPECT_FLOAT_EQ(out.torque_command_Nm[i], 2.0F) << "sample " << k;
+  }
+  EXPECT_EQ(bench.fw().counters().joint_range_activations, 0U);
+  EXPECT_EQ(bench.fw().counters().fallbacks, 0U);
+}
+
+// The roll joint heads for its upper limit at 1.5 rad/s under an outward push: from the sample
+// the stopping point of its estimate crosses the limit less the margin, and not before, the
+// guard brakes it at full torque, and the firmware holds in fallback, through further GAINS
+// frames, until MODE idle.
+TEST(Firmware, JointRangeGuardBrakesAJointHeadingOutAndHoldsUntilIdle) {
+  Bench bench;
+  const FirmwareConfig& config = bench.config();
+  const auto motor = makeMotorDriverConstants(config.supply_voltage_V, config.resistance_ohm, config.current_limit_A,
+                                              config.back_emf_pwm_s_per_rad);
+  JointRangeGuard guard;
+  guard.configure(config.joint_range);
+  const float guarded_rad = guardedLimit_rad(config.joint_range, 2, 1.0F);
+  const auto estimatedStoppingPoint_rad = [&](int joint) {
+    float x[kControlStates] = {};
+    x[joint] = bench.fw().estimate()[KalmanFilter::kQ + 2 + joint];
+    x[kJoints + joint] = bench.fw().estimate()[KalmanFilter::kQd + 2 + joint];
+    return guard.stoppingPoint_rad(x, joint);
+  };
+  constexpr int kRoll = 2;
+  ConstantRateMotion motion;
+  motion.start_rad[kRoll] = 0.2F;
+  motion.rate_rad_per_s[kRoll] = 1.5F;
+  bench.gains(0, kMaxGainStepsPerFrame, 3.0F);
+  bench.mode(Mode::kSchedule);
+  std::uint32_t first_brake = 0;
+  for (std::uint32_t k = 0; k < 200 && first_brake == 0; ++k) {
+    streamGains(bench, k, 3.0F);
+    const StepOutput out = bench.step(motion.sensors(k, config.encoder_resolution_rad));
+    if (bench.fw().counters().joint_range_activations == 0) {
+      ASSERT_LE(estimatedStoppingPoint_rad(kRoll), guarded_rad) << "sample " << k;
+      ASSERT_EQ(out.mode, Mode::kSchedule) << "sample " << k;
+      EXPECT_FLOAT_EQ(out.torque_command_Nm[kRoll], 3.0F);
+      continue;
+    }
+    first_brake = k;
+    EXPECT_GT(estimatedStoppingPoint_rad(kRoll), guarded_rad);
+    EXPECT_EQ(out.mode, Mode::kFallback);
+    EXPECT_EQ(bench.fw().fallbackReason(), FallbackReason::kJointRange);
+    EXPECT_EQ(bench.fw().counters().fallbacks, 1U);
+    EXPECT_FLOAT_EQ(out.torque_command_Nm[kRoll], -motor.torque_limit_Nm);  // full, against the motion
+    const float motor_rate_rad_per_s = bench.fw().estimate()[KalmanFilter::kThetad + kRoll];
+    EXPECT_NEAR(out.pwm[kRoll], pwmZero(motor, motor_rate_rad_per_s) - motor.pwm_band, 1e-6F);
+  }
+  ASSERT_GT(first_brake, 0U);
+  // The estimate lags the true roll angle here (the filter started at rest under a moving
+  // joint): the brake comes some samples after the true stopping point crossed (at 0.52 rad),
+  // with the joint itself still short of the guarded limit.
+  EXPECT_LT(motion.angle_rad(kRoll, first_brake), guarded_rad);
+
+  // Still moving outward: braked every sample, counted each time.
+  for (std::uint32_t k = first_brake + 1; k <= first_brake + 5; ++k) {
+    streamGains(bench, k, 3.0F);
+    EXPECT_FLOAT_EQ(bench.step(motion.sensors(k, config.encoder_resolution_rad)).torque_command_Nm[kRoll],
+                    -motor.torque_limit_Nm);
+  }
+  EXPECT_EQ(bench.fw().counters().joint_range_activations, 6U);
+  // Stopped: the brake lets go, the fallback law holds (pulls inward), and keeps holding through
+  // more than recovery_frames valid GAINS frames.
+  const SensorSample stopped = [&] {
+    ConstantRateMotion at_rest;
+    at_rest.start_rad[kRoll] = motion.angle_rad(kRoll, first_brake + 5);
+    return at_rest.sensors(0, config.encoder_resolution_rad);
+  }();
+  StepOutput out;
+  for (std::uint32_t k = first_brake + 6; k < first_brake + 106; ++k) {
+    streamGains(bench, k, 3.0F);
+    out = bench.step(stopped);
+    ASSERT_EQ(out.mode, Mode::kFallback) << "sample " << k;
+    ASSERT_EQ(bench.fw().fallbackReason(), FallbackReason::kJointRange);
+  }
+  const std::uint32_t activations = bench.fw().counters().joint_range_activations;
+  EXPECT_LT(out.torque_command_Nm[kRoll], 0.0F);
+  EXPECT_EQ(bench.fw().counters().fallbacks, 1U);
+
+  // MODE idle releases the stop; a new request plays the schedule again.
+  bench.mode(Mode::kIdle);
+  EXPECT_EQ(bench.step(stopped).mode, Mode::kIdle);
+  const std::uint32_t k = bench.fw().sample();
+  bench.gains(k, kMaxGainStepsPerFrame, 3.0F);
+  bench.mode(Mode::kSchedule);
+  out = bench.step(stopped);
+  EXPECT_EQ(out.mode, Mode::kSchedule);
+  EXPECT_FLOAT_EQ(out.torque_command_Nm[kRoll], 3.0F);
+  EXPECT_EQ(bench.fw().counters().joint_range_activations, activations);
+}
+
+// A configuration without a usable joint range is refused, by CONFIG and compiled in alike.
+TEST(Firmware, RefusesAConfigurationWithoutAUsableJointRange) {
+  const auto send = [](Firmware& firmware, const FirmwareConfig& config, std::uint16_t sequence) {
+    std::vector<std::uint8_t> frame(maxEncodedFrameSize(Firmware::kMaxPayload));
+    const std::size_t n = encodeMessageFrame<Firmware::kMaxPayload>(MessageType::kConfig, sequence, 0x9C0U, config,
+                                                                    frame.data(), frame.size());
+    ASSERT_GT(n, 0U);
+    firmware.receive(frame.data(), n);
+  };
+  const FirmwareConfig good = testConfig();
+  FirmwareConfig none = good, nan_margin = good, wide_margin = good, no_brake = good;
+  none.joint_range = JointRangeGuardConfig{};
+  nan_margin.joint_range.margin_rad[1] = std::numeric_limits<float>::quiet_NaN();
+  wide_margin.joint_range.margin_rad[2] = 0.62F;  // more than half the roll's ±0.611 rad
+  no_brake.joint_range.brake_deceleration_rad_per_s2[0] = 0.0F;
+  auto firmware = std::make_unique<Firmware>(1);
+  std::uint16_t sequence = 0;
+  for (const FirmwareConfig* bad : {&none, &nan_margin, &wide_margin, &no_brake}) {
+    send(*firmware, *bad, sequence++);
+    EXPECT_FALSE(firmware->configured());
+  }
+  EXPECT_EQ(firmware->counters().messages_rejected, 4U);
+  send(*firmware, good, sequence++);
+  EXPECT_TRUE(firmware->configured());
+
+  auto compiled_in = std::make_unique<Firmware>(2, &none);
+  EXPECT_FALSE(compiled_in->configured());
+  EXPECT_EQ(compiled_in->step({}).pwm[0], 0.0F);
 }
 
 TEST(Firmware, StaleAndRepeatedFramesAreRefused) {

@@ -199,7 +199,42 @@ TEST(FirmwareExport, HeadersHoldTheExactFloats) {
   std::snprintf(expected, sizeof(expected), "c.sample_time_s = %aF;", static_cast<double>(config.sample_time_s));
   EXPECT_NE(header.find(expected), std::string::npos);
   std::snprintf(expected, sizeof(expected), "c.fallback_gain[2][11] = %aF;", static_cast<double>(config.fallback_gain[2][11]));
+  EXPECT_NE(header.find(expected), std::string::npos);  std::snprintf(expected, sizeof(expected), "c.joint_range.brake_deceleration_rad_per_s2[2] = %aF;",
+                static_cast<double>(config.joint_range.brake_deceleration_rad_per_s2[2]));
   EXPECT_NE(header.find(expected), std::string::npos);
+}
+
+// The joint-range guard's numbers: the range of the parameter file, the tuning's margins, and a
+// brake deceleration no better than full torque on the joint's own inertia at its lightest
+// pose, nor worse than the worst case the PC computed (yaw, with the roll's coupling, the worst).
+TEST(FirmwareExport, JointRangeGuardComesFromTheParameterFile) {
+  const auto& p = shippedParameters();
+  doggy::solvers::FirmwareTuning tuning;
+  tuning.joint_range_margin_rad = {0.05, 0.04, 0.03};
+  const fw::FirmwareConfig config = doggy::solvers::firmwareConfig(p, tuning);
+  const Eigen::Vector3d deceleration = doggy::solvers::guaranteedBrakeDeceleration_rad_per_s2(p);
+  std::printf("guaranteed brake decelerations: %.2f, %.2f, %.2f rad/s²\n", deceleration(0), deceleration(1), deceleration(2));
+  const doggy::robot::RigidModel model(p);
+  const Eigen::Matrix3d inertia_at_zero = model.massMatrix(Eigen::Vector3d::Zero());
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(config.joint_range.lower_limit_rad[i], static_cast<float>(p.joints.lower_limit_rad(i)));
+    EXPECT_EQ(config.joint_range.upper_limit_rad[i], static_cast<float>(p.joints.upper_limit_rad(i)));
+    EXPECT_EQ(config.joint_range.margin_rad[i], static_cast<float>(tuning.joint_range_margin_rad[static_cast<std::size_t>(i)]));
+    EXPECT_EQ(config.joint_range.brake_deceleration_rad_per_s2[i], static_cast<float>(deceleration(i)));
+    EXPECT_GT(deceleration(i), 0.0);
+    EXPECT_LT(deceleration(i), p.torqueLimit_Nm() / (inertia_at_zero(i, i) + p.joints.motor_inertia_kgm2(i)));
+  }
+  EXPECT_TRUE(fw::usableJointRangeGuard(config.joint_range));
+  // Measured: 8.1, 29.1, 21.1 rad/s² (the yaw carries the roll's coupling, M_13 up to 0.39 kg m²).
+  EXPECT_NEAR(deceleration(0), 8.1, 0.1);
+  EXPECT_NEAR(deceleration(1), 29.1, 0.1);
+  EXPECT_NEAR(deceleration(2), 21.1, 0.1);
+
+  doggy::solvers::FirmwareTuning too_wide;
+  too_wide.joint_range_margin_rad = {0.04, 0.04, 0.7};  // more than half the roll's ±0.61 rad
+  EXPECT_THROW(doggy::solvers::firmwareConfig(p, too_wide), std::invalid_argument);
+  too_wide.joint_range_margin_rad = {-0.01, 0.04, 0.04};
+  EXPECT_THROW(doggy::solvers::firmwareConfig(p, too_wide), std::invalid_argument);
 }
 
 }  // namespace

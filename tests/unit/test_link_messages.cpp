@@ -72,6 +72,7 @@ bool sameContent(const FirmwareConfig& a, const FirmwareConfig& b) {
          sameBits(a.estimator, b.estimator) &&  // all floats: no padding
          sameBits(a.fallback_gain, b.fallback_gain) && sameBits(a.rest_state, b.rest_state) &&
          bitsOf(a.bumpless_decay_per_sample) == bitsOf(b.bumpless_decay_per_sample) &&
+         sameBits(a.joint_range, b.joint_range) &&  // all floats: no padding
          a.link_timeout_samples == b.link_timeout_samples && a.recovery_frames == b.recovery_frames;
 }
 
@@ -133,9 +134,10 @@ TEST(LinkMessages, PayloadSizesAreTheDocumentedOnes) {
   EXPECT_EQ(kHeartbeatPayloadSize, 4u);
   EXPECT_EQ(kSensorsPayloadSize, 40u);
   EXPECT_EQ(kActuationPayloadSize, 37u);
-  EXPECT_EQ(kStatePayloadSize, 154u);
+  EXPECT_EQ(kStatePayloadSize, 158u);
   EXPECT_EQ(kEstimatorConfigPayloadSize, 384u);
-  EXPECT_EQ(kConfigPayloadSize, 613u);
+  EXPECT_EQ(kJointRangeGuardConfigPayloadSize, 48u);
+  EXPECT_EQ(kConfigPayloadSize, 661u);
   EXPECT_LE(kConfigPayloadSize, kFirmwarePayload);
 }
 
@@ -242,7 +244,7 @@ TEST(LinkMessages, FieldOffsetsMatchTheDocumentedTables) {
       S{}, {
           {{"sample", 0, 4}, [](S& m) { mark(m.sample); }},
           {{"mode", 4, 1}, [](S& m) { m.mode = Mode::kFallback; }},
-          {{"fallback_reason", 5, 1}, [](S& m) { m.fallback_reason = FallbackReason::kRequested; }},
+          {{"fallback_reason", 5, 1}, [](S& m) { m.fallback_reason = FallbackReason::kJointRange; }},
           {{"schedule_end_sample", 6, 4}, [](S& m) { mark(m.schedule_end_sample); }},
           {{"x_estimate", 10, 64}, [](S& m) { mark(m.x_estimate); }},
           {{"pwm", 74, 12}, [](S& m) { mark(m.pwm); }},
@@ -257,6 +259,7 @@ TEST(LinkMessages, FieldOffsetsMatchTheDocumentedTables) {
           {{"counters.clamp_activations", 142, 4}, [](S& m) { mark(m.counters.clamp_activations); }},
           {{"counters.measurements_gated", 146, 4}, [](S& m) { mark(m.counters.measurements_gated); }},
           {{"counters.estimator_resets", 150, 4}, [](S& m) { mark(m.counters.estimator_resets); }},
+          {{"counters.joint_range_activations", 154, 4}, [](S& m) { mark(m.counters.joint_range_activations); }},
       },
       kStatePayloadSize);
 
@@ -325,8 +328,13 @@ TEST(LinkMessages, FieldOffsetsMatchTheDocumentedTables) {
           {{"fallback_gain", 412, 144}, [](C& m) { mark(m.fallback_gain); }},
           {{"rest_state", 556, 48}, [](C& m) { mark(m.rest_state); }},
           {{"bumpless_decay_per_sample", 604, 4}, [](C& m) { mark(m.bumpless_decay_per_sample); }},
-          {{"link_timeout_samples", 608, 4}, [](C& m) { mark(m.link_timeout_samples); }},
-          {{"recovery_frames", 612, 1}, [](C& m) { m.recovery_frames = 3; }},
+          {{"joint_range.lower_limit_rad", 608, 12}, [](C& m) { mark(m.joint_range.lower_limit_rad); }},
+          {{"joint_range.upper_limit_rad", 620, 12}, [](C& m) { mark(m.joint_range.upper_limit_rad); }},
+          {{"joint_range.margin_rad", 632, 12}, [](C& m) { mark(m.joint_range.margin_rad); }},
+          {{"joint_range.brake_deceleration_rad_per_s2", 644, 12},
+           [](C& m) { mark(m.joint_range.brake_deceleration_rad_per_s2); }},
+          {{"link_timeout_samples", 656, 4}, [](C& m) { mark(m.link_timeout_samples); }},
+          {{"recovery_frames", 660, 1}, [](C& m) { m.recovery_frames = 3; }},
       },
       kConfigPayloadSize);
 }
@@ -392,7 +400,7 @@ TEST(LinkMessages, WrongSizesCountsAndEnumValuesAreRefused) {
     state[4] = bad;
     expectRefusedAndUntouched<StateMessage>(state, "state mode");
   }
-  for (const std::uint8_t bad : {std::uint8_t{6}, std::uint8_t{255}}) {
+  for (const std::uint8_t bad : {std::uint8_t{7}, std::uint8_t{255}}) {
     Bytes state = encoded(doggy::test::randomState(random));
     state[5] = bad;
     expectRefusedAndUntouched<StateMessage>(state, "fallback reason");
@@ -402,7 +410,7 @@ TEST(LinkMessages, WrongSizesCountsAndEnumValuesAreRefused) {
   bad_mode.requested = static_cast<Mode>(3);
   EXPECT_EQ(encodePayload(bad_mode, out.data(), out.size()), 0u);
   StateMessage bad_reason = doggy::test::randomState(random);
-  bad_reason.fallback_reason = static_cast<FallbackReason>(6);
+  bad_reason.fallback_reason = static_cast<FallbackReason>(7);
   EXPECT_EQ(encodePayload(bad_reason, out.data(), out.size()), 0u);
   ActuationMessage bad_actuation = doggy::test::randomActuation(random);
   bad_actuation.mode = static_cast<Mode>(200);
@@ -410,8 +418,8 @@ TEST(LinkMessages, WrongSizesCountsAndEnumValuesAreRefused) {
   // The last valid values pass.
   EXPECT_TRUE(isMode(2));
   EXPECT_FALSE(isMode(3));
-  EXPECT_TRUE(isFallbackReason(5));
-  EXPECT_FALSE(isFallbackReason(6));
+  EXPECT_TRUE(isFallbackReason(6));
+  EXPECT_FALSE(isFallbackReason(7));
 }
 
 // --- frames of messages ------------------------------------------------------------------------
@@ -560,7 +568,8 @@ TEST(LinkMessages, LinkBudgetFiguresComeFromTheEncoder) {
   for (std::uint32_t* c : {&state.counters.messages_rejected, &state.counters.gain_steps_accepted,
                            &state.counters.gain_steps_stale, &state.counters.fallbacks,
                            &state.counters.current_limit_activations, &state.counters.clamp_activations,
-                           &state.counters.measurements_gated, &state.counters.estimator_resets}) {
+                           &state.counters.measurements_gated, &state.counters.estimator_resets,
+                           &state.counters.joint_range_activations}) {
     *c = 0x01010101U;
   }
   ActuationMessage actuation{};
@@ -581,20 +590,20 @@ TEST(LinkMessages, LinkBudgetFiguresComeFromTheEncoder) {
   const std::size_t sensors_bytes = worst(sensors, kSensorsPayloadSize);
   // The figures of the docs' table.
   EXPECT_EQ(gains_bytes, 2067u);    // 8 + 2045 + 4 = 2057 bytes, 9 code bytes, 1 delimiter
-  EXPECT_EQ(state_bytes, 168u);     // 166 + 1 + 1
+  EXPECT_EQ(state_bytes, 172u);     // 170 + 1 + 1
   EXPECT_EQ(actuation_bytes, 51u);  // 49 + 1 + 1
   EXPECT_EQ(sensors_bytes, 54u);    // 52 + 1 + 1
   EXPECT_EQ(maxEncodedFrameSize(kModePayloadSize), 15u);  // the occasional ones
   EXPECT_EQ(maxEncodedFrameSize(kHeartbeatPayloadSize), 18u);
-  EXPECT_EQ(maxEncodedFrameSize(kConfigPayloadSize), 629u);
+  EXPECT_EQ(maxEncodedFrameSize(kConfigPayloadSize), 677u);
   const std::size_t pc_to_mcu_Bps = gains_bytes * 50;  // GAINS at the camera rate (§2.6)
   const std::size_t mcu_to_pc_Bps = state_bytes * 250;  // STATE every sample
   const std::size_t pil_pc_to_mcu_Bps = pc_to_mcu_Bps + sensors_bytes * 250;
   const std::size_t pil_mcu_to_pc_Bps = mcu_to_pc_Bps + actuation_bytes * 250;
   EXPECT_EQ(pc_to_mcu_Bps, 103350u);
-  EXPECT_EQ(mcu_to_pc_Bps, 42000u);
+  EXPECT_EQ(mcu_to_pc_Bps, 43000u);
   EXPECT_EQ(pil_pc_to_mcu_Bps, 116850u);
-  EXPECT_EQ(pil_mcu_to_pc_Bps, 54750u);
+  EXPECT_EQ(pil_mcu_to_pc_Bps, 55750u);
   // UART 8N1: 10 bit times per byte.
   std::printf("link budget (worst case, bytes on the wire incl. COBS and delimiter):\n");
   std::printf("  GAINS x10 %zu B @ 50 Hz = %zu B/s; STATE %zu B @ 250 Hz = %zu B/s\n", gains_bytes, pc_to_mcu_Bps,

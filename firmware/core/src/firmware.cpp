@@ -9,11 +9,13 @@ std::uint32_t samplesSince(std::uint32_t now, std::uint32_t then) { return now -
 }  // namespace
 
 Firmware::Firmware(std::uint32_t boot_id, const FirmwareConfig* compiled_in) : boot_id_(boot_id) {
-  if (compiled_in != nullptr) configure(*compiled_in);
+  // Without a usable joint range the firmware stays idle: it never drives the motors unguarded.
+  if (compiled_in != nullptr && usableJointRangeGuard(compiled_in->joint_range)) configure(*compiled_in);
 }
 
 void Firmware::configure(const FirmwareConfig& config) {
   config_ = config;
+  joint_range_guard_.configure(config.joint_range);
   motor_ = makeMotorDriverConstants<float>(config.supply_voltage_V, config.resistance_ohm, config.current_limit_A,
                                            config.back_emf_pwm_s_per_rad);
   estimator_.configure(config.estimator, config.sample_time_s);
@@ -109,7 +111,7 @@ void Firmware::handleFrame() {
       // Only while the motors are idle: a new model under a running controller is never safe.
       if (mode_ != Mode::kIdle || requested_mode_ != Mode::kIdle) break;
       FirmwareConfig config;
-      if (!decodePayload(payload, size, config)) break;
+      if (!decodePayload(payload, size, config) || !usableJointRangeGuard(config.joint_range)) break;
       accepted = true;
       configure(config);
       break;
@@ -153,6 +155,18 @@ void Firmware::fallbackLaw(const float x[kControlStates], float u_Nm[kJoints]) c
   }
 }
 
+// A joint-range stop: the fallback law holds the robot (it drives to the rest pose, inside the
+// range) until the PC asks for idle. No bumpless offset: the command that drove the joint
+// outward must not linger while it brakes.
+void Firmware::holdAfterJointRangeStop() {
+  if (mode_ == Mode::kFallback && fallback_reason_ == FallbackReason::kJointRange) return;
+  mode_ = Mode::kFallback;
+  fallback_reason_ = FallbackReason::kJointRange;
+  ++counters_.fallbacks;
+  consecutive_valid_gain_frames_ = 0;
+  for (float& offset_Nm : bumpless_offset_Nm_) offset_Nm = 0.0F;
+}
+
 void Firmware::enterFallback(FallbackReason reason, const float x[kControlStates]) {
   mode_ = Mode::kFallback;
   fallback_reason_ = reason;
@@ -171,6 +185,9 @@ void Firmware::updateMode(const float x[kControlStates], bool estimator_diverged
     mode_ = Mode::kIdle;
     return;
   }
+  // A joint-range stop holds whatever else comes: the gains that drove a joint there are not
+  // played again before the PC has asked for idle.
+  if (mode_ == Mode::kFallback && fallback_reason_ == FallbackReason::kJointRange) return;
   if (requested_mode_ == Mode::kFallback) {
     if (mode_ != Mode::kFallback || fallback_reason_ != FallbackReason::kRequested) {
       enterFallback(FallbackReason::kRequested, x);
@@ -240,6 +257,9 @@ StepOutput Firmware::step(const SensorSample& sensors) {
   float x[kControlStates];
   estimator_.controlState(x);
   updateMode(x, kf.diverged);
+  // Before the mode's law: a stop in this sample already runs the hold law on the other joints.
+  const std::uint32_t braking_joints = mode_ != Mode::kIdle ? joint_range_guard_.jointsToBrake(x) : 0U;
+  if (braking_joints != 0U) holdAfterJointRangeStop();
 
   float u[kJoints] = {};
   if (mode_ == Mode::kSchedule) {
@@ -259,6 +279,10 @@ StepOutput Firmware::step(const SensorSample& sensors) {
       u[i] += bumpless_offset_Nm_[i];
       bumpless_offset_Nm_[i] *= config_.bumpless_decay_per_sample;
     }
+  }
+  if (braking_joints != 0U) {
+    JointRangeGuard::brake(braking_joints, x, motor_.torque_limit_Nm, u);
+    ++counters_.joint_range_activations;
   }
 
   out.mode = mode_;
@@ -320,7 +344,9 @@ void Firmware::queueReports(const StepOutput& out) {
     queueMessage(MessageType::kActuation, a);
   }
   if (state_period_ != 0 && sample_ % state_period_ == 0) {
-    StateMessage s;
+    // Rebuilt in place every sample, each field written: a local message would be zeroed first
+    // (a memset of its 160 bytes on the M4) only to be overwritten.
+    StateMessage& s = state_report_;
     s.sample = sample_;
     s.mode = mode_;
     s.fallback_reason = fallback_reason_;
@@ -328,18 +354,34 @@ void Firmware::queueReports(const StepOutput& out) {
     for (int i = 0; i < kEstimatorStates; ++i) s.x_estimate[i] = estimator_.state()[i];
     for (int i = 0; i < kJoints; ++i) s.pwm[i] = out.pwm[i];
     s.brake_duty = out.brake_duty;
-    s.counters = counters();
+    copyCounters(s.counters);
     queueMessage(MessageType::kState, s);
   }
 }
 
 FirmwareCounters Firmware::counters() const {
-  FirmwareCounters c = counters_;
-  c.frames_accepted = decoder_.framesAccepted();
-  for (std::size_t e = 1; e < kFrameErrorCount; ++e) {
-    c.frames_rejected[e] = decoder_.framesRejected(static_cast<FrameError>(e));
-  }
+  FirmwareCounters c;
+  copyCounters(c);
   return c;
+}
+
+// Field by field: on the Cortex-M4 a copy of the whole struct (68 bytes) is a call to memcpy,
+// and STATE takes the counters every sample.
+void Firmware::copyCounters(FirmwareCounters& out) const {
+  out.frames_accepted = decoder_.framesAccepted();
+  out.frames_rejected[0] = 0;
+  for (std::size_t e = 1; e < kFrameErrorCount; ++e) {
+    out.frames_rejected[e] = decoder_.framesRejected(static_cast<FrameError>(e));
+  }
+  out.messages_rejected = counters_.messages_rejected;
+  out.gain_steps_accepted = counters_.gain_steps_accepted;
+  out.gain_steps_stale = counters_.gain_steps_stale;
+  out.fallbacks = counters_.fallbacks;
+  out.current_limit_activations = counters_.current_limit_activations;
+  out.clamp_activations = counters_.clamp_activations;
+  out.measurements_gated = counters_.measurements_gated;
+  out.estimator_resets = counters_.estimator_resets;
+  out.joint_range_activations = counters_.joint_range_activations;
 }
 
 std::size_t Firmware::transmit(std::uint8_t* out, std::size_t capacity) {

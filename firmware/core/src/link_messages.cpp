@@ -15,9 +15,10 @@ static_assert(sizeof(HeartbeatMessage) == kHeartbeatPayloadSize, "HeartbeatMessa
 static_assert(sizeof(SensorsMessage) == kSensorsPayloadSize, "SensorsMessage changed: update its codec");
 static_assert(sizeof(ActuationMessage) == 40, "ActuationMessage changed: update its codec");
 static_assert(sizeof(FirmwareCounters) == kFirmwareCountersPayloadSize, "FirmwareCounters changed: update its codec");
-static_assert(sizeof(StateMessage) == 156, "StateMessage changed: update its codec");
+static_assert(sizeof(StateMessage) == 160, "StateMessage changed: update its codec");
 static_assert(sizeof(EstimatorConfig) == kEstimatorConfigPayloadSize, "EstimatorConfig changed: update its codec");
-static_assert(sizeof(FirmwareConfig) == 616, "FirmwareConfig changed: update its codec");
+static_assert(sizeof(JointRangeGuardConfig) == kJointRangeGuardConfigPayloadSize, "JointRangeGuardConfig changed: update its codec");
+static_assert(sizeof(FirmwareConfig) == 664, "FirmwareConfig changed: update its codec");
 static_assert(sizeof(float) == 4, "the link carries IEEE-754 binary32");
 
 namespace {
@@ -118,6 +119,7 @@ void writeCounters(PayloadWriter& w, const FirmwareCounters& c) {
   w.u32(c.clamp_activations);
   w.u32(c.measurements_gated);
   w.u32(c.estimator_resets);
+  w.u32(c.joint_range_activations);
 }
 void readCounters(PayloadReader& r, FirmwareCounters& c) {
   c.frames_accepted = r.u32();
@@ -130,6 +132,7 @@ void readCounters(PayloadReader& r, FirmwareCounters& c) {
   c.clamp_activations = r.u32();
   c.measurements_gated = r.u32();
   c.estimator_resets = r.u32();
+  c.joint_range_activations = r.u32();
 }
 
 void writeEstimator(PayloadWriter& w, const EstimatorConfig& e) {
@@ -165,6 +168,19 @@ void readEstimator(PayloadReader& r, EstimatorConfig& e) {
   e.max_variance = r.f32();
 }
 
+void writeJointRange(PayloadWriter& w, const JointRangeGuardConfig& g) {
+  w.f32(g.lower_limit_rad);
+  w.f32(g.upper_limit_rad);
+  w.f32(g.margin_rad);
+  w.f32(g.brake_deceleration_rad_per_s2);
+}
+void readJointRange(PayloadReader& r, JointRangeGuardConfig& g) {
+  r.f32(g.lower_limit_rad);
+  r.f32(g.upper_limit_rad);
+  r.f32(g.margin_rad);
+  r.f32(g.brake_deceleration_rad_per_s2);
+}
+
 }  // namespace
 
 // The enum bytes' offsets, checked before anything is written to `out`.
@@ -173,7 +189,7 @@ constexpr std::size_t kStateModeOffset = 4;
 constexpr std::size_t kStateFallbackReasonOffset = 5;
 
 bool isMode(std::uint8_t value) { return value <= static_cast<std::uint8_t>(Mode::kFallback); }
-bool isFallbackReason(std::uint8_t value) { return value <= static_cast<std::uint8_t>(FallbackReason::kRequested); }
+bool isFallbackReason(std::uint8_t value) { return value <= static_cast<std::uint8_t>(FallbackReason::kJointRange); }
 
 // --- GAINS --------------------------------------------------------------------------------------
 
@@ -361,6 +377,7 @@ std::size_t encodePayload(const FirmwareConfig& message, std::uint8_t* out, std:
   w.f32(message.fallback_gain);
   w.f32(message.rest_state);
   w.f32(message.bumpless_decay_per_sample);
+  writeJointRange(w, message.joint_range);
   w.u32(message.link_timeout_samples);
   w.u8(message.recovery_frames);
   return w.written(out);
@@ -380,6 +397,7 @@ bool decodePayload(const std::uint8_t* in, std::size_t size, FirmwareConfig& out
   r.f32(out.fallback_gain);
   r.f32(out.rest_state);
   out.bumpless_decay_per_sample = r.f32();
+  readJointRange(r, out.joint_range);
   out.link_timeout_samples = r.u32();
   out.recovery_frames = r.u8();
   return true;

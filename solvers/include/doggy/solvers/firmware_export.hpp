@@ -7,8 +7,11 @@
 //   - the C headers of `doggy export --format header` that compile a configuration and a whole
 //     gain schedule into the firmware (the thesis' hard-coded-gain experiment, §5.5.4).
 
+#include <array>
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "doggy/fw/firmware_config.hpp"
 #include "doggy/fw/messages.hpp"
@@ -40,10 +43,21 @@ struct FirmwareTuning {
   double bumpless_time_constant_s = 0.05;
   double link_timeout_s = 0.06;  ///< three PC periods
   int recovery_frames = 3;
+  /// The joint-range guard (docs/firmware.md): how far inside each joint's limit (yaw, pitch,
+  /// roll) full braking is aimed to stop the joint, rad. It covers what the rigid stopping point
+  /// does not see: the belt's overshoot while the motor brakes and the estimator's error.
+  std::array<double, 3> joint_range_margin_rad = {0.04, 0.04, 0.04};
 };
 
+/// The deceleration full torque τ_lim against a joint's motion gives it at the least, rad/s²,
+/// per joint: the rigid model (M(q) + B) q̈ = τ (eq. (3.4) without the belt) at the worst pose
+/// of the range, with every other joint pushing the other way at τ_lim plus its Coulomb
+/// friction. Throws std::invalid_argument if a joint cannot be braked so.
+Eigen::Vector3d guaranteedBrakeDeceleration_rad_per_s2(const robot::RobotParameters& parameters);
+
 /// The firmware's configuration for a robot (throws std::invalid_argument if the fallback LQR
-/// does not converge or a number is not finite).
+/// does not converge, a number is not finite, or the joint-range guard is not usable: a margin
+/// negative or wider than half a joint's range).
 fw::FirmwareConfig firmwareConfig(const robot::RobotParameters& parameters, const FirmwareTuning& tuning = {});
 
 /// Step n of `policy` in float32.

@@ -6,6 +6,9 @@
 //   each sample n:  sensors ─► Kalman filter (§4.4) ─► x̂
 //                   mode kSchedule: u = u_ff[n] + K[n] (x̂ − x_ref[n])     (gain_schedule.hpp)
 //                   mode kFallback: u = −K_fb (x̂ − x_rest) + decaying offset (bumpless)
+//                   joint-range guard: a joint whose stopping point q̂ + q̇̂|q̇̂|/(2 a_brake)
+//                     crosses its limit less a margin gets full torque against its motion,
+//                     whatever the mode's law says, and the firmware holds in fallback
 //                   p = (u + k_mi θ̇)/(k_pwm U_max) ─► current limit (2.6) ─► clamp (2.7)
 //                   brake-resistor duty from the total power (2.8)/(2.9)
 //                   ─► STATE (and, in the loop, ACTUATION) frames out
@@ -20,6 +23,7 @@
 #include "doggy/fw/estimator.hpp"
 #include "doggy/fw/firmware_config.hpp"
 #include "doggy/fw/gain_schedule.hpp"
+#include "doggy/fw/joint_range_guard.hpp"
 #include "doggy/fw/link_frame.hpp"
 #include "doggy/fw/link_messages.hpp"
 #include "doggy/fw/messages.hpp"
@@ -102,7 +106,9 @@ class Firmware {
   void updateMode(const float x[kControlStates], bool estimator_diverged);
   void enterFallback(FallbackReason reason, const float x[kControlStates]);
   void fallbackLaw(const float x[kControlStates], float u_Nm[kJoints]) const;
+  void holdAfterJointRangeStop();
   void queueReports(const StepOutput& out);
+  void copyCounters(FirmwareCounters& out) const;
   // The step to play at sample_ (the compiled-in schedule or the received one), or nullptr.
   const GainStep* currentStep() const;
   template <class Message>
@@ -111,6 +117,7 @@ class Firmware {
   std::uint32_t boot_id_;
   FirmwareConfig config_{};
   MotorDriverConstants<float> motor_{};
+  JointRangeGuard joint_range_guard_;
   bool configured_ = false;
   KalmanFilter estimator_;
   GainSchedule schedule_;
@@ -142,6 +149,7 @@ class Firmware {
   std::uint32_t state_period_ = 1;
   std::uint32_t step_instructions_ = 0;
   std::uint16_t tx_sequence_[kMaxMessageType + 1] = {};  // one counter per type (docs/link-protocol.md)
+  StateMessage state_report_{};  // queueReports' STATE, reused
   std::uint8_t tx_[kTxCapacity] = {};
   std::size_t tx_size_ = 0;
 };

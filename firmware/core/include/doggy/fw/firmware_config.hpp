@@ -34,6 +34,38 @@ struct EstimatorConfig {
   float max_variance = 0.0F;
 };
 
+/// The joint range the firmware protects itself (docs/firmware.md, "Joint-range guard"): the
+/// plant has no end stops, the robot has. Link side, per joint (yaw, pitch, roll).
+struct JointRangeGuardConfig {
+  float lower_limit_rad[kJoints] = {};
+  float upper_limit_rad[kJoints] = {};
+  /// How far inside each limit the guard aims the joint's stopping point: what the stopping
+  /// point of the rigid estimate does not see (the belt's overshoot while the motor brakes, the
+  /// estimator's error).
+  float margin_rad[kJoints] = {};
+  /// The deceleration full torque against the motion gives the joint at the least, whatever
+  /// the pose and the other joints' torques (the PC's worst case over the range).
+  float brake_deceleration_rad_per_s2[kJoints] = {};
+};
+
+/// Whether `guard` can protect anything: every number finite, a positive brake deceleration, a
+/// non-negative margin, and a guarded band lower + margin < upper − margin that is not empty.
+/// The firmware refuses a configuration without one (it never drives the motors unguarded).
+/// Written so that a NaN fails every comparison and so the whole check.
+inline bool usableJointRangeGuard(const JointRangeGuardConfig& guard) {
+  for (int i = 0; i < kJoints; ++i) {
+    const float lowest_stop_rad = guard.lower_limit_rad[i] + guard.margin_rad[i];
+    const float highest_stop_rad = guard.upper_limit_rad[i] - guard.margin_rad[i];
+    const bool finite = isFinite(lowest_stop_rad) && isFinite(highest_stop_rad) &&
+                        isFinite(guard.brake_deceleration_rad_per_s2[i]);
+    if (!finite || !(guard.margin_rad[i] >= 0.0F) || !(lowest_stop_rad < highest_stop_rad) ||
+        !(guard.brake_deceleration_rad_per_s2[i] > 0.0F)) {
+      return false;
+    }
+  }
+  return true;
+}
+
 struct FirmwareConfig {
   float sample_time_s = 0.0F;           ///< T_s, 4 ms
   float encoder_resolution_rad = 0.0F;  ///< link-side angle per encoder count
@@ -50,6 +82,7 @@ struct FirmwareConfig {
   /// Bumpless transfer: on entering fallback the command's jump is carried as an offset that
   /// decays by this factor per sample (0: none, 1: never).
   float bumpless_decay_per_sample = 0.0F;
+  JointRangeGuardConfig joint_range;
   std::uint32_t link_timeout_samples = 0;  ///< silence longer than this ⇒ fallback
   std::uint8_t recovery_frames = 0;        ///< consecutive valid GAINS frames to leave fallback
 };

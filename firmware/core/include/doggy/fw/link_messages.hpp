@@ -36,14 +36,16 @@ inline constexpr std::size_t kModePayloadSize = 1;
 inline constexpr std::size_t kHeartbeatPayloadSize = 4;
 inline constexpr std::size_t kSensorsPayloadSize = 4 + 4 * kJoints + 4 * 3 + 4 * 3;  // 40
 inline constexpr std::size_t kActuationPayloadSize = 4 + 4 * kJoints + 4 * kJoints + 4 + 1 + 4;  // 37
-inline constexpr std::size_t kFirmwareCountersPayloadSize = 4 * 16;                   // 64
+inline constexpr std::size_t kFirmwareCountersPayloadSize = 4 * 17;                   // 68
 inline constexpr std::size_t kStatePayloadSize =
-    4 + 1 + 1 + 4 + 4 * kEstimatorStates + 4 * kJoints + 4 + kFirmwareCountersPayloadSize;  // 154
+    4 + 1 + 1 + 4 + 4 * kEstimatorStates + 4 * kJoints + 4 + kFirmwareCountersPayloadSize;  // 158
 inline constexpr std::size_t kEstimatorConfigPayloadSize =
     4 * (kBearingLinkCoordinates * kBearingLinkCoordinates + 2 * kBearingLinkCoordinates + 2 * 9 + 2 * 3 +
          2 * kEstimatorStates + 5);  // 384
-inline constexpr std::size_t kConfigPayloadSize =
-    4 * 7 + kEstimatorConfigPayloadSize + 4 * (kJoints * kControlStates + kControlStates + 1) + 4 + 1;  // 613
+inline constexpr std::size_t kJointRangeGuardConfigPayloadSize = 4 * 4 * kJoints;  // 48
+inline constexpr std::size_t kConfigPayloadSize = 4 * 7 + kEstimatorConfigPayloadSize +
+                                                  4 * (kJoints * kControlStates + kControlStates + 1) +
+                                                  kJointRangeGuardConfigPayloadSize + 4 + 1;  // 661
 
 /// The message type and the largest payload of each content type.
 template <class Message>
@@ -129,7 +131,7 @@ bool isFallbackReason(std::uint8_t value);
 /// `out`. Returns the bytes written (delimiter included), or 0 if `type` is not the message's
 /// type (MessageTraits), the message cannot be encoded, its payload exceeds `kMaxPayload`, or
 /// `capacity` is too small. Its only buffer is the payload's (MessageTraits::kMaxPayloadSize
-/// bytes on the stack: 154 for STATE, 37 for ACTUATION).
+/// bytes on the stack: 158 for STATE, 37 for ACTUATION).
 template <std::size_t kMaxPayload, class Message>
 std::size_t encodeMessageFrame(MessageType type, std::uint16_t sequence, std::uint32_t boot_id, const Message& message,
                                std::uint8_t* out, std::size_t capacity) {

@@ -44,6 +44,8 @@ enum class FallbackReason : std::uint8_t {
   kLinkTimeout = 3,     ///< no valid frame for longer than the configured time
   kEstimator = 4,       ///< the Kalman filter diverged (or lost positive definiteness)
   kRequested = 5,       ///< a MODE message asked for it
+  /// A joint's stopping point crossed its guarded limit: braked, held until MODE idle.
+  kJointRange = 6,
 };
 
 /// One step of the affine policy u = u_ff + K (x − x_ref) (delta form, docs/architecture.md).
@@ -101,6 +103,7 @@ struct FirmwareCounters {
   std::uint32_t clamp_activations = 0;          ///< samples in which eq. (2.7) clamped a motor
   std::uint32_t measurements_gated = 0;   ///< KF measurement components rejected by the gate
   std::uint32_t estimator_resets = 0;     ///< KF divergences detected (state re-initialised)
+  std::uint32_t joint_range_activations = 0;  ///< samples in which the joint-range guard braked a joint
 };
 
 /// STATE (MCU → PC): the estimate, what was commanded, and the counters.
