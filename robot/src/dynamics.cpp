@@ -165,7 +165,8 @@ typename FlexibleJointModel<NL>::State FlexibleJointModel<NL>::derivative(const 
 
 template <int NL>
 void FlexibleJointModel<NL>::derivativeAndJacobians(const State& x, const Input& u, State& f,
-                                                    StateMatrix& a, InputMatrix& b) const {
+                                                    StateMatrix& a, InputMatrix& b,
+                                                    CouplingMatrix* coupling) const {
   const LinkVector q = x.template segment<NL>(kQ);
   const LinkVector qd = x.template segment<NL>(kQd);
   const LinkVector tau_c = couplingTorque_Nm(x);
@@ -178,18 +179,7 @@ void FlexibleJointModel<NL>::derivativeAndJacobians(const State& x, const Input&
   LinkMatrix dc_dq = LinkMatrix::Zero();
   if (effects_.coriolis) {
     link_torque += SerialChain<NL>::coriolis(dm_dq, qd, &dc_dqd);
-    // ∂c/∂q needs second derivatives of M; the plant only needs an approximate Newton matrix.
-    for (int k = 0; k < NL; ++k) {
-      const double h = 1e-6;
-      LinkVector qp = q, qm = q;
-      qp(k) += h;
-      qm(k) -= h;
-      LinkMatrix mp, mm;
-      std::array<LinkMatrix, SerialChain<NL>::kJointCount> dp, dmi;
-      massMatrixAndDerivatives(qp, mp, dp);
-      massMatrixAndDerivatives(qm, mm, dmi);
-      dc_dq.col(k) = (SerialChain<NL>::coriolis(dp, qd) - SerialChain<NL>::coriolis(dmi, qd)) / (2.0 * h);
-    }
+    dc_dq = chain_.coriolisAngleJacobian(q, qd);
   }
   const InertiaSolver<NL> llt(m);
   const LinkVector qdd = -llt.solve(link_torque);
@@ -236,6 +226,12 @@ void FlexibleJointModel<NL>::derivativeAndJacobians(const State& x, const Input&
     a(row, kTheta + i) = -ks(i) * inv_b(i);
     a(row, kThetad + i) = -(ds(i) + friction_slope(i)) * inv_b(i);
     b(row, i) = inv_b(i);
+  }
+  if (coupling != nullptr) {
+    // τ_cfb enters q̈ as −M⁻¹ τ_cfb and each motor's θ̈ through its own belt, +τ_c / b_m.
+    coupling->setZero();
+    coupling->template middleRows<NL>(kQd) = -llt.solve(LinkMatrix::Identity());
+    for (int i = 0; i < kMotors; ++i) (*coupling)(kThetad + i, kBearingDof + i) = inv_b(i);
   }
 }
 

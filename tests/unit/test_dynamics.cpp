@@ -3,6 +3,7 @@
 // without the plant-only effects), and the power balance of the exact (Coriolis) model.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -127,6 +128,43 @@ TEST(Dynamics, BearingJacobiansMatchFiniteDifferences) {
 TEST(Dynamics, PlantEffectJacobiansMatchFiniteDifferences) {
   expectJacobiansMatchFiniteDifferences<RigidModel>({.coriolis = true, .static_friction = true}, 5, 1e-6);
   expectJacobiansMatchFiniteDifferences<BearingModel>({.coriolis = true, .static_friction = true}, 6, 1e-6);
+}
+
+/// ∂f/∂τ_cfb against central differences over the stiffness of each link coordinate (models
+/// rebuilt from perturbed parameters): τ_c,L = k_L δ_L + …, so ∂f/∂k_L = δ_L ∂f/∂τ_c,L.
+template <typename Model>
+void expectCouplingJacobianMatchesFiniteDifferences(const ModelEffects& effects, std::uint64_t seed) {
+  const doggy::robot::RobotParameters& p = shippedParameters();
+  const Model model(p, effects);
+  std::mt19937_64 g(seed);
+  for (int i = 0; i < 10; ++i) {
+    const typename Model::State x = randomState<Model>(g);
+    const Eigen::Vector3d u = uniformVector<Eigen::Vector3d>(g, Eigen::Vector3d::Constant(-25), Eigen::Vector3d::Constant(25));
+    typename Model::State f;
+    typename Model::StateMatrix a;
+    typename Model::InputMatrix b;
+    typename Model::CouplingMatrix coupling;
+    model.derivativeAndJacobians(x, u, f, a, b, &coupling);
+    typename Model::LinkVector deflection = x.template segment<Model::kLinkDof>(Model::kQ);  // δ of eq. (3.18)
+    deflection.template tail<3>() -= x.template segment<3>(Model::kTheta);
+    for (int link = 0; link < Model::kLinkDof; ++link) {
+      const bool bearing = link < Model::kBearingDof;
+      const int motor = std::max(link - Model::kBearingDof, 0);  // the belt's motor (unused for the bearing)
+      const auto with_stiffness = [&](const Eigen::Matrix<double, 1, 1>& k) {
+        doggy::robot::RobotParameters changed = p;
+        (bearing ? changed.bearing.stiffness_Nm_per_rad(link) : changed.joints.belt_stiffness_Nm_per_rad(motor)) = k(0);
+        return Model(changed, effects).derivative(x, u);
+      };
+      const double k = bearing ? p.bearing.stiffness_Nm_per_rad(link) : p.joints.belt_stiffness_Nm_per_rad(motor);
+      const Eigen::MatrixXd fd = centralJacobian(with_stiffness, Eigen::Matrix<double, 1, 1>(k), 1e-4 * k);
+      EXPECT_LT(relativeError(deflection(link) * coupling.col(link), fd), 1e-7) << "link " << link;
+    }
+  }
+}
+
+TEST(Dynamics, CouplingTorqueJacobianMatchesFiniteDifferences) {
+  expectCouplingJacobianMatchesFiniteDifferences<RigidModel>({}, 7);
+  expectCouplingJacobianMatchesFiniteDifferences<BearingModel>({.coriolis = true}, 8);
 }
 
 template <typename Model>

@@ -333,4 +333,39 @@ TEST(LinkInertia, CoriolisEqualsTheLagrangianDefinition) {
   }
 }
 
+
+template <typename Chain>
+void expectCoriolisAngleJacobianMatchesFiniteDifferences(const Chain& chain, const typename Chain::JointVector& q,
+                                                         const typename Chain::JointVector& qd) {
+  using JointVector = typename Chain::JointVector;
+  const auto coriolis_at = [&](const JointVector& v) {
+    typename Chain::JointMatrix m;
+    std::array<typename Chain::JointMatrix, Chain::kJointCount> dm;
+    chain.massMatrixAndDerivatives(v, m, dm);
+    return Chain::coriolis(dm, qd);
+  };
+  const auto fd = centralJacobian(coriolis_at, q, 1e-6);
+  EXPECT_LT(relativeError(chain.coriolisAngleJacobian(q, qd), fd), 1e-8) << "analytic\n"
+                                                                         << chain.coriolisAngleJacobian(q, qd)
+                                                                         << "\nfd\n"
+                                                                         << fd;
+}
+
+TEST(LinkInertia, CoriolisAngleJacobianMatchesFiniteDifferences) {
+  // ∂c/∂q in closed form (the Newton–Euler form of c, differentiated) against central
+  // differences of c = Ṁ q̇ − ½ ∂(q̇ᵀ M q̇)/∂q built from the analytic ∂M/∂q.
+  const auto& p = shippedParameters();
+  const RigidChain rigid = doggy::robot::makeRigidChain(p);
+  const BearingChain bearing = doggy::robot::makeBearingChain(p);
+  std::mt19937_64 g(13);
+  for (int i = 0; i < 20; ++i) {
+    expectCoriolisAngleJacobianMatchesFiniteDifferences(
+        rigid, randomJointAngles(g), uniformVector<Vec3>(g, Vec3::Constant(-3.0), Vec3::Constant(3.0)));
+    // Bearing angles and rates as large as the links' here: every term of the sums is exercised.
+    expectCoriolisAngleJacobianMatchesFiniteDifferences(
+        bearing, uniformVector<Vec5>(g, Vec5::Constant(-1.0), Vec5::Constant(1.0)),
+        uniformVector<Vec5>(g, Vec5::Constant(-3.0), Vec5::Constant(3.0)));
+  }
+}
+
 }  // namespace

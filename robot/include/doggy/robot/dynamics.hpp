@@ -1,8 +1,9 @@
 #pragma once
 // Flexible-joint dynamics of thesis §3.2–3.3: f_dyn (eq. (3.6), 12 states) and f_fbdyn
 // (eq. (3.20), 16 states), with the friction sigmoid of eq. (3.14), the input u = τ_m (eq. (3.5)),
-// analytic Jacobians ∂f/∂x and ∂f/∂u, and optional plant-only effects (Coriolis terms, static
-// friction) for model-mismatch studies.
+// analytic Jacobians ∂f/∂x and ∂f/∂u, and optional effects the thesis' model neglects: the
+// Coriolis terms (the plant's default in `doggy simulate`, and a calibration model option) and
+// static friction (plant only, for model-mismatch studies).
 //
 // State layout (eq. (3.4), (3.19)): x = (q, q̇, θ, θ̇) with q the NL link coordinates
 // (NL = 3 rigid; NL = 5 with the bearing: q_fb = (q_b1, q_b2, q1, q2, q3)) and θ the three
@@ -23,7 +24,8 @@
 
 namespace doggy::robot {
 
-/// Effects a plant may add to the thesis' model (which neglects both, §3.2).
+/// Effects beyond the thesis' model (which neglects both, §3.2). A plant may add both; the
+/// calibration (robot/calibration) may add the Coriolis terms, which the real robot has.
 struct ModelEffects {
   bool coriolis = false;         ///< c(q, q̇) from the same link inertia M(q)
   bool static_friction = false;  ///< Stribeck break-away friction instead of pure Coulomb
@@ -57,6 +59,7 @@ class FlexibleJointModel {
   using InputMatrix = Eigen::Matrix<double, kStates, kInputs>;
   using LinkVector = Eigen::Matrix<double, NL, 1>;
   using LinkMatrix = Eigen::Matrix<double, NL, NL>;
+  using CouplingMatrix = Eigen::Matrix<double, kStates, NL>;  ///< ∂f/∂τ_cfb
 
   // Offsets of the state blocks.
   static constexpr int kQ = 0;
@@ -73,10 +76,12 @@ class FlexibleJointModel {
   /// ẋ = f(x, u), eq. (3.6) (NL = 3) or eq. (3.20) (NL = 5).
   State derivative(const State& x, const Input& u) const;
 
-  /// f together with A = ∂f/∂x and B = ∂f/∂u. Analytic for the thesis' model; with the
-  /// Coriolis effect on, ∂c/∂q̇ is analytic and ∂c/∂q is a central difference (plant use only).
+  /// f together with A = ∂f/∂x and B = ∂f/∂u, analytic (with the Coriolis effect on too:
+  /// SerialChain::coriolisAngleJacobian). `coupling`, if given, receives ∂f/∂τ_cfb, the
+  /// derivative with respect to the coupling torques of eq. (3.18) on the link coordinates
+  /// (what the calibration needs for the stiffness and damping sensitivities).
   void derivativeAndJacobians(const State& x, const Input& u, State& f, StateMatrix& a,
-                              InputMatrix& b) const;
+                              InputMatrix& b, CouplingMatrix* coupling = nullptr) const;
 
   /// Coupling torque τ_cfb = K (q − θ̄) + D (q̇ − θ̄̇) on the link coordinates, eq. (2.2)/(3.18),
   /// where θ̄ is θ padded with zeros for the bearing coordinates.

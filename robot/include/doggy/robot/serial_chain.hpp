@@ -1,7 +1,7 @@
 #pragma once
 // A serial chain of revolute joints built from fixed transforms (thesis Appendix A), with the
 // kinematic and inertial quantities the model needs: frame poses, point Jacobians, the link
-// inertia M(q), its partial derivatives ∂M/∂q_k and the Coriolis vector c(q, q̇).
+// inertia M(q), its partial derivatives ∂M/∂q_k, the Coriolis vector c(q, q̇) and its derivatives.
 //
 // Frame convention (docs/parameters.md, "Reading Appendix A (frame convention)"): the pose of the
 // frame after joint j is T_j = F_0 R_z(q_0) F_1 R_z(q_1) … F_j R_z(q_j), where F_i are the fixed
@@ -191,6 +191,84 @@ class SerialChain {
     const JointVector c = m_dot * qd - 0.5 * dm_qd.transpose() * qd;
     if (dc_dqd != nullptr) *dc_dqd = m_dot + dm_qd - dm_qd.transpose();
     return c;
+  }
+
+  /// ∂c/∂q of the Coriolis vector c(q, q̇) of coriolis(), in closed form (the calibration needs it
+  /// exact, robot/calibration/README.md). c is written as the Newton–Euler sum over the bodies,
+  ///   c = Σ_b m J_vᵀ a_b + J_ωᵀ h_b,   h_b = I_b α_b + ω_b × I_b ω_b,
+  /// with a_b = J̇_v q̇ and α_b = J̇_ω q̇ the body's accelerations at q̈ = 0 (I_b = R I Rᵀ in world
+  /// coordinates), and differentiated factor by factor. Every derivative is a rotation of a
+  /// vector attached to the chain: with r_j = com − o_j and P(j) = z_j × r_j (J_v's column j),
+  /// ∂P(j)/∂q_t = z_t × P(j) for t < j and z_j × P(t) for t ≥ j; ∂z_j/∂q_t = z_t × z_j for
+  /// t < j, else 0; ∂I_b/∂q_t = [z_t]× I_b − I_b [z_t]×; columns beyond the body's joint are 0.
+  /// Costs O(N²) vector operations per body (the accelerations' derivatives are summed from
+  /// prefix and suffix sums over the joints).
+  JointMatrix coriolisAngleJacobian(const JointVector& q, const JointVector& qd) const {
+    const Poses p = poses(q);
+    JointMatrix jacobian = JointMatrix::Zero();
+    using Vectors = std::array<Eigen::Vector3d, kJointCount + 1>;
+    for (const ChainBody& body : bodies_) {
+      const int k = body.joint;
+      const auto& rot = p.rotation[static_cast<std::size_t>(k)];
+      const Eigen::Vector3d com = rot * body.com_m + p.origin_m[static_cast<std::size_t>(k)];
+      const Eigen::Matrix3d inertia = rot * body.inertia_about_com_kgm2 * rot.transpose();
+      Vectors z{}, column{}, rate_before{}, weighted{};  // z_j, P(j), ω_{<j}, W_j = 2 ω_{<j} + q̇_j z_j
+      rate_before[0].setZero();
+      for (int j = 0; j <= k; ++j) {
+        const auto jj = static_cast<std::size_t>(j);
+        z[jj] = p.axis[jj];
+        column[jj] = z[jj].cross(com - p.origin_m[jj]);
+        weighted[jj] = 2.0 * rate_before[jj] + qd(j) * z[jj];
+        rate_before[jj + 1] = rate_before[jj] + qd(j) * z[jj];
+      }
+      const Eigen::Vector3d omega = rate_before[static_cast<std::size_t>(k) + 1];
+      // Suffix sums from joint t on: V = Σ q̇_j P(j), A = Σ q̇_j W_j × P(j), B = Σ q̇_j ω_{<j} × z_j.
+      Vectors velocity_from{}, acceleration_from{}, angular_from{};
+      velocity_from[static_cast<std::size_t>(k) + 1].setZero();
+      acceleration_from[static_cast<std::size_t>(k) + 1].setZero();
+      angular_from[static_cast<std::size_t>(k) + 1].setZero();
+      for (int j = k; j >= 0; --j) {
+        const auto jj = static_cast<std::size_t>(j);
+        velocity_from[jj] = velocity_from[jj + 1] + qd(j) * column[jj];
+        acceleration_from[jj] = acceleration_from[jj + 1] + qd(j) * weighted[jj].cross(column[jj]);
+        angular_from[jj] = angular_from[jj + 1] + qd(j) * rate_before[jj].cross(z[jj]);
+      }
+      const Eigen::Vector3d acceleration = acceleration_from[0];  // a_b = Σ_{s,j} q̇_s q̇_j P(min, max)
+      const Eigen::Vector3d angular_acceleration = angular_from[0];
+      const Eigen::Vector3d inertia_omega = inertia * omega;
+      const Eigen::Vector3d bias_torque = inertia * angular_acceleration + omega.cross(inertia_omega);  // h_b
+      for (int t = 0; t <= k; ++t) {
+        const auto tt = static_cast<std::size_t>(t);
+        const Eigen::Vector3d& zt = z[tt];
+        const Eigen::Vector3d& before = rate_before[tt];                  // ω_{<t}
+        const Eigen::Vector3d through = rate_before[tt + 1];               // ω_{≤t}
+        const Eigen::Vector3d after = omega - through;                     // ω_{>t}
+        // ∂a/∂q_t: the sorted triples (t; s ≤ j) with t first, t in the middle, t last.
+        Eigen::Vector3d d_acceleration = zt.cross(acceleration_from[tt] - 2.0 * before.cross(velocity_from[tt])) +
+                                         2.0 * before.cross(zt.cross(velocity_from[tt]));
+        for (int j = 0; j < t; ++j) {
+          const auto jj = static_cast<std::size_t>(j);
+          d_acceleration += qd(j) * weighted[jj].cross(z[jj].cross(column[tt]));
+        }
+        const Eigen::Vector3d d_omega = zt.cross(after);
+        const Eigen::Vector3d angular_after = angular_from[tt + 1] - through.cross(after);  // Σ_{t<s<j} q̇_s q̇_j z_s × z_j
+        const Eigen::Vector3d d_angular_acceleration = zt.cross(angular_after) + through.cross(zt.cross(after));
+        const Eigen::Matrix3d zx = skew(zt);
+        const Eigen::Matrix3d d_inertia = zx * inertia - inertia * zx;
+        const Eigen::Vector3d d_bias_torque = d_inertia * angular_acceleration + inertia * d_angular_acceleration +
+                                              d_omega.cross(inertia_omega) +
+                                              omega.cross(d_inertia * omega + inertia * d_omega);
+        for (int i = 0; i <= k; ++i) {
+          const auto ii = static_cast<std::size_t>(i);
+          const Eigen::Vector3d d_column = t < i ? Eigen::Vector3d(zt.cross(column[ii])) : Eigen::Vector3d(z[ii].cross(column[tt]));
+          double entry = body.mass_kg * (d_column.dot(acceleration) + column[ii].dot(d_acceleration)) +
+                         z[ii].dot(d_bias_torque);
+          if (t < i) entry += zt.cross(z[ii]).dot(bias_torque);
+          jacobian(i, t) += entry;
+        }
+      }
+    }
+    return jacobian;
   }
 
   static std::vector<ChainBody> mergeBodiesPerJoint(const std::vector<ChainBody>& parts) {
