@@ -34,6 +34,7 @@ add_library(doggy_calibration
   calibration/src/calibration_excitation.cpp
   calibration/src/calibration_model.cpp
   calibration/src/calibration_residuals.cpp
+  calibration/src/calibration_model_check.cpp
   calibration/src/calibration.cpp)
 add_library(doggy::calibration ALIAS doggy_calibration)
 target_include_directories(doggy_calibration PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/calibration/include)

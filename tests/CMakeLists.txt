@@ -64,6 +64,9 @@ doggy_add_test(test_reproduce SOURCES unit/test_reproduce.cpp LIBS doggy::experi
 # Deploy plays a policy against a firmware on its own 4 ms clock (a thread, a pseudo-terminal).
 doggy_add_test(test_export_deploy SOURCES unit/test_export_deploy.cpp LIBS doggy::experiments util SERIAL)
 doggy_add_test(test_calibrate_command SOURCES unit/test_calibrate_command.cpp LIBS doggy::experiments)
+# The 60 s hidden-truth runs of issue 15 through the command line (about a minute): label slow.
+doggy_add_test(test_calibrate_command_slow SOURCES unit/test_calibrate_command.cpp LIBS doggy::experiments LABELS slow)
+target_compile_definitions(test_calibrate_command_slow PRIVATE DOGGY_CALIBRATION_SLOW_TESTS=1)
 doggy_add_test(test_calibration_log SOURCES unit/test_calibration_log.cpp LIBS doggy::experiments LABELS sanitize)
 doggy_add_test(test_sweep_store SOURCES unit/test_sweep_store.cpp LIBS doggy::experiments LABELS sanitize)
 doggy_add_test(test_sweep_config SOURCES unit/test_sweep_config.cpp LIBS doggy::experiments LABELS sanitize)

@@ -107,12 +107,13 @@ struct Validation {
                  "w1z_pred", "w2x_meas", "w2y_meas", "w2z_meas", "w2x_pred", "w2y_pred", "w2z_pred"}};
 };
 
-Validation validate(const robot::RobotParameters& identified, CalibrationModelKind kind, const CalibrationResult& result,
-                    const calibration::CalibrationLog& log) {
+Validation validate(const robot::RobotParameters& identified, CalibrationModelKind kind, bool coriolis,
+                    const CalibrationResult& result, const calibration::CalibrationLog& log) {
   Validation v;
   robot::PlantOptions options;
   options.bearing = kind == CalibrationModelKind::kBearing;
-  options.effects = robot::ModelEffects{};  // the calibration's model: no Coriolis, Coulomb friction
+  // The calibration's model: Coulomb friction, the Coriolis terms as calibrated.
+  options.effects = robot::ModelEffects{.coriolis = coriolis, .static_friction = false};
   options.sensor_noise = false;
   robot::Plant plant(identified, options);
   robot::PlantStatus status = plant.reset(toPlantLayout(result.states.front()), log.samples.front().time_s);
@@ -415,6 +416,7 @@ void writeStatesCsv(const OutputDirectory& out, const CalibrationResult& result,
 calibration::CalibrationOptions calibrationSettings(const CalibrateOptions& options, const ResolvedCalibration& run) {
   calibration::CalibrationOptions settings;
   settings.model = run.model;
+  settings.coriolis = options.coriolis;
   settings.max_iterations = options.max_iterations;
   settings.threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
   // The states start from the firmware's Kalman filter run over the log with the initial guess,
@@ -434,6 +436,36 @@ double logDuration_s(const calibration::CalibrationLog& samples) {
   return samples.samples.back().time_s - samples.samples.front().time_s;
 }
 
+nlohmann::ordered_json finiteOrNull(double value) {
+  return std::isfinite(value) ? nlohmann::ordered_json(value) : nlohmann::ordered_json(nullptr);
+}
+
+/// summary.json's model_check (calibration::ModelCheck; keys in docs/calibration.md).
+nlohmann::ordered_json modelCheckJson(const calibration::ModelCheck& check) {
+  nlohmann::ordered_json groups = nlohmann::ordered_json::object();
+  for (const calibration::ResidualGroupCheck& group : check.groups) {
+    nlohmann::ordered_json g = {{"count", group.count}, {"rms", group.rms}, {"rms_bound", group.rms_bound}};
+    if (group.measurement) {
+      g["autocorrelation_sum"] = group.autocorrelation_sum;
+      g["lag1_autocorrelation"] = group.lag1_autocorrelation;
+      g["correlation_time"] = group.correlation_time;
+      g["correlation_time_resolved"] = group.correlation_time_resolved;
+    }
+    g["passed"] = group.passed;
+    groups[group.name] = g;
+  }
+  return {{"mismatch", check.mismatch},
+          {"message", check.message},
+          {"standard_deviation_action", check.standard_deviation_action},
+          {"standard_deviation_scale", finiteOrNull(check.standard_deviation_scale)},
+          {"lags", check.lags},
+          {"correlation_window", check.correlation_window},
+          {"false_alarm_probability", check.false_alarm_probability},
+          {"whiteness_bound", check.whiteness_bound},
+          {"reduced_chi_square", check.reduced_chi_square},
+          {"groups", groups}};
+}
+
 /// summary.json's solver part: what was solved and how it went, the estimates with their σ.
 Summary solverSummary(const CalibrateOptions& options, const ResolvedCalibration& run, const CalibrationResult& result) {
   const calibration::CalibrationLog& samples = run.log.log;
@@ -444,6 +476,7 @@ Summary solverSummary(const CalibrateOptions& options, const ResolvedCalibration
   summary["message"] = result.message;
   summary["log"] = absoluteOrAsGiven(options.log_file).string();
   summary["model"] = options.model;
+  summary["coriolis"] = options.coriolis;
   summary["samples"] = samples.samples.size();
   summary["duration_s"] = logDuration_s(samples);
   summary["residuals"] = result.residuals;
@@ -456,12 +489,12 @@ Summary solverSummary(const CalibrateOptions& options, const ResolvedCalibration
   summary["total_time_s"] = result.total_time_s;
   summary["covariance_available"] = result.covariance_available;
   if (!result.covariance_available) summary["covariance_message"] = result.covariance_message;
+  if (result.model_check.computed) summary["model_check"] = modelCheckJson(result.model_check);
   nlohmann::ordered_json parameters = nlohmann::ordered_json::object();
   for (const calibration::ParameterEstimate& e : result.estimates) {
     parameters[e.name] = {{"value", e.value},
-                          {"standard_deviation", std::isfinite(e.standard_deviation)
-                                                     ? nlohmann::ordered_json(e.standard_deviation)
-                                                     : nlohmann::ordered_json(nullptr)},
+                          {"standard_deviation", finiteOrNull(e.standard_deviation)},
+                          {"standard_deviation_if_model_fits", finiteOrNull(e.standard_deviation_if_model_fits)},
                           {"initial_value", e.initial_value}};
   }
   summary["parameters"] = parameters;
@@ -469,12 +502,17 @@ Summary solverSummary(const CalibrateOptions& options, const ResolvedCalibration
 }
 
 /// The estimate against --truth, into summary.json (truth, relative_error, absolute_error,
-/// z_score); returns the log line naming the worst parameters.
+/// z_score with the reported σ, z_score_if_model_fits with σ of (JᵀJ)⁻¹ as it is); returns the
+/// log line naming the worst parameters.
 std::string addTruthComparison(Summary& summary, const CalibrateOptions& options, const ResolvedCalibration& run,
                                const CalibrationResult& result) {
   nlohmann::ordered_json relative = nlohmann::ordered_json::object();
   nlohmann::ordered_json absolute = nlohmann::ordered_json::object();
   nlohmann::ordered_json z_score = nlohmann::ordered_json::object();
+  nlohmann::ordered_json z_score_if_model_fits = nlohmann::ordered_json::object();
+  const auto z_of = [](double error, double sigma) {
+    return std::isfinite(sigma) && sigma > 0.0 ? nlohmann::ordered_json(error / sigma) : nlohmann::ordered_json(nullptr);
+  };
   for (const auto& [name, truth] : calibration::estimatedValues(*run.truth, run.model)) {
     const calibration::ParameterEstimate* e = result.find(name);
     if (e == nullptr) continue;
@@ -483,9 +521,8 @@ std::string addTruthComparison(Summary& summary, const CalibrateOptions& options
     relative[name] = truth != 0.0 ? nlohmann::ordered_json(std::abs(e->value - truth) / std::abs(truth))
                                   : nlohmann::ordered_json(nullptr);
     if (!isRelativeScale(name)) absolute[name] = std::abs(e->value - truth);
-    z_score[name] = std::isfinite(e->standard_deviation) && e->standard_deviation > 0.0
-                        ? nlohmann::ordered_json((e->value - truth) / e->standard_deviation)
-                        : nlohmann::ordered_json(nullptr);
+    z_score[name] = z_of(e->value - truth, e->standard_deviation);
+    z_score_if_model_fits[name] = z_of(e->value - truth, e->standard_deviation_if_model_fits);
   }
   std::string worst_relative = "none", worst_z = "none";
   double largest_relative = 0.0, largest_z = 0.0;
@@ -505,6 +542,7 @@ std::string addTruthComparison(Summary& summary, const CalibrateOptions& options
   summary["relative_error"] = relative;
   summary["absolute_error"] = absolute;
   summary["z_score"] = z_score;
+  summary["z_score_if_model_fits"] = z_score_if_model_fits;
   return fmt::format("calibrate: against --truth: largest relative error {:.3g} ({}), largest |z| {:.3g} ({})",
                      largest_relative, worst_relative, largest_z, worst_z);
 }
@@ -562,14 +600,37 @@ void renderCalibrationPlots(const CalibrateOptions& options, const OutputDirecto
   if (!gnuplot_messages.empty()) log.warn("calibrate: gnuplot: {}", distinctLines(gnuplot_messages));
 }
 
+/// The model check's verdict and what it did with σ: a warning when it failed.
+void logModelCheck(const calibration::ModelCheck& check, spdlog::logger& log) {
+  if (!check.computed) return;
+  if (!check.mismatch) {
+    log.info("calibrate: model check passed: {}", check.message);
+    return;
+  }
+  log.warn("calibrate: model check failed: {}", check.message);
+  if (check.standard_deviation_action == "none") {
+    log.info("calibrate: the standard deviations stand: the misfit is below the assumed noise (rms^2 tau <= 1 in "
+             "every measurement group)");
+  } else if (check.standard_deviation_action == "widened") {
+    log.warn("calibrate: every standard deviation above is widened x{:.3g} (sqrt(rms^2 tau) of the worst "
+             "measurement group); without the widening they hold only if the model fits",
+             check.standard_deviation_scale);
+  } else {
+    log.warn("calibrate: the standard deviations are withheld: the misfit is the model's, not noise, and no "
+             "variance read off the residuals stands for it (summary.json keeps standard_deviation_if_model_fits)");
+  }
+}
+
 /// The estimates, the comparison with --truth (`truth_line`, empty without), the prediction's and
 /// the filter's errors.
 void logIdentified(const CalibrationResult& result, const std::string& truth_line, const Validation& validation,
                    const EstimatorEvaluation& estimator, spdlog::logger& log) {
   for (const calibration::ParameterEstimate& e : result.estimates) {
-    log.info("calibrate:   {:<44} {:>14.6g} ± {:<10.3g} (initial {:.6g})", e.name, e.value, e.standard_deviation,
+    log.info("calibrate:   {:<44} {:>14.6g} ± {:<10} (initial {:.6g})", e.name, e.value,
+             std::isfinite(e.standard_deviation) ? fmt::format("{:.3g}", e.standard_deviation) : "withheld",
              e.initial_value);
   }
+  logModelCheck(result.model_check, log);
   if (!truth_line.empty()) log.info("{}", truth_line);
   if (!validation.ok) log.warn("calibrate: validation: {}", validation.message);
   log.info("calibrate: prediction RMS: motor angles ({:.3g}, {:.3g}, {:.3g}) deg, body gyro {:.3g} deg/s, head gyro {:.3g} deg/s",
@@ -607,7 +668,7 @@ int calibrateLog(const CalibrateOptions& options, const ResolvedCalibration& run
 
   out.writeFile("parameters.yaml", robot::formatParameters(result.parameters));
   writeStatesCsv(out, result, samples);
-  const Validation validation = validate(result.parameters, run.model, result, samples);
+  const Validation validation = validate(result.parameters, run.model, options.coriolis, result, samples);
   const EstimatorEvaluation estimator = evaluateEstimator(result.parameters, run.model, result, run.log);
   summary["validation"] = validationJson(validation);
   summary["estimator"] = estimatorJson(estimator);
@@ -642,7 +703,8 @@ Subcommand addCalibrateCommand(CLI::App& parent) {
   CLI::App* command = parent.add_subcommand(
       "calibrate",
       "Identify the robot model from an encoder and gyro log (thesis ch. 4, on Ceres): the parameters of eq. (4.2) "
-      "and every sample's state by sparse least squares, each parameter with its standard deviation; then "
+      "and every sample's state by sparse least squares, each parameter with its standard deviation (widened or "
+      "withheld where a model check finds the residuals are not the white noise it assumes); then "
       "predict the motion with them (Fig. 4.2/4.3) and run the firmware's Kalman filter over the log (Fig. "
       "4.5/4.6). Writes parameters.yaml (the identified parameter file, for --params of every command), "
       "summary.json, states.csv and the plots into --out.");
@@ -657,9 +719,13 @@ Subcommand addCalibrateCommand(CLI::App& parent) {
   addChoiceOption(*command, "--model", options->model, {"rigid", "bearing"},
                   "the model identified: rigid (12 states, §4.2) or bearing (the flexible yaw bearing, 16 states, "
                   "§4.3, also k_b and d_b); default: bearing");
+  addOnOffOption(*command, "--coriolis", options->coriolis,
+                 "the Coriolis and centrifugal terms of the link inertia in the calibrated model: the robot has "
+                 "them, and so has doggy simulate's default plant (the thesis' model neglects them); off only for a "
+                 "log of a plant without them (doggy simulate --coriolis off); default: on");
   command->add_option("--truth", options->truth_file,
                       "the parameter file a synthetic log was simulated with: summary.json gets relative_error, "
-                      "absolute_error and z_score per parameter")
+                      "absolute_error, z_score and z_score_if_model_fits per parameter")
       ->type_name("FILE");
   command->add_option("--perturb", options->perturb,
                       "start from a wrong guess (to test a synthetic log's recovery): every estimated dynamics "

@@ -258,7 +258,7 @@ std::string calibrationSimulateCommand(const ReproduceOptions& options, const Re
 }
 
 std::string calibrationCalibrateCommand(const ResolvedReproduce& run, const std::filesystem::path& out_dir) {
-  return fmt::format("doggy calibrate --log {} --model bearing --perturb {} --params {} --truth {} --out {}",
+  return fmt::format("doggy calibrate --log {} --model bearing --coriolis off --perturb {} --params {} --truth {} --out {}",
                      (out_dir / "simulate" / "log.csv").string(), kCalibrationPerturbation, run.params_file.string(),
                      run.params_file.string(), (out_dir / "calibrate").string());
 }
@@ -303,7 +303,7 @@ std::string configYaml(const ReproduceOptions& options, const ResolvedReproduce&
         "  excitation: calibration\n"
         "  duration_s: {}\n"
         "  model: bearing         # simulated and identified\n"
-        "  coriolis: \"off\"       # the calibration's model neglects them (docs/calibration.md)\n"
+        "  coriolis: \"off\"       # in the plant and the calibrated model: a log the model fits (docs/calibration.md)\n"
         "  sensor_noise: \"on\"\n"
         "  sensor_noise_seed: {}  # --seed\n"
         "  perturb: {}           # the initial guess: every estimated dynamics parameter this fraction off\n"
@@ -780,7 +780,8 @@ nlohmann::ordered_json jsonAt(const nlohmann::ordered_json& summary, std::initia
 }
 
 /// doggy simulate's options for the calibration log: scripts/calibration-figures.sh's bearing case
-/// (the thesis' model neglects the Coriolis terms, so the plant leaves them out), seeded by --seed.
+/// (the thesis' model neglects the Coriolis terms: plant and calibrated model leave them out),
+/// seeded by --seed.
 SimulateOptions calibrationSimulateOptions(const ReproduceOptions& options, const ResolvedReproduce& run,
                                            const std::filesystem::path& out_dir) {
   SimulateOptions simulate;
@@ -804,6 +805,7 @@ CalibrateOptions calibrationCalibrateOptions(const ReproduceOptions& options, co
   calibrate.common.out_dir = out_dir / "calibrate";
   calibrate.log_file = out_dir / "simulate" / "log.csv";
   calibrate.model = "bearing";
+  calibrate.coriolis = false;  // as the log's plant: the model fits the log
   calibrate.truth_file = options.common.params_file;
   calibrate.perturb = kCalibrationPerturbation;
   return calibrate;
@@ -968,8 +970,8 @@ std::string calibrationReportIntro(const ReproduceOptions& options, const Resolv
       "calibrated the real robot with SLoM; its log and its calibrated values were never published, so the log here "
       "is simulated from our parameters, which are then the truth the estimate is compared with.\n\n{}\n\n"
       "Settings: calibration excitation (per joint a multisine of 0.4–11.5 Hz), {} s, bearing plant without the "
-      "Coriolis terms (the calibration's model neglects them), gyro noise on with seed {}; the bearing model "
-      "identified from a guess {:.0f} % off (`--perturb {}`: every estimated dynamics parameter off alternately up "
+      "Coriolis terms (as the thesis' model), gyro noise on with seed {}; the bearing model, also without them (a "
+      "model that fits its log), identified from a guess {:.0f} % off (`--perturb {}`: every estimated dynamics parameter off alternately up "
       "and down, the gyro biases at 0, the IMU rotations at the identity). Everything resolved: `config.yaml`. The "
       "commands, run in-process:\n\n```sh\n{}\n{}\n```\n\n",
       run.calibration_duration_s, kEstimateNote, run.calibration_duration_s, options.seed,
@@ -1000,7 +1002,8 @@ std::string parameterSection(const ParameterTable& parameters) {
   if (parameters.count > 0) {
     markdown += fmt::format(
         "{}; the largest relative error is {} (`{}`), the largest |z| {} (`{}`). σ from (JᵀJ)⁻¹ at the solution, "
-        "the states marginalised.\n\n{}\n",
+        "the states marginalised, as `doggy calibrate` reports them (widened or withheld where its model check "
+        "fails: `model_check` in calibrate/summary.json).\n\n{}\n",
         parameters.max_abs_z_score.is_null()
             ? std::string("No σ: the covariance does not exist at this estimate")
             : fmt::format("{} of {} true values lie within 3 σ of the estimate", parameters.within_3_sigma,

@@ -22,7 +22,7 @@
 //                 functions: `doggy simulate --excitation calibration --model bearing --coriolis
 //                 off` (gyro noise on, seeded by --seed, --duration long, default 60 s) into
 //                 simulate/, then `doggy calibrate --log simulate/log.csv --model bearing
-//                 --perturb 0.2 --truth <--params>` into calibrate/ (scripts/calibration-figures.sh's
+//                 --coriolis off --perturb 0.2 --truth <--params>` into calibrate/ (scripts/calibration-figures.sh's
 //                 bearing case). report.md: the parameter table (true, initial, estimate, σ,
 //                 relative error, z), the prediction from x₀ (calibrate/validation.png) and the
 //                 firmware's Kalman filter against the calibrated and true states

@@ -1,8 +1,10 @@
 // The calibration of thesis ch. 4 (robot/calibration): every residual's Jacobian and the
-// parameter sensitivities of F against finite differences of the project's model, the SO(3)
-// manifold, the log checks and statuses, and truth recovery from synthetic logs of the CVODE
-// plant (noise-free: 0.1 %; with sensor noise: every true value within 3 reported standard
-// deviations). Built twice: the default suite, and with DOGGY_CALIBRATION_SLOW_TESTS the 60 s,
+// parameter sensitivities of F (with and without the Coriolis terms) against finite differences
+// of the project's model, the SO(3) manifold, the log checks and statuses, truth recovery from
+// synthetic logs of the CVODE plant (noise-free: 0.1 %; with sensor noise: every true value
+// within 3 reported standard deviations), and the model check (its statistics on series of known
+// correlation; passing on a log the model fits, failing without the plant's Coriolis terms,
+// widening σ by the ratio of an understated noise). Built twice: the default suite, and with DOGGY_CALIBRATION_SLOW_TESTS the 60 s,
 // 15 000-sample timing run (label slow).
 #include <gtest/gtest.h>
 
@@ -17,6 +19,7 @@
 
 #include "doggy/calibration/calibration.hpp"
 #include "doggy/calibration/calibration_excitation.hpp"
+#include "doggy/calibration/calibration_model_check.hpp"
 #include "doggy/calibration/calibration_residuals.hpp"
 #include "doggy/robot/kinematics.hpp"
 #include "doggy/robot/plant.hpp"
@@ -42,6 +45,7 @@ using doggy::test::shippedParameters;
 // --- synthetic logs from the CVODE plant --------------------------------------------------------
 
 struct SyntheticLog {
+  bool coriolis = false;  // the plant's Coriolis terms
   CalibrationLog log;
   std::vector<doggy::robot::PlantState> truth;  // plant layout, per sample
   double peak_current_A = 0.0;
@@ -52,9 +56,10 @@ struct SyntheticLog {
 /// the encoders are always quantised, the gyros always biased and rotated), sampled as the
 /// firmware logs it: the readings at t_n and the pwm then held over [t_n, t_n + T_s).
 SyntheticLog simulateLog(const RobotParameters& truth, bool bearing, bool noise, double duration_s,
-                         std::uint64_t seed = 7) {
+                         std::uint64_t seed = 7, bool coriolis = false) {
   doggy::robot::PlantOptions options;
   options.bearing = bearing;
+  options.effects.coriolis = coriolis;
   options.sensor_noise = noise;
   options.seed = seed;
   doggy::robot::Plant plant(truth, options);
@@ -62,6 +67,7 @@ SyntheticLog simulateLog(const RobotParameters& truth, bool bearing, bool noise,
   const double ts = truth.sample_time_s;
   const auto samples = static_cast<std::size_t>(std::llround(duration_s / ts)) + 1;
   SyntheticLog out;
+  out.coriolis = coriolis;
   for (std::size_t n = 0; n < samples; ++n) {
     const doggy::robot::PlantSample& last = plant.last();
     CalibrationSample s;
@@ -83,6 +89,15 @@ SyntheticLog simulateLog(const RobotParameters& truth, bool bearing, bool noise,
     }
   }
   return out;
+}
+
+/// The calibration's options for `model` with the model's Coriolis terms as the log's plant had
+/// them: a matching model.
+CalibrationOptions matchingOptions(const SyntheticLog& log, CalibrationModelKind model = CalibrationModelKind::kRigid) {
+  CalibrationOptions options;
+  options.model = model;
+  options.coriolis = log.coriolis;
+  return options;
 }
 
 /// The initial guess: every dynamics parameter off by 15–30 %, the biases zero, the mounting
@@ -135,6 +150,14 @@ void printEstimates(const CalibrationResult& result, const std::vector<double>& 
               doggy::calibration::toString(result.status), result.initial_cost, result.final_cost, result.iterations,
               result.solve_time_s, result.covariance_time_s, result.total_time_s, result.residuals, result.unknowns,
               result.current_limited_samples);
+  const doggy::calibration::ModelCheck& check = result.model_check;
+  std::printf("model check: %s; sigma %s (x%.3g); reduced chi-square %.4g\n", check.message.c_str(),
+              check.standard_deviation_action.c_str(), check.standard_deviation_scale, check.reduced_chi_square);
+  for (const auto& g : check.groups) {
+    std::printf("  %-24s rms %8.4g (bound %.4g) autocorrelation sum %8.3g (bound %.3g) tau %6.2f%s %s\n", g.name.c_str(),
+                g.rms, g.rms_bound, g.autocorrelation_sum, check.whiteness_bound, g.correlation_time,
+                g.correlation_time_resolved ? "" : " (unresolved)", g.passed ? "ok" : "FAILED");
+  }
   for (std::size_t i = 0; i < result.estimates.size(); ++i) {
     const auto& e = result.estimates[i];
     std::printf("  %-44s true %12.6g initial %12.6g estimate %12.6g sigma %10.3g  rel.err %9.2e  z %6.2f\n",
@@ -192,15 +215,17 @@ typename doggy::robot::FlexibleJointModel<NL>::State randomState(std::mt19937_64
 }
 
 template <int NL>
-void expectDynamicsJacobians(std::uint64_t seed) {
+void expectDynamicsJacobians(std::uint64_t seed, bool coriolis) {
   using Dynamics = CalibrationDynamics<NL>;
   using LogParameters = typename Dynamics::LogParameters;
   const RobotParameters& p = shippedParameters();
   const LogParameters lambda = doggy::calibration::logDynamicsParameters<NL>(p);
-  const Dynamics dynamics(p, lambda, 4);
+  const Dynamics dynamics(p, lambda, 4, coriolis);
+  EXPECT_EQ(dynamics.coriolis(), coriolis);
   // The same F as the project's discrete model with the pwm held.
-  const doggy::robot::DiscreteModel<NL> reference(doggy::robot::FlexibleJointModel<NL>(p), p.sample_time_s, 4,
-                                                  doggy::robot::InputHold::kPwm);
+  const doggy::robot::DiscreteModel<NL> reference(
+      doggy::robot::FlexibleJointModel<NL>(p, doggy::robot::ModelEffects{.coriolis = coriolis, .static_friction = false}),
+      p.sample_time_s, 4, doggy::robot::InputHold::kPwm);
   std::mt19937_64 g(seed);
   std::uniform_real_distribution<double> d(-1.0, 1.0);
   for (int trial = 0; trial < 8; ++trial) {
@@ -215,15 +240,18 @@ void expectDynamicsJacobians(std::uint64_t seed) {
     const auto fd_a = centralJacobian([&](const typename Dynamics::State& v) { return dynamics.step(v, pwm); }, x, 1e-7);
     // ∂F/∂λ through models rebuilt from the perturbed parameter file: independent of the
     // sensitivity propagation and of how the parameters enter f.
-    const auto fd_j = centralJacobian([&](const LogParameters& l) { return Dynamics(p, l, 4).step(x, pwm); }, lambda, 1e-6);
-    EXPECT_LT(relativeError(a, fd_a), 1e-7) << "NL " << NL;
-    EXPECT_LT(relativeError(j, fd_j), 1e-7) << "NL " << NL << "\n" << (j - fd_j);
+    const auto fd_j =
+        centralJacobian([&](const LogParameters& l) { return Dynamics(p, l, 4, coriolis).step(x, pwm); }, lambda, 1e-6);
+    EXPECT_LT(relativeError(a, fd_a), 1e-7) << "NL " << NL << ", Coriolis " << coriolis;
+    EXPECT_LT(relativeError(j, fd_j), 1e-7) << "NL " << NL << ", Coriolis " << coriolis << "\n" << (j - fd_j);
   }
 }
 
 TEST(CalibrationDynamics, JacobiansAreTheDerivativesOfTheDiscreteModel) {
-  expectDynamicsJacobians<3>(1);
-  expectDynamicsJacobians<5>(2);
+  for (const bool coriolis : {false, true}) {
+    expectDynamicsJacobians<3>(1, coriolis);
+    expectDynamicsJacobians<5>(2, coriolis);
+  }
 }
 
 template <int NL>
@@ -326,7 +354,7 @@ void expectResidualJacobians(std::uint64_t seed) {
   using Model = typename Dynamics::Model;
   const RobotParameters& p = shippedParameters();
   std::mt19937_64 g(seed);
-  const doggy::calibration::DynamicsModelCache<NL> cache(p, 4);
+  const doggy::calibration::DynamicsModelCache<NL> cache(p, 4, true);
   typename Dynamics::State inverse_std;
   for (int k = 0; k < inverse_std.size(); ++k) inverse_std(k) = 10.0 + k;  // distinct, to catch a row mix-up
   const doggy::calibration::DynamicsResidual<NL> dynamics(cache, Eigen::Vector3d(0.1, -0.05, 0.15), inverse_std);
@@ -429,6 +457,59 @@ TEST(CalibrationExcitation, StaysInsideTheJointRangesAndBelowTheCurrentLimit) {
   EXPECT_LT(log.max_joint_limit_fraction, 0.5);
 }
 
+// --- the model check's statistics ---------------------------------------------------------------
+
+/// An AR(1) series x_n = φ x_{n−1} + e_n of unit-variance white e: ρ_k = φ^k and
+/// τ = (1 + φ) / (1 − φ).
+std::vector<double> autoregressiveSeries(double phi, std::size_t samples, std::uint64_t seed) {
+  std::mt19937_64 g(seed);
+  std::normal_distribution<double> noise;
+  std::vector<double> series(samples);
+  double x = noise(g) / std::sqrt(1.0 - phi * phi);  // started in its stationary distribution
+  for (double& v : series) {
+    v = x;
+    x = phi * x + noise(g);
+  }
+  return series;
+}
+
+TEST(CalibrationModelCheck, StatisticsOfSeriesOfKnownCorrelation) {
+  using doggy::calibration::autocorrelation;
+  using doggy::calibration::integratedCorrelationTime;
+  constexpr std::size_t kSamples = 200000;
+  // White noise: every ρ_k within 4.5 standard deviations (1/√N) of 0, their sum within
+  // 4.5 √(L/N) (the whiteness bound's statistic), τ = 1.
+  const std::vector<double> white = autoregressiveSeries(0.0, kSamples, 21);
+  const std::vector<double> rho_white = autocorrelation(white, 20);
+  double sum = 0.0;
+  for (const double rho : rho_white) {
+    EXPECT_LT(std::abs(rho), 4.5 / std::sqrt(kSamples));
+    sum += rho;
+  }
+  EXPECT_LT(std::abs(sum), 4.5 * std::sqrt(20.0 / kSamples));
+  EXPECT_LT(integratedCorrelationTime(autocorrelation(white, 500)).tau, 1.05);
+  // AR(1), φ = 0.8: ρ_k = 0.8^k, τ = 9.
+  const std::vector<double> rho = autocorrelation(autoregressiveSeries(0.8, kSamples, 22), 500);
+  for (const int k : {1, 2, 5, 10}) EXPECT_NEAR(rho[static_cast<std::size_t>(k - 1)], std::pow(0.8, k), 0.01) << k;
+  const auto tau = integratedCorrelationTime(rho);
+  EXPECT_TRUE(tau.resolved);
+  EXPECT_NEAR(tau.tau, 9.0, 0.5);
+  // A correlation that outlasts the window: τ is a lower bound, and says so.
+  const auto long_tau = integratedCorrelationTime(autocorrelation(autoregressiveSeries(0.999, kSamples, 23), 50));
+  EXPECT_FALSE(long_tau.resolved);
+  EXPECT_GT(long_tau.tau, 50.0);
+  // Negatively correlated (the smoother's own trace in the encoder residuals): τ is not below 1.
+  EXPECT_EQ(integratedCorrelationTime(autocorrelation(autoregressiveSeries(-0.5, kSamples, 24), 50)).tau, 1.0);
+  // A constant series has no correlation to speak of.
+  for (const double r : autocorrelation(std::vector<double>(100, 3.0), 5)) EXPECT_EQ(r, 0.0);
+  // The normal quantiles the bounds use.
+  EXPECT_NEAR(doggy::calibration::normalQuantile(0.975), 1.959963984540054, 1e-10);
+  EXPECT_NEAR(doggy::calibration::normalQuantile(1e-3), -3.090232306167814, 1e-10);
+  EXPECT_NEAR(doggy::calibration::normalQuantile(1.0 - 1e-3 / 12.0), 3.764823649533927, 1e-9);
+  EXPECT_EQ(doggy::calibration::normalQuantile(0.5), 0.0);
+  EXPECT_THROW(doggy::calibration::normalQuantile(1.0), std::invalid_argument);
+}
+
 // --- bad input and statuses ---------------------------------------------------------------------
 
 TEST(CalibrationLog, ProblemsAreFoundWithTheirRow) {
@@ -490,7 +571,7 @@ TEST(CalibrationStatus, BadInputIsAStatusNotAnException) {
 TEST(CalibrationStatus, ARunThatStopsEarlyIsNotConverged) {
   const RobotParameters& truth = shippedParameters();
   const SyntheticLog synthetic = simulateLog(truth, false, false, 1.0);
-  CalibrationOptions options;
+  CalibrationOptions options = matchingOptions(synthetic);
   options.continuation.clear();
   options.max_iterations = 1;
   const CalibrationResult result = doggy::calibration::calibrate(synthetic.log, perturbedGuess(truth, false, false), options);
@@ -505,7 +586,7 @@ TEST(CalibrationStatus, ARunThatStopsEarlyIsNotConverged) {
 TEST(CalibrationRecovery, RigidNoiseFreeLogRecoversEveryParameterToATenthOfAPercent) {
   const RobotParameters& truth = shippedParameters();
   const SyntheticLog synthetic = simulateLog(truth, false, false, 5.0);
-  CalibrationOptions options;
+  CalibrationOptions options = matchingOptions(synthetic);
   // The gyros are noise-free here: say so (the encoders' quantisation is the only noise left).
   options.body_gyro_noise_std_rad_per_s = 1e-5;
   options.head_gyro_noise_std_rad_per_s = 1e-5;
@@ -533,7 +614,8 @@ TEST(CalibrationRecovery, RigidNoiseFreeLogRecoversEveryParameterToATenthOfAPerc
 TEST(CalibrationRecovery, RigidNoisyLogHasEveryTrueValueWithinThreeSigma) {
   const RobotParameters& truth = shippedParameters();
   const SyntheticLog synthetic = simulateLog(truth, false, true, 5.0);
-  const CalibrationResult result = doggy::calibration::calibrate(synthetic.log, perturbedGuess(truth, false, false));
+  const CalibrationResult result =
+      doggy::calibration::calibrate(synthetic.log, perturbedGuess(truth, false, false), matchingOptions(synthetic));
   const std::vector<double> true_values = trueValues(result, truth, false);
   printEstimates(result, true_values);
   expectFiniteSummary(result, synthetic.log.samples.size(), 12);
@@ -542,11 +624,12 @@ TEST(CalibrationRecovery, RigidNoisyLogHasEveryTrueValueWithinThreeSigma) {
 
 TEST(CalibrationRecovery, BearingNoisyLogHasEveryTrueValueWithinThreeSigma) {
   const RobotParameters& truth = shippedParameters();
-  // 6 s: the bearing damping d_b, the least-excited parameter (σ ≈ 5 %), comes out low by about
-  // one σ on 4 s logs (z over seeds 1–6: −0.3 … −3.3, mean −1.0), a small-sample bias that
-  // shrinks relative to σ as the log grows.
+  // 6 s: the bearing damping d_b, the least-excited parameter (σ ≈ 5 %), comes out low by 1–2 σ
+  // (here z −1.7 and −1.3): the states take up part of the bearing's decay within their
+  // allowance Σ, a bias of the joint estimate of states and parameters (docs/calibration.md;
+  // on 60 s logs −1.2 σ on average since the links' Σ is 1e-7 rad).
   const SyntheticLog synthetic = simulateLog(truth, true, true, 6.0);
-  CalibrationOptions options;
+  CalibrationOptions options = matchingOptions(synthetic);
   options.model = CalibrationModelKind::kBearing;
   options.progress_to_stdout = std::getenv("DOGGY_CALIBRATION_PROGRESS") != nullptr;
   // With the bearing the body IMU's rotation about the yaw axis is estimated too (perturbed here).
@@ -555,6 +638,63 @@ TEST(CalibrationRecovery, BearingNoisyLogHasEveryTrueValueWithinThreeSigma) {
   printEstimates(result, true_values);
   expectFiniteSummary(result, synthetic.log.samples.size(), 16);
   expectWithinThreeSigma(result, true_values, doggy::calibration::DynamicsParameterLayout<5>::kSize, 0.1);
+}
+
+// --- the model check on logs of a plant with the Coriolis terms -----------------------------------
+
+/// The calibration of a rigid-plant log with the Coriolis terms (gyro noise on, 5 s), with or
+/// without them in the model.
+CalibrationResult calibrateCoriolisLog(bool coriolis_in_model, double body_gyro_noise_std_rad_per_s = 0.0) {
+  const RobotParameters& truth = shippedParameters();
+  static const SyntheticLog synthetic = simulateLog(truth, false, true, 5.0, 7, true);
+  CalibrationOptions options = matchingOptions(synthetic);
+  options.coriolis = coriolis_in_model;
+  options.body_gyro_noise_std_rad_per_s = body_gyro_noise_std_rad_per_s;
+  const CalibrationResult result = doggy::calibration::calibrate(synthetic.log, perturbedGuess(truth, false, false), options);
+  printEstimates(result, trueValues(result, truth, false));
+  return result;
+}
+
+TEST(CalibrationModelCheck, PassesWhenTheModelHasThePlantsCoriolisTerms) {
+  const CalibrationResult result = calibrateCoriolisLog(true);
+  expectFiniteSummary(result, 1251, 12);
+  ASSERT_TRUE(result.model_check.computed);
+  EXPECT_FALSE(result.model_check.mismatch) << result.model_check.message;
+  EXPECT_EQ(result.model_check.standard_deviation_action, "none");
+  for (const auto& e : result.estimates) EXPECT_EQ(e.standard_deviation, e.standard_deviation_if_model_fits) << e.name;
+  expectWithinThreeSigma(result, trueValues(result, shippedParameters(), false),
+                         doggy::calibration::DynamicsParameterLayout<3>::kSize, 2e-3);
+}
+
+TEST(CalibrationModelCheck, FiresWhenTheModelLacksTheCoriolisTerms) {
+  const CalibrationResult result = calibrateCoriolisLog(false);
+  ASSERT_EQ(result.status, CalibrationStatus::kConverged) << result.message;
+  ASSERT_TRUE(result.model_check.computed);
+  EXPECT_TRUE(result.model_check.mismatch);
+  EXPECT_NE(result.model_check.message.find("does not fit"), std::string::npos) << result.model_check.message;
+  // The misfit is smooth: the measurements' residuals are correlated far beyond the bound.
+  for (const auto& group : result.model_check.groups) {
+    if (group.name == "encoder") {
+      EXPECT_GT(group.autocorrelation_sum, result.model_check.whiteness_bound);
+    }
+  }
+  EXPECT_NE(result.model_check.standard_deviation_action, "none");
+  EXPECT_TRUE(std::isfinite(result.estimates.front().standard_deviation_if_model_fits));
+}
+
+TEST(CalibrationModelCheck, WidensSigmaByTheNoiseRatioWhenTheGyroNoiseIsUnderstated) {
+  // The body gyro's noise stated 20 % low (1.6 instead of 2 mrad/s): its residuals come out
+  // white with rms 1.25, and every σ is widened by that ratio; the model fits.
+  const CalibrationResult result = calibrateCoriolisLog(true, 0.0016);
+  ASSERT_EQ(result.status, CalibrationStatus::kConverged) << result.message;
+  EXPECT_TRUE(result.model_check.mismatch);
+  ASSERT_EQ(result.model_check.standard_deviation_action, "widened") << result.model_check.message;
+  EXPECT_NEAR(result.model_check.standard_deviation_scale, 1.25, 0.05);
+  for (const auto& e : result.estimates) {
+    EXPECT_NEAR(e.standard_deviation, result.model_check.standard_deviation_scale * e.standard_deviation_if_model_fits,
+                1e-12 * e.standard_deviation)
+        << e.name;
+  }
 }
 
 #else  // DOGGY_CALIBRATION_SLOW_TESTS
@@ -566,7 +706,8 @@ TEST(CalibrationSlow, SixtySecondLogHasEveryTrueValueWithinThreeSigma) {
   const RobotParameters& truth = shippedParameters();
   const SyntheticLog synthetic = simulateLog(truth, false, true, 60.0);
   ASSERT_EQ(synthetic.log.samples.size(), 15001U);
-  const CalibrationResult result = doggy::calibration::calibrate(synthetic.log, perturbedGuess(truth, false, false));
+  const CalibrationResult result =
+      doggy::calibration::calibrate(synthetic.log, perturbedGuess(truth, false, false), matchingOptions(synthetic));
   const std::vector<double> true_values = trueValues(result, truth, false);
   printEstimates(result, true_values);
   expectFiniteSummary(result, synthetic.log.samples.size(), 12);
@@ -582,7 +723,7 @@ TEST(CalibrationSlow, LinearSolvers) {
   for (const auto solver : {doggy::calibration::LinearSolver::kSparseNormalCholesky,
                             doggy::calibration::LinearSolver::kSparseNormalCholeskyEigen,
                             doggy::calibration::LinearSolver::kSparseSchur}) {
-    CalibrationOptions options;
+    CalibrationOptions options = matchingOptions(synthetic);
     options.linear_solver = solver;
     options.compute_covariance = false;
     const CalibrationResult result = doggy::calibration::calibrate(synthetic.log, perturbedGuess(truth, false, false), options);

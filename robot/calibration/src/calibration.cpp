@@ -1,5 +1,6 @@
 #include "doggy/calibration/calibration.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -8,11 +9,13 @@
 #include <utility>
 
 #include <ceres/ceres.h>
+#include <fmt/format.h>
 
 #include <Eigen/Geometry>
 #include <Eigen/QR>
 #include <Eigen/Cholesky>
 
+#include "doggy/calibration/calibration_model_check.hpp"
 #include "doggy/calibration/calibration_residuals.hpp"
 #include "doggy/fw/motor_driver.hpp"
 #include "doggy/robot/kinematics.hpp"
@@ -207,6 +210,11 @@ GlobalCovariance globalCovariance(ceres::Problem& problem, const ceres::Problem:
   return eliminateStates(h, samples, global_size);
 }
 
+// The model check's settings (docs/calibration.md, "Model check").
+constexpr int kModelCheckLags = 20;                        ///< L of the whiteness test: 80 ms
+constexpr int kModelCheckCorrelationWindow = 500;          ///< the longest lag τ looks at: 2 s
+constexpr double kModelCheckFalseAlarmProbability = 1e-3;  ///< of the whole test on a matching log
+
 using Clock = std::chrono::steady_clock;
 double secondsSince(Clock::time_point start) { return std::chrono::duration<double>(Clock::now() - start).count(); }
 
@@ -365,32 +373,41 @@ typename CalibrationDynamics<NL>::State inverseProcessStd(const ProcessNoise& no
   return inverse_std;
 }
 
+/// The residual blocks of each kind, in sample order (the model check reads them back).
+struct ResidualBlocks {
+  std::vector<ceres::ResidualBlockId> encoder, body_gyro, head_gyro, dynamics;
+};
+
 /// Per sample: the encoder residual, both gyro residuals, and the dynamics residual to the next
 /// sample (which reads `inverse_process_std` at each evaluation: the continuation scales it).
 template <int NL>
-void addResiduals(ceres::Problem& problem, const CalibrationLog& log, const robot::RobotParameters& initial,
-                  const robot::SerialChain<NL>& chain, const DynamicsModelCache<NL>& cache,
-                  const typename CalibrationDynamics<NL>::State& inverse_process_std, double body_gyro_std,
-                  double head_gyro_std, Unknowns<NL>& unknowns) {
+ResidualBlocks addResiduals(ceres::Problem& problem, const CalibrationLog& log, const robot::RobotParameters& initial,
+                            const robot::SerialChain<NL>& chain, const DynamicsModelCache<NL>& cache,
+                            const typename CalibrationDynamics<NL>::State& inverse_process_std, double body_gyro_std,
+                            double head_gyro_std, Unknowns<NL>& unknowns) {
   constexpr int kStates = CalibrationDynamics<NL>::kStates;
   const std::size_t samples = log.samples.size();
   const double resolution_rad = initial.encoderResolution_rad();
   const double quantisation_std_rad = resolution_rad / std::sqrt(12.0);
+  ResidualBlocks blocks;
   for (std::size_t n = 0; n < samples; ++n) {
     const CalibrationSample& s = log.samples[n];
     double* x = unknowns.state(n);
     problem.AddParameterBlock(x, kStates);
-    problem.AddResidualBlock(new EncoderResidual<NL>(encoderAngles_rad(log, n, resolution_rad), quantisation_std_rad),
-                             nullptr, x);
-    problem.AddResidualBlock(new GyroResidual<NL>(chain, Gyro::kBody, s.body_gyro_rad_per_s, body_gyro_std), nullptr,
-                             x, unknowns.body_bias.data(), unknowns.body_rotation.data());
-    problem.AddResidualBlock(new GyroResidual<NL>(chain, Gyro::kHead, s.head_gyro_rad_per_s, head_gyro_std), nullptr,
-                             x, unknowns.head_bias.data(), unknowns.head_rotation.data());
+    blocks.encoder.push_back(problem.AddResidualBlock(
+        new EncoderResidual<NL>(encoderAngles_rad(log, n, resolution_rad), quantisation_std_rad), nullptr, x));
+    blocks.body_gyro.push_back(
+        problem.AddResidualBlock(new GyroResidual<NL>(chain, Gyro::kBody, s.body_gyro_rad_per_s, body_gyro_std),
+                                 nullptr, x, unknowns.body_bias.data(), unknowns.body_rotation.data()));
+    blocks.head_gyro.push_back(
+        problem.AddResidualBlock(new GyroResidual<NL>(chain, Gyro::kHead, s.head_gyro_rad_per_s, head_gyro_std),
+                                 nullptr, x, unknowns.head_bias.data(), unknowns.head_rotation.data()));
     if (n + 1 < samples) {
-      problem.AddResidualBlock(new DynamicsResidual<NL>(cache, s.pwm, inverse_process_std), nullptr, x,
-                               unknowns.state(n + 1), unknowns.lambda.data());
+      blocks.dynamics.push_back(problem.AddResidualBlock(new DynamicsResidual<NL>(cache, s.pwm, inverse_process_std),
+                                                         nullptr, x, unknowns.state(n + 1), unknowns.lambda.data()));
     }
   }
+  return blocks;
 }
 
 /// Solver options for one solve: built afresh each time because Ceres' preprocessor edits the
@@ -514,7 +531,7 @@ void putIdentifiedParameters(const robot::RobotParameters& initial,
     const int index = static_cast<int>(i);
     result.estimates.push_back(ParameterEstimate{
         initial_values[i].first, index < kParameters ? std::exp(initial_lambda(index)) : initial_values[i].second,
-        index < kParameters ? std::exp(unknowns.lambda(index)) : identified_values[i].second, nan});
+        index < kParameters ? std::exp(unknowns.lambda(index)) : identified_values[i].second, nan, nan});
   }
 }
 
@@ -612,6 +629,169 @@ void putStatesAndCurrentLimitDiagnostic(const CalibrationLog& log, Unknowns<NL>&
   }
 }
 
+/// The normalised residuals of `blocks` (each block `size` long) at the current unknowns, as one
+/// series per channel: series[c][n] is entry c of block n.
+std::vector<std::vector<double>> residualSeries(ceres::Problem& problem, const std::vector<ceres::ResidualBlockId>& blocks,
+                                                int size, int threads) {
+  ceres::Problem::EvaluateOptions evaluate;
+  evaluate.residual_blocks = blocks;
+  evaluate.num_threads = threads;
+  std::vector<double> residuals;
+  std::vector<std::vector<double>> series(static_cast<std::size_t>(size));
+  if (!problem.Evaluate(evaluate, nullptr, &residuals, nullptr, nullptr)) return {};
+  for (auto& channel : series) channel.reserve(blocks.size());
+  for (std::size_t n = 0; n < blocks.size(); ++n) {
+    for (int c = 0; c < size; ++c) {
+      series[static_cast<std::size_t>(c)].push_back(residuals[n * static_cast<std::size_t>(size) + static_cast<std::size_t>(c)]);
+    }
+  }
+  return series;
+}
+
+/// The statistics of one group of channels (ResidualGroupCheck), before the verdict.
+ResidualGroupCheck groupStatistics(const std::string& name, const std::vector<std::vector<double>>& channels) {
+  ResidualGroupCheck group;
+  group.name = name;
+  group.measurement = name.rfind("dynamics.", 0) != 0;
+  group.channels = static_cast<int>(channels.size());
+  double square_sum = 0.0;
+  for (const std::vector<double>& series : channels) {
+    group.count += series.size();
+    for (const double v : series) square_sum += v * v;
+  }
+  group.rms = group.count > 0 ? std::sqrt(square_sum / static_cast<double>(group.count)) : 0.0;
+  group.rms_bound = 1.0;
+  if (!group.measurement) return group;
+  // The smooth misfit a model error leaves shows in the measurements (the dynamics residuals
+  // are smooth even for a matching model: they are the smoother's estimate of the process
+  // noise, correlated through the states).
+  group.autocorrelation_sum = -std::numeric_limits<double>::infinity();
+  for (const std::vector<double>& series : channels) {
+    const std::vector<double> rho = autocorrelation(series, kModelCheckCorrelationWindow);
+    double sum = 0.0;
+    for (int k = 0; k < kModelCheckLags; ++k) sum += rho[static_cast<std::size_t>(k)];
+    group.autocorrelation_sum = std::max(group.autocorrelation_sum, sum);
+    if (std::abs(rho.front()) > std::abs(group.lag1_autocorrelation)) group.lag1_autocorrelation = rho.front();
+    const CorrelationTime tau = integratedCorrelationTime(rho);
+    group.correlation_time = std::max(group.correlation_time, tau.tau);
+    group.correlation_time_resolved = group.correlation_time_resolved && tau.resolved;
+  }
+  return group;
+}
+
+/// The groups of the model check: the three measurements, then the dynamics residual per state
+/// block (ResidualGroupCheck::name).
+template <int NL>
+std::vector<std::pair<std::string, std::vector<std::vector<double>>>> residualGroups(ceres::Problem& problem,
+                                                                                      const ResidualBlocks& blocks,
+                                                                                      int threads) {
+  using Model = typename CalibrationDynamics<NL>::Model;
+  std::vector<std::pair<std::string, std::vector<std::vector<double>>>> groups;
+  groups.emplace_back("encoder", residualSeries(problem, blocks.encoder, 3, threads));
+  groups.emplace_back("body_gyro", residualSeries(problem, blocks.body_gyro, 3, threads));
+  groups.emplace_back("head_gyro", residualSeries(problem, blocks.head_gyro, 3, threads));
+  const std::vector<std::vector<double>> dynamics = residualSeries(problem, blocks.dynamics, Model::kStates, threads);
+  if (dynamics.empty()) return {};
+  const auto block = [&](const char* name, int first, int size) {
+    if (size == 0) return;
+    groups.emplace_back(std::string("dynamics.") + name,
+                        std::vector<std::vector<double>>(dynamics.begin() + first, dynamics.begin() + first + size));
+  };
+  block("bearing_angle", Model::kQ, Model::kBearingDof);
+  block("bearing_rate", Model::kQd, Model::kBearingDof);
+  block("link_angle", Model::kQ + Model::kBearingDof, Model::kMotors);
+  block("link_rate", Model::kQd + Model::kBearingDof, Model::kMotors);
+  block("motor_angle", Model::kTheta, Model::kMotors);
+  block("motor_rate", Model::kThetad, Model::kMotors);
+  return groups;
+}
+
+/// The verdict on the groups (ModelCheck::mismatch and the one-line message).
+void decideModelCheck(ModelCheck& check) {
+  std::string failed;
+  for (ResidualGroupCheck& group : check.groups) {
+    const bool white = !group.measurement || group.autocorrelation_sum <= check.whiteness_bound;
+    group.passed = group.rms <= group.rms_bound && white;
+    if (group.passed) continue;
+    check.mismatch = true;
+    if (!failed.empty()) failed += ", ";
+    failed += group.measurement ? fmt::format("{} (rms {:.3g}, autocorrelation sum {:.3g})", group.name, group.rms,
+                                              group.autocorrelation_sum)
+                                : fmt::format("{} (rms {:.3g} of Σ)", group.name, group.rms);
+  }
+  check.message = check.mismatch ? "the model or the stated noise does not fit the log: " + failed
+                                 : "the residuals are the assumed white noise and the states follow the model within Σ";
+}
+
+/// The model-mismatch test at the solution (ModelCheck; docs/calibration.md, "Model check").
+template <int NL>
+ModelCheck checkModel(ceres::Problem& problem, const ResidualBlocks& blocks, const CalibrationOptions& options,
+                      const CalibrationResult& result) {
+  ModelCheck check;
+  check.lags = kModelCheckLags;
+  check.correlation_window = kModelCheckCorrelationWindow;
+  check.false_alarm_probability = kModelCheckFalseAlarmProbability;
+  const auto groups = residualGroups<NL>(problem, blocks, options.threads);
+  if (groups.empty()) {
+    check.message = "the residuals at the solution could not be evaluated";
+    return check;
+  }
+  int statistical_tests = 0;  // per measurement group its rms, per measurement channel its whiteness
+  for (const auto& [name, channels] : groups) {
+    check.groups.push_back(groupStatistics(name, channels));
+    if (check.groups.back().measurement) statistical_tests += 1 + check.groups.back().channels;
+  }
+  // One false-alarm probability for all the statistical tests together (Bonferroni).
+  const double z = normalQuantile(1.0 - kModelCheckFalseAlarmProbability / statistical_tests);
+  const auto samples = static_cast<double>(blocks.encoder.size());
+  check.whiteness_bound = z * std::sqrt(kModelCheckLags / samples);
+  for (ResidualGroupCheck& group : check.groups) {
+    // rms² of n unit-variance values has standard deviation √(2/n).
+    if (group.measurement) group.rms_bound = std::sqrt(1.0 + z * std::sqrt(2.0 / static_cast<double>(group.count)));
+  }
+  const double degrees_of_freedom = static_cast<double>(result.residuals) - static_cast<double>(result.unknowns);
+  check.reduced_chi_square = 2.0 * result.final_cost / degrees_of_freedom;
+  decideModelCheck(check);
+  check.computed = true;
+  return check;
+}
+
+/// The σ the model check can stand behind (ModelCheck::standard_deviation_action). A measurement
+/// group whose residuals have variance rms² (in units of the assumed one) and correlation time τ
+/// (1 if they passed the whiteness test) carries the information of count / (rms² τ) samples of
+/// the assumed noise: σ scale with √(rms² τ) of the worst group. That holds for a misfit that
+/// behaves like noise: smaller than the noise (rms² ≤ 2), with the states following the model
+/// within Σ and τ resolved; else σ are withheld.
+void applyModelCheck(ModelCheck& check, CalibrationResult& result) {
+  for (ParameterEstimate& e : result.estimates) e.standard_deviation_if_model_fits = e.standard_deviation;
+  if (!check.computed || !check.mismatch) return;
+  double variance_ratio = 1.0;  // the largest rms² τ, at least 1: the check never shrinks σ
+  bool widenable = true;
+  for (const ResidualGroupCheck& group : check.groups) {
+    if (!group.measurement) {
+      widenable = widenable && group.rms <= group.rms_bound;
+      continue;
+    }
+    // τ of a series the whiteness test passed is noise (its estimate sums ρ_k while they are
+    // positive, by chance too): such a group counts as white, τ = 1.
+    const bool white = group.autocorrelation_sum <= check.whiteness_bound;
+    const double tau = white ? 1.0 : group.correlation_time;
+    variance_ratio = std::max(variance_ratio, group.rms * group.rms * tau);
+    widenable = widenable && group.rms * group.rms <= 2.0 && (white || group.correlation_time_resolved);
+  }
+  if (!widenable) {
+    check.standard_deviation_action = "withheld";
+    check.standard_deviation_scale = std::numeric_limits<double>::quiet_NaN();
+    for (ParameterEstimate& e : result.estimates) e.standard_deviation = std::numeric_limits<double>::quiet_NaN();
+    return;
+  }
+  check.standard_deviation_scale = std::sqrt(variance_ratio);
+  // A correlated misfit far below the assumed noise (a noise-free log) leaves σ as they are.
+  if (variance_ratio <= 1.0) return;
+  check.standard_deviation_action = "widened";
+  for (ParameterEstimate& e : result.estimates) e.standard_deviation *= check.standard_deviation_scale;
+}
+
 template <int NL>
 CalibrationResult calibrateModel(const CalibrationLog& log, const robot::RobotParameters& initial,
                                  const CalibrationOptions& options, double body_gyro_std, double head_gyro_std,
@@ -643,11 +823,12 @@ CalibrationResult calibrateModel(const CalibrationLog& log, const robot::RobotPa
   }
 
   // --- the problem
-  const DynamicsModelCache<NL> cache(initial, options.substeps);
+  const DynamicsModelCache<NL> cache(initial, options.substeps, options.coriolis);
   const State nominal_inverse_process_std = inverseProcessStd<NL>(options.process_noise);
   State inverse_process_std = nominal_inverse_process_std;  // what the residuals read; the stages scale it
   ceres::Problem problem;
-  addResiduals<NL>(problem, log, initial, chain, cache, inverse_process_std, body_gyro_std, head_gyro_std, unknowns);
+  const ResidualBlocks residual_blocks =
+      addResiduals<NL>(problem, log, initial, chain, cache, inverse_process_std, body_gyro_std, head_gyro_std, unknowns);
   using BodyYaw = CalibrationOptions::BodyYawRotation;
   const bool body_about_z = options.body_gyro_rotation_about_yaw == BodyYaw::kEstimate ||
                             (options.body_gyro_rotation_about_yaw == BodyYaw::kAutomatic && NL == 5);
@@ -674,9 +855,13 @@ CalibrationResult calibrateModel(const CalibrationLog& log, const robot::RobotPa
   // --- finalise: the identified parameters, the covariance at the solution, the states and the
   // current-limit diagnostic
   putIdentifiedParameters<NL>(initial, initial_lambda, body_about_z, unknowns, result);
+  if (result.status == CalibrationStatus::kConverged) {
+    result.model_check = checkModel<NL>(problem, residual_blocks, options, result);
+  }
   if (result.status == CalibrationStatus::kConverged && options.compute_covariance) {
     const Clock::time_point covariance_start = Clock::now();
     putStandardDeviations<NL>(problem, options, initial, body_about_z, unknowns, result);
+    applyModelCheck(result.model_check, result);
     result.covariance_time_s = secondsSince(covariance_start);
   } else if (options.compute_covariance) {
     result.covariance_message = "not computed: the calibration did not converge";

@@ -92,10 +92,11 @@ void timesStateJacobian(const typename robot::FlexibleJointModel<NL>::StateMatri
 
 template <int NL>
 CalibrationDynamics<NL>::CalibrationDynamics(const robot::RobotParameters& base,
-                                             const LogParameters& log_parameters, int substeps)
+                                             const LogParameters& log_parameters, int substeps, bool coriolis)
     : parameters_(checkedParameters<NL>(base, log_parameters, substeps)),
       log_parameters_(log_parameters),
-      discrete_(Model(parameters_), parameters_.sample_time_s, substeps, robot::InputHold::kPwm),
+      discrete_(Model(parameters_, robot::ModelEffects{.coriolis = coriolis, .static_friction = false}),
+                parameters_.sample_time_s, substeps, robot::InputHold::kPwm),
       supply_voltage_V_(parameters_.motor.supply_voltage_V),
       // The derived constants exactly as the model computes them, so F here and in
       // robot::DiscreteModel agree to the last bit.
@@ -117,7 +118,7 @@ typename CalibrationDynamics<NL>::State CalibrationDynamics<NL>::step(const Stat
 
 template <int NL>
 typename CalibrationDynamics<NL>::ParameterJacobian CalibrationDynamics<NL>::logParameterPartials(
-    const State& argument, const State& f, const StateMatrix& fa, const InputMatrix& fb,
+    const State& argument, const State& f, const CouplingMatrix& f_coupling, const InputMatrix& fb,
     const Eigen::Vector3d& torque_per_log_kpwm) const {
   using Layout = DynamicsParameterLayout<NL>;
   constexpr int kMotors = Model::kMotors;
@@ -135,16 +136,12 @@ typename CalibrationDynamics<NL>::ParameterJacobian CalibrationDynamics<NL>::log
     // τ_fm = μ tanh(·) (eq. (3.14)): ∂/∂ln μ_m = −τ_fm,m / b_m, and fb(row, m) = 1/b_m.
     g(row, Layout::kCoulombFriction + m) = -fb(row, m) * friction(m);
   }
-  // The coupling torque τ_c,L = k_L δ_L + d_L δ̇_L (eq. (2.2)/(3.18)) enters f only through
-  // τ_c; its effect ∂f/∂τ_c,L is read off the model's own Jacobian: q̇_L enters f through the
-  // damper (d_L) and as dq_L/dt = q̇_L (the unit entry), nowhere else in the thesis' model
-  // (no Coriolis terms), so ∂f/∂τ_c,L = (∂f/∂q̇_L − e_{q_L}) / d_L. Then
-  // ∂f/∂ln k_L = k_L δ_L ∂f/∂τ_c,L and ∂f/∂ln d_L = d_L δ̇_L ∂f/∂τ_c,L.
+  // The coupling torque τ_c,L = k_L δ_L + d_L δ̇_L (eq. (2.2)/(3.18)) is the only place k_L and
+  // d_L enter f (the Coriolis terms depend on the link inertia alone), so with the model's own
+  // ∂f/∂τ_c,L: ∂f/∂ln k_L = k_L δ_L ∂f/∂τ_c,L and ∂f/∂ln d_L = d_L δ̇_L ∂f/∂τ_c,L.
   const auto coupling = [&](int link, double stiffness, double damping, double deflection, double deflection_rate,
                             int stiffness_column, int damping_column) {
-    State dtau = fa.col(Model::kQd + link);
-    dtau(Model::kQ + link) -= 1.0;
-    dtau /= damping;
+    const State dtau = f_coupling.col(link);
     g.col(stiffness_column) = (stiffness * deflection) * dtau;
     g.col(damping_column) = (damping * deflection_rate) * dtau;
   };
@@ -182,9 +179,10 @@ typename CalibrationDynamics<NL>::State CalibrationDynamics<NL>::stepWithJacobia
     const Eigen::Vector3d torque = u + k_mi * (thetad_at_sample - thetad);
     StateMatrix fa;
     InputMatrix fb;
-    discrete_.model().derivativeAndJacobians(argument, torque, k, fa, fb);
-    // ∂f/∂λ at the fixed stage argument (ϑ ∂f/∂ϑ per entry), before fa takes in the back EMF.
-    const ParameterJacobian g = logParameterPartials(argument, k, fa, fb, torque_per_log_kpwm);
+    CouplingMatrix f_coupling;
+    discrete_.model().derivativeAndJacobians(argument, torque, k, fa, fb, &f_coupling);
+    // ∂f/∂λ at the fixed stage argument (ϑ ∂f/∂ϑ per entry).
+    const ParameterJacobian g = logParameterPartials(argument, k, f_coupling, fb, torque_per_log_kpwm);
     // The stage's own θ̇ moves the torque by −k_mi (the back EMF within the sample).
     fa.template middleCols<3>(Model::kThetad) -= k_mi * fb;
     timesStateJacobian<NL>(fa, argument_dx, k_dx);

@@ -7,8 +7,8 @@
 namespace doggy::calibration {
 
 template <int NL>
-DynamicsModelCache<NL>::DynamicsModelCache(robot::RobotParameters base, int substeps)
-    : base_(std::move(base)), substeps_(substeps) {}
+DynamicsModelCache<NL>::DynamicsModelCache(robot::RobotParameters base, int substeps, bool coriolis)
+    : base_(std::move(base)), substeps_(substeps), coriolis_(coriolis) {}
 
 template <int NL>
 std::shared_ptr<const typename DynamicsModelCache<NL>::Dynamics> DynamicsModelCache<NL>::at(
@@ -20,7 +20,7 @@ std::shared_ptr<const typename DynamicsModelCache<NL>::Dynamics> DynamicsModelCa
   }
   // Built outside the lock: a second thread arriving at the same new λ builds its own copy,
   // which costs one model construction and keeps the lock short.
-  auto fresh = std::make_shared<const Dynamics>(base_, lambda, substeps_);
+  auto fresh = std::make_shared<const Dynamics>(base_, lambda, substeps_, coriolis_);
   const std::lock_guard<std::mutex> lock(mutex_);
   current_ = fresh;
   return fresh;

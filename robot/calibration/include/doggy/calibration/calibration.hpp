@@ -35,9 +35,11 @@ namespace doggy::calibration {
 /// trust the model (an output-error fit), larger ones let the states follow the measurements
 /// where the model is wrong. The defaults suit logs from the plant and model errors of the size
 /// of the RK4 discretisation; a real robot with unmodelled effects (the thesis' bearing, play)
-/// may need larger ones.
+/// may need larger ones. The link angles' allowance is 10 times tighter than the motors': at
+/// 1e-6 rad the bearing angles (about 1e-3 rad) could bend enough to take up part of the
+/// bearing's decay, and d_b came out low by 1.9 σ on average (docs/calibration.md).
 struct ProcessNoise {
-  double link_angle_rad = 1e-6;            ///< q (and q_b)
+  double link_angle_rad = 1e-7;            ///< q (and q_b)
   double link_rate_rad_per_s = 1e-4;       ///< q̇ (and q̇_b)
   double motor_angle_rad = 1e-6;           ///< θ
   double motor_rate_rad_per_s = 1e-4;      ///< θ̇
@@ -65,6 +67,12 @@ struct ContinuationStage {
 
 struct CalibrationOptions {
   CalibrationModelKind model = CalibrationModelKind::kRigid;
+  /// The Coriolis and centrifugal terms c(q, q̇) of the link inertia in the calibrated model
+  /// (M q̈ + c + τ_c = 0 in place of the second row of eq. (3.6)/(3.20)). The thesis neglects
+  /// them; the robot has them, and its log calibrated without them gives biased estimates whose
+  /// standard deviations are far too small (docs/calibration.md). Off only for a log of a plant
+  /// without them.
+  bool coriolis = true;
   /// RK4 substeps of F per 4 ms sample: the model's default (1 ms). Fewer bias the estimates
   /// (docs/calibration.md): the fit absorbs F's discretisation error into the parameters.
   int substeps = robot::kDefaultSubsteps;
@@ -115,6 +123,60 @@ struct ParameterEstimate {
   /// through ϑ = e^λ; rotation vectors: the tangent covariance mapped through the logarithm
   /// map). NaN when the covariance was not computed or is unavailable.
   double standard_deviation = 0.0;
+  /// σ from (JᵀJ)⁻¹ as it is, before the model check widened or withheld it: the standard
+  /// deviation if the model fits the log (equal to standard_deviation when the check passed).
+  double standard_deviation_if_model_fits = 0.0;
+};
+
+/// One kind of residual in the model-mismatch test (ModelCheck): its normalised residuals
+/// (residual / σ, as the cost functions whiten them), one series per channel in sample order.
+struct ResidualGroupCheck {
+  /// "encoder", "body_gyro", "head_gyro" (3 channels each: the measurements), or "dynamics." and
+  /// the state block: "bearing_angle", "bearing_rate" (bearing model only), "link_angle",
+  /// "link_rate", "motor_angle", "motor_rate".
+  std::string name;
+  bool measurement = false;
+  int channels = 0;
+  std::size_t count = 0;  ///< scalar residuals
+  /// RMS of the normalised residuals. For a measurement, 1 when its model and noise level fit
+  /// (a little less: the fit takes up some of the noise). For the dynamics, Σ is an allowance,
+  /// not a noise level: far below 1 when the model fits, above 1 where it cannot follow the
+  /// states.
+  double rms = 0.0;
+  double rms_bound = 0.0;  ///< measurements: 1 + z √(2/count) on rms²; dynamics: 1
+  /// Measurements only: the largest over the channels of Σ_{k=1}^{L} ρ_k, the lag-1 … L
+  /// autocorrelations summed; about 0 ± √(L/N) for white noise, positive for a smooth misfit.
+  double autocorrelation_sum = 0.0;
+  double lag1_autocorrelation = 0.0;  ///< ρ_1 of the channel with the largest |ρ_1|
+  double correlation_time = 1.0;      ///< measurements: the largest τ over the channels
+  bool correlation_time_resolved = true;  ///< τ found within ModelCheck::correlation_window
+  bool passed = true;  ///< rms within its bound and (measurements) autocorrelation_sum within the whiteness bound
+};
+
+/// The model-mismatch test at the solution: are the normalised residuals the white,
+/// unit-variance noise that (JᵀJ)⁻¹ assumes, and do the states follow the model within Σ?
+/// docs/calibration.md ("Model check") says how it is decided and what is done with σ.
+struct ModelCheck {
+  bool computed = false;
+  std::string message;  ///< the verdict in one line
+  int lags = 0;                          ///< L of the whiteness test
+  int correlation_window = 0;            ///< the longest lag the correlation time looks at
+  double false_alarm_probability = 0.0;  ///< of the whole test on a log the model fits (Bonferroni)
+  double whiteness_bound = 0.0;          ///< on autocorrelation_sum: z √(L/N)
+  /// 2 × final cost / (residuals − unknowns), for information: below 1 where Σ is a loose
+  /// allowance, far above 1 for a model that misses the log.
+  double reduced_chi_square = 0.0;
+  bool mismatch = false;  ///< some group failed: the σ of (JᵀJ)⁻¹ do not hold
+  /// What was done with σ: "none" (the test passed, or failed with a misfit whose rms² τ is
+  /// below 1 in every measurement: the assumed noise covers it); "widened", every σ ×
+  /// standard_deviation_scale = √(rms² τ) of the worst measurement group (τ = 1 for a group that
+  /// passed the whiteness test), when the misfit is
+  /// smaller than the noise (every measurement rms² ≤ 2), the dynamics within Σ and τ resolved;
+  /// "withheld" (σ NaN) otherwise: the error is then the model's, and no variance read off the
+  /// residuals stands for it.
+  std::string standard_deviation_action = "none";
+  double standard_deviation_scale = 1.0;
+  std::vector<ResidualGroupCheck> groups;
 };
 
 struct CalibrationResult {
@@ -126,6 +188,7 @@ struct CalibrationResult {
   std::vector<ParameterEstimate> estimates;  ///< dynamics, biases (body, head), rotations (body, head)
   bool covariance_available = false;
   std::string covariance_message;  ///< why not, when it is unavailable
+  ModelCheck model_check;          ///< computed for a converged solve
   double initial_cost = 0.0;  ///< ½‖F‖²_Σ at the start (nominal Σ)
   double final_cost = 0.0;
   int iterations = 0;  ///< Levenberg–Marquardt iterations, all stages

@@ -75,16 +75,21 @@ class CalibrationDynamics {
   using State = typename Model::State;
   using StateMatrix = typename Model::StateMatrix;
   using InputMatrix = typename Model::InputMatrix;
+  using CouplingMatrix = typename Model::CouplingMatrix;
   static constexpr int kStates = Model::kStates;
   static constexpr int kParameters = DynamicsParameterLayout<NL>::kSize;
   using LogParameters = Eigen::Matrix<double, kParameters, 1>;
   using ParameterJacobian = Eigen::Matrix<double, kStates, kParameters>;
 
   /// `base` supplies everything that is not calibrated (geometry, inertias, U_max, the friction
-  /// slope). The model is the thesis' (no Coriolis, no static friction). Throws
-  /// std::invalid_argument for substeps < 1 or a non-finite λ.
+  /// slope). The model is the thesis' (Coulomb friction, eq. (3.14)) with the Coriolis and
+  /// centrifugal terms c(q, q̇) of the link inertia if `coriolis` (the thesis neglects them; the
+  /// robot has them: docs/calibration.md). Throws std::invalid_argument for substeps < 1 or a
+  /// non-finite λ.
   CalibrationDynamics(const robot::RobotParameters& base, const LogParameters& log_parameters,
-                      int substeps);
+                      int substeps, bool coriolis);
+
+  bool coriolis() const { return discrete_.model().effects().coriolis; }
 
   const Discrete& discrete() const { return discrete_; }
   const LogParameters& logParameters() const { return log_parameters_; }
@@ -111,9 +116,8 @@ class CalibrationDynamics {
   double k_mi_Nm_s_per_rad_;
   int substeps_;
 
-  /// ∂f/∂λ at a fixed stage argument (ϑ ∂f/∂ϑ per entry), from f, ∂f/∂x and ∂f/∂τ_m there
-  /// (before the back EMF within the sample is folded into ∂f/∂x).
-  ParameterJacobian logParameterPartials(const State& argument, const State& f, const StateMatrix& fa,
+  /// ∂f/∂λ at a fixed stage argument (ϑ ∂f/∂ϑ per entry), from f, ∂f/∂τ_cfb and ∂f/∂τ_m there.
+  ParameterJacobian logParameterPartials(const State& argument, const State& f, const CouplingMatrix& f_coupling,
                                          const InputMatrix& fb, const Eigen::Vector3d& torque_per_log_kpwm) const;
 };
 

@@ -31,7 +31,7 @@ template <int NL>
 class DynamicsModelCache {
  public:
   using Dynamics = CalibrationDynamics<NL>;
-  DynamicsModelCache(robot::RobotParameters base, int substeps);
+  DynamicsModelCache(robot::RobotParameters base, int substeps, bool coriolis);
   /// The model at λ = log_parameters[0 .. kParameters). Throws std::invalid_argument for a
   /// non-finite λ (the residual turns that into a failed evaluation).
   std::shared_ptr<const Dynamics> at(const double* log_parameters) const;
@@ -39,6 +39,7 @@ class DynamicsModelCache {
  private:
   robot::RobotParameters base_;
   int substeps_;
+  bool coriolis_;
   mutable std::mutex mutex_;
   mutable std::shared_ptr<const Dynamics> current_;
 };
