@@ -88,7 +88,7 @@ keep "$work/tune/tune.png" tune.png
 keep "$work/sweep-report/tradeoffs.png" sweep-tradeoffs.png
 
 # --- calibrate: doggy simulate, doggy calibrate (README) -----------------------------------------
-"$DOGGY" simulate --excitation calibration --model bearing --coriolis off --out "$work/sim"
+"$DOGGY" simulate --excitation calibration --model bearing --out "$work/sim"
 "$DOGGY" calibrate --log "$work/sim/log.csv" --model bearing --perturb 0.2 --truth robot/doggy.yaml \
   --out "$work/cal"
 # validation.png draws all 60 s; the picture shows 3 s of it, where the lines can be told apart.
