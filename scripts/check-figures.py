@@ -207,10 +207,11 @@ FUNCTIONS = {
 
 def value(folder, spec, cache):
     """The numbers one entry of `values` names: FILE:PATH (JSON or CSV), FILE~REGEX (every group
-    of the first match), or several of these joined by " + " and " - " (element by element), then
+    of the first match), or several of these joined by " + ", " - ", " * ", " / " (element by element,
+    left to right), then
     |norm, |max, |abs, |*1e3, … in order."""
     source, *pipes = [part.strip() for part in spec.split("|")]
-    terms = re.split(r" ([+-]) ", source)
+    terms = re.split(r" ([-+*/]) ", source)
     if pipes and pipes[0] == "len" and len(terms) == 1:  # the length of a list of anything
         numbers, pipes = [float(len(source_data(folder, source, cache)))], pipes[1:]
     else:
@@ -219,7 +220,8 @@ def value(folder, spec, cache):
         other = source_numbers(folder, term, cache)
         if len(other) != len(numbers):
             raise ListError(f"{spec!r}: {len(numbers)} and {len(other)} numbers do not add up")
-        numbers = [a + b if sign == "+" else a - b for a, b in zip(numbers, other)]
+        operation = {"+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b, "/": lambda a, b: a / b}[sign]
+        numbers = [operation(a, b) for a, b in zip(numbers, other)]
     for pipe in pipes:
         if pipe in FUNCTIONS:
             numbers = FUNCTIONS[pipe](numbers)

@@ -91,6 +91,19 @@ set_tests_properties(firmware_elf_checks PROPERTIES LABELS m4 SKIP_RETURN_CODE 7
 add_test(NAME docs_match_tree
   COMMAND /usr/bin/python3 ${DOGGY_SOURCE_DIR}/scripts/check-docs.py --doggy $<TARGET_FILE:doggy> ${DOGGY_SOURCE_DIR})
 
+# The figures README.md and docs/ quote against the commands that produce them (docs/figures.md,
+# docs/figures.toml): the commands that take seconds in the default run, the rest (minutes: the
+# default bench, the calibration, 100 random-goal seeds, 100 random bench tasks, the conformance
+# suite) under label slow. Some figures come from test programs' printed figures ({build}/tests).
+add_test(NAME figures_fast
+  COMMAND /usr/bin/python3 ${DOGGY_SOURCE_DIR}/scripts/check-figures.py --doggy $<TARGET_FILE:doggy>
+          --build ${CMAKE_BINARY_DIR} --speed fast ${DOGGY_SOURCE_DIR})
+set_tests_properties(figures_fast PROPERTIES TIMEOUT 600)
+add_test(NAME figures_slow
+  COMMAND /usr/bin/python3 ${DOGGY_SOURCE_DIR}/scripts/check-figures.py --doggy $<TARGET_FILE:doggy>
+          --build ${CMAKE_BINARY_DIR} --speed slow ${DOGGY_SOURCE_DIR})
+set_tests_properties(figures_slow PROPERTIES LABELS slow TIMEOUT 5400)
+
 # Every registered solver through the solver interface (issue 4's conformance suite).
 doggy_add_test(test_solver_conformance SOURCES conformance/test_solver_conformance.cpp LIBS doggy::solvers)
 # The table of registered solvers: names, factories, help text, the docs' table, one more row.
