@@ -132,6 +132,11 @@ TOKEN = re.compile(r"\.?([A-Za-z_][\w-]*)|\[\"([^\"]*)\"\]|\[(\?)?([^\]]*)\]")
 
 def matches(item, condition):
     for clause in condition.split(","):
+        if "~" in clause and ("=" not in clause or clause.index("~") < clause.index("=")):
+            key, _, part = clause.partition("~")  # k~text: k's value contains text
+            if not isinstance(item, dict) or part not in str(item.get(key, "")):
+                return False
+            continue
         key, _, wanted = clause.partition("=")
         if not isinstance(item, dict) or key not in item:
             return False
@@ -145,8 +150,8 @@ def matches(item, condition):
 
 
 def walk(data, path):
-    """A small path language: key, .key, ["key"], [N], [k=v] (the first item with k = v),
-    [?k=v,k2=v2] (every such item), [*] (every item, or a dict's values); a key applied to a list
+    """A small path language: key, .key, ["key"], [N], [k=v] (the first item with k = v; k~v:
+    whose k contains v), [?k=v,k2=v2] (every such item), [*] (every item, or a dict's values); a key applied to a list
     maps over it."""
     position = 0
     while position < len(path):
@@ -210,8 +215,14 @@ def value(folder, spec, cache):
     of the first match), or several of these joined by " + ", " - ", " * ", " / " (element by element,
     left to right), then
     |norm, |max, |abs, |*1e3, … in order."""
-    source, *pipes = [part.strip() for part in spec.split("|")]
-    terms = re.split(r" ([-+*/]) ", source)
+    source, pipes = spec.strip(), []
+    while True:  # the trailing |functions (a regular expression may hold | itself)
+        pipe = re.search(r"\|\s*(" + "|".join(FUNCTIONS) + r"|[*/][0-9.eE+-]+)\s*$", source)
+        if not pipe:
+            break
+        pipes.insert(0, pipe.group(1))
+        source = source[:pipe.start()].strip()
+    terms = [source] if "~" in source else re.split(r" ([-+*/]) ", source)
     if pipes and pipes[0] == "len" and len(terms) == 1:  # the length of a list of anything
         numbers, pipes = [float(len(source_data(folder, source, cache)))], pipes[1:]
     else:
@@ -236,7 +247,10 @@ def value(folder, spec, cache):
 def source_data(folder, source, cache):
     if "~" in source and (":" not in source or source.index("~") < source.index(":")):
         name, _, pattern = source.partition("~")
-        found = re.search(pattern, load(folder, name, cache), re.S)
+        try:
+            found = re.search(pattern, load(folder, name, cache), re.S)
+        except re.error as error:
+            raise ListError(f"bad regular expression {pattern!r}: {error}")
         if not found:
             raise ListError(f"{name} has no match of {pattern!r}")
         data = [float(g.replace(MINUS, "-")) for g in found.groups()] if found.groups() else [1.0]
