@@ -6,7 +6,8 @@ docs/figures.toml lists every quoted figure: the doc file, the exact text quoted
 that produces it and where each number of the text is in that command's outputs. This script runs
 each needed command once, into a temporary folder, reads the values, rounds each to the precision
 the text quotes it to (as many decimals, or for 3.4e-4 as many mantissa decimals) and checks that
-(a) the doc holds the text and (b) the text equals the text rebuilt from the fresh values.
+(a) the doc holds the text (every figure of the list, whatever --speed says) and (b) the text
+equals the text rebuilt from the fresh values.
 Figures marked `check = false` (timings: they differ from run to run) are only looked for in
 their doc; a `tolerance` checks a figure within that relative band instead of to its digits.
 
@@ -339,7 +340,9 @@ def main():
     chosen = [f for f in figures if selected(f)]
     problems = []
     docs = {}
-    for figure in chosen:
+    # Whether the docs still quote the texts costs nothing: every figure of the list, whatever its
+    # speed (unless --command picks some).
+    for figure in (chosen if args.command else figures):
         doc = figure["doc"]
         if doc not in docs:
             try:
