@@ -92,8 +92,11 @@ def render(value, like):
 
 
 def same(value, like):
-    """Does value, rounded as `like` is quoted, give `like`?"""
-    return render(value, like).replace(MINUS, "-").lstrip("+") == like.group(0).replace(MINUS, "-").lstrip("+")
+    """Does value, rounded as `like` is quoted, give `like`? (−0.000 and 0.000 are the same.)"""
+    def plain(text):
+        text = text.replace(MINUS, "-").lstrip("+")
+        return text.lstrip("-") if re.fullmatch(r"-?[0.]*(e.*)?", text.replace(" ", "").replace(",", "")) else text
+    return plain(render(value, like)) == plain(like.group(0))
 
 
 def number_of(text):
@@ -215,10 +218,10 @@ def value(folder, spec, cache):
     """The numbers one entry of `values` names: FILE:PATH (JSON or CSV), FILE~REGEX (every group
     of the first match), or several of these joined by " + ", " - ", " * ", " / " (element by element,
     left to right), then
-    |norm, |max, |abs, |*1e3, … in order."""
+    |norm, |max, |abs, |*1e3, |atmost 200 (for a quoted "200+": the cap), … in order."""
     source, pipes = spec.strip(), []
     while True:  # the trailing |functions (a regular expression may hold | itself)
-        pipe = re.search(r"\|\s*(" + "|".join(FUNCTIONS) + r"|[*/][0-9.eE+-]+)\s*$", source)
+        pipe = re.search(r"\|\s*(" + "|".join(FUNCTIONS) + r"|[*/][0-9.eE+-]+|atmost [0-9.eE+-]+)\s*$", source)
         if not pipe:
             break
         pipes.insert(0, pipe.group(1))
@@ -237,6 +240,8 @@ def value(folder, spec, cache):
     for pipe in pipes:
         if pipe in FUNCTIONS:
             numbers = FUNCTIONS[pipe](numbers)
+        elif pipe.startswith("atmost ") and number_of(pipe[7:]) is not None:
+            numbers = [min(x, number_of(pipe[7:])) for x in numbers]  # "200+": the cap reached
         elif pipe[:1] in "*/" and number_of(pipe[1:]) is not None:
             factor = number_of(pipe[1:])
             numbers = [x * factor if pipe[0] == "*" else x / factor for x in numbers]
