@@ -96,7 +96,14 @@ def same(value, like):
     def plain(text):
         text = text.replace(MINUS, "-").lstrip("+")
         return text.lstrip("-") if re.fullmatch(r"-?[0.]*(e.*)?", text.replace(" ", "").replace(",", "")) else text
-    return plain(render(value, like)) == plain(like.group(0))
+    if plain(render(value, like)) == plain(like.group(0)):
+        return True
+    # A tie: 737.305 (a printed figure, itself rounded) gives 737.30 or 737.31 depending on the
+    # digits it lost; either is the quoted precision's rounding.
+    _, digits, decimals, exp = canonical(like)
+    unit = 10.0 ** (-decimals + (exp or 0))
+    quoted = number_of(like.group(0))
+    return abs(value - quoted) <= 0.5 * unit * (1 + 1e-9)
 
 
 def number_of(text):
