@@ -36,7 +36,7 @@ MINUS = "\u2212"
 # word (p50, τ_lim) or of a longer number.
 NUMBER = re.compile(r"(?<![\w.])(?P<sign>[+\u2212-](?=\d))?"
                     r"(?P<int>\d{1,3}(?:(?P<sep>[ \u2009\u202f,])\d{3}(?![\d]))(?:(?P=sep)\d{3}(?!\d))*|\d+)"
-                    r"(?P<frac>\.\d+)?(?:[eE](?P<exp>[+\u2212-]?\d+))?(?![\w.]|\.\d)")
+                    r"(?P<frac>\.\d+)?(?:[eE](?P<exp>[+\u2212-]?\d+))?(?!\w|\.\d)")
 
 
 class ListError(Exception):
