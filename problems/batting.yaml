@@ -27,4 +27,4 @@ weights:
     weight: 500.0                   # α (thesis §5.5.1)
     shape: power
     steepness: 4.0                  # γ_u (estimate)
-  command_damping_per_Nm2: 1.0      # δ (estimate: with 1e-2 the thesis' four full steps diverge on the Table 5.1 task)
+  command_damping_per_Nm2: 1.0      # δ (estimate: with 1e-2 the thesis' four full steps leave the joint range open loop on the Table 5.1 task, docs/batting-problem.md)
