@@ -65,11 +65,8 @@ rerender() {
 
 # --- compare solvers: doggy bench (README) ------------------------------------------------------
 # The default tasks and solvers with one solve per run instead of three (the same rows; only the
-# solve-time spread differs). It exits 1: the policy guard refuses tloc's policy on task-001
-# (docs/benchmarks.md); every output is written all the same.
-status=0
-"$DOGGY" bench --repeats 1 --out "$work/bench" || status=$?
-[ "$status" -le 1 ] || exit "$status"
+# solve-time spread differs).
+"$DOGGY" bench --repeats 1 --out "$work/bench"
 keep "$work/bench/errors.png" bench-errors.png
 rerender "$work/bench" trajectories.gp 1300,730 0.85 bench-trajectories.png
 

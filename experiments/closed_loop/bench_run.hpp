@@ -52,6 +52,11 @@ struct BenchRow {
   int closed_loop_failed_solves = 0;
   int closed_loop_refused_policies = 0;   ///< by the policy guard (closed_loop.hpp)
   int closed_loop_hold_pose_entries = 0;
+  /// The run did not succeed only because the policy guard refused a policy and the robot held
+  /// its pose: the safety layer at work, a result of the solver, not a failed run.
+  bool heldByTheGuard() const {
+    return !success && plant_status == "ok" && closed_loop_failed_solves == 0 && closed_loop_hold_pose_entries > 0;
+  }
   /// Torque use of the plant run: the RMS over the samples and the three motors of the commanded
   /// torque u_k, and its largest |u_k,i| (N m). A sweep trades the hit error against these.
   double rms_torque_command_Nm = std::numeric_limits<double>::quiet_NaN();

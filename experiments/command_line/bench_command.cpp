@@ -780,6 +780,8 @@ int bench(const BenchOptions& options, const ResolvedBench& run, spdlog::logger&
                                            describeRow(row, options.repeats), durationText(eta_s));
       if (row.success) {
         log.info("{}", line);
+      } else if (row.heldByTheGuard()) {
+        log.warn("{}", line);
       } else {
         log.error("{}", line);
         ++failed;
@@ -917,8 +919,9 @@ Subcommand addBenchCommand(CLI::App& parent) {
       "solve-time percentiles, time ratio against tloc; see experiments/command_line/bench_command.hpp for every key), "
       "tasks.csv (the tasks run), errors.png, solve_times.png and trajectories.png (with their .dat and .gp), "
       "config.yaml (every option, the robot parameters and the batting config).\n"
-      "Exit status: 0 every run succeeded; 1 a solve or a plant run failed (all outputs are written; "
-      "results.csv and summary.json say which) or an output could not be written; 2 bad option value "
+      "Exit status: 0 every run succeeded or was held by the policy guard (a refused policy is a result, counted "
+      "in results.csv); 1 a solve or a plant run failed (all outputs are written; results.csv and summary.json "
+      "say which) or an output could not be written; 2 bad option value "
       "(unknown solver, bad number), unreadable or malformed task file, bad parameter file or batting config, "
       "or gnuplot missing (nothing is written, the output folder is not created).");
 

@@ -71,8 +71,9 @@
 //
 // Progress: one log line per (task, solver) on the error stream with done/total and the ETA.
 //
-// Exit status: kExitOk; kExitFailure when any run did not succeed (all outputs are written) or
-// an output cannot be written; kExitUsage for a bad option (an unknown solver: the message lists
+// Exit status: kExitOk; kExitFailure when a run failed — a solve or the plant, not a run the
+// policy guard held (BenchRow::heldByTheGuard: a result, counted in results.csv) — (all outputs
+// are written) or an output cannot be written; kExitUsage for a bad option (an unknown solver: the message lists
 // the registered ones), an unreadable or malformed task file, a bad parameter file or batting
 // config, a task the config cannot hold, or a missing gnuplot — one line on the error stream,
 // nothing written, no output folder created.

@@ -81,8 +81,8 @@ TEST_F(DoggyTune, TheTinyTuningWritesTheBestOfItsHistoryAndJudgesItOnTheHeldOutT
                                   "--solvers", "tloc", "--repeats", "1", "--out", path("bench").string()});
   // task-001's open-loop policy at the shipped weights plans the pitch 0.57 rad past its range (as
   // the plant ran it before the policy guard: 0.57 rad, 710 N m, |Δp| 290 mm); the guard refuses
-  // it, the robot holds its pose, and bench reports the run as failed. Its row still counts.
-  ASSERT_EQ(bench.status, doggy::experiments::kExitFailure) << bench.err;
+  // it, the robot holds its pose: the row is unsuccessful, and bench, whose runs all ran, exits 0.
+  ASSERT_EQ(bench.status, doggy::experiments::kExitOk) << bench.err;
   EXPECT_NE(bench.err.find("the policy guard refused 1 of 1 policies"), std::string::npos) << bench.err;
   const std::string results = readFile(path("bench") / "results.csv");
   const std::vector<double> dp = column(results, "position_error_m"), dv = column(results, "velocity_error_mps"),
