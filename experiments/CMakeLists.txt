@@ -49,11 +49,12 @@ doggy_add_stage(closed_loop
 set_property(SOURCE closed_loop/bench_run.cpp APPEND PROPERTY COMPILE_DEFINITIONS
   DOGGY_DEFAULT_TASK_SET_FILE="${CMAKE_CURRENT_SOURCE_DIR}/tasks/default.csv")
 
-# What a run leaves: the output folder (whole sets, atomic replace), CSV, summary.json, gnuplot
-# plots, config.yaml text, the version stamp, a closed-loop trajectory's files.
+# What a run leaves: the output folder (whole sets, atomic replace), the cleanup on SIGINT/SIGTERM,
+# CSV, summary.json, gnuplot plots, config.yaml text, the version stamp, a closed-loop trajectory's
+# files.
 doggy_add_stage(outputs
-  SOURCES outputs/output_directory.cpp outputs/csv_writer.cpp outputs/json_summary.cpp outputs/plot.cpp
-          outputs/yaml_text.cpp outputs/version.cpp outputs/plant_state_columns.cpp outputs/bat_outputs.cpp
+  SOURCES outputs/output_directory.cpp outputs/interrupt_cleanup.cpp outputs/csv_writer.cpp outputs/json_summary.cpp
+          outputs/plot.cpp outputs/yaml_text.cpp outputs/version.cpp outputs/plant_state_columns.cpp outputs/bat_outputs.cpp
   PUBLIC doggy::closed_loop nlohmann_json::nlohmann_json Eigen3::Eigen
   PRIVATE fmt::fmt)
 target_compile_definitions(doggy_outputs PRIVATE DOGGY_VERSION="${PROJECT_VERSION}")

@@ -69,6 +69,9 @@ doggy_add_test(test_calibration_log SOURCES unit/test_calibration_log.cpp LIBS d
 doggy_add_test(test_sweep_store SOURCES unit/test_sweep_store.cpp LIBS doggy::experiments LABELS sanitize)
 doggy_add_test(test_sweep_config SOURCES unit/test_sweep_config.cpp LIBS doggy::experiments LABELS sanitize)
 doggy_add_test(test_sweep_command SOURCES unit/test_sweep_command.cpp LIBS doggy::experiments)
+# A command's outputs as one set: failed, refused and interrupted runs (SIGTERM/SIGINT to a forked
+# child), the manifest, an unwritable --out.
+doggy_add_test(test_output_sets SOURCES unit/test_output_sets.cpp LIBS doggy::experiments)
 
 # Processor in the loop: the m4 preset's firmware images in QEMU (label m4). The QEMU tests skip
 # when qemu-system-arm or the images are missing, and fail instead with DOGGY_REQUIRE_M4=1

@@ -325,6 +325,13 @@ PngPlot makePlot(const BatOptions& options, const ResolvedBat& run, const Closed
 
 // --- the run ----------------------------------------------------------------------------------
 
+/// Every file doggy bat (and pil) writes: the output set.
+std::vector<std::string> batOutputs() {
+  std::vector<std::string> names = {"config.yaml", "trajectory.csv", "solves.csv", "summary.json"};
+  for (std::string& name : plotFileNames("bat")) names.push_back(std::move(name));
+  return names;
+}
+
 int bat(const BatOptions& options, const ResolvedBat& run, spdlog::logger& log, Clock::time_point started) {
   log.info("bat: {}; {} {}, plant {}, model {}, delay {} samples, {} s ({} samples), parameters {}, config {}, "
            "output {}",
@@ -337,7 +344,7 @@ int bat(const BatOptions& options, const ResolvedBat& run, spdlog::logger& log, 
   const double wall_time_s = secondsSince(loop_started);
   const int horizon_steps = static_cast<int>(std::lround(run.config.horizon_s / run.parameters.sample_time_s));
 
-  const OutputDirectory out = OutputDirectory::create(run.out_dir);
+  OutputDirectory out = OutputDirectory::create(run.out_dir, batOutputs());
   out.writeFile("config.yaml", configYaml(options, run, horizon_steps));
   writeTrajectory(out, result);
   writeSolves(out, result);
@@ -355,6 +362,7 @@ int bat(const BatOptions& options, const ResolvedBat& run, spdlog::logger& log, 
   }
   const std::string gnuplot_messages = renderPlot(out, makePlot(options, run, result), batPlotData(result));
   if (!gnuplot_messages.empty()) log.warn("bat: gnuplot: {}", distinctLines(gnuplot_messages));
+  out.commit();  // a failed run's set too: summary.json's status names the failure
 
   log.info("bat: {}; {} solves (median {:.2f} ms, max {:.2f} ms), {} failed; wrote {} (config.yaml, "
            "trajectory.csv, solves.csv, summary.json, bat.png) in {:.2f} s",

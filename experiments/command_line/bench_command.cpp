@@ -735,6 +735,15 @@ std::string describeRow(const BenchRow& r, int repeats) {
   return text;
 }
 
+/// Every file doggy bench can write: the output set (a plot without data is left out of it).
+std::vector<std::string> benchOutputs() {
+  std::vector<std::string> names = {"config.yaml", "tasks.csv", "results.csv", "summary.json", "summary.md"};
+  for (const char* plot : {"errors", "solve_times", "trajectories"}) {
+    for (std::string& name : plotFileNames(plot)) names.push_back(std::move(name));
+  }
+  return names;
+}
+
 int bench(const BenchOptions& options, const ResolvedBench& run, spdlog::logger& log, Clock::time_point started) {
   log.info("bench: {} tasks ({}) x {} solvers ({}), {}, plant {}, {} repeats, {} jobs; parameters {}, config {}, "
            "output {}",
@@ -785,7 +794,7 @@ int bench(const BenchOptions& options, const ResolvedBench& run, spdlog::logger&
   const std::vector<SolverStats> stats = solverStats(run, rows);
   const double wall_time_s = secondsSince(started);
 
-  const OutputDirectory out = OutputDirectory::create(run.out_dir);
+  OutputDirectory out = OutputDirectory::create(run.out_dir, benchOutputs());
   out.writeFile("config.yaml", configYaml(options, run));
   out.writeFile("tasks.csv", problems::formatTaskSet(run.tasks, "The task set of this doggy bench run: " + run.task_source));
   writeResults(out, rows);
@@ -793,6 +802,7 @@ int bench(const BenchOptions& options, const ResolvedBench& run, spdlog::logger&
   out.writeFile("summary.md", summaryMarkdown(options, run, stats, rows, wall_time_s));
   writeDistributionPlots(out, options, run, rows, log);
   writeTrajectoryPlot(out, options, run, plot_runs, log);
+  out.commit();  // failed runs are rows of the set
 
   for (std::size_t s = 0; s < run.solvers.size(); ++s) {
     const SolverStats& st = stats[s];

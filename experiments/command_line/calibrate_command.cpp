@@ -518,17 +518,23 @@ std::string notIdentifiedMessage(const CalibrationResult& result) {
                            result.covariance_message);
 }
 
-/// No estimate: summary.json (the solver's figures) and solver_report.txt only; a parameter file
-/// of an earlier run in the folder is named so that nobody takes it for this one's.
-int reportNotIdentified(const OutputDirectory& out, const Summary& summary, const ResolvedCalibration& run,
-                        const CalibrationResult& result, spdlog::logger& log) {
+/// Every file doggy calibrate can write: the output set.
+std::vector<std::string> calibrateOutputs() {
+  std::vector<std::string> names = {"solver_report.txt", "parameters.yaml", "states.csv", "summary.json"};
+  for (const char* plot : {"validation", "estimator"}) {
+    for (std::string& name : plotFileNames(plot)) names.push_back(std::move(name));
+  }
+  return names;
+}
+
+/// No estimate: a set of summary.json (the solver's figures) and solver_report.txt only, so that
+/// no parameters.yaml of an earlier run stays to be taken for this one's.
+int reportNotIdentified(OutputDirectory& out, const Summary& summary, const CalibrationResult& result,
+                        spdlog::logger& log) {
   writeSummary(out, summary);
+  out.commit();
   log.error("calibrate: {}; no parameters.yaml written (summary.json has the solver's figures)",
             notIdentifiedMessage(result));
-  std::error_code ignored;
-  if (std::filesystem::exists(run.out_dir / "parameters.yaml", ignored)) {
-    log.warn("calibrate: {} is from an earlier run, not from this one", (run.out_dir / "parameters.yaml").string());
-  }
   return kExitFailure;
 }
 
@@ -600,10 +606,10 @@ int calibrateLog(const CalibrateOptions& options, const ResolvedCalibration& run
   Summary summary = solverSummary(options, run, result);
   const std::string truth_line = run.truth ? addTruthComparison(summary, options, run, result) : std::string();
 
-  const OutputDirectory out = OutputDirectory::create(run.out_dir);
+  OutputDirectory out = OutputDirectory::create(run.out_dir, calibrateOutputs());
   out.writeFile("solver_report.txt", result.solver_report);
   summary["identified"] = identified;
-  if (!identified) return reportNotIdentified(out, summary, run, result, log);
+  if (!identified) return reportNotIdentified(out, summary, result, log);
 
   out.writeFile("parameters.yaml", robot::formatParameters(result.parameters));
   writeStatesCsv(out, result, samples);
@@ -614,6 +620,7 @@ int calibrateLog(const CalibrateOptions& options, const ResolvedCalibration& run
   writeSummary(out, summary);
 
   renderCalibrationPlots(options, out, validation, estimator, log);
+  out.commit();
   logIdentified(result, truth_line, validation, estimator, log);
   log.info("calibrate: converged in {} iterations, cost {:.6g} -> {:.6g}, solve {:.2f} s; wrote {} (parameters.yaml, "
            "summary.json, solver_report.txt, states.csv, validation.png, estimator.png) in {:.2f} s",
@@ -677,9 +684,10 @@ Subcommand addCalibrateCommand(CLI::App& parent) {
   command->footer(
       "The --params file is the initial guess and supplies everything not estimated (geometry, inertia, "
       "friction slope, supply voltage, encoder resolution).\n"
-      "Exit status: 0 converged; 1 the calibration did not converge (summary.json says why; no parameters.yaml "
-      "is written) or an output could not be written; 2 bad option value, log or parameter file (the message "
-      "names the file, line and problem; nothing is written), or gnuplot missing.");
+      "Exit status: 0 converged; 1 the calibration did not converge (summary.json and solver_report.txt say why; "
+      "no parameters.yaml is written, and none of an earlier run stays in --out) or an output could not be "
+      "written; 2 bad option value, log or parameter file (the message names the file, line and problem; nothing "
+      "is written), or gnuplot missing.");
   return Subcommand{command, [options](const CommandStreams& streams) { return runCalibrate(*options, streams); }};
 }
 

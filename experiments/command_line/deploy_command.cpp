@@ -247,9 +247,10 @@ int deploy(const DeployOptions& options, ResolvedDeploy& run, spdlog::logger& lo
   } catch (const LinkError& error) {
     failure = error.what();
   }
-  const OutputDirectory out = OutputDirectory::create(options.out_dir);
+  OutputDirectory out = OutputDirectory::create(options.out_dir, {"states.csv", "summary.json"});
   writeStates(out, playback.states);
   writeSummary(out, deploySummary(options, steps, playback, session, failure));
+  out.commit();  // a failed deploy's set too: summary.json says what happened
   if (!failure.empty()) {
     log.error("deploy: {}", failure);
     return kExitFailure;

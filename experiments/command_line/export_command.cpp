@@ -76,6 +76,20 @@ void writePolicyCsv(const OutputDirectory& out, const solvers::AffinePolicy& pol
   file.commit();
 }
 
+/// Every file doggy export can write (either format): the output set.
+const std::vector<std::string> kExportOutputs = {"policy.frames", "doggy_config.h", "doggy_gains.h", "policy.csv",
+                                                 "summary.json"};
+
+/// A run with no policy to export: a set of summary.json alone, so that no policy file of an
+/// earlier export stays in the folder for doggy deploy to play.
+int commitWithoutPolicy(OutputDirectory& out, Summary& summary) {
+  summary["steps"] = 0;
+  summary["files"] = nlohmann::ordered_json::array();
+  writeSummary(out, summary);
+  out.commit();
+  return kExitFailure;
+}
+
 int exportPolicy(const ExportOptions& options, const ResolvedExport& run, spdlog::logger& log, Clock::time_point started) {
   problems::BattingProblem problem(run.parameters, run.config, run.task);
   const std::unique_ptr<solvers::Solver> solver = solvers::makeSolver(options.solver);
@@ -91,13 +105,10 @@ int exportPolicy(const ExportOptions& options, const ResolvedExport& run, spdlog
   summary["task"] = describeTask(run.task);
   summary["format"] = options.format;
 
-  const OutputDirectory out = OutputDirectory::create(run.out_dir);
+  OutputDirectory out = OutputDirectory::create(run.out_dir, kExportOutputs);
   if (!solvers::hasPolicy(solved.status)) {
-    summary["steps"] = 0;
-    summary["files"] = nlohmann::ordered_json::array();
-    writeSummary(out, summary);
     log.error("export: {} returned no policy: {}: {}", options.solver, solvers::toString(solved.status), solved.message);
-    return kExitFailure;
+    return commitWithoutPolicy(out, summary);
   }
   // The firmware plays the whole policy: every step is held to the guard's tight bounds.
   const solvers::PolicyAssessment guard = solvers::assessPolicy(problem.hardConstraints(), solved, 0);
@@ -107,11 +118,8 @@ int exportPolicy(const ExportOptions& options, const ResolvedExport& run, spdlog
   if (!guard.accepted()) {
     summary["status"] = "policy refused";
     summary["message"] = "the policy guard refused the policy: " + guard.detail;
-    summary["steps"] = 0;
-    summary["files"] = nlohmann::ordered_json::array();
-    writeSummary(out, summary);
     log.error("export: the policy guard refused {}'s policy: {}", options.solver, guard.detail);
-    return kExitFailure;
+    return commitWithoutPolicy(out, summary);
   }
   const solvers::AffinePolicy& policy = solved.policy;
   const fw::FirmwareConfig config = solvers::firmwareConfig(run.parameters);
@@ -148,6 +156,7 @@ int exportPolicy(const ExportOptions& options, const ResolvedExport& run, spdlog
   }
   files.emplace_back("summary.json");
   writeSummary(out, summary);
+  out.commit();
   log.info("export: {} {} ({} steps, {}); wrote {} in {} ({} bytes) in {:.2f} s", options.solver,
            solvers::toString(solved.status), policy.steps(), describeTask(run.task), fmt::join(files, ", "),
            run.out_dir.string(), bytes, secondsSince(started));
@@ -185,9 +194,9 @@ Subcommand addExportCommand(CLI::App& parent) {
   addChoiceOption(*command, "--format", options->format, {"frames", "header"},
                   "frames: policy.frames for doggy deploy; header: doggy_config.h and doggy_gains.h; default: frames");
   command->footer(
-      "Exit status: 0 success; 1 the solver returned no policy or the policy guard refused it (summary.json says "
-      "why, no policy file is written) or an output could not be written; 2 bad option value, parameter file, "
-      "batting config or task (nothing is written).");
+      "Exit status: 0 success; 1 the solver returned no policy or the policy guard refused it (summary.json alone "
+      "says why: no policy file is written, and none of an earlier export stays in --out) or an output could not "
+      "be written; 2 bad option value, parameter file, batting config or task (nothing is written).");
   return Subcommand{command, [options](const CommandStreams& streams) { return runExport(*options, streams); }};
 }
 

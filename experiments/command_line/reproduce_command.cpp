@@ -339,12 +339,33 @@ void renderLogged(const OutputDirectory& out, const PngPlot& plot, const PlotDat
 
 // --- the tables -------------------------------------------------------------------------------
 
+/// The files of every reproduce part: the output set's core.
+const std::vector<std::string> kReportOutputs = {"config.yaml", "report.md", "summary.json"};
+
+/// Every file a table writes: the core and each row's trajectory and plot.
+std::vector<std::string> tableOutputs(const Table& table) {
+  std::vector<std::string> names = kReportOutputs;
+  for (const TableRow& row : table.rows) {
+    names.push_back(row.id + ".csv");
+    for (std::string& name : plotFileNames(row.id)) names.push_back(std::move(name));
+  }
+  return names;
+}
+
+/// Every file random-goals writes, with one seed or many (one folder may hold either).
+std::vector<std::string> randomGoalsOutputs() {
+  std::vector<std::string> names = kReportOutputs;
+  for (const char* name : {"goals.csv", "random-goals.csv", "solves.csv", "seeds.csv"}) names.emplace_back(name);
+  for (std::string& name : plotFileNames("random-goals")) names.push_back(std::move(name));
+  return names;
+}
+
 /// Runs one table into `out_dir`; returns whether every run was ok.
 bool reproduceTable(const ReproduceOptions& options, const ResolvedReproduce& run, const std::string& name,
                     const std::filesystem::path& out_dir, spdlog::logger& log) {
   const Clock::time_point started = Clock::now();
   const Table table = makeTable(name);
-  const OutputDirectory out = OutputDirectory::create(out_dir);
+  OutputDirectory out = OutputDirectory::create(out_dir, tableOutputs(table));
   out.writeFile("config.yaml", configYaml(options, run, name, out_dir));
 
   bool ok = true;
@@ -400,6 +421,7 @@ bool reproduceTable(const ReproduceOptions& options, const ResolvedReproduce& ru
   summary["rows"] = std::move(rows);
   summary["wall_time_s"] = secondsSince(started);
   writeSummary(out, summary);
+  out.commit();
   return ok;
 }
 
@@ -555,7 +577,7 @@ bool reproduceRandomGoals(const ReproduceOptions& options, const ResolvedReprodu
                           const std::filesystem::path& out_dir, spdlog::logger& log) {
   const std::string name = "random-goals";
   const Clock::time_point started = Clock::now();
-  const OutputDirectory out = OutputDirectory::create(out_dir);
+  OutputDirectory out = OutputDirectory::create(out_dir, randomGoalsOutputs());
   out.writeFile("config.yaml", configYaml(options, run, name, out_dir));
 
   const GoalSequenceSettings settings = randomGoalsSettings(run, options.solver);
@@ -586,6 +608,7 @@ bool reproduceRandomGoals(const ReproduceOptions& options, const ResolvedReprodu
   Summary summary = randomGoalsSummary(name, options, result, goals);
   summary["wall_time_s"] = secondsSince(started);
   writeSummary(out, summary);
+  out.commit();
   log.info("reproduce {}: {} goals, mean |error| position {} mm, velocity {} m/s (thesis: {} goals, {} mm, {} m/s)",
            name, goals.count, formatTriple(mean_p, 1e3, "{:.2f}"), formatTriple(mean_v, 1.0, "{:.3f}"), kThesisGoals,
            formatTriple(kThesisMeanPositionError_m, 1e3, "{:.2f}"),
@@ -757,13 +780,14 @@ bool reproduceRandomGoalSeeds(const ReproduceOptions& options, const ResolvedRep
     }
   }
   const SeedTotals totals = seedTotals(outcomes);
-  const OutputDirectory out = OutputDirectory::create(out_dir);
+  OutputDirectory out = OutputDirectory::create(out_dir, randomGoalsOutputs());
   out.writeFile("config.yaml", configYaml(options, run, "random-goals", out_dir));
   out.writeFile("seeds.csv", seedsCsv(outcomes));
   out.writeFile("report.md", seedsReport(options, run, outcomes, totals));
   Summary summary = seedsSummary(options, run, outcomes, totals);
   summary["wall_time_s"] = secondsSince(started);
   writeSummary(out, summary);
+  out.commit();
   log.info("reproduce random-goals: {} of {} seeds failed, {} solves failed, {} policies refused", totals.failed_seeds,
            outcomes.size(), totals.failed_solves, totals.refused_policies);
   return totals.failed_seeds == 0;
@@ -1133,7 +1157,8 @@ bool reproduceCalibration(const ReproduceOptions& options, const ResolvedReprodu
                           const std::filesystem::path& out_dir, spdlog::logger& log, const CommandStreams& streams) {
   const std::string name = "calibration";
   const Clock::time_point started = Clock::now();
-  const OutputDirectory out = OutputDirectory::create(out_dir);
+  // Its folders simulate/ and calibrate/ are the two commands' own output sets.
+  OutputDirectory out = OutputDirectory::create(out_dir, kReportOutputs);
   out.writeFile("config.yaml", configYaml(options, run, name, out_dir));
 
   const CalibrationOutcome outcome = runCalibrationCommands(options, run, out_dir, log, streams);
@@ -1144,6 +1169,7 @@ bool reproduceCalibration(const ReproduceOptions& options, const ResolvedReprodu
   Summary summary = calibrationSummary(options, run, outcome, figures);
   summary["wall_time_s"] = secondsSince(started);
   writeSummary(out, summary);
+  out.commit();
   log.info("reproduce {}: {}; {} of {} true values within 3 σ; Kalman filter vs calibrated states: max {} deg, {} "
            "deg/s (thesis < {} deg, < {} deg/s)",
            name, outcome.ok ? "identified" : "failure", figures.parameters.within_3_sigma, figures.parameters.count,
@@ -1176,7 +1202,8 @@ int reproduce(const ReproduceOptions& options, const ResolvedReproduce& run, spd
   if (run.name != "all") {
     ok = reproduceOne(options, run, run.name, run.out_dir, log, streams);
   } else {
-    const OutputDirectory out = OutputDirectory::create(run.out_dir);
+    // Each part's folder is its own output set, published as the part ends.
+    OutputDirectory out = OutputDirectory::create(run.out_dir, kReportOutputs);
     std::string index = fmt::format(
         "# doggy reproduce all\n\nThe results of the thesis the platform reproduces, each in its folder: the "
         "calibration and state estimation of chapter 4 and the simulation results of §5.5. Settings: seed {}, "
@@ -1207,6 +1234,7 @@ int reproduce(const ReproduceOptions& options, const ResolvedReproduce& run, spd
     summary["parts"] = std::move(parts);
     summary["wall_time_s"] = wall_time_s;
     writeSummary(out, summary);
+    out.commit();
   }
   log.info("reproduce {}: wrote {} in {:.2f} s", run.name, run.out_dir.string(), secondsSince(started));
   return ok ? kExitOk : kExitFailure;
@@ -1278,8 +1306,9 @@ Subcommand addReproduceCommand(CLI::App& parent) {
       ->type_name("SECONDS");
   command->footer(
       "Exit status: 0 success; 1 a run reported a solver or plant failure, or the calibration did not identify "
-      "the model (everything is written), or an output could not be written; 2 unknown name, bad option value, parameter file or batting config, or gnuplot "
-      "missing (nothing written). See experiments/command_line/reproduce_command.hpp for the files and summary keys.");
+      "the model (everything is written), or an output could not be written; 2 unknown name, bad option value, "
+      "parameter file or batting config, or gnuplot missing (nothing written). "
+      "See experiments/command_line/reproduce_command.hpp for the files and summary keys.");
   return Subcommand{command, [options](const CommandStreams& streams) { return runReproduce(*options, streams); }};
 }
 

@@ -404,12 +404,19 @@ Summary simulationSummary(const SimulateOptions& options, const ResolvedRun& run
   return summary;
 }
 
+/// Every file doggy simulate writes (the output set; a plant failure writes them all too).
+std::vector<std::string> simulateOutputs() {
+  std::vector<std::string> names = {"config.yaml", "simulation.csv", "log.csv", "summary.json"};
+  for (std::string& name : plotFileNames("simulation")) names.push_back(std::move(name));
+  return names;
+}
+
 int simulate(const SimulateOptions& options, const ResolvedRun& run, spdlog::logger& log,
              Clock::time_point started) {
   logRunStart(options, run, log);
   robot::Plant plant(run.parameters, plantOptions(options));
 
-  const OutputDirectory out = OutputDirectory::create(run.out_dir);
+  OutputDirectory out = OutputDirectory::create(run.out_dir, simulateOutputs());
   out.writeFile("config.yaml", configYaml(options, run));
 
   AtomicFile csv_file = out.open("simulation.csv");
@@ -436,6 +443,7 @@ int simulate(const SimulateOptions& options, const ResolvedRun& run, spdlog::log
 
   const std::string gnuplot_messages = renderPlot(out, makePlot(options, run), recorder.plot_data);
   if (!gnuplot_messages.empty()) log.warn("simulate: gnuplot: {}", distinctLines(gnuplot_messages));
+  out.commit();
 
   const double duration_s = recordedDuration_s(statistics);
   const double wall_time_s = outcome.wall_time_s;

@@ -536,14 +536,24 @@ std::string reportMarkdown(const ReportOptions& options, const ResolvedReport& r
   return md;
 }
 
+/// Every file doggy sweep report can write: the output set.
+std::vector<std::string> sweepReportOutputs() {
+  std::vector<std::string> names = {"evaluations.csv", "summary.json", "report.md"};
+  for (const char* plot : {"tradeoffs", "sensitivity"}) {
+    for (std::string& name : plotFileNames(plot)) names.push_back(std::move(name));
+  }
+  return names;
+}
+
 int report(const ReportOptions& options, const ResolvedReport& run, spdlog::logger& log) {
   const ReportFigures figures = reportFigures(run);
-  const OutputDirectory out = OutputDirectory::create(options.out_dir);
+  OutputDirectory out = OutputDirectory::create(options.out_dir, sweepReportOutputs());
   writeEvaluationsCsv(out, run.evaluations);
   writeTradeoffPlot(out, figures.list, figures.fronts, log);
   writeSensitivityPlot(out, figures.sensitivity, log);
   writeSummary(out, reportSummary(options, run, figures));
   out.writeFile("report.md", reportMarkdown(options, run, figures));
+  out.commit();
   log.info("sweep report: {} evaluations, {} configurations, {} on the torque-use Pareto front; wrote {}",
            run.evaluations.size(), figures.list.size(), figures.fronts[0].size(), out.path().string());
   return kExitOk;

@@ -94,9 +94,16 @@ int runTasksGenerate(const TasksGenerateOptions& options, const CommandStreams& 
       "tasks generate", streams, [&options] { return resolveTasksGenerate(options); },
       [&](const ResolvedTasksGenerate& run) {
         const std::shared_ptr<spdlog::logger> log = makeCommandLogger("tasks", streams.err);
+        // One file, not an output set: written aside and renamed over --out, nothing else touched.
         const std::filesystem::path parent = run.out_file.parent_path();
-        const OutputDirectory dir = OutputDirectory::create(parent.empty() ? std::filesystem::path(".") : parent);
-        dir.writeFile(run.out_file.filename().string(), run.text);
+        std::error_code error;
+        if (!parent.empty()) std::filesystem::create_directories(parent, error);
+        if (error) {
+          throw OutputError(fmt::format("{}: cannot create the folder: {}", parent.string(), error.message()));
+        }
+        AtomicFile file(run.out_file);
+        file.write(run.text);
+        file.commit();
         log->info("tasks generate: wrote {} tasks (seed {}) to {} in {:.2f} s", options.count, options.seed,
                  run.out_file.string(), secondsSince(started));
         return kExitOk;

@@ -433,6 +433,13 @@ Summary tuneSummary(const ResolvedTune& run, const Search& search, const SearchO
   return summary;
 }
 
+/// Every file doggy tune can write: the output set.
+std::vector<std::string> tuneOutputs() {
+  std::vector<std::string> names = {"weights.yaml", "history.csv", "report.md", "summary.json"};
+  for (std::string& name : plotFileNames("tune")) names.push_back(std::move(name));
+  return names;
+}
+
 /// No point evaluated: summary.json alone says why.
 int writeSearchFailure(const ResolvedTune& run, const std::string& failure, spdlog::logger& log) {
   log.error("tune: {}", failure);
@@ -441,7 +448,9 @@ int writeSearchFailure(const ResolvedTune& run, const std::string& failure, spdl
   summary["doggy_version"] = std::string(doggyVersion());
   summary["status"] = "failure";
   summary["message"] = failure;
-  writeSummary(OutputDirectory::create(run.out_dir), summary);
+  OutputDirectory out = OutputDirectory::create(run.out_dir, tuneOutputs());
+  writeSummary(out, summary);
+  out.commit();  // no weights.yaml of an earlier tuning stays beside it
   return kExitFailure;
 }
 
@@ -480,13 +489,14 @@ int tune(const ResolvedTune& run, spdlog::logger& log) {
   figures.start_held = statsOf(runPoint(run, run.held_out_search, start), run.config.objective);
   figures.tuned_held = statsOf(runPoint(run, run.held_out_search, tuned), run.config.objective);
 
-  const OutputDirectory out = OutputDirectory::create(run.out_dir);
+  OutputDirectory out = OutputDirectory::create(run.out_dir, tuneOutputs());
   out.writeFile("weights.yaml", problems::formatBattingConfig(tuned.config));
   writeHistory(out, s, search.history);
   writeProgressPlot(out, run, search.history, log);
   out.writeFile("report.md", reportMarkdown(run, search, best.values, figures.start_training, figures.start_held,
                                             figures.tuned_held, outcome.nlopt_result));
   writeSummary(out, tuneSummary(run, search, outcome, figures, started));
+  out.commit();
   log.info("tune: held-out objective {:.4g} with the start, {:.4g} tuned ({:.2f}x); wrote {} (weights.yaml, "
            "history.csv, summary.json, report.md, tune.png) in {}",
            figures.start_held.objective, figures.tuned_held.objective,
@@ -527,7 +537,8 @@ Subcommand addTuneCommand(CLI::App& parent) {
   command->footer(
       "Exit status: 0 the search ran (summary.json and report.md say whether the tuned weights beat the start on "
       "the held-out tasks); 1 NLopt failed or an output could not be written; 2 bad option, tune file or parameter "
-      "file, or gnuplot missing (nothing written). See experiments/command_line/tune_command.hpp for the files and keys.");
+      "file, or gnuplot missing (nothing written). See "
+      "experiments/command_line/tune_command.hpp for the files and keys.");
   return Subcommand{command, [options](const CommandStreams& streams) { return runTune(*options, streams); }};
 }
 

@@ -4,9 +4,13 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
+#include <csignal>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 #include <system_error>
 #include <utility>
 
@@ -36,13 +40,70 @@ std::filesystem::path withoutTrailingSeparators(const std::filesystem::path& pat
   return text;
 }
 
-/// Throws OutputError when `target` must not be replaced by a result file.
-void requireReplaceable(const std::filesystem::path& target) {
+/// Throws OutputError when `target` must not be replaced by a result file; the message names
+/// `shown_as`.
+void requireReplaceable(const std::filesystem::path& target, const std::filesystem::path& shown_as) {
   if (const std::string kind = nonRegularKind(target); !kind.empty()) {
     throw OutputError(fmt::format("{}: is {}, not a regular file; doggy replaces regular files only "
                                   "(remove it or write elsewhere)",
-                                  target.string(), kind));
+                                  shown_as.string(), kind));
   }
+}
+
+void requireReplaceable(const std::filesystem::path& target) { requireReplaceable(target, target); }
+
+/// The prefix of a staging folder's name; its pid and a serial follow: ".doggy-staging-<pid>-<n>".
+constexpr std::string_view kStagingPrefix = ".doggy-staging-";
+
+/// A file name of an output set: not empty, no separator, not hidden (hidden names are doggy's
+/// own: temporaries, staging folders, the manifest).
+bool isPlainName(std::string_view name) {
+  return !name.empty() && name.front() != '.' && name.find('/') == std::string_view::npos &&
+         name.find('\0') == std::string_view::npos;
+}
+
+/// The process that owns the staging folder `name`, or 0 if `name` is not one.
+pid_t stagingOwner(std::string_view name) {
+  if (name.substr(0, kStagingPrefix.size()) != kStagingPrefix) return 0;
+  name.remove_prefix(kStagingPrefix.size());
+  long pid = 0;
+  for (const char c : name.substr(0, name.find('-'))) {
+    if (c < '0' || c > '9' || pid > 1L << 40) return 0;
+    pid = 10 * pid + (c - '0');
+  }
+  return static_cast<pid_t>(pid);
+}
+
+/// Staging folders of runs that no longer exist (killed with SIGKILL, a power loss); the
+/// process's own are left alone (another output set of this run may be using one).
+void removeAbandonedStagingFolders(const std::filesystem::path& dir) {
+  std::vector<std::filesystem::path> abandoned;
+  std::error_code error;
+  for (std::filesystem::directory_iterator it(dir, error), end; !error && it != end; it.increment(error)) {
+    const pid_t owner = stagingOwner(it->path().filename().string());
+    if (owner <= 0 || owner == ::getpid()) continue;
+    if (::kill(owner, 0) == 0 || errno != ESRCH) continue;  // running, or not ours to ask
+    if (it->symlink_status(error).type() == std::filesystem::file_type::directory) abandoned.push_back(it->path());
+  }
+  for (const std::filesystem::path& folder : abandoned) removeFolderOfFiles(folder.c_str());
+}
+
+/// Removes `file` if it is a regular file (anything else was not written by doggy).
+void removeRegularFile(const std::filesystem::path& file) {
+  struct stat info {};
+  if (::lstat(file.c_str(), &info) != 0 || !S_ISREG(info.st_mode)) return;
+  if (::unlink(file.c_str()) != 0 && errno != ENOENT) {
+    throw OutputError(fmt::format("{}: cannot remove this file of the earlier output set: {}", file.string(),
+                                  errnoText(errno)));
+  }
+}
+
+/// Makes the renames in `folder` durable (a power loss must not undo them after the command ended).
+void syncFolder(const std::filesystem::path& folder) {
+  const int descriptor = ::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (descriptor < 0) return;
+  static_cast<void>(::fsync(descriptor));
+  ::close(descriptor);
 }
 
 }  // namespace
@@ -67,30 +128,38 @@ std::string nonRegularKind(const std::filesystem::path& path) {
   return "not a regular file";
 }
 
-AtomicFile::AtomicFile(std::filesystem::path target) : target_(std::move(target)) {
-  requireReplaceable(target_);
+AtomicFile::AtomicFile(std::filesystem::path target, std::filesystem::path shown_as)
+    : target_(std::move(target)), shown_as_(shown_as.empty() ? target_ : std::move(shown_as)) {
+  requireReplaceable(target_, shown_as_);
   for (unsigned attempt = 0; attempt < 100; ++attempt) {
     temporary_ = temporaryPath(target_, attempt);
+    const DeferredInterrupts deferred;  // the file and its registration appear together
+    InterruptCleanup cleanup(temporary_, InterruptCleanup::Kind::kFile);
     descriptor_ = ::open(temporary_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-    if (descriptor_ >= 0) break;
+    if (descriptor_ >= 0) {
+      temporary_cleanup_.emplace(std::move(cleanup));
+      break;
+    }
     if (errno != EEXIST) {
-      throw OutputError(
-          fmt::format("{}: cannot create file: {}", target_.string(), errnoText(errno)));
+      throw OutputError(fmt::format("{}: cannot create file: {}", shown(), errnoText(errno)));
     }
   }
   if (descriptor_ < 0) {
-    throw OutputError(
-        fmt::format("{}: cannot create a temporary file beside it", target_.string()));
+    throw OutputError(fmt::format("{}: cannot create a temporary file beside it", shown()));
   }
   buffer_.reserve(kBufferBytes);
 }
 
 AtomicFile::AtomicFile(AtomicFile&& other) noexcept
     : target_(std::move(other.target_)),
+      shown_as_(std::move(other.shown_as_)),
       temporary_(std::move(other.temporary_)),
+      temporary_cleanup_(std::move(other.temporary_cleanup_)),
       descriptor_(std::exchange(other.descriptor_, -1)),
       buffer_(std::move(other.buffer_)),
-      committed_(std::exchange(other.committed_, true)) {}
+      committed_(std::exchange(other.committed_, true)) {
+  other.temporary_cleanup_.reset();
+}
 
 AtomicFile::~AtomicFile() {
   if (!committed_) discard();
@@ -105,6 +174,7 @@ void AtomicFile::discard() noexcept {
     std::error_code ignored;
     std::filesystem::remove(temporary_, ignored);
   }
+  temporary_cleanup_.reset();
 }
 
 void AtomicFile::write(std::string_view text) {
@@ -119,7 +189,7 @@ void AtomicFile::flushBuffer() {
     const ssize_t result = ::write(descriptor_, buffer_.data() + written, buffer_.size() - written);
     if (result < 0) {
       if (errno == EINTR) continue;
-      throw OutputError(fmt::format("{}: cannot write: {}", target_.string(), errnoText(errno)));
+      throw OutputError(fmt::format("{}: cannot write: {}", shown(), errnoText(errno)));
     }
     written += static_cast<std::size_t>(result);
   }
@@ -131,22 +201,27 @@ void AtomicFile::commit() {
   flushBuffer();
   // Sync before the rename: otherwise a power loss can persist the rename but not the data.
   if (::fsync(descriptor_) != 0) {
-    throw OutputError(fmt::format("{}: cannot sync: {}", target_.string(), errnoText(errno)));
+    throw OutputError(fmt::format("{}: cannot sync: {}", shown(), errnoText(errno)));
   }
   const int descriptor = std::exchange(descriptor_, -1);
   if (::close(descriptor) != 0) {
-    throw OutputError(fmt::format("{}: cannot close: {}", target_.string(), errnoText(errno)));
+    throw OutputError(fmt::format("{}: cannot close: {}", shown(), errnoText(errno)));
   }
   // Again just before the rename: something may have been put there while the file was written.
   // (An uncommitted AtomicFile removes its temporary file when destroyed.)
-  requireReplaceable(target_);
+  requireReplaceable(target_, shown_as_);
   std::error_code error;
   std::filesystem::rename(temporary_, target_, error);
   if (error) {
-    throw OutputError(fmt::format("{}: cannot rename the finished file into place: {}",
-                                  target_.string(), error.message()));
+    throw OutputError(fmt::format("{}: cannot rename the finished file into place: {}", shown(),
+                                  error.message()));
   }
   committed_ = true;
+  temporary_cleanup_.reset();
+}
+
+std::vector<std::string> plotFileNames(std::string_view name) {
+  return {fmt::format("{}.png", name), fmt::format("{}.dat", name), fmt::format("{}.gp", name)};
 }
 
 std::string OutputDirectory::problemWith(const std::filesystem::path& dir) {
@@ -165,7 +240,7 @@ std::string OutputDirectory::problemWith(const std::filesystem::path& dir) {
   return {};
 }
 
-OutputDirectory OutputDirectory::create(const std::filesystem::path& dir) {
+OutputDirectory OutputDirectory::create(const std::filesystem::path& dir, std::vector<std::string> command_outputs) {
   if (std::string problem = problemWith(dir); !problem.empty()) throw OutputError(problem);
   std::error_code error;
   std::filesystem::create_directories(dir, error);
@@ -173,13 +248,138 @@ OutputDirectory OutputDirectory::create(const std::filesystem::path& dir) {
     throw OutputError(
         fmt::format("{}: cannot create the output folder: {}", dir.string(), error.message()));
   }
-  return OutputDirectory(dir);
+  removeAbandonedStagingFolders(dir);
+  OutputDirectory out(dir, std::move(command_outputs));
+  out.startStaging();
+  return out;
 }
+
+OutputDirectory::OutputDirectory(std::filesystem::path path, std::vector<std::string> command_outputs)
+    : path_(std::move(path)), command_outputs_(std::move(command_outputs)) {}
+
+void OutputDirectory::startStaging() {
+  static std::atomic<unsigned> serial{0};
+  for (unsigned attempt = 0; attempt < 100; ++attempt) {
+    staging_ = path_ / fmt::format("{}{}-{}", kStagingPrefix, static_cast<long>(::getpid()), serial.fetch_add(1));
+    const DeferredInterrupts deferred;  // the folder and its registration appear together
+    InterruptCleanup cleanup(staging_, InterruptCleanup::Kind::kFolderOfFiles);
+    if (::mkdir(staging_.c_str(), 0777) == 0) {
+      staging_cleanup_.emplace(std::move(cleanup));
+      return;
+    }
+    if (errno != EEXIST) {
+      throw OutputError(fmt::format("{}: cannot create the staging folder for the outputs: {}", path_.string(),
+                                    errnoText(errno)));
+    }
+  }
+  throw OutputError(fmt::format("{}: cannot create a staging folder for the outputs", path_.string()));
+}
+
+OutputDirectory::OutputDirectory(OutputDirectory&& other) noexcept
+    : path_(std::move(other.path_)),
+      staging_(std::move(other.staging_)),
+      command_outputs_(std::move(other.command_outputs_)),
+      staging_cleanup_(std::move(other.staging_cleanup_)),
+      committed_(std::exchange(other.committed_, true)) {
+  other.staging_cleanup_.reset();
+}
+
+OutputDirectory::~OutputDirectory() {
+  if (!committed_) discardStaging();
+}
+
+void OutputDirectory::discardStaging() noexcept {
+  if (!staging_cleanup_) return;
+  std::error_code ignored;
+  std::filesystem::remove_all(staging_, ignored);
+  staging_cleanup_.reset();
+}
+
+std::filesystem::path OutputDirectory::stage(std::string_view name) const {
+  if (!isPlainName(name)) throw std::logic_error(fmt::format("OutputDirectory: '{}' is not a plain file name", name));
+  if (committed_) throw std::logic_error("OutputDirectory: a file staged after commit");
+  requireReplaceable(path_ / name);
+  return staging_ / name;
+}
+
+AtomicFile OutputDirectory::open(std::string_view name) const { return AtomicFile(stage(name), path_ / name); }
 
 void OutputDirectory::writeFile(std::string_view name, std::string_view content) const {
   AtomicFile file = open(name);
   file.write(content);
   file.commit();
+}
+
+std::vector<std::string> OutputDirectory::stagedNames() const {
+  std::vector<std::string> names;
+  for (const std::filesystem::directory_entry& entry : std::filesystem::directory_iterator(staging_)) {
+    const std::string name = entry.path().filename().string();
+    // Hidden names are temporaries of files never finished (gnuplot's, an AtomicFile's).
+    if (isPlainName(name) && entry.is_regular_file() && !entry.is_symlink()) names.push_back(name);
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+std::vector<std::string> OutputDirectory::earlierSet() const {
+  std::vector<std::string> names;
+  const std::filesystem::path manifest = path_ / kManifestName;
+  std::error_code error;
+  if (std::filesystem::is_regular_file(std::filesystem::symlink_status(manifest, error))) {
+    std::ifstream stream(manifest);
+    for (std::string line; std::getline(stream, line);) {
+      // A comment, or a line that is not a plain file name (a path, a hidden name), removes nothing.
+      if (isPlainName(line) && line.front() != '#') names.push_back(line);
+    }
+  } else {
+    names = command_outputs_;
+  }
+  std::sort(names.begin(), names.end());
+  names.erase(std::unique(names.begin(), names.end()), names.end());
+  return names;
+}
+
+void OutputDirectory::writeManifest(const std::vector<std::string>& names) const {
+  std::string text =
+      "# doggy: the files of the last doggy run in this folder, one output set (docs/file-formats.md).\n"
+      "# The next doggy run writing here removes those of them it does not write; other files stay.\n";
+  for (const std::string& name : names) text += name + '\n';
+  AtomicFile file(path_ / kManifestName);
+  file.write(text);
+  file.commit();
+}
+
+void OutputDirectory::moveIntoPlace(const std::vector<std::string>& staged) const {
+  for (const std::string& name : staged) {
+    std::error_code error;
+    std::filesystem::rename(staging_ / name, path_ / name, error);
+    if (error) {
+      throw OutputError(fmt::format("{}: cannot move the finished file into place: {}", (path_ / name).string(),
+                                    error.message()));
+    }
+  }
+}
+
+void OutputDirectory::commit() {
+  if (committed_) throw std::logic_error("OutputDirectory::commit called twice");
+  const std::vector<std::string> staged = stagedNames();
+  const DeferredInterrupts deferred;
+  // Every target is checked before anything changes: a refusal leaves the earlier set whole.
+  for (const std::string& name : staged) requireReplaceable(path_ / name);
+  requireReplaceable(path_ / kManifestName);
+  const std::vector<std::string> earlier = earlierSet();
+  std::vector<std::string> both;
+  std::set_union(earlier.begin(), earlier.end(), staged.begin(), staged.end(), std::back_inserter(both));
+  // Listed before anything moves, so that even a commit cut short leaves every file named.
+  writeManifest(both);
+  std::vector<std::string> stale;
+  std::set_difference(earlier.begin(), earlier.end(), staged.begin(), staged.end(), std::back_inserter(stale));
+  for (const std::string& name : stale) removeRegularFile(path_ / name);
+  moveIntoPlace(staged);
+  if (both != staged) writeManifest(staged);
+  syncFolder(path_);
+  committed_ = true;
+  discardStaging();
 }
 
 }  // namespace doggy::experiments

@@ -13,6 +13,8 @@
 
 #include <fmt/format.h>
 
+#include "interrupt_cleanup.hpp"
+
 extern char** environ;
 
 namespace doggy::experiments {
@@ -95,18 +97,21 @@ GnuplotRun runGnuplot(const std::filesystem::path& gnuplot, const std::filesyste
   ::close(std::exchange(resources.pipe_write, -1));
 
   GnuplotRun run;
-  char buffer[4096];
-  for (;;) {
-    const ssize_t count = ::read(resources.pipe_read, buffer, sizeof buffer);
-    if (count > 0) {
-      run.stderr_text.append(buffer, static_cast<std::size_t>(count));
-    } else if (count == 0 || errno != EINTR) {
-      break;
-    }
-  }
   int status = 0;
-  while (::waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) throw PlotError(fmt::format("waiting for gnuplot: {}", errnoText(errno)));
+  {
+    const RunningChild running(pid);  // a stopping signal kills it before removing its folder
+    char buffer[4096];
+    for (;;) {
+      const ssize_t count = ::read(resources.pipe_read, buffer, sizeof buffer);
+      if (count > 0) {
+        run.stderr_text.append(buffer, static_cast<std::size_t>(count));
+      } else if (count == 0 || errno != EINTR) {
+        break;
+      }
+    }
+    while (::waitpid(pid, &status, 0) < 0) {
+      if (errno != EINTR) throw PlotError(fmt::format("waiting for gnuplot: {}", errnoText(errno)));
+    }
   }
   run.exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return run;
@@ -223,36 +228,30 @@ std::string gnuplotScript(const PngPlot& plot) {
 std::string renderPlot(const OutputDirectory& dir, const PngPlot& plot, const PlotData& data) {
   const std::filesystem::path gnuplot = requireGnuplot();
   const std::string script_name = plot.name + ".gp";
-  const std::string png_name = plot.name + ".png";
+  const std::filesystem::path png = dir.stage(plot.name + ".png");
   dir.writeFile(plot.name + ".dat", data.format());
   dir.writeFile(script_name, gnuplotScript(plot));
 
-  const std::string temporary_name =
-      fmt::format(".{}.tmp-{}", png_name, static_cast<long>(::getpid()));
-  const std::filesystem::path temporary = dir.file(temporary_name);
-  const GnuplotRun run = runGnuplot(gnuplot, dir.path(), script_name, temporary_name);
+  // gnuplot draws in the staging folder, so a signal's cleanup takes its half-drawn file too.
+  const std::string temporary_name = fmt::format(".{}.tmp-{}", png.filename().string(), static_cast<long>(::getpid()));
+  const std::filesystem::path temporary = dir.stagingPath() / temporary_name;
+  const GnuplotRun run = runGnuplot(gnuplot, dir.stagingPath(), script_name, temporary_name);
   std::error_code error;
   if (run.exit_status != 0 || !std::filesystem::is_regular_file(temporary, error)) {
     std::filesystem::remove(temporary, error);
     const std::string detail = lastLine(run.stderr_text);
     const std::string status =
         run.exit_status > 0 ? fmt::format(" (exit status {})", run.exit_status) : std::string();
-    throw PlotError(fmt::format("gnuplot failed on {}{}{}", dir.file(script_name).string(), status,
+    throw PlotError(fmt::format("gnuplot failed on {}{}{}", (dir.path() / script_name).string(), status,
                                 detail.empty() ? std::string() : ": " + detail));
   }
   syncFile(temporary);
-  // Only a regular file is ever replaced (a link planted as the PNG keeps its target).
-  if (const std::string kind = nonRegularKind(dir.file(png_name)); !kind.empty()) {
-    std::filesystem::remove(temporary, error);
-    throw OutputError(fmt::format("{}: is {}, not a regular file; only regular files are replaced",
-                                  dir.file(png_name).string(), kind));
-  }
-  std::filesystem::rename(temporary, dir.file(png_name), error);
+  std::filesystem::rename(temporary, png, error);
   if (error) {
     const std::string reason = error.message();
     std::filesystem::remove(temporary, error);
     throw OutputError(fmt::format("{}: cannot rename the finished plot into place: {}",
-                                  dir.file(png_name).string(), reason));
+                                  (dir.path() / png.filename()).string(), reason));
   }
   return run.stderr_text;
 }

@@ -87,7 +87,10 @@ TEST_F(DoggyBat, WritesConfigCsvSummaryAndPlot) {
     EXPECT_TRUE(fs::is_regular_file(out / file)) << file;
   }
   for (const fs::directory_entry& entry : fs::directory_iterator(out)) {
-    EXPECT_NE(entry.path().filename().string().front(), '.') << "temporary file left: " << entry.path();
+    const std::string name = entry.path().filename().string();
+    if (name != ".doggy-outputs") {
+      EXPECT_NE(name.front(), '.') << "temporary file left: " << entry.path();
+    }
   }
 
   // summary.json: the documented keys, in order, and the thesis task at its defaults.

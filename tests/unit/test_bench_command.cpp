@@ -135,7 +135,10 @@ TEST_F(DoggyBench, TlocAndNloptOnTwoTasksWriteEveryOutput) {
     EXPECT_TRUE(fs::is_regular_file(out / file)) << file;
   }
   for (const fs::directory_entry& entry : fs::directory_iterator(out)) {
-    EXPECT_NE(entry.path().filename().string().front(), '.') << "temporary file left: " << entry.path();
+    const std::string name = entry.path().filename().string();
+    if (name != ".doggy-outputs") {
+      EXPECT_NE(name.front(), '.') << "temporary file left: " << entry.path();
+    }
   }
   // Progress: one line per (task, solver) with done/total and the ETA.
   EXPECT_NE(result.err.find("[1/4] task-001 tloc"), std::string::npos) << result.err;

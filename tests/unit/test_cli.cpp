@@ -13,6 +13,7 @@
 #include <cctype>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
@@ -138,9 +139,12 @@ TEST_F(DoggyCli, SimulateWritesConfigCsvSummaryAndPlot) {
                            "simulation.gp", "simulation.dat"}) {
     EXPECT_TRUE(fs::is_regular_file(out / file)) << file;
   }
-  // No temporary files left behind.
+  // No temporary files left behind; the one hidden file is the set's manifest.
   for (const fs::directory_entry& entry : fs::directory_iterator(out)) {
-    EXPECT_NE(entry.path().filename().string().front(), '.') << entry.path();
+    const std::string name = entry.path().filename().string();
+    if (name != ".doggy-outputs") {
+      EXPECT_NE(name.front(), '.') << entry.path();
+    }
   }
   // The progress log: a start line with the settings and an end line with the output path.
   EXPECT_NE(result.err.find("chirp"), std::string::npos) << result.err;
@@ -532,25 +536,44 @@ TEST_F(DoggyCli, ALinkPlantedAsAPlotIsNotReplaced) {
   EXPECT_TRUE(temporaryFilesIn(out).empty());
 }
 
-// The check is made again just before the rename: a link that appears while the file is being
-// written is not replaced either, and the temporary file is removed.
+// The check is made again just before the set is published: a link that appears in the output
+// folder while the set is written is not replaced either, and the staging folder is removed.
+TEST_F(DoggyCli, TheOutputSetRefusesALinkThatAppearsBeforeTheCommit) {
+  const fs::path victim = writeFile("victim.txt", "keep me");
+  const fs::path out = path("out");
+  {
+    doggy::experiments::OutputDirectory dir = doggy::experiments::OutputDirectory::create(out);
+    dir.writeFile("result.txt", "new contents");
+    fs::create_symlink(victim, out / "result.txt");
+    EXPECT_THROW(dir.commit(), doggy::experiments::OutputError);
+  }
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(out / "result.txt")));
+  EXPECT_EQ(readFile(victim), "keep me");
+  EXPECT_TRUE(temporaryFilesIn(out).empty());
+  EXPECT_EQ(std::distance(fs::directory_iterator(out), fs::directory_iterator()), 1) << "a staging folder is left";
+  // A regular file there is replaced as before.
+  fs::remove(out / "result.txt");
+  for (const char* contents : {"old", "new"}) {
+    doggy::experiments::OutputDirectory dir = doggy::experiments::OutputDirectory::create(out);
+    dir.writeFile("result.txt", contents);
+    dir.commit();
+  }
+  EXPECT_EQ(readFile(out / "result.txt"), "new");
+}
+
+// An AtomicFile alone (doggy tasks generate's one file) checks its target again before the rename.
 TEST_F(DoggyCli, AtomicFileRefusesALinkThatAppearsBeforeTheRename) {
   const fs::path victim = writeFile("victim.txt", "keep me");
-  const doggy::experiments::OutputDirectory dir = doggy::experiments::OutputDirectory::create(path("out"));
+  const fs::path target = path("result.txt");
   {
-    doggy::experiments::AtomicFile file = dir.open("result.txt");
+    doggy::experiments::AtomicFile file(target);
     file.write("new contents");
-    fs::create_symlink(victim, dir.file("result.txt"));
+    fs::create_symlink(victim, target);
     EXPECT_THROW(file.commit(), doggy::experiments::OutputError);
   }
-  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(dir.file("result.txt"))));
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(target)));
   EXPECT_EQ(readFile(victim), "keep me");
-  EXPECT_TRUE(temporaryFilesIn(dir.path()).empty());
-  // A regular file there is replaced as before.
-  fs::remove(dir.file("result.txt"));
-  dir.writeFile("result.txt", "old");
-  dir.writeFile("result.txt", "new");
-  EXPECT_EQ(readFile(dir.file("result.txt")), "new");
+  EXPECT_TRUE(temporaryFilesIn(root_).empty());
 }
 
 // --- nothing silently changed (issue 15 §4) ---------------------------------------------------
