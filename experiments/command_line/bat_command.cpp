@@ -468,7 +468,8 @@ Subcommand addBatCommand(CLI::App& parent) {
       "folder to restyle).\n"
       "Exit status: 0 success; 1 a solve or the plant failed (all outputs are written and summary.json's "
       "status names the failure) or an output could not be written; 2 bad option value, parameter file, "
-      "batting config or task, or gnuplot missing (nothing is written, the output folder is not created).");
+      "batting config or task, an --out that cannot be written, or gnuplot missing (nothing is written, the "
+      "output folder is not created).");
 
   return Subcommand{command, [options](const CommandStreams& streams) { return runBat(*options, streams); }};
 }

@@ -923,7 +923,8 @@ Subcommand addBenchCommand(CLI::App& parent) {
       "Exit status: 0 every run succeeded; 1 a solve or a plant run failed (all outputs are written; "
       "results.csv and summary.json say which) or an output could not be written; 2 bad option value "
       "(unknown solver, bad number), unreadable or malformed task file, bad parameter file or batting config, "
-      "or gnuplot missing (nothing is written, the output folder is not created).");
+      "an --out that cannot be written (checked before any run), or gnuplot missing (nothing is written, the "
+      "output folder is not created).");
 
   return Subcommand{command, [options](const CommandStreams& streams) { return runBench(*options, streams); }};
 }

@@ -687,7 +687,7 @@ Subcommand addCalibrateCommand(CLI::App& parent) {
       "Exit status: 0 converged; 1 the calibration did not converge (summary.json and solver_report.txt say why; "
       "no parameters.yaml is written, and none of an earlier run stays in --out) or an output could not be "
       "written; 2 bad option value, log or parameter file (the message names the file, line and problem; nothing "
-      "is written), or gnuplot missing.");
+      "is written), an --out that cannot be written, or gnuplot missing.");
   return Subcommand{command, [options](const CommandStreams& streams) { return runCalibrate(*options, streams); }};
 }
 

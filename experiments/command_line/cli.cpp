@@ -44,7 +44,7 @@ int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream&
   app.footer(
       "Run 'doggy <subcommand> --help' for a subcommand's options.\n"
       "Exit status: 0 success; 1 the run failed (its outputs say why); 2 usage error (bad "
-      "option, parameter or input file; nothing written).\n"
+      "option, parameter or input file, an --out that cannot be written; nothing written).\n"
       "A command's files in --out are one set: a failed run leaves none of an earlier run's beside its own; "
       "one stopped by SIGINT or SIGTERM, or unable to write, leaves the earlier set as it was and no temporary "
       "file (docs/file-formats.md).");

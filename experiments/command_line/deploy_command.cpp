@@ -300,8 +300,8 @@ Subcommand addDeployCommand(CLI::App& parent) {
       ->type_name("DIR");
   command->footer(
       "Exit status: 0 every step played in schedule mode; 1 a link failure, a device not idle, or fallback while "
-      "the policy played (states.csv and summary.json say what happened); 2 bad option, policy file or device "
-      "(nothing is sent or written).");
+      "the policy played (states.csv and summary.json say what happened); 2 bad option, policy file or device, "
+      "or an --out that cannot be written (nothing is sent or written).");
   return Subcommand{command, [options](const CommandStreams& streams) { return runDeploy(*options, streams); }};
 }
 

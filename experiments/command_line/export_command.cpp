@@ -196,7 +196,8 @@ Subcommand addExportCommand(CLI::App& parent) {
   command->footer(
       "Exit status: 0 success; 1 the solver returned no policy or the policy guard refused it (summary.json alone "
       "says why: no policy file is written, and none of an earlier export stays in --out) or an output could not "
-      "be written; 2 bad option value, parameter file, batting config or task (nothing is written).");
+      "be written; 2 bad option value, parameter file, batting config or task, or an --out that cannot be "
+      "written (nothing is written).");
   return Subcommand{command, [options](const CommandStreams& streams) { return runExport(*options, streams); }};
 }
 

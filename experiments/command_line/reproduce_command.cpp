@@ -1307,7 +1307,7 @@ Subcommand addReproduceCommand(CLI::App& parent) {
   command->footer(
       "Exit status: 0 success; 1 a run reported a solver or plant failure, or the calibration did not identify "
       "the model (everything is written), or an output could not be written; 2 unknown name, bad option value, "
-      "parameter file or batting config, or gnuplot missing (nothing written). "
+      "parameter file or batting config, an --out that cannot be written, or gnuplot missing (nothing written). "
       "See experiments/command_line/reproduce_command.hpp for the files and summary keys.");
   return Subcommand{command, [options](const CommandStreams& streams) { return runReproduce(*options, streams); }};
 }

@@ -531,8 +531,8 @@ Subcommand addSimulateCommand(CLI::App& parent) {
       "run 'gnuplot simulation.gp' in that folder to restyle).\n"
       "Exit status: 0 success; 1 the plant failed (what was simulated up to the failure is "
       "written and summary.json's status names the failure) or an output could not be written; "
-      "2 bad option value, parameter file or profile file, or gnuplot missing (nothing is "
-      "written, the output folder is not created).");
+      "2 bad option value, parameter file or profile file, an --out that cannot be written, or "
+      "gnuplot missing (nothing is written, the output folder is not created).");
 
   return Subcommand{
       command, [options](const CommandStreams& streams) { return runSimulate(*options, streams); }};

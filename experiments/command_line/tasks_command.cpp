@@ -50,11 +50,8 @@ ResolvedTasksGenerate resolveTasksGenerate(const TasksGenerateOptions& options) 
   if (std::filesystem::exists(out, error) && !options.force) {
     throw UsageError(fmt::format("--out: {} exists; pass --force to replace it", out.string()));
   }
-  if (!out.parent_path().empty()) {
-    if (std::string problem = OutputDirectory::problemWith(out.parent_path()); !problem.empty()) {
-      throw UsageError("--out: " + problem);
-    }
-  }
+  const std::filesystem::path parent = out.parent_path().empty() ? std::filesystem::path(".") : out.parent_path();
+  if (std::string problem = OutputDirectory::problemWith(parent); !problem.empty()) throw UsageError("--out: " + problem);
 
   const std::filesystem::path params_file = orDefault(options.params_file, robot::defaultParameterFile());
   const std::filesystem::path config_file = orDefault(options.config_file, problems::defaultBattingConfigFile());
@@ -148,8 +145,8 @@ Subcommand addTasksCommand(CLI::App& parent) {
       ->type_name("FILE");
   generate->footer(
       "Exit status: 0 success; 1 the file could not be written; 2 bad option value, --out exists (without "
-      "--force) or is not a regular file (a folder, link, device, fifo or socket), bad parameter file or batting "
-      "config (nothing is written).");
+      "--force) or is not a regular file (a folder, link, device, fifo or socket), a folder that cannot be "
+      "written, bad parameter file or batting config (nothing is written).");
 
   return Subcommand{tasks, [options, generate](const CommandStreams& streams) {
                       if (!generate->parsed()) {

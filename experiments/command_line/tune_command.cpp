@@ -537,7 +537,7 @@ Subcommand addTuneCommand(CLI::App& parent) {
   command->footer(
       "Exit status: 0 the search ran (summary.json and report.md say whether the tuned weights beat the start on "
       "the held-out tasks); 1 NLopt failed or an output could not be written; 2 bad option, tune file or parameter "
-      "file, or gnuplot missing (nothing written). See "
+      "file, an --out that cannot be written, or gnuplot missing (nothing written). See "
       "experiments/command_line/tune_command.hpp for the files and keys.");
   return Subcommand{command, [options](const CommandStreams& streams) { return runTune(*options, streams); }};
 }

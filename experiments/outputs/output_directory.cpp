@@ -62,6 +62,27 @@ bool isPlainName(std::string_view name) {
          name.find('\0') == std::string_view::npos;
 }
 
+/// `dir`, or the nearest folder above it that exists (where create_directories would start).
+std::filesystem::path nearestExistingAncestor(const std::filesystem::path& dir) {
+  std::filesystem::path candidate = withoutTrailingSeparators(dir);
+  struct stat info {};
+  while (!candidate.empty() && ::lstat(candidate.c_str(), &info) != 0) {
+    const std::filesystem::path parent = candidate.parent_path();
+    if (parent == candidate) break;
+    candidate = parent;
+  }
+  return candidate.empty() ? std::filesystem::path(".") : candidate;
+}
+
+/// Why no file can be created in `folder` (for --out `dir`), or "".
+std::string unwritableFolderProblem(const std::filesystem::path& dir, const std::filesystem::path& folder) {
+  // The effective ids decide, as for the writes themselves; a read-only file system gives EROFS.
+  if (::faccessat(AT_FDCWD, folder.c_str(), W_OK | X_OK, AT_EACCESS) == 0) return {};
+  const std::string reason = errnoText(errno);
+  if (folder == dir) return fmt::format("--out {}: the folder is not writable ({})", dir.string(), reason);
+  return fmt::format("--out {}: cannot be created: {} is not writable ({})", dir.string(), folder.string(), reason);
+}
+
 /// The process that owns the staging folder `name`, or 0 if `name` is not one.
 pid_t stagingOwner(std::string_view name) {
   if (name.substr(0, kStagingPrefix.size()) != kStagingPrefix) return 0;
@@ -227,7 +248,7 @@ std::vector<std::string> plotFileNames(std::string_view name) {
 std::string OutputDirectory::problemWith(const std::filesystem::path& dir) {
   if (dir.empty()) return "--out: the output folder must not be empty";
   const std::string kind = nonRegularKind(dir);
-  if (kind == "a folder") return {};
+  if (kind == "a folder") return unwritableFolderProblem(dir, dir);
   // A link, even to a folder, is refused: the files would be replaced wherever it points.
   if (kind.rfind("a symbolic link", 0) == 0) {
     return fmt::format("--out {}: is {}; name a real folder, not a link", dir.string(), kind);
@@ -237,7 +258,11 @@ std::string OutputDirectory::problemWith(const std::filesystem::path& dir) {
   if (std::filesystem::is_regular_file(std::filesystem::symlink_status(withoutTrailingSeparators(dir), error))) {
     return fmt::format("--out {}: exists and is not a folder (it is a regular file)", dir.string());
   }
-  return {};
+  const std::filesystem::path ancestor = nearestExistingAncestor(dir);
+  if (!std::filesystem::is_directory(ancestor, error)) {
+    return fmt::format("--out {}: cannot be created: {} is not a folder", dir.string(), ancestor.string());
+  }
+  return unwritableFolderProblem(dir, ancestor);
 }
 
 OutputDirectory OutputDirectory::create(const std::filesystem::path& dir, std::vector<std::string> command_outputs) {

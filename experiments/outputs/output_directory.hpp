@@ -103,10 +103,11 @@ class OutputDirectory {
   /// The manifest: the names of the set the last committed run left in the folder.
   static constexpr std::string_view kManifestName = ".doggy-outputs";
 
-  /// Why `dir` cannot be an output folder (it is empty, or something other than a folder sits
-  /// there: a file, fifo, device, or a symbolic link even to a folder), or "" if it can. Creates
-  /// nothing: subcommands call it while validating, before they write anything, and report the
-  /// reason as a usage error.
+  /// Why `dir` cannot be an output folder, or "" if it can: it is empty; something other than a
+  /// folder sits there (a file, fifo, device, or a symbolic link even to a folder); or the folder,
+  /// or the nearest existing folder above it where it would be created, does not take new files
+  /// (no write permission, a read-only file system). Creates nothing: subcommands call it while
+  /// validating, before they run or write anything, and report the reason as a usage error.
   static std::string problemWith(const std::filesystem::path& dir);
 
   /// Creates the folder and its parents if missing, removes the staging folders that runs which

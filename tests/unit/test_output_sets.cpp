@@ -1,11 +1,13 @@
 // A command's files in --out are one set (issue 15 §2): a failed run leaves nothing of an earlier
 // set that the next step would consume (export's policy.frames, calibrate's parameters.yaml), an
 // output error leaves the earlier set as it was, SIGTERM and SIGINT leave no temporary and either
-// the whole earlier set or the whole new one, and files doggy did not write stay. The signal tests
-// run the command in a forked child and stop it at seeded random moments of its compute and write
-// phases; one holds a signal over the commit to check that it waits for the whole set.
+// the whole earlier set or the whole new one, files doggy did not write stay, and an unwritable
+// --out is refused before anything runs. The signal tests run the command in a forked child and
+// stop it at seeded random moments of its compute and write phases; one holds a signal over the
+// commit to check that it waits for the whole set.
 #include <gtest/gtest.h>
 
+#include <grp.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -344,6 +346,68 @@ TEST_F(OutputSets, ASignalWhileTheSetIsPublishedActsOnceTheSetIsWhole) {
   EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGTERM) << "status " << status;
   EXPECT_EQ(namesOf(snapshot(out)), (std::vector<std::string>{".doggy-outputs", "a.txt", "b.txt"}));
   EXPECT_EQ(readFile(out / "b.txt"), "b");
+}
+
+// --- an unwritable --out is refused up front ----------------------------------------------------
+
+/// `doggy <arguments>` as a user without write permission on the test's folders: in-process,
+/// or, when the tests run as root (who may write anywhere), in a child as the user nobody.
+CliResult runCliUnprivileged(const fs::path& root, const std::vector<std::string>& arguments) {
+  if (::geteuid() != 0) return runCli(arguments);
+  fs::permissions(root, fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec |
+                            fs::perms::others_read | fs::perms::others_exec);
+  int pipe_fds[2];
+  EXPECT_EQ(::pipe(pipe_fds), 0);
+  const pid_t child = ::fork();
+  if (child == 0) {
+    ::close(pipe_fds[0]);
+    constexpr uid_t kNobody = 65534;
+    if (::setgroups(0, nullptr) != 0 || ::setgid(kNobody) != 0 || ::setuid(kNobody) != 0) ::_exit(99);
+    const CliResult result = runCli(arguments);
+    const std::string text = std::to_string(result.status) + "\n" + result.err;
+    static_cast<void>(::write(pipe_fds[1], text.data(), text.size()));
+    ::_exit(0);
+  }
+  ::close(pipe_fds[1]);
+  std::string text;
+  char buffer[4096];
+  for (ssize_t count; (count = ::read(pipe_fds[0], buffer, sizeof buffer)) > 0;) {
+    text.append(buffer, static_cast<std::size_t>(count));
+  }
+  ::close(pipe_fds[0]);
+  int status = 0;
+  EXPECT_EQ(::waitpid(child, &status, 0), child);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "the unprivileged child failed: " << status;
+  CliResult result;
+  const std::size_t newline = text.find('\n');
+  if (newline == std::string::npos) return result;
+  result.status = std::stoi(text.substr(0, newline));
+  result.err = text.substr(newline + 1);
+  return result;
+}
+
+// Before: doggy bench ran every task and solver and only then failed (exit 1) on the first file.
+TEST_F(OutputSets, BenchRefusesAnUnwritableOutBeforeRunningAnything) {
+  const fs::path out = path("locked");
+  fs::create_directory(out);
+  fs::permissions(out, fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read |
+                           fs::perms::group_exec | fs::perms::others_read | fs::perms::others_exec);
+  const CliResult locked = runCliUnprivileged(root_, bench(out, 3));
+  EXPECT_EQ(locked.status, doggy::experiments::kExitUsage) << locked.err;
+  EXPECT_EQ(countLines(locked.err), 1U) << locked.err;
+  EXPECT_NE(locked.err.find(fmt::format("doggy bench: --out {}: the folder is not writable", out.string())),
+            std::string::npos)
+      << locked.err;
+  // A folder still to be created, below one that does not take new files.
+  const fs::path below = out / "run" / "1";
+  const CliResult nested = runCliUnprivileged(root_, bench(below, 3));
+  EXPECT_EQ(nested.status, doggy::experiments::kExitUsage) << nested.err;
+  EXPECT_EQ(countLines(nested.err), 1U) << nested.err;
+  EXPECT_NE(nested.err.find(fmt::format("--out {}: cannot be created: {} is not writable", below.string(),
+                                        out.string())),
+            std::string::npos)
+      << nested.err;
+  EXPECT_TRUE(fs::is_empty(out));
 }
 
 }  // namespace
