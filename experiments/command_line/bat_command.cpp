@@ -328,6 +328,13 @@ PngPlot makePlot(const BatOptions& options, const ResolvedBat& run, const Closed
 
 // --- the run ----------------------------------------------------------------------------------
 
+/// Every file doggy bat (and pil) writes: the output set.
+std::vector<std::string> batOutputs() {
+  std::vector<std::string> names = {"config.yaml", "trajectory.csv", "solves.csv", "summary.json"};
+  for (std::string& name : plotFileNames("bat")) names.push_back(std::move(name));
+  return names;
+}
+
 int bat(const BatOptions& options, const ResolvedBat& run, spdlog::logger& log, Clock::time_point started) {
   log.info("bat: {}; {} {}, plant {}, model {}, delay {} samples, {} s ({} samples), parameters {}, config {}, "
            "output {}",
@@ -340,7 +347,7 @@ int bat(const BatOptions& options, const ResolvedBat& run, spdlog::logger& log, 
   const double wall_time_s = secondsSince(loop_started);
   const int horizon_steps = static_cast<int>(std::lround(run.config.horizon_s / run.parameters.sample_time_s));
 
-  const OutputDirectory out = OutputDirectory::create(run.out_dir);
+  OutputDirectory out = OutputDirectory::create(run.out_dir, batOutputs());
   out.writeFile("config.yaml", configYaml(options, run, horizon_steps));
   writeTrajectory(out, result);
   writeSolves(out, result);
@@ -358,6 +365,7 @@ int bat(const BatOptions& options, const ResolvedBat& run, spdlog::logger& log, 
   }
   const std::string gnuplot_messages = renderPlot(out, makePlot(options, run, result), batPlotData(result));
   if (!gnuplot_messages.empty()) log.warn("bat: gnuplot: {}", distinctLines(gnuplot_messages));
+  out.commit();  // a failed run's set too: summary.json's status names the failure
 
   log.info("bat: {}; {} solves (median {:.2f} ms, max {:.2f} ms), {} failed; wrote {} (config.yaml, "
            "trajectory.csv, solves.csv, summary.json, bat.png) in {:.2f} s",
@@ -463,7 +471,8 @@ Subcommand addBatCommand(CLI::App& parent) {
       "folder to restyle).\n"
       "Exit status: 0 success; 1 a solve or the plant failed (all outputs are written and summary.json's "
       "status names the failure) or an output could not be written; 2 bad option value, parameter file, "
-      "batting config or task, or gnuplot missing (nothing is written, the output folder is not created).");
+      "batting config or task, an --out that cannot be written, or gnuplot missing (nothing is written, the "
+      "output folder is not created).");
 
   return Subcommand{command, [options](const CommandStreams& streams) { return runBat(*options, streams); }};
 }

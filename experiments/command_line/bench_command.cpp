@@ -742,6 +742,15 @@ std::string describeRow(const BenchRow& r, int repeats) {
   return text;
 }
 
+/// Every file doggy bench can write: the output set (a plot without data is left out of it).
+std::vector<std::string> benchOutputs() {
+  std::vector<std::string> names = {"config.yaml", "tasks.csv", "results.csv", "summary.json", "summary.md"};
+  for (const char* plot : {"errors", "solve_times", "trajectories"}) {
+    for (std::string& name : plotFileNames(plot)) names.push_back(std::move(name));
+  }
+  return names;
+}
+
 int bench(const BenchOptions& options, const ResolvedBench& run, spdlog::logger& log, Clock::time_point started) {
   log.info("bench: {} tasks ({}) x {} solvers ({}), {}, plant {}, {} repeats, {} jobs; parameters {}, config {}, "
            "output {}",
@@ -794,7 +803,7 @@ int bench(const BenchOptions& options, const ResolvedBench& run, spdlog::logger&
   const std::vector<SolverStats> stats = solverStats(run, rows);
   const double wall_time_s = secondsSince(started);
 
-  const OutputDirectory out = OutputDirectory::create(run.out_dir);
+  OutputDirectory out = OutputDirectory::create(run.out_dir, benchOutputs());
   out.writeFile("config.yaml", configYaml(options, run));
   out.writeFile("tasks.csv", problems::formatTaskSet(run.tasks, "The task set of this doggy bench run: " + run.task_source));
   writeResults(out, rows);
@@ -802,6 +811,7 @@ int bench(const BenchOptions& options, const ResolvedBench& run, spdlog::logger&
   out.writeFile("summary.md", summaryMarkdown(options, run, stats, rows, wall_time_s));
   writeDistributionPlots(out, options, run, rows, log);
   writeTrajectoryPlot(out, options, run, plot_runs, log);
+  out.commit();  // failed runs are rows of the set
 
   for (std::size_t s = 0; s < run.solvers.size(); ++s) {
     const SolverStats& st = stats[s];
@@ -923,7 +933,8 @@ Subcommand addBenchCommand(CLI::App& parent) {
       "in results.csv); 1 a solve or a plant run failed (all outputs are written; results.csv and summary.json "
       "say which) or an output could not be written; 2 bad option value "
       "(unknown solver, bad number), unreadable or malformed task file, bad parameter file or batting config, "
-      "or gnuplot missing (nothing is written, the output folder is not created).");
+      "an --out that cannot be written (checked before any run), or gnuplot missing (nothing is written, the "
+      "output folder is not created).");
 
   return Subcommand{command, [options](const CommandStreams& streams) { return runBench(*options, streams); }};
 }

@@ -248,9 +248,10 @@ int deploy(const DeployOptions& options, ResolvedDeploy& run, spdlog::logger& lo
   } catch (const LinkError& error) {
     failure = error.what();
   }
-  const OutputDirectory out = OutputDirectory::create(options.out_dir);
+  OutputDirectory out = OutputDirectory::create(options.out_dir, {"states.csv", "summary.json"});
   writeStates(out, playback.states);
   writeSummary(out, deploySummary(options, steps, playback, session, failure));
+  out.commit();  // a failed deploy's set too: summary.json says what happened
   if (!failure.empty()) {
     log.error("deploy: {}", failure);
     return kExitFailure;
@@ -300,8 +301,8 @@ Subcommand addDeployCommand(CLI::App& parent) {
       ->type_name("DIR");
   command->footer(
       "Exit status: 0 every step played in schedule mode; 1 a link failure, a device not idle, or fallback while "
-      "the policy played (states.csv and summary.json say what happened); 2 bad option, policy file or device "
-      "(nothing is sent or written).");
+      "the policy played (states.csv and summary.json say what happened); 2 bad option, policy file or device, "
+      "or an --out that cannot be written (nothing is sent or written).");
   return Subcommand{command, [options](const CommandStreams& streams) { return runDeploy(*options, streams); }};
 }
 
