@@ -20,7 +20,7 @@ weights:
   torque_per_Nm2: 1.0e-3            # w_u (estimate)
   vibration_s2_per_rad2: 50.0       # w_vib (thesis §5.5.1)
   joint_barrier:
-    weight: 100.0                   # (estimate)
+    weight: 1000.0                  # w_x (estimate: with 100 the thesis TLOC leaves the roll range by 31 mrad on random goals of seed 53, docs/safety.md)
     shape: power                    # power: |z|^(2γ); cosh: (cosh(γz) - 1)/(cosh γ - 1)
     steepness: 8.0                  # γ_x (thesis §5.4.2)
   torque_barrier:

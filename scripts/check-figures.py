@@ -225,10 +225,10 @@ def value(folder, spec, cache):
     """The numbers one entry of `values` names: FILE:PATH (JSON or CSV), FILE~REGEX (every group
     of the first match), or several of these joined by " + ", " - ", " * ", " / " (element by element,
     left to right), then
-    |norm, |max, |abs, |*1e3, |atmost 200 (for a quoted "200+": the cap), … in order."""
+    |norm, |max, |abs, |*1e3, |-100, |atmost 200 (for a quoted "200+": the cap), … in order."""
     source, pipes = spec.strip(), []
     while True:  # the trailing |functions (a regular expression may hold | itself)
-        pipe = re.search(r"\|\s*(" + "|".join(FUNCTIONS) + r"|[*/][0-9.eE+-]+|atmost [0-9.eE+-]+)\s*$", source)
+        pipe = re.search(r"\|\s*(" + "|".join(FUNCTIONS) + r"|[-+*/][0-9.eE+-]+|atmost [0-9.eE+-]+)\s*$", source)
         if not pipe:
             break
         pipes.insert(0, pipe.group(1))
@@ -249,9 +249,10 @@ def value(folder, spec, cache):
             numbers = FUNCTIONS[pipe](numbers)
         elif pipe.startswith("atmost ") and number_of(pipe[7:]) is not None:
             numbers = [min(x, number_of(pipe[7:])) for x in numbers]  # "200+": the cap reached
-        elif pipe[:1] in "*/" and number_of(pipe[1:]) is not None:
-            factor = number_of(pipe[1:])
-            numbers = [x * factor if pipe[0] == "*" else x / factor for x in numbers]
+        elif pipe[:1] in "*/+-" and number_of(pipe[1:]) is not None:
+            k = number_of(pipe[1:])
+            apply = {"*": lambda x: x * k, "/": lambda x: x / k, "+": lambda x: x + k, "-": lambda x: x - k}[pipe[0]]
+            numbers = [apply(x) for x in numbers]
         else:
             raise ListError(f"unknown function |{pipe} in {spec!r}")
     return numbers

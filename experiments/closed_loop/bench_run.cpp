@@ -104,8 +104,9 @@ void recordPlantRun(const ClosedLoopResult& loop, BenchRow& row) {
   row.closed_loop_refused_policies = loop.refused_policies;
   row.closed_loop_hold_pose_entries = loop.hold_pose_entries;
   // The run's solve at t = 0 starts from the same state without warm start: it must be the
-  // solution measured above, or the plant ran a policy other than the one benchmarked.
-  if (!loop.solves.empty()) {
+  // solution measured above, or the plant ran a policy other than the one benchmarked (unless
+  // the guard refused it and the loop solved it again: kFirstPolicyIterationFactor).
+  if (!loop.solves.empty() && loop.first_policy_resolves == 0) {
     const ClosedLoopSolve& s0 = loop.solves.front();
     row.repeats_identical = row.repeats_identical && s0.status == row.status && s0.iterations == row.iterations &&
                             sameBits(&s0.cost, &row.cost, 1);

@@ -15,6 +15,7 @@
 #include "doggy/robot/dynamics.hpp"
 #include "doggy/robot/kinematics.hpp"
 #include "doggy/solvers/solver.hpp"
+#include "doggy/solvers/solver_registry.hpp"
 #include "firmware_session.hpp"
 
 namespace doggy::experiments {
@@ -296,6 +297,10 @@ class ClosedLoopRun {
   const ScheduledPolicy& policyAt(int s) const;
   void solve(int k, double time_s, const robot::RigidModel::State& x_from, const ActiveTask& active);
   solvers::PolicyAssessment guard(const problems::BattingProblem& problem, const solvers::SolveResult& solved) const;
+  const solvers::SolveResult& resolveRefusedFirstPolicy(const problems::BattingProblem& problem,
+                                                        const robot::RigidModel::State& x_from,
+                                                        const solvers::SolveResult& solved,
+                                                        ClosedLoopSolve& record);
   void keepOrHold(int k, const robot::RigidModel::State& x_from, ClosedLoopSolve& record);
   bool stillValid(const ScheduledPolicy& policy, int k, const robot::RigidModel::State& x_from) const;
   const solvers::Gain& fallbackGain();
@@ -324,6 +329,7 @@ class ClosedLoopRun {
   const HeadKinematics head_;
   const problems::HardConstraints limits_;  // the controller's joint range and τ_lim
   const std::unique_ptr<solvers::Solver> solver_;
+  std::unique_ptr<solvers::Solver> first_policy_solver_;  // resolveRefusedFirstPolicy's, more iterations
   robot::Plant plant_;
 
   ClosedLoopResult result_;
@@ -468,9 +474,16 @@ void ClosedLoopRun::solve(int k, double time_s, const robot::RigidModel::State& 
   problems::BattingProblem problem(model_parameters_, config_, task_now);
   solver_->setup(problem);
   const solvers::WarmStart warm_start{latest_.solve >= 0 ? &warm : nullptr};
-  const solvers::SolveResult& solved = solver_->solve(x_from, warm_start);
-
   ClosedLoopSolve record;
+  const solvers::SolveResult* solved_ptr = &solver_->solve(x_from, warm_start);
+  record.iterations = solved_ptr->iterations;
+  record.solve_time_s = solved_ptr->solve_time_s;
+  if (solvers::hasPolicy(solved_ptr->status) && settings_.guard_policies) {
+    record.guard = guard(problem, *solved_ptr);
+    solved_ptr = &resolveRefusedFirstPolicy(problem, x_from, *solved_ptr, record);
+  }
+  const solvers::SolveResult& solved = *solved_ptr;
+
   record.time_s = time_s;
   record.sample = k;
   record.status = solvers::toString(solved.status);
@@ -478,20 +491,17 @@ void ClosedLoopRun::solve(int k, double time_s, const robot::RigidModel::State& 
   record.applied = solvers::hasPolicy(solved.status);
   record.hit_task = task_now.has_value();
   record.hit_time_s = task_now ? task_now->hit_time_s : 0.0;
-  record.iterations = solved.iterations;
   record.damped_steps = solved.damped_steps;
   record.refused_warm_starts = solved.refused_warm_starts;
-  record.solve_time_s = solved.solve_time_s;
   record.cost = solved.cost;
   record.predicted_max_torque_violation_Nm = solved.max_torque_violation_Nm;
   record.predicted_max_joint_limit_violation_rad = solved.max_joint_limit_violation_rad;
   if (record.applied && settings_.guard_policies) {
-    record.guard = guard(problem, solved);
     record.applied = record.guard.accepted();
     record.refused = !record.applied;
   }
   const int solve_index = static_cast<int>(result_.solves.size());
-  solve_times_s_.push_back(solved.solve_time_s);
+  solve_times_s_.push_back(record.solve_time_s);
 
   if (record.applied) {
     latest_ = ScheduledPolicy{solved.policy, k, solve_index, PolicySource::kSolver};
@@ -517,6 +527,35 @@ solvers::PolicyAssessment ClosedLoopRun::guard(const problems::BattingProblem& p
                                                const solvers::SolveResult& solved) const {
   const int played_steps = mpc_ ? settings_.policy_guard.played_steps : 0;
   return solvers::assessPolicy(problem.hardConstraints(), solved, played_steps, settings_.policy_guard);
+}
+
+// The first policy of an MPC run has nothing to fall back on but the hold, and nothing is played
+// while it is computed: the robot waits at rest for it. So a refused first policy is solved
+// again from the same state with kFirstPolicyIterationFactor times the iterations (the thesis'
+// four from u = 0 can leave a feed-forward spike the guard refuses; sixteen remove it). A warm
+// start from the refused policy would not do: tloc's thesis mode rightly distrusts it and starts
+// from u = 0 again. Any later refusal falls back at once: then a policy runs and time is short.
+const solvers::SolveResult& ClosedLoopRun::resolveRefusedFirstPolicy(const problems::BattingProblem& problem,
+                                                                     const robot::RigidModel::State& x_from,
+                                                                     const solvers::SolveResult& solved,
+                                                                     ClosedLoopSolve& record) {
+  const solvers::SolverEntry* entry = solvers::findSolver(settings_.solver);
+  const bool first_policy = mpc_ && latest_.solve < 0 && latest_.source != PolicySource::kHoldPose;
+  if (!first_policy || record.guard.accepted() || entry == nullptr || !entry->traits.has_iteration_count ||
+      solved.iterations <= 0) {
+    return solved;
+  }
+  solvers::SolverOverrides more = settings_.solver_overrides;
+  more.iterations = kFirstPolicyIterationFactor * solved.iterations;
+  first_policy_solver_ = solvers::makeSolver(settings_.solver, more);
+  first_policy_solver_->setup(problem);
+  const solvers::SolveResult& again = first_policy_solver_->solve(x_from, solvers::WarmStart{nullptr});
+  ++result_.first_policy_resolves;
+  record.iterations += again.iterations;  // the solve's work is both
+  record.solve_time_s += again.solve_time_s;
+  if (!solvers::hasPolicy(again.status)) return solved;
+  record.guard = guard(problem, again);
+  return again;
 }
 
 // A kept policy is valid inside its played window — it must still cover the samples until the

@@ -200,6 +200,10 @@ struct FirmwareRunReport {
 /// The bound on FirmwareRunReport::max_policy_mismatch_Nm of a compiled-in policy that is this
 /// run's policy (N m).
 inline constexpr double kCompiledInPolicyTolerance_Nm = 1e-3;
+/// MPC: a refused first policy of a run is solved once more from the same state with this many
+/// times the iterations, before the loop holds the pose (nothing is played while the robot waits
+/// for it at rest).
+inline constexpr int kFirstPolicyIterationFactor = 4;
 
 /// One solve.
 struct ClosedLoopSolve {
@@ -261,6 +265,8 @@ struct ClosedLoopResult {
   int kept_policies = 0;
   int hold_pose_entries = 0;
   int samples_holding_pose = 0;
+  /// MPC: 1 when the first policy was refused and solved again (kFirstPolicyIterationFactor).
+  int first_policy_resolves = 0;
 
   std::optional<FirmwareRunReport> firmware;  ///< kSil / kPil only
 

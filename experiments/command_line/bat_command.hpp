@@ -48,7 +48,9 @@
 //                   (min over samples and joints of the distance to the nearest limit, negative
 //                   outside), solve_time_s (median per solve), solve_time_max_s,
 //                   solve_time_total_s, solves, failed_solves, policy_guard {refused_policies,
-//                   kept_policies, hold_pose_entries, samples_holding_pose, first_refusal (null
+//                   kept_policies, hold_pose_entries, samples_holding_pose,
+//                   first_policy_resolves (MPC: solves repeated for a refused first policy while
+//                   the robot waits at rest), first_refusal (null
 //                   when none)}, iterations_total, wall_time_s,
 //                   firmware ("ideal"|"sil"|"pil"), sensor_noise (boolean), and with the firmware
 //                   in the loop firmware_report {samples_in_fallback, samples_idle, fallbacks,

@@ -626,6 +626,7 @@ struct SeedOutcome {
   int failed_solves = 0;
   int refused_policies = 0;
   int hold_pose_entries = 0;
+  int first_policy_resolves = 0;
   int goals = 0;
   Eigen::Vector3d mean_abs_position_error_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d mean_abs_velocity_error_mps = Eigen::Vector3d::Zero();
@@ -643,6 +644,7 @@ SeedOutcome seedOutcome(std::uint64_t seed, const GoalSequenceResult& sequence, 
                      result.failed_solves,
                      result.refused_policies,
                      result.hold_pose_entries,
+                     result.first_policy_resolves,
                      goals.count,
                      goals.mean_abs_position_error_m,
                      goals.mean_abs_velocity_error_mps,
@@ -673,6 +675,7 @@ struct SeedTotals {
   int failed_solves = 0;
   int refused_policies = 0;
   int hold_pose_entries = 0;
+  int first_policy_resolves = 0;
   double max_abs_torque_command_Nm = 0.0;
   double max_torque_over_limit_Nm = 0.0;
   double max_joint_limit_excess_rad = 0.0;
@@ -687,6 +690,7 @@ SeedTotals seedTotals(const std::vector<SeedOutcome>& outcomes) {
     t.failed_solves += o.failed_solves;
     t.refused_policies += o.refused_policies;
     t.hold_pose_entries += o.hold_pose_entries;
+    t.first_policy_resolves += o.first_policy_resolves;
     t.max_abs_torque_command_Nm = std::max(t.max_abs_torque_command_Nm, o.max_abs_torque_command_Nm);
     t.max_torque_over_limit_Nm = std::max(t.max_torque_over_limit_Nm, o.max_torque_over_limit_Nm);
     t.max_joint_limit_excess_rad = std::max(t.max_joint_limit_excess_rad, o.max_joint_limit_excess_rad);
@@ -701,14 +705,14 @@ std::string seedsReport(const ReproduceOptions& options, const ResolvedReproduce
   std::string md = fmt::format(
       "# Random goals over seeds {}–{} (thesis §5.5.1)\n\n"
       "Status: **{}**: {} of {} seeds failed, {} solves failed in all; the policy guard refused {} policies and held "
-      "the pose {} times; max |u| commanded {:.3g} N m ({:.3g} N m over τ_lim); joint range {}. Worst per-axis mean "
+      "the pose {} times ({} refused first policies solved again); max |u| commanded {:.3g} N m ({:.3g} N m over τ_lim); joint range {}. Worst per-axis mean "
       "error over the seeds: {} mm, {} m/s.\n\n"
       "Each seed: {} s of random goals in one continuous MPC run ({}, nominal plant, full model), as "
       "`doggy reproduce random-goals --seed S` runs it. Per seed: seeds.csv.\n\n"
       "| seed | status | failed solves | refused / held | goals | mean \\|Δp\\| x/y/z (mm) | mean \\|Δv\\| x/y/z "
       "(m/s) | max \\|u\\| (N m) | joint excess (rad) |\n|---|---|---|---|---|---|---|---|---|\n",
       run.seeds.front(), run.seeds.back(), t.failed_seeds == 0 ? "ok" : "failure", t.failed_seeds, outcomes.size(),
-      t.failed_solves, t.refused_policies, t.hold_pose_entries, t.max_abs_torque_command_Nm,
+      t.failed_solves, t.refused_policies, t.hold_pose_entries, t.first_policy_resolves, t.max_abs_torque_command_Nm,
       t.max_torque_over_limit_Nm,
       t.max_joint_limit_excess_rad > 0.0 ? fmt::format("exceeded by up to {:.3g} rad", t.max_joint_limit_excess_rad)
                                          : std::string("kept in every seed"),
@@ -732,6 +736,7 @@ Summary seedsSummary(const ReproduceOptions& options, const ResolvedReproduce& r
   summary["failed_solves"] = t.failed_solves;
   summary["refused_policies"] = t.refused_policies;
   summary["hold_pose_entries"] = t.hold_pose_entries;
+  summary["first_policy_resolves"] = t.first_policy_resolves;
   summary["max_abs_torque_command_Nm"] = t.max_abs_torque_command_Nm;
   summary["max_torque_over_limit_Nm"] = t.max_torque_over_limit_Nm;
   summary["max_joint_limit_excess_rad"] = t.max_joint_limit_excess_rad;
@@ -745,6 +750,7 @@ Summary seedsSummary(const ReproduceOptions& options, const ResolvedReproduce& r
                         {"failed_solves", o.failed_solves},
                         {"refused_policies", o.refused_policies},
                         {"hold_pose_entries", o.hold_pose_entries},
+                        {"first_policy_resolves", o.first_policy_resolves},
                         {"goals", o.goals},
                         {"mean_abs_position_error_m", toJson(o.mean_abs_position_error_m)},
                         {"mean_abs_velocity_error_mps", toJson(o.mean_abs_velocity_error_mps)},

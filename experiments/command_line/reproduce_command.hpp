@@ -63,9 +63,11 @@
 // thesis_estimator_velocity_max_deg_per_s (0.2), thesis_bearing_range_deg (1); all: parts
 // [{name, status, wall_time_s}]; then wall_time_s. The seed is random-goals' goal seed and the
 // calibration log's noise seed; the tables are deterministic and ignore it. random-goals with
-// --seeds: solver, seeds [A, B], failed_seeds, failed_solves, max_abs_torque_command_Nm,
+// --seeds: solver, seeds [A, B], failed_seeds, failed_solves, refused_policies,
+// hold_pose_entries, first_policy_resolves, max_abs_torque_command_Nm,
 // max_torque_over_limit_Nm, max_joint_limit_excess_rad, worst_mean_abs_position_error_m [3],
-// worst_mean_abs_velocity_error_mps [3], per_seed [{the columns of seeds.csv}]; report.md's first
+// worst_mean_abs_velocity_error_mps [3], per_seed [{the columns of seeds.csv and
+// first_policy_resolves}]; report.md's first
 // lines state the status, the failed seeds and solves.
 //
 // Exit status: kExitOk; kExitFailure when a run reported a solver or plant failure or the

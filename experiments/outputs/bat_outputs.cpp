@@ -198,6 +198,7 @@ nlohmann::ordered_json policyGuardJson(const ClosedLoopResult& result) {
           {"kept_policies", result.kept_policies},
           {"hold_pose_entries", result.hold_pose_entries},
           {"samples_holding_pose", result.samples_holding_pose},
+          {"first_policy_resolves", result.first_policy_resolves},
           {"first_refusal", result.first_refusal.empty() ? nlohmann::ordered_json(nullptr)
                                                          : nlohmann::ordered_json(result.first_refusal)}};
 }

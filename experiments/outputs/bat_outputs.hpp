@@ -46,7 +46,7 @@ nlohmann::ordered_json toJson(const std::optional<Eigen::Vector3d>& values);
 nlohmann::ordered_json normJson(const std::optional<Eigen::Vector3d>& values);
 
 /// The policy_guard object of summary.json: refused_policies, kept_policies, hold_pose_entries,
-/// samples_holding_pose, first_refusal (null when none was refused).
+/// samples_holding_pose, first_policy_resolves, first_refusal (null when none was refused).
 nlohmann::ordered_json policyGuardJson(const ClosedLoopResult& result);
 
 /// The firmware_report object of summary.json (bat_command.hpp lists its keys).

@@ -556,7 +556,7 @@ struct NloptSolver::NloptRun {
 };
 
 NloptSolver::NloptRun NloptSolver::runNlopt(std::vector<double>& y, double scale, double remaining_s,
-                                           SolveResult& result) {
+                                           double relative_tolerance, SolveResult& result) {
   NloptRun run;
   NloptCallbacks callbacks;
   callbacks.solver = this;
@@ -579,8 +579,8 @@ NloptSolver::NloptRun NloptSolver::runNlopt(std::vector<double>& y, double scale
       const double p = settings_.hit_position_tolerance_m, v = settings_.hit_velocity_tolerance_mps;
       opt.add_equality_mconstraint(&NloptCallbacks::hit, &callbacks, {p, p, v, v});
     }
-    opt.set_ftol_rel(settings_.relative_tolerance);
-    opt.set_maxeval(settings_.max_evaluations);
+    opt.set_ftol_rel(relative_tolerance);
+    opt.set_maxeval(std::max(1, settings_.max_evaluations - report_.evaluations));
     if (remaining_s > 0.0) opt.set_maxtime(remaining_s);
     double minimum = 0.0;
     run.ran = true;
@@ -607,10 +607,72 @@ NloptSolver::NloptRun NloptSolver::runNlopt(std::vector<double>& y, double scale
                               "limit): ") + e.what();
   }
   cost_log_ = nullptr;
-  report_.evaluations = callbacks.evaluations;
-  report_.gradient_evaluations = callbacks.gradient_evaluations;
-  result.iterations = callbacks.evaluations;
+  report_.evaluations += callbacks.evaluations;
+  report_.gradient_evaluations += callbacks.gradient_evaluations;
+  result.iterations = report_.evaluations;
   return run;
+}
+
+// SLSQP's tolerance test looks at the objective's change only, so it can stop short of the hit
+// equalities or the joint range (e.g. on Table 5.1 with nlopt-hit: 9 evaluations, 0.57 mm off).
+// Such an answer is restarted from where it stopped, with a fresh quasi-Newton matrix and a
+// hundredfold tighter tolerance, at most twice and within the evaluation and time budgets.
+NloptSolver::NloptRun NloptSolver::runNloptUntilFeasible(const State& x0, std::vector<double>& y, double scale,
+                                                        const std::function<double()>& remaining_s,
+                                                        SolveResult& result) {
+  constexpr int kInfeasibleRestarts = 2;
+  double tolerance = settings_.relative_tolerance;
+  NloptRun run = runNlopt(y, scale, remaining_s(), tolerance, result);
+  for (int restart = 0; restart < kInfeasibleRestarts; ++restart) {
+    const bool at_tolerance = run.failure.empty() && (run.outcome == nlopt::FTOL_REACHED || run.outcome == nlopt::XTOL_REACHED);
+    const bool budget_left = report_.evaluations < settings_.max_evaluations &&
+                             (settings_.deadline_s <= 0.0 || remaining_s() > 0.0);
+    if (!at_tolerance || !budget_left) break;
+    const Eigen::VectorXd knots = knotsOf(y);
+    if (!evaluate(x0, knots.data())) break;
+    measureHit();
+    if (infeasibility().empty()) break;
+    tolerance *= 1e-2;
+    ++report_.infeasible_restarts;
+    run = runNlopt(y, scale, remaining_s(), tolerance, result);
+  }
+  return run;
+}
+
+Eigen::VectorXd NloptSolver::knotsOf(const std::vector<double>& y) const {
+  Eigen::VectorXd knots(static_cast<Eigen::Index>(y.size()));
+  for (std::size_t i = 0; i < y.size(); ++i) knots(static_cast<Eigen::Index>(i)) = torque_limit_Nm_ * std::clamp(y[i], -1.0, 1.0);
+  return knots;
+}
+
+void NloptSolver::measureHit() {
+  if (hit_step_ < 0) return;
+  const problems::HitTask& task = *problem().task();
+  const State& x = states_[static_cast<std::size_t>(hit_step_)];
+  const auto& chain = problem().dynamics().model().chain();
+  report_.hit_position_error_m = chain.headPosition(x.head<3>()) - task.position_m;
+  report_.hit_velocity_error_mps = chain.headJacobian(x.head<3>()) * x.segment<3>(3) - task.velocity_mps;
+}
+
+std::string NloptSolver::infeasibility() const {
+  double joint_violation_rad = 0.0, torque_violation_Nm = 0.0;
+  measureViolations(problem().hardConstraints(), states_, inputs_, joint_violation_rad, torque_violation_Nm);
+  std::string violation;
+  if (joint_violation_rad > settings_.joint_limit_tolerance_rad) {
+    violation = "the joint limits are exceeded by " + number(joint_violation_rad) + " rad (tolerance " +
+                number(settings_.joint_limit_tolerance_rad) + " rad)";
+  }
+  if (hit_constraints_) {
+    // Against what the equalities demand: the tangential parts (see doSetup).
+    const double p = (hit_tangent_.transpose() * report_.hit_position_error_m).cwiseAbs().maxCoeff();
+    const double v = (hit_tangent_.transpose() * report_.hit_velocity_error_mps).cwiseAbs().maxCoeff();
+    if (p > settings_.hit_position_tolerance_m || v > settings_.hit_velocity_tolerance_mps) {
+      violation += std::string(violation.empty() ? "" : "; ") + "the hit misses by " + number(p) + " m, " + number(v) +
+                   " m/s (tolerances " + number(settings_.hit_position_tolerance_m) + " m, " +
+                   number(settings_.hit_velocity_tolerance_mps) + " m/s)";
+    }
+  }
+  return violation;
 }
 
 void NloptSolver::judgeAnswer(const NloptRun& run, SolveResult& result) {
@@ -634,23 +696,7 @@ void NloptSolver::judgeAnswer(const NloptRun& run, SolveResult& result) {
 
   // NLopt's feasibility is its own (the smooth max, the tolerances, and SLSQP can stop at an
   // infeasible point): measure the answer at every sample.
-  double joint_violation_rad = 0.0, torque_violation_Nm = 0.0;
-  measureViolations(problem().hardConstraints(), states_, inputs_, joint_violation_rad, torque_violation_Nm);
-  std::string violation;
-  if (joint_violation_rad > settings_.joint_limit_tolerance_rad) {
-    violation = "the joint limits are exceeded by " + number(joint_violation_rad) + " rad (tolerance " +
-                number(settings_.joint_limit_tolerance_rad) + " rad)";
-  }
-  if (hit_constraints_) {
-    // Against what the equalities demand: the tangential parts (see doSetup).
-    const double p = (hit_tangent_.transpose() * report_.hit_position_error_m).cwiseAbs().maxCoeff();
-    const double v = (hit_tangent_.transpose() * report_.hit_velocity_error_mps).cwiseAbs().maxCoeff();
-    if (p > settings_.hit_position_tolerance_m || v > settings_.hit_velocity_tolerance_mps) {
-      violation += std::string(violation.empty() ? "" : "; ") + "the hit misses by " + number(p) + " m, " + number(v) +
-                   " m/s (tolerances " + number(settings_.hit_position_tolerance_m) + " m, " +
-                   number(settings_.hit_velocity_tolerance_mps) + " m/s)";
-    }
-  }
+  const std::string violation = infeasibility();
   if (violation.empty()) return;
   if (result.status == SolveStatus::kConverged) {
     result.status = SolveStatus::kInfeasible;
@@ -689,22 +735,17 @@ void NloptSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveRes
   // from rest) from scaling the objective by 10¹², which makes SLSQP's subproblem fail.
   const double scale = 1.0 / std::max(objective_value_, 1.0);
   NloptRun run;
-  const double remaining_s = settings_.deadline_s > 0.0 ? settings_.deadline_s - elapsed_s() : 0.0;
-  if (settings_.deadline_s > 0.0 && remaining_s <= 0.0) {
+  const auto remaining_s = [&] { return settings_.deadline_s > 0.0 ? settings_.deadline_s - elapsed_s() : 0.0; };
+  if (settings_.deadline_s > 0.0 && remaining_s() <= 0.0) {
     run.outcome = nlopt::MAXTIME_REACHED;  // the warm start used the whole budget: its answer stands
     report_.nlopt_result = "not run (the warm start used the deadline)";
   } else {
-    run = runNlopt(y, scale, remaining_s, result);
+    run = runNloptUntilFeasible(x0, y, scale, remaining_s, result);
   }
 
   // The answer: NLopt leaves its best point in y, also when it throws (nlopt_optimize writes
   // into the vector before the C++ wrapper raises).
-  Eigen::VectorXd knots(variables);
-  if (run.ran) {
-    for (unsigned i = 0; i < variables; ++i) knots(i) = torque_limit_Nm_ * std::clamp(y[i], -1.0, 1.0);
-  } else {
-    knots = start_knots_;
-  }
+  const Eigen::VectorXd knots = run.ran ? knotsOf(y) : start_knots_;
   const bool finite = evaluate(x0, knots.data());
   result.states = states_;
   result.inputs = inputs_;
@@ -714,13 +755,7 @@ void NloptSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveRes
     result.message = run.failure.empty() ? "the rollout of NLopt's answer is not finite" : run.failure;
     return;
   }
-  if (hit_step_ >= 0) {
-    const problems::HitTask& task = *problem().task();
-    const State& x = states_[static_cast<std::size_t>(hit_step_)];
-    const auto& chain = problem().dynamics().model().chain();
-    report_.hit_position_error_m = chain.headPosition(x.head<3>()) - task.position_m;
-    report_.hit_velocity_error_mps = chain.headJacobian(x.head<3>()) * x.segment<3>(3) - task.velocity_mps;
-  }
+  measureHit();
   // The full thesis cost (barriers included, the command damping referenced to the answer itself
   // and so zero), so that costs compare across solvers; NLopt minimised the smooth part.
   answer_data_.setCommandReference(inputs_);

@@ -134,7 +134,7 @@ TEST(BattingConfig, ShippedFileLoads) {
   EXPECT_EQ(w.terminal_scale, 1.0);
   EXPECT_EQ(w.torque_per_Nm2, 1e-3);
   EXPECT_EQ(w.vibration_s2_per_rad2, 50.0);  // thesis §5.5.1
-  EXPECT_EQ(w.joint_barrier_weight, 100.0);
+  EXPECT_EQ(w.joint_barrier_weight, 1000.0);
   EXPECT_EQ(w.joint_barrier.shape, BarrierShape::kPower);
   EXPECT_EQ(w.joint_barrier.steepness, 8.0);  // γ_x, thesis §5.4.2
   EXPECT_EQ(w.torque_barrier_weight, 500.0);  // α, thesis §5.5.1

@@ -86,7 +86,9 @@ class DoggyBench : public TempFolderTest {
     config_ = doggy::problems::loadBattingConfig(doggy::problems::defaultBattingConfigFile());
     config_.horizon_s = 0.8;
     config_file_ = writeFile("short.yaml", doggy::problems::formatBattingConfig(config_));
-    tasks_ = doggy::problems::randomTaskSet(parameters_, 2, 3);
+    // Seed 4: two tasks on which the thesis tloc, open loop, is inside the policy guard (on seed
+    // 3 its task-002 policy is refused since w_x = 1000).
+    tasks_ = doggy::problems::randomTaskSet(parameters_, 2, 4);
     tasks_file_ = writeFile("tasks.csv", doggy::problems::formatTaskSet(tasks_));
   }
 

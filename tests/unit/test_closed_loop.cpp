@@ -412,17 +412,23 @@ doggy::experiments::GoalSequenceResult oneSubstepTlocLs(std::uint64_t seed, doub
 }  // namespace
 
 // tloc-ls on one substep fails again and again from t ≈ 1 s on random goals of seed 2. Without the
-// guard (the loop before issue 15) the previous shifted policy was replayed after every failed
-// solve: 374 failures, the joints 33 rad past their range, 5.8e7 N m commanded. With it, after a
-// failed solve whose previous policy no longer covers the next period the loop holds the pose:
-// 5 failures, one hold, every joint inside its range (margin 0.070 rad), about 1000 N m at most
-// (the hold's feedback on a fast joint; the current limit clips it).
+// guard (the loop as it was before the guard) the previous shifted policy was replayed after
+// every failed solve: about 400 failures, the joints tens of rad past their range, 10⁷ N m
+// commanded. With it, after a failed solve whose previous policy no longer covers the next
+// period the loop holds the pose: a few failures, one hold, every joint inside its range, about
+// 1000 N m at most (the hold's feedback on a fast joint; the current limit clips it). The figures
+// of docs/safety.md are printed.
 TEST(ClosedLoopPolicyGuard, AFailingSolverNoLongerWindsTheJointsThroughTheirRange) {
   const auto unguarded = oneSubstepTlocLs(2, 8.0, false);
   EXPECT_LT(unguarded.run.min_joint_limit_margin_rad, -1.0);  // the runaway the guard prevents
   EXPECT_EQ(unguarded.run.hold_pose_entries, 0);
 
   const auto guarded = oneSubstepTlocLs(2, 8.0, true);
+  std::printf("[ figure ] unguarded: %d failed solves, joints %.3g rad past their range, %.3g N m commanded; "
+              "guarded: %d failed solves, %d holds, joint margin %.3f rad, %.4g N m commanded\n",
+              unguarded.run.failed_solves, -unguarded.run.min_joint_limit_margin_rad,
+              unguarded.run.maxAbsTorqueCommand_Nm(), guarded.run.failed_solves, guarded.run.hold_pose_entries,
+              guarded.run.min_joint_limit_margin_rad, guarded.run.maxAbsTorqueCommand_Nm());
   EXPECT_GE(guarded.run.hold_pose_entries, 1);
   EXPECT_GT(guarded.run.min_joint_limit_margin_rad, 0.0);
   EXPECT_LT(guarded.run.maxAbsTorqueCommand_Nm(), 2000.0);

@@ -148,6 +148,34 @@ TEST_F(DoggyReproduce, RandomGoalsOverSeedsReportEverySeedAndItsFailedSolves) {
   EXPECT_NE(report.find("Status: **failure**: 2 of 2 seeds failed, "), std::string::npos) << report.substr(0, 400);
 }
 
+// Seed 53's eleventh goal lies near the roll limit: with w_x = 100 the thesis TLOC planned the
+// roll 31 mrad past its range and the plant went there; w_x = 1000 keeps it inside.
+TEST_F(DoggyReproduce, TheThesisTlocKeepsTheRollRangeOnSeed53) {
+  const fs::path out = path("seed-53");
+  const CliResult result = runCli({"reproduce", "random-goals", "--seed", "53", "--out", out.string()});
+  EXPECT_EQ(result.status, 0) << result.err;
+  const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  EXPECT_EQ(summary["status"], "ok");
+  EXPECT_EQ(summary["max_joint_limit_excess_rad"].get<double>(), 0.0);
+  EXPECT_EQ(summary["policy_guard"]["refused_policies"], 0);
+}
+
+// Seed 78's first goal: the thesis' four iterations from u = 0 leave a 347 N m feed-forward
+// (> 10 τ_lim) that the guard refuses. With no policy yet to fall back on the loop used to hold
+// the pose, and the run failed; now it solves again, with four times the iterations, while the
+// robot waits at rest.
+TEST_F(DoggyReproduce, ARefusedFirstPolicyIsSolvedAgainNotHeld) {
+  const fs::path out = path("seed-78");
+  const CliResult result =
+      runCli({"reproduce", "random-goals", "--seed", "78", "--duration", "1", "--out", out.string()});
+  EXPECT_EQ(result.status, 0) << result.err;
+  const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  EXPECT_EQ(summary["status"], "ok");
+  EXPECT_EQ(summary["policy_guard"]["first_policy_resolves"], 1);
+  EXPECT_EQ(summary["policy_guard"]["refused_policies"], 0);
+  EXPECT_EQ(summary["policy_guard"]["hold_pose_entries"], 0);
+}
+
 TEST_F(DoggyReproduce, BadSeedRangesAndSolversWriteNothing) {
   const fs::path out = path("bad-seeds");
   for (const std::vector<std::string>& arguments :

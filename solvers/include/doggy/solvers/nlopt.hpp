@@ -45,6 +45,7 @@
 // with NLopt's reason.
 
 #include <memory>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -122,6 +123,8 @@ struct NloptReport {
   std::string nlopt_result;           ///< NLopt's result code, or the exception it raised
   int evaluations = 0;                ///< objective evaluations (= SolveResult::iterations)
   int gradient_evaluations = 0;       ///< SLSQP: one per major iteration (plus the start)
+  /// Restarts from an answer NLopt stopped at, at its tolerance but infeasible (at most 2).
+  int infeasible_restarts = 0;
   std::string warm_start;             ///< where the starting knots came from
   double warm_start_time_s = 0.0;
   double start_objective = 0.0;       ///< smooth task cost at the starting knots
@@ -181,7 +184,17 @@ class NloptSolver final : public Solver {
   // The sections of doSolve.
   struct NloptRun;  // what one NLopt run returned (nlopt_solver.cpp)
   /// NLopt from the scaled starting point y (overwritten with its answer).
-  NloptRun runNlopt(std::vector<double>& y, double scale, double remaining_s, SolveResult& result);
+  NloptRun runNlopt(std::vector<double>& y, double scale, double remaining_s, double relative_tolerance,
+                    SolveResult& result);
+  /// NLopt, restarted from its answer while it stopped at its tolerance at an infeasible point.
+  NloptRun runNloptUntilFeasible(const State& x0, std::vector<double>& y, double scale,
+                                 const std::function<double()>& remaining_s, SolveResult& result);
+  /// The answer's knots from NLopt's scaled y (clamped to the bounds).
+  Eigen::VectorXd knotsOf(const std::vector<double>& y) const;
+  /// The head's errors at the hit step of the last evaluated rollout into report_.
+  void measureHit();
+  /// Why the last evaluated rollout is infeasible (joint range or the hit equalities), or empty.
+  std::string infeasibility() const;
   /// The status of a finite answer from NLopt's outcome and the answer's own feasibility.
   void judgeAnswer(const NloptRun& run, SolveResult& result);
 
