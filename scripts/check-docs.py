@@ -9,7 +9,9 @@
    (from the top folder, e.g. docs/model.md, or beside the citing file): no citation of notes a
    reader of the repository does not have. The commands' own outputs (report.md, summary.md) are
    not citations.
-4. With --doggy PROGRAM: the "Every option" section of docs/command-line.md is what the program's
+4. README.md and docs/*.md do not cite the project's issue tracker ("issue 15"): a reader of the
+   repository has the docs, not the tracker; they say what they mean instead.
+5. With --doggy PROGRAM: the "Every option" section of docs/command-line.md is what the program's
    `--help` prints now (scripts/docs-figures.sh --help-text regenerates it).
 
 Usage: scripts/check-docs.py [--doggy PROGRAM] [SOURCE_DIR]
@@ -85,6 +87,15 @@ def check_links(problems):
                 problems.append(f"{page}: the link {target} points at nothing")
 
 
+def check_no_tracker(problems):
+    pages = ["README.md"] + [os.path.join("docs", f) for f in sorted(os.listdir(os.path.join(ROOT, "docs")))
+                             if f.endswith(".md")]
+    for page in pages:
+        for number, line in enumerate(read(page).splitlines(), start=1):
+            if re.search(r"\bissues? #?\d+", line, re.IGNORECASE):
+                problems.append(f"{page}:{number}: cites the issue tracker: {line.strip()[:80]}")
+
+
 # Markdown files the commands write into their --out folders: named in code, not cited.
 OUTPUT_PAGES = {"report.md", "summary.md"}
 
@@ -128,6 +139,7 @@ def main():
     check_layout(problems)
     check_links(problems)
     check_citations(problems)
+    check_no_tracker(problems)
     if DOGGY:
         check_help_text(problems)
     for p in problems:
