@@ -17,6 +17,21 @@ target_link_libraries(doggy_robot
 target_compile_definitions(doggy_robot PRIVATE
   DOGGY_DEFAULT_PARAMETER_FILE="${CMAKE_CURRENT_SOURCE_DIR}/doggy.yaml")
 
+# doggy_ball: the ball (robot/ball/ball.yaml and its loader), its flight with quadratic drag and
+# the flight's Jacobian, the contact sphere of the head, and the throw generator (docs/ball.md).
+add_library(doggy_ball
+  ball/src/ball_parameters.cpp
+  ball/src/flight.cpp
+  ball/src/hitting_region.cpp
+  ball/src/throws.cpp)
+add_library(doggy::ball ALIAS doggy_ball)
+target_include_directories(doggy_ball PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ball/include)
+target_link_libraries(doggy_ball
+  PUBLIC doggy::robot
+  PRIVATE fmt::fmt doggy::warnings)
+target_compile_definitions(doggy_ball PRIVATE
+  DOGGY_DEFAULT_BALL_FILE="${CMAKE_CURRENT_SOURCE_DIR}/ball/ball.yaml")
+
 # doggy_plant: the continuous-time plant on SUNDIALS CVODE (thesis §5.5).
 add_library(doggy_plant plant/src/plant.cpp)
 add_library(doggy::plant ALIAS doggy_plant)

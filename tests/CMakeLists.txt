@@ -124,3 +124,8 @@ endif()
 # end (not under the sanitizers: its closed-loop runs take minutes there and parse nothing new).
 doggy_add_test(test_tune_config SOURCES unit/test_tune_config.cpp LIBS doggy::campaigns LABELS sanitize)
 doggy_add_test(test_tune_command SOURCES unit/test_tune_command.cpp LIBS doggy::experiments)
+# The ball (robot/ball): its file, the flight with drag and its Jacobian, the contact sphere and
+# the throws.
+doggy_add_test(test_ball_parameters SOURCES unit/test_ball_parameters.cpp LIBS doggy::ball LABELS sanitize)
+doggy_add_test(test_ball_flight SOURCES unit/test_ball_flight.cpp LIBS doggy::ball)
+doggy_add_test(test_throws SOURCES unit/test_throws.cpp LIBS doggy::ball)
