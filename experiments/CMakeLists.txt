@@ -74,9 +74,9 @@ doggy_add_stage(command_line
           command_line/bat_command.cpp command_line/bench_command.cpp command_line/calibrate_command.cpp
           command_line/deploy_command.cpp command_line/export_command.cpp command_line/reproduce_command.cpp
           command_line/simulate_command.cpp command_line/sweep_command.cpp command_line/sweep_report_command.cpp
-          command_line/tasks_command.cpp command_line/tune_command.cpp
-  PUBLIC doggy::campaigns doggy::outputs doggy::closed_loop doggy::firmware_link doggy::inputs CLI11::CLI11
-         spdlog::spdlog fmt::fmt
+          command_line/tasks_command.cpp command_line/throw_task_command.cpp command_line/tune_command.cpp
+  PUBLIC doggy::campaigns doggy::outputs doggy::closed_loop doggy::firmware_link doggy::inputs doggy::ball_task
+         CLI11::CLI11 spdlog::spdlog fmt::fmt
   PRIVATE NLopt::nlopt)
 
 # The whole back half, for the tests that run the command line.
