@@ -132,3 +132,4 @@ doggy_add_test(test_throws SOURCES unit/test_throws.cpp LIBS doggy::ball)
 # From throws to batting tasks (problems/ball_task): the impact model and the hitting planner.
 doggy_add_test(test_impact SOURCES unit/test_impact.cpp LIBS doggy::ball_task)
 doggy_add_test(test_ball_task SOURCES unit/test_ball_task.cpp LIBS doggy::ball_task)
+doggy_add_test(test_throw_task_command SOURCES unit/test_throw_task_command.cpp LIBS doggy::experiments LABELS sanitize)
