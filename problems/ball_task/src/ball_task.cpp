@@ -200,7 +200,7 @@ HitPlan HitPlanner::plan(const ball::BallState& release, const Eigen::Vector3d& 
   plan.joint_angles_rad = ball::jointAnglesTowards(robot_, plan.contact->normal);
   if (!plan.joint_angles_rad) {
     plan.status = HitStatus::kOutsideJointLimits;
-    plan.reason = fmt::format("the first touch needs the head {} from vertical, outside the joint limits",
+    plan.reason = fmt::format("the first touch needs the head {} from vertical: outside the joint limits",
                               degrees(std::acos(std::clamp(plan.contact->normal.z(), -1.0, 1.0))));
     return plan;
   }
@@ -220,7 +220,7 @@ void HitPlanner::chooseTiming(HitPlan& plan) const {
   plan.status = HitStatus::kHit;
   if (plan.task.hit_time_s < limits.lead_time_s.min) {
     plan.status = HitStatus::kTooSoon;
-    plan.reason = fmt::format("the contact {:.3f} s after the release leaves t_d = {:.3f} s after the tracking time, "
+    plan.reason = fmt::format("the contact {:.3f} s after the release leaves t_d = {:.3f} s after the tracking time: "
                               "below the shortest lead time {} s",
                               contact_s, plan.task.hit_time_s, limits.lead_time_s.min);
   }
