@@ -4,6 +4,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -28,13 +29,38 @@ namespace {
 constexpr int kMaxThrows = 100000;
 constexpr double kNotDefined = std::numeric_limits<double>::quiet_NaN();
 
+/// One throw and what became of it.
+struct ThrowOutcome {
+  ball::Throw thrown;
+  ball_task::HitPlan plan;
+};
+
 struct ResolvedThrowTask {
-  robot::RobotParameters robot;
-  ball::BallParameters ball;
-  problems::BattingConfig batting;
   std::filesystem::path ball_file;
   std::filesystem::path out_dir;
+  std::vector<ThrowOutcome> outcomes;
 };
+
+/// Every throw and its plan, computed before anything is written: ranges that admit no throw of
+/// a kind are the ball file's fault (a usage error), found before the output folder is touched.
+std::vector<ThrowOutcome> planThrows(const ThrowTaskOptions& options, const robot::RobotParameters& robot,
+                                     const ball::BallParameters& ball, const problems::BattingConfig& batting,
+                                     const std::filesystem::path& ball_file) {
+  const ball::ThrowGenerator generator(ball, robot);
+  const ball_task::HitPlanner planner(ball, robot, batting);
+  std::vector<ThrowOutcome> outcomes;
+  outcomes.reserve(static_cast<std::size_t>(options.throws));
+  try {
+    for (int i = 0; i < options.throws; ++i) {
+      ball::Throw thrown = generator.generate(options.seed, i);
+      ball_task::HitPlan plan = planner.plan(thrown.release, thrown.return_target_m);
+      outcomes.push_back(ThrowOutcome{std::move(thrown), std::move(plan)});
+    }
+  } catch (const ball::ThrowError& error) {
+    throw UsageError(fmt::format("{}: {}", ball_file.string(), error.what()));
+  }
+  return outcomes;
+}
 
 ResolvedThrowTask resolveThrowTask(const ThrowTaskOptions& options) {
   if (options.throws < 1 || options.throws > kMaxThrows) {
@@ -46,15 +72,16 @@ ResolvedThrowTask resolveThrowTask(const ThrowTaskOptions& options) {
   const std::filesystem::path ball_file = options.ball_file.empty() ? ball::defaultBallFile() : options.ball_file;
   const std::filesystem::path config_file =
       options.config_file.empty() ? problems::defaultBattingConfigFile() : options.config_file;
-  ResolvedThrowTask run{robot::loadParameters(options.common.params_file), ball::loadBallParameters(ball_file),
-                        problems::loadBattingConfig(config_file), ball_file, options.common.out_dir};
+  const robot::RobotParameters robot = robot::loadParameters(options.common.params_file);
+  const ball::BallParameters ball = ball::loadBallParameters(ball_file);
+  const problems::BattingConfig batting = problems::loadBattingConfig(config_file);
   // The planner's own check: the horizon must hold the shortest lead time.
   try {
-    const ball_task::HitPlanner planner(run.ball, run.robot, run.batting);
+    const ball_task::HitPlanner planner(ball, robot, batting);
   } catch (const std::invalid_argument& error) {
     throw UsageError(fmt::format("{}: horizon_s: {}", config_file.string(), error.what()));
   }
-  return run;
+  return ResolvedThrowTask{ball_file, options.common.out_dir, planThrows(options, robot, ball, batting, ball_file)};
 }
 
 std::vector<std::string> throwsColumns() {
@@ -117,17 +144,13 @@ Summary makeSummary(const ThrowTaskOptions& options, const ResolvedThrowTask& ru
 
 int throwTask(const ThrowTaskOptions& options, const ResolvedThrowTask& run, spdlog::logger& log,
               Clock::time_point started) {
-  const ball::ThrowGenerator generator(run.ball, run.robot);
-  const ball_task::HitPlanner planner(run.ball, run.robot, run.batting);
   OutputDirectory out = OutputDirectory::create(run.out_dir, {"throws.csv", "summary.json"});
   AtomicFile csv_file = out.open("throws.csv");
   CsvWriter csv(csv_file, throwsColumns());
   std::map<ball_task::HitStatus, int> counts;
   std::vector<double> errors;
   int aimed = 0;
-  for (int i = 0; i < options.throws; ++i) {
-    const ball::Throw t = generator.generate(options.seed, i);
-    const ball_task::HitPlan plan = planner.plan(t.release, t.return_target_m);
+  for (const auto& [t, plan] : run.outcomes) {
     writeRow(csv, t, plan);
     ++counts[plan.status];
     aimed += t.aimed ? 1 : 0;
@@ -149,12 +172,7 @@ int runThrowTask(const ThrowTaskOptions& options, const CommandStreams& streams)
       "throw-task", streams, [&options] { return resolveThrowTask(options); },
       [&](const ResolvedThrowTask& run) {
         const std::shared_ptr<spdlog::logger> log = makeCommandLogger("throw-task", streams.err);
-        try {
-          return throwTask(options, run, *log, started);
-        } catch (const ball::ThrowError& error) {  // the ranges admit no throw of a kind: the file's fault
-          streams.err << "doggy throw-task: " << run.ball_file.string() << ": " << error.what() << '\n';
-          return kExitUsage;
-        }
+        return throwTask(options, run, *log, started);
       });
 }
 

@@ -39,6 +39,15 @@ TEST_F(ThrowTaskCommand, WritesOneRowPerThrowAndASummary) {
 
 TEST_F(ThrowTaskCommand, BadInputIsOneLineExitTwoAndNothingWritten) {
   const std::filesystem::path bad_ball = writeFile("ball.yaml", "ball: 3\n");
+  // Pitch and roll locked near zero: no aimed throw can pass through the hitting region.
+  std::string robot = readFile(std::string(DOGGY_SOURCE_DIR) + "/robot/doggy.yaml");
+  for (const std::string key : {"lower_limit_rad: [", "upper_limit_rad: ["}) {
+    const std::size_t at = robot.find(key);
+    ASSERT_NE(at, std::string::npos);
+    const std::size_t comma = robot.find(',', at), end = robot.find(']', at);
+    robot.replace(comma, end - comma, key[0] == 'l' ? ", -0.001, -0.001" : ", 0.001, 0.001");
+  }
+  const std::filesystem::path locked = writeFile("locked.yaml", robot);
   const std::vector<std::vector<std::string>> cases = {
       {"--throws", "0"},
       {"--seed", "-1"},
@@ -46,6 +55,7 @@ TEST_F(ThrowTaskCommand, BadInputIsOneLineExitTwoAndNothingWritten) {
       {"--ball", path("missing.yaml").string()},
       {"--params", path("missing.yaml").string()},
       {"--config", bad_ball.string()},
+      {"--params", locked.string()},
   };
   for (const auto& extra : cases) {
     std::vector<std::string> arguments = {"throw-task", "--out", path("out").string()};
