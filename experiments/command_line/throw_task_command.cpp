@@ -88,7 +88,7 @@ std::vector<std::string> throwsColumns() {
   return {"throw", "aimed", "thrower_x_m", "thrower_y_m", "thrower_z_m", "release_vx_m_per_s", "release_vy_m_per_s",
           "release_vz_m_per_s", "flight_time_s", "status", "contact_time_s", "issue_time_s", "t_d_s", "p_d_x_m",
           "p_d_y_m", "p_d_z_m", "v_d_x_mps", "v_d_y_mps", "v_d_z_mps", "target_x_m", "target_y_m", "target_z_m",
-          "landing_x_m", "landing_y_m", "landing_z_m", "landing_error_m", "reason"};
+          "landing_x_m", "landing_y_m", "landing_z_m", "landing_error_m", "normal_dot_radial", "sticking", "reason"};
 }
 
 /// The CSV has no quoting: a reason's commas become semicolons.
@@ -100,7 +100,7 @@ std::string csvText(std::string text) {
 
 void writeRow(CsvWriter& csv, const ball::Throw& t, const ball_task::HitPlan& plan) {
   const Eigen::Vector3d nan3 = Eigen::Vector3d::Constant(kNotDefined);
-  const bool timed = plan.contact && plan.joint_angles_rad;
+  const bool timed = plan.contact.has_value();
   const bool chosen = plan.choice.has_value();
   csv.add(static_cast<std::int64_t>(t.index)).add(static_cast<std::int64_t>(t.aimed ? 1 : 0));
   csv.add(t.thrower_m).add(t.release.velocity_m_per_s).add(t.flight_time_s);
@@ -112,12 +112,28 @@ void writeRow(CsvWriter& csv, const ball::Throw& t, const ball_task::HitPlan& pl
   csv.add(t.return_target_m);
   csv.add(chosen && plan.choice->landing ? plan.choice->landing->state.position_m : nan3);
   csv.add(chosen ? plan.choice->landing_error_m : kNotDefined);
+  csv.add(timed ? plan.contact->normal_dot_radial : kNotDefined);
+  csv.add(chosen ? static_cast<std::int64_t>(plan.choice->rebound.sticking ? 1 : 0) : std::int64_t{-1});
   csv.addText(csvText(plan.reason));
   csv.endRow();
 }
 
+/// The q-quantile of `values` (sorted here): the element at q (n − 1) rounded down; NaN if empty.
+double quantile(std::vector<double> values, double q) {
+  std::sort(values.begin(), values.end());
+  return values.empty() ? kNotDefined : values[static_cast<std::size_t>(q * static_cast<double>(values.size() - 1))];
+}
+
+/// What the issued tasks add up to.
+struct TaskFigures {
+  std::vector<double> landing_errors_m;
+  std::vector<double> head_speeds_mps;
+  std::vector<double> needed_speeds_mps;  ///< head_too_slow: the |v_d| the nearest landing on target needs
+  int aimed_tasks = 0;
+};
+
 Summary makeSummary(const ThrowTaskOptions& options, const ResolvedThrowTask& run,
-                    const std::map<ball_task::HitStatus, int>& counts, int aimed, std::vector<double> errors) {
+                    const std::map<ball_task::HitStatus, int>& counts, int aimed, const TaskFigures& tasks) {
   Summary summary;
   summary["command"] = "throw-task";
   summary["version"] = doggyVersion();
@@ -131,13 +147,17 @@ Summary makeSummary(const ThrowTaskOptions& options, const ResolvedThrowTask& ru
     by_status[std::string(ball_task::statusName(status))] = counts.contains(status) ? counts.at(status) : 0;
   }
   summary["statuses"] = by_status;
-  std::sort(errors.begin(), errors.end());
-  const auto quantile = [&errors](double q) {
-    return errors.empty() ? kNotDefined : errors[static_cast<std::size_t>(q * static_cast<double>(errors.size() - 1))];
-  };
-  summary["tasks"] = errors.size();
-  summary["landing_error_median_m"] = quantile(0.5);
-  summary["landing_error_max_m"] = quantile(1.0);
+  summary["tasks"] = tasks.landing_errors_m.size();
+  summary["aimed_tasks"] = tasks.aimed_tasks;
+  summary["aimed_task_rate"] = aimed > 0 ? static_cast<double>(tasks.aimed_tasks) / aimed : kNotDefined;
+  summary["landing_error_median_m"] = quantile(tasks.landing_errors_m, 0.5);
+  summary["landing_error_p95_m"] = quantile(tasks.landing_errors_m, 0.95);
+  summary["landing_error_max_m"] = quantile(tasks.landing_errors_m, 1.0);
+  summary["head_speed_min_mps"] = quantile(tasks.head_speeds_mps, 0.0);
+  summary["head_speed_median_mps"] = quantile(tasks.head_speeds_mps, 0.5);
+  summary["head_speed_p95_mps"] = quantile(tasks.head_speeds_mps, 0.95);
+  summary["head_speed_max_mps"] = quantile(tasks.head_speeds_mps, 1.0);
+  summary["too_slow_needed_speed_median_mps"] = quantile(tasks.needed_speeds_mps, 0.5);
   summary["status"] = "ok";
   return summary;
 }
@@ -148,19 +168,23 @@ int throwTask(const ThrowTaskOptions& options, const ResolvedThrowTask& run, spd
   AtomicFile csv_file = out.open("throws.csv");
   CsvWriter csv(csv_file, throwsColumns());
   std::map<ball_task::HitStatus, int> counts;
-  std::vector<double> errors;
+  TaskFigures tasks;
   int aimed = 0;
   for (const auto& [t, plan] : run.outcomes) {
     writeRow(csv, t, plan);
     ++counts[plan.status];
     aimed += t.aimed ? 1 : 0;
-    if (plan.status == ball_task::HitStatus::kHit) errors.push_back(plan.choice->landing_error_m);
+    if (plan.status == ball_task::HitStatus::kHeadTooSlow) tasks.needed_speeds_mps.push_back(plan.task.velocity_mps.norm());
+    if (plan.status != ball_task::HitStatus::kHit) continue;
+    tasks.landing_errors_m.push_back(plan.choice->landing_error_m);
+    tasks.head_speeds_mps.push_back(plan.task.velocity_mps.norm());
+    tasks.aimed_tasks += t.aimed ? 1 : 0;
   }
   csv_file.commit();
-  writeSummary(out, makeSummary(options, run, counts, aimed, errors));
+  writeSummary(out, makeSummary(options, run, counts, aimed, tasks));
   out.commit();
   log.info("throw-task: {} throws ({} aimed), {} tasks issued; wrote {} (throws.csv, summary.json) in {:.2f} s",
-           options.throws, aimed, errors.size(), out.path().string(), secondsSince(started));
+           options.throws, aimed, tasks.landing_errors_m.size(), out.path().string(), secondsSince(started));
   return kExitOk;
 }
 

@@ -33,5 +33,5 @@ hitting:
   tracking_time_s: 0.2                # the tracker's first prediction after release (10 frames at 50 Hz)
   lead_time_s: [0.3, 0.7]             # t_d range of a task (thesis §5.5.1)
   max_head_speed_mps: 2.0             # |v_d| bound (the random tasks' range, problems/random_tasks.hpp)
-  max_landing_error_m: 3.0            # a hit whose rebound lands farther off is not issued (estimate: the
-                                      # first-touch hit returns a ball only part of the way, docs/ball.md)
+  max_landing_error_m: 0.5            # a hit whose rebound lands farther off is not issued (the
+                                      # thrower catches within about half a metre; docs/ball.md)
