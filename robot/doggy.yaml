@@ -4,7 +4,7 @@
 # "estimate" = the project's physically consistent estimate until a calibration replaces it).
 # SI units on the link side (θ is the motor angle after the gear); every key names its unit.
 # Derived constants (k_pwm, k_mi, Δp_max, τ_lim, P_max) are computed from these, never stored.
-# Every key is required; unknown keys are rejected.
+# Every key is required (the cameras section excepted); unknown keys are rejected.
 
 sample_time_s: 0.004                  # T_s, 250 Hz microcontroller loop (thesis §2.6)
 
@@ -77,3 +77,27 @@ sensors:
     mounting_rotation_rad: [-0.010, 0.025, 0.015]
     bias_rad_per_s: [-0.005, 0.007, 0.002]
     noise_std_rad_per_s: 0.002
+
+# The stereo camera on the yaw body (thesis §2.5: two synchronised cameras at 50 Hz; the rest are
+# estimates of a typical rig, docs/perception.md). Optional: a file without it loads, but the
+# perception commands refuse it. Camera frame C as in OpenCV: x right in the image, y down, z the
+# optical axis. position_m is the camera centre in the yaw body frame J1' (x forward, where the
+# throwers stand, thesis §5.5.1; y to the left; z up along the yaw axis). pan_tilt_roll_rad:
+# R_J1'_C = R_z(pan) R_y(-tilt) R_x(roll) R_0, R_0 looking forward; tilt > 0 looks up.
+cameras:
+  frame_rate_Hz: 50.0                 # thesis §2.5
+  exposure_s: 0.004                   # estimate: short enough that a 10 m/s ball smears 4 cm
+  left:
+    image_size_px: [640, 480]         # estimate: VGA
+    focal_length_px: [492.0, 491.2]   # estimate: 66° horizontal, 52° vertical field of view
+    principal_point_px: [322.4, 237.1]               # estimate: a few px off the centre
+    distortion_k1_k2_p1_p2_k3: [-0.118, 0.081, 0.0006, -0.0004, -0.012]  # estimate: mild barrel
+    position_m: [0.12, 0.125, 0.18]   # estimate: 0.25 m baseline, 0.96 m above the ground
+    pan_tilt_roll_rad: [0.0, 0.4363323129985824, 0.0]  # estimate: 25° up (throwers and flight in view)
+  right:
+    image_size_px: [640, 480]
+    focal_length_px: [489.6, 489.1]
+    principal_point_px: [317.9, 241.8]
+    distortion_k1_k2_p1_p2_k3: [-0.112, 0.074, -0.0005, 0.0003, -0.010]
+    position_m: [0.12, -0.125, 0.18]
+    pan_tilt_roll_rad: [-0.0035, 0.439, 0.0025]      # estimate: mounted within 0.3° of the left

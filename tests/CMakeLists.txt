@@ -124,3 +124,8 @@ endif()
 # end (not under the sanitizers: its closed-loop runs take minutes there and parse nothing new).
 doggy_add_test(test_tune_config SOURCES unit/test_tune_config.cpp LIBS doggy::campaigns LABELS sanitize)
 doggy_add_test(test_tune_command SOURCES unit/test_tune_command.cpp LIBS doggy::experiments)
+# The camera rig (robot/perception): poses through the bearing chain, projection, triangulation,
+# epipolar distance (against finite differences, OpenCV and Monte Carlo); the chessboard renderer
+# and the stereo calibration recovering a known rig.
+doggy_add_test(test_camera_geometry SOURCES unit/test_camera_geometry.cpp LIBS doggy::perception opencv_calib3d)
+doggy_add_test(test_stereo_calibration SOURCES unit/test_stereo_calibration.cpp LIBS doggy::perception)

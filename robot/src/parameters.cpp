@@ -12,6 +12,7 @@
 #include <iterator>
 #include <map>
 #include <numbers>
+#include <optional>
 #include <string_view>
 #include <utility>
 
@@ -68,6 +69,15 @@ constexpr Interval kInertiaEntry_kgm2{-100.0, 100.0};
 constexpr Interval kStribeckVelocity_rad_per_s{0.0, 100.0, true};
 constexpr int kMaxEncoderCountsPerRev = 10000000;
 constexpr Interval kGyroNoise_rad_per_s{0.0, 1.0};
+// The camera rig: ranges that catch a unit slip (mm for m, degrees for radians, a frame period
+// for a rate), not the limits of any camera.
+constexpr int kMaxImageSide_px = 100000;
+constexpr Interval kFocalLength_px{0.0, 1e5, true};
+constexpr Interval kDistortion{-10.0, 10.0};
+constexpr Interval kCameraPosition_m{-5.0, 5.0};
+constexpr Interval kPanRoll_rad{-std::numbers::pi, std::numbers::pi};
+constexpr double kMaxTilt_rad = 0.5 * std::numbers::pi;  // exclusive: the angles are singular there
+constexpr Interval kFrameRate_Hz{0.0, 10000.0, true};
 
 constexpr yaml::NameTable<BodyFrame, 3> kFrameNames{{
     {BodyFrame::kYaw, "yaw"},
@@ -274,6 +284,59 @@ SensorParameters readSensors(const Field& field) {
   });
 }
 
+Eigen::Vector2i readImageSize(const Field& field) {
+  const std::vector<Field> items = field.elements("a sequence [width, height]");
+  if (items.size() != 2) field.fail(fmt::format("expected 2 numbers [width, height], got {}", items.size()));
+  return {items[0].integer(1, kMaxImageSide_px), items[1].integer(1, kMaxImageSide_px)};
+}
+
+CameraParameters readCamera(const Field& field) {
+  return field.mapping([](Keys& keys) {
+    CameraParameters camera;
+    camera.image_size_px = readImageSize(keys["image_size_px"]);
+    camera.focal_length_px = keys["focal_length_px"].vector<2>(kFocalLength_px);
+    // The principal point must lie in the image: a value outside is a slip of units or axes.
+    const Field principal = keys["principal_point_px"];
+    camera.principal_point_px = principal.vector<2>(Range::kAnyFinite);
+    for (Eigen::Index axis = 0; axis < 2; ++axis) {
+      const double size_px = camera.image_size_px[axis];
+      if (!(camera.principal_point_px[axis] >= 0.0 && camera.principal_point_px[axis] <= size_px)) {
+        principal.element(static_cast<std::size_t>(axis))
+            .fail(fmt::format("must lie in the image, [0, {}] px, got {}", size_px, camera.principal_point_px[axis]));
+      }
+    }
+    camera.distortion_k1_k2_p1_p2_k3 = keys["distortion_k1_k2_p1_p2_k3"].vector<5>(kDistortion);
+    camera.position_m = keys["position_m"].vector<3>(kCameraPosition_m);
+    const Field angles = keys["pan_tilt_roll_rad"];
+    camera.pan_tilt_roll_rad = angles.vector<3>(kPanRoll_rad);
+    if (!(std::abs(camera.pan_tilt_roll_rad[1]) < kMaxTilt_rad)) {
+      angles.element(1).fail(fmt::format("tilt must be in (-pi/2, pi/2), got {}", camera.pan_tilt_roll_rad[1]));
+    }
+    return camera;
+  });
+}
+
+CameraRigParameters readCameras(const Field& field) {
+  return field.mapping([](Keys& keys) {
+    CameraRigParameters rig;
+    rig.frame_rate_Hz = keys["frame_rate_Hz"].number(kFrameRate_Hz);
+    const Field exposure = keys["exposure_s"];
+    rig.exposure_s = exposure.number(Range::kPositive);
+    if (!(rig.exposure_s <= 1.0 / rig.frame_rate_Hz)) {
+      exposure.fail(fmt::format("must be at most one frame period, 1/frame_rate_Hz = {} s, got {}",
+                                1.0 / rig.frame_rate_Hz, rig.exposure_s));
+    }
+    rig.left = readCamera(keys["left"]);
+    const Field right = keys["right"];
+    rig.right = readCamera(right);
+    // Triangulation divides by the baseline: two cameras at one point are no stereo rig.
+    if (!((rig.right.position_m - rig.left.position_m).norm() > 0.0)) {
+      right.fail("position_m must differ from left.position_m (a stereo rig needs a baseline)");
+    }
+    return rig;
+  });
+}
+
 RobotParameters readRobotParameters(const Field& root) {
   return root.mapping([](Keys& keys) {
     RobotParameters parameters;
@@ -286,6 +349,7 @@ RobotParameters readRobotParameters(const Field& root) {
     parameters.plant_effects =
         readPlantEffects(keys["plant_effects"], parameters.joints.coulomb_friction_Nm);
     parameters.sensors = readSensors(keys["sensors"]);
+    if (const std::optional<Field> cameras = keys.optional("cameras")) parameters.cameras = readCameras(*cameras);
     return parameters;
   });
 }
@@ -407,7 +471,39 @@ void appendPlantEffectsAndSensors(std::string& out, const PlantEffectParameters&
   appendGyro(out, "head_gyro", sensors.head_gyro);
 }
 
+void appendCamera(std::string& out, std::string_view name, const CameraParameters& camera) {
+  fmt::format_to(std::back_inserter(out),
+                 "  {}:\n"
+                 "    image_size_px: [{}, {}]\n"
+                 "    focal_length_px: {}\n"
+                 "    principal_point_px: {}\n"
+                 "    distortion_k1_k2_p1_p2_k3: {}\n"
+                 "    position_m: {}\n"
+                 "    pan_tilt_roll_rad: {}\n",
+                 name, camera.image_size_px[0], camera.image_size_px[1], formatVector(camera.focal_length_px),
+                 formatVector(camera.principal_point_px), formatVector(camera.distortion_k1_k2_p1_p2_k3),
+                 formatVector(camera.position_m), formatVector(camera.pan_tilt_roll_rad));
+}
+
+/// The optional cameras section, last in the file (nothing when the parameters have none).
+void appendCameras(std::string& out, const std::optional<CameraRigParameters>& cameras) {
+  if (!cameras) return;
+  fmt::format_to(std::back_inserter(out),
+                 "\n"
+                 "cameras:                              # the stereo camera on the yaw body\n"
+                 "  frame_rate_Hz: {}\n"
+                 "  exposure_s: {}\n",
+                 formatNumber(cameras->frame_rate_Hz), formatNumber(cameras->exposure_s));
+  appendCamera(out, "left", cameras->left);
+  appendCamera(out, "right", cameras->right);
+}
+
 }  // namespace
+
+const CameraRigParameters& RobotParameters::requireCameras(const std::string& source, const std::string& why) const {
+  if (!cameras) throw ParameterError(fmt::format("{}: cameras: missing key ({})", source, why));
+  return *cameras;
+}
 
 double RobotParameters::encoderResolution_rad() const {
   return 2.0 * std::numbers::pi /
@@ -443,6 +539,7 @@ std::string formatParameters(const RobotParameters& parameters) {
   appendBearing(out, parameters.bearing);
   appendParts(out, parameters.parts);
   appendPlantEffectsAndSensors(out, parameters.plant_effects, parameters.sensors);
+  appendCameras(out, parameters.cameras);
   return out;
 }
 

@@ -153,6 +153,20 @@ void expectIdentical(const RobotParameters& expected, const RobotParameters& act
     EXPECT_EQ(expected_gyro->bias_rad_per_s, actual_gyro->bias_rad_per_s);
     EXPECT_EQ(expected_gyro->noise_std_rad_per_s, actual_gyro->noise_std_rad_per_s);
   }
+
+  ASSERT_EQ(expected.cameras.has_value(), actual.cameras.has_value());
+  if (!expected.cameras) return;
+  EXPECT_EQ(expected.cameras->frame_rate_Hz, actual.cameras->frame_rate_Hz);
+  EXPECT_EQ(expected.cameras->exposure_s, actual.cameras->exposure_s);
+  for (const auto& [expected_camera, actual_camera] :
+       {std::pair{&expected.cameras->left, &actual.cameras->left}, std::pair{&expected.cameras->right, &actual.cameras->right}}) {
+    EXPECT_EQ(expected_camera->image_size_px, actual_camera->image_size_px);
+    EXPECT_EQ(expected_camera->focal_length_px, actual_camera->focal_length_px);
+    EXPECT_EQ(expected_camera->principal_point_px, actual_camera->principal_point_px);
+    EXPECT_EQ(expected_camera->distortion_k1_k2_p1_p2_k3, actual_camera->distortion_k1_k2_p1_p2_k3);
+    EXPECT_EQ(expected_camera->position_m, actual_camera->position_m);
+    EXPECT_EQ(expected_camera->pan_tilt_roll_rad, actual_camera->pan_tilt_roll_rad);
+  }
 }
 
 // --- the shipped file ---------------------------------------------------------------------------
@@ -237,6 +251,79 @@ TEST(FormatParameters, WrittenFileLoadsFromDisk) {
   writeText(file, formatParameters(shipped));
   expectIdentical(shipped, loadParameters(file));
   std::filesystem::remove(file);
+}
+
+// --- the optional cameras section ---------------------------------------------------------------
+
+TEST(CameraParameters, ShippedRigLoadsWithTheDocumentedValues) {
+  const RobotParameters parameters = loadParameters(defaultParameterFile());
+  ASSERT_TRUE(parameters.cameras.has_value());
+  const CameraRigParameters& rig = *parameters.cameras;
+  EXPECT_EQ(rig.frame_rate_Hz, 50.0);  // thesis §2.5
+  EXPECT_EQ(rig.exposure_s, 0.004);
+  EXPECT_EQ(rig.left.image_size_px, Eigen::Vector2i(640, 480));
+  EXPECT_EQ(rig.left.focal_length_px, Vec2(492.0, 491.2));
+  EXPECT_NEAR((rig.left.position_m - rig.right.position_m).norm(), 0.25, 1e-12);  // the baseline
+  // 66.1° horizontal field of view: 2 atan(w / 2 f).
+  EXPECT_NEAR(2.0 * std::atan(320.0 / rig.left.focal_length_px[0]) * 180.0 / std::numbers::pi, 66.08, 0.01);
+  EXPECT_EQ(&parameters.requireCameras("x.yaml", "needed"), &*parameters.cameras);
+}
+
+// Parameter files without the section (older calibrations) still load, and write back without
+// it; a command that needs the cameras gets one line naming the file and the key.
+TEST(CameraParameters, SectionIsOptionalAndRoundTripsWhenAbsent) {
+  const std::string text = editedText([](YAML::Node& root) { root.remove("cameras"); });
+  const RobotParameters parameters = parseParameters(text, kSourceName);
+  EXPECT_FALSE(parameters.cameras.has_value());
+  const std::string written = formatParameters(parameters);
+  EXPECT_EQ(written.find("cameras"), std::string::npos);
+  expectIdentical(parameters, parseParameters(written, "formatted.yaml"));
+  try {
+    parameters.requireCameras("old.yaml", "doggy calibrate-cameras needs the camera rig");
+    ADD_FAILURE() << "requireCameras accepted parameters without cameras";
+  } catch (const ParameterError& error) {
+    EXPECT_STREQ(error.what(), "old.yaml: cameras: missing key (doggy calibrate-cameras needs the camera rig)");
+  }
+}
+
+TEST(CameraParameters, RoundTripKeepsEveryBit) {
+  RobotParameters parameters = loadParameters(defaultParameterFile());
+  parameters.cameras->right.pan_tilt_roll_rad = Vec3(std::nextafter(0.1, 1.0), -1.0 / 3.0, 2.0 / 7.0);
+  parameters.cameras->left.focal_length_px[1] = 0.1 + 0.2;
+  parameters.cameras->exposure_s = 1.0 / 300.0;
+  expectIdentical(parameters, parseParameters(formatParameters(parameters), "formatted.yaml"));
+}
+
+TEST(CameraParameters, BadValuesAreRefusedNamingTheKey) {
+  expectRejected([](YAML::Node& root) { root["cameras"].remove("exposure_s"); }, "cameras.exposure_s", "missing key");
+  expectRejected([](YAML::Node& root) { root["cameras"]["left"]["shutter_s"] = 0.1; }, "cameras.left.shutter_s",
+                 "unknown key");
+  expectRejected([](YAML::Node& root) { root["cameras"]["exposure_s"] = 0.05; }, "cameras.exposure_s",
+                 "must be at most one frame period");
+  expectRejected([](YAML::Node& root) { root["cameras"]["frame_rate_Hz"] = 0; }, "cameras.frame_rate_Hz",
+                 "must be positive");
+  expectRejected([](YAML::Node& root) { root["cameras"]["frame_rate_Hz"] = 1e5; }, "cameras.frame_rate_Hz",
+                 "must be in (0, 10000]");
+  expectRejected([](YAML::Node& root) { root["cameras"]["right"]["focal_length_px"][0] = -490; },
+                 "cameras.right.focal_length_px[0]", "must be positive");
+  expectRejected([](YAML::Node& root) { root["cameras"]["right"]["focal_length_px"][1] = 1e6; },
+                 "cameras.right.focal_length_px[1]", "must be in (0, 100000]");
+  expectRejected([](YAML::Node& root) { root["cameras"]["left"]["principal_point_px"][1] = 500; },
+                 "cameras.left.principal_point_px[1]", "must lie in the image, [0, 480] px, got 500");
+  expectRejected([](YAML::Node& root) { root["cameras"]["left"]["image_size_px"][0] = 640.5; },
+                 "cameras.left.image_size_px[0]", "expected an integer");
+  expectRejected([](YAML::Node& root) { root["cameras"]["left"]["image_size_px"].push_back(3); },
+                 "cameras.left.image_size_px", "expected 2 numbers");
+  expectRejected([](YAML::Node& root) { root["cameras"]["left"]["distortion_k1_k2_p1_p2_k3"].push_back(0.0); },
+                 "cameras.left.distortion_k1_k2_p1_p2_k3", "6");
+  expectRejected([](YAML::Node& root) { root["cameras"]["left"]["position_m"][2] = 180; },  // mm for m
+                 "cameras.left.position_m[2]", "must be in [-5, 5]");
+  expectRejected([](YAML::Node& root) { root["cameras"]["left"]["pan_tilt_roll_rad"][1] = 25; },  // degrees
+                 "cameras.left.pan_tilt_roll_rad[1]", "must be in [-3.14");
+  expectRejected([](YAML::Node& root) { root["cameras"]["left"]["pan_tilt_roll_rad"][1] = 1.6; },
+                 "cameras.left.pan_tilt_roll_rad[1]", "tilt must be in (-pi/2, pi/2)");
+  expectRejected([](YAML::Node& root) { root["cameras"]["right"]["position_m"] = root["cameras"]["left"]["position_m"]; },
+                 "cameras.right", "must differ from left.position_m");
 }
 
 // --- one test per kind of broken file -----------------------------------------------------------

@@ -7,6 +7,7 @@
 
 #include <array>
 #include <filesystem>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -99,6 +100,31 @@ struct SensorParameters {
   GyroParameters head_gyro;                 // IMU I2 in the head (eq. (4.6))
 };
 
+/// One pinhole camera of the stereo rig (thesis §2.5): OpenCV's camera model and the camera's
+/// pose on the yaw body. The camera frame C is OpenCV's: x to the right in the image, y down,
+/// z along the optical axis. docs/perception.md has the equations.
+struct CameraParameters {
+  Eigen::Vector2i image_size_px = Eigen::Vector2i::Zero();  ///< width, height
+  Vec2 focal_length_px = Vec2::Zero();                      ///< f_x, f_y
+  Vec2 principal_point_px = Vec2::Zero();                   ///< c_x, c_y
+  /// OpenCV's distortion coefficients in its order: radial k1, k2, tangential p1, p2, radial k3.
+  Eigen::Matrix<double, 5, 1> distortion_k1_k2_p1_p2_k3 = Eigen::Matrix<double, 5, 1>::Zero();
+  /// The camera centre in the yaw body frame (the frame after the yaw rotation, J1').
+  Vec3 position_m = Vec3::Zero();
+  /// The orientation on the yaw body: R_J1'_C = R_z(pan) R_y(−tilt) R_x(roll) R_0, where R_0
+  /// looks along +x of the yaw body (forward, thesis §5.5.1) with the image's x axis along −y
+  /// and its y axis along −z; tilt > 0 looks up (doggy::perception::mountRotation).
+  Vec3 pan_tilt_roll_rad = Vec3::Zero();
+};
+
+/// The stereo camera on the yaw body (thesis §2.5): two synchronised cameras.
+struct CameraRigParameters {
+  double frame_rate_Hz = 0.0;  ///< 50 Hz, thesis §2.5
+  double exposure_s = 0.0;     ///< at most one frame period
+  CameraParameters left;
+  CameraParameters right;
+};
+
 /// All parameters. The numbers live only in the YAML file; the members start at zero.
 struct RobotParameters {
   Geometry geometry;
@@ -109,6 +135,12 @@ struct RobotParameters {
   PlantEffectParameters plant_effects;
   SensorParameters sensors;
   double sample_time_s = 0.0;  // T_s, thesis §2.6
+  /// The stereo camera; optional in the file (parameter files without it, e.g. of older
+  /// calibrations, still load). A command that needs it calls requireCameras().
+  std::optional<CameraRigParameters> cameras;
+
+  /// The camera rig; throws ParameterError "<source>: cameras: missing key (<why>)" without it.
+  const CameraRigParameters& requireCameras(const std::string& source, const std::string& why) const;
 
   /// The driver constants (k_pwm, k_mi, Δp_max, P_max, τ_lim) derived from `motor`.
   template <typename T = double>
