@@ -75,9 +75,11 @@ doggy_add_stage(command_line
           command_line/deploy_command.cpp command_line/export_command.cpp command_line/reproduce_command.cpp
           command_line/simulate_command.cpp command_line/sweep_command.cpp command_line/sweep_report_command.cpp
           command_line/tasks_command.cpp command_line/tune_command.cpp
+          command_line/camera_calibration_options.cpp command_line/render_boards_command.cpp
+          command_line/calibrate_cameras_command.cpp
   PUBLIC doggy::campaigns doggy::outputs doggy::closed_loop doggy::firmware_link doggy::inputs CLI11::CLI11
          spdlog::spdlog fmt::fmt
-  PRIVATE NLopt::nlopt)
+  PRIVATE NLopt::nlopt doggy::perception opencv_imgcodecs)
 
 # The whole back half, for the tests that run the command line.
 add_library(doggy_experiments INTERFACE)

@@ -129,3 +129,8 @@ doggy_add_test(test_tune_command SOURCES unit/test_tune_command.cpp LIBS doggy::
 # and the stereo calibration recovering a known rig.
 doggy_add_test(test_camera_geometry SOURCES unit/test_camera_geometry.cpp LIBS doggy::perception opencv_calib3d)
 doggy_add_test(test_stereo_calibration SOURCES unit/test_stereo_calibration.cpp LIBS doggy::perception)
+# doggy render-boards and doggy calibrate-cameras through the command line: recovery of a rendered
+# rig, and every bad input refused with one line. Not under the sanitizers: each test process
+# renders 20 images first (4 s here, minutes there); the parsing it adds is the parameter file's
+# (test_parameters) and file names.
+doggy_add_test(test_camera_commands SOURCES unit/test_camera_commands.cpp LIBS doggy::experiments opencv_imgcodecs)

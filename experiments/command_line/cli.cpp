@@ -8,10 +8,12 @@
 
 #include "bat_command.hpp"
 #include "bench_command.hpp"
+#include "calibrate_cameras_command.hpp"
 #include "calibrate_command.hpp"
 #include "deploy_command.hpp"
 #include "export_command.hpp"
 #include "command.hpp"
+#include "render_boards_command.hpp"
 #include "reproduce_command.hpp"
 #include "simulate_command.hpp"
 #include "sweep_command.hpp"
@@ -70,6 +72,8 @@ int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream&
   std::vector<Subcommand> subcommands;
   subcommands.push_back(addSimulateCommand(app));
   subcommands.push_back(addCalibrateCommand(app));
+  subcommands.push_back(addRenderBoardsCommand(app));
+  subcommands.push_back(addCalibrateCamerasCommand(app));
   subcommands.push_back(addBatCommand(app));
   subcommands.push_back(addPilCommand(app));
   subcommands.push_back(addReproduceCommand(app));
