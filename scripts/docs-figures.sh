@@ -20,8 +20,8 @@ if [[ ! -x "$DOGGY" ]]; then
 fi
 
 if [[ "${1:-}" == "--help-text" ]]; then
-  for subcommand in simulate calibrate bat pil reproduce "tasks generate" bench tune sweep \
-      "sweep merge" "sweep compare" "sweep report" export deploy; do
+  for subcommand in simulate calibrate render-boards calibrate-cameras bat pil reproduce "tasks generate" bench \
+      tune sweep "sweep merge" "sweep compare" "sweep report" export deploy; do
     echo "### \`doggy $subcommand\`"
     echo
     echo '```'

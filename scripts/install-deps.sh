@@ -11,7 +11,7 @@ packages=(
   libnlopt-cxx-dev         # NLopt: derivative-free and SQP alternatives
   libeigen3-dev            # Eigen: fixed-size linear algebra everywhere
   libceres-dev             # Ceres: calibration (sparse nonlinear least squares)
-  libopencv-dev            # OpenCV: camera ball tracking
+  libopencv-dev            # OpenCV: the stereo camera (robot/perception)
   libsundials-dev          # SUNDIALS CVODE: the continuous-time plant
   # application libraries
   libcli11-dev             # command line

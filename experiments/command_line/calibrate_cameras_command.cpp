@@ -190,7 +190,7 @@ Subcommand addCalibrateCamerasCommand(CLI::App& parent) {
   command->footer(
       "The --params file gives each camera's image size and the left camera's pose on the yaw body, which "
       "parameters.yaml keeps: a chessboard shows where the cameras are relative to each other, not where the rig "
-      "sits on the robot. The right camera's pose becomes the left one's and the stereo extrinsics'. A pair "
+      "sits on the robot. The right camera's pose follows from the left one's and the stereo extrinsics. A pair "
       "without the board in both images is skipped (summary.json lists it).\n"
       "Exit status: 0 calibrated; 1 the result is no valid parameter file (the message names the key) or an "
       "output could not be written; 2 bad option value, a parameter file without a cameras section, image sets "

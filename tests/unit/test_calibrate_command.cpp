@@ -76,6 +76,13 @@ TEST_F(DoggyCalibrate, RecoversTheRigidModelAndTheResultDrivesBat) {
   // The firmware's Kalman filter against the true states of the log.
   EXPECT_LT(summary["estimator"]["vs_truth"]["position_rms_deg"].get<double>(), 0.1);
 
+  // The camera rig is no part of the model: it is carried through as --params has it.
+  const doggy::robot::RobotParameters identified = doggy::robot::loadParameters(path("cal") / "parameters.yaml");
+  const doggy::robot::RobotParameters shipped = doggy::robot::loadParameters(doggy::robot::defaultParameterFile());
+  ASSERT_TRUE(identified.cameras.has_value());
+  EXPECT_EQ(identified.cameras->right.pan_tilt_roll_rad, shipped.cameras->right.pan_tilt_roll_rad);
+  EXPECT_EQ(identified.cameras->left.distortion_k1_k2_p1_p2_k3, shipped.cameras->left.distortion_k1_k2_p1_p2_k3);
+
   // The identified file is a parameter file: doggy bat runs with it.
   const auto bat = runCli({"bat", "--params", (path("cal") / "parameters.yaml").string(), "--out", path("bat").string()});
   ASSERT_EQ(bat.status, 0) << bat.err;

@@ -4,6 +4,7 @@
 // (points along a ray, cv::computeCorrespondEpilines) and the image radius of a sphere.
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -220,6 +221,10 @@ TEST(Triangulation, CovarianceMatchesMonteCarloScatter) {
   for (const auto& s : samples) mean += s / static_cast<double>(samples.size());
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
   for (const auto& s : samples) scatter += (s - mean) * (s - mean).transpose() / static_cast<double>(samples.size() - 1);
+  std::printf("ball at (3.0, 0.2, 1.8) m, 0.5 px noise: predicted sigma (%.2f, %.2f, %.2f) mm, scatter of 4000 "
+              "(%.2f, %.2f, %.2f) mm\n",
+              1e3 * std::sqrt(predicted(0, 0)), 1e3 * std::sqrt(predicted(1, 1)), 1e3 * std::sqrt(predicted(2, 2)),
+              1e3 * std::sqrt(scatter(0, 0)), 1e3 * std::sqrt(scatter(1, 1)), 1e3 * std::sqrt(scatter(2, 2)));
   for (int i = 0; i < 3; ++i) {
     EXPECT_NEAR(std::sqrt(scatter(i, i)) / std::sqrt(predicted(i, i)), 1.0, 0.05) << "axis " << i;
     for (int j = 0; j < i; ++j) {
