@@ -82,7 +82,7 @@ sensors:
 # estimates of a typical rig, docs/perception.md). Optional: a file without it loads, but the
 # perception commands refuse it. Camera frame C as in OpenCV: x right in the image, y down, z the
 # optical axis. position_m is the camera centre in the yaw body frame J1' (x forward, where the
-# throwers stand, thesis §5.5.1; y to the left; z up along the yaw axis). pan_tilt_roll_rad:
+# throwers stand, thesis §5.5.4; y to the left; z up along the yaw axis). pan_tilt_roll_rad:
 # R_J1'_C = R_z(pan) R_y(-tilt) R_x(roll) R_0, R_0 looking forward; tilt > 0 looks up.
 cameras:
   frame_rate_Hz: 50.0                 # thesis §2.5

@@ -15,8 +15,8 @@
 namespace doggy::perception {
 namespace {
 
-/// Uniform and normal numbers from the standard's exactly specified engine, converted here
-/// (std's distributions may differ between libraries): the same images on every machine.
+/// Uniform and normal numbers from the standard's exactly specified engine, converted here:
+/// std's distributions may differ between standard libraries, the engine does not.
 class Random {
  public:
   explicit Random(std::uint64_t seed) : engine_(seed) {}

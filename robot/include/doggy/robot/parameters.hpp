@@ -112,7 +112,7 @@ struct CameraParameters {
   /// The camera centre in the yaw body frame (the frame after the yaw rotation, J1').
   Vec3 position_m = Vec3::Zero();
   /// The orientation on the yaw body: R_J1'_C = R_z(pan) R_y(−tilt) R_x(roll) R_0, where R_0
-  /// looks along +x of the yaw body (forward, thesis §5.5.1) with the image's x axis along −y
+  /// looks along +x of the yaw body (forward, thesis §5.5.4) with the image's x axis along −y
   /// and its y axis along −z; tilt > 0 looks up (doggy::perception::mountRotation).
   Vec3 pan_tilt_roll_rad = Vec3::Zero();
 };
