@@ -130,6 +130,45 @@ TEST_F(CameraCommands, AFolderOfImagesIsReadWhole) {
   EXPECT_TRUE(fs::exists(path("cal") / "parameters.yaml"));
 }
 
+// Real cameras deliver JPEG as often as PNG; the images are read the same way.
+TEST_F(CameraCommands, JpegImagesCalibrateAsPngDo) {
+  for (const char* camera : {"left", "right"}) {
+    fs::create_directories(path(camera));
+    for (int pair = 0; pair < kPairs; ++pair) {
+      const cv::Mat grey = cv::imread(image(camera, pair).string(), cv::IMREAD_GRAYSCALE);
+      ASSERT_TRUE(cv::imwrite((path(camera) / (std::to_string(pair) + ".jpg")).string(), grey,
+                              {cv::IMWRITE_JPEG_QUALITY, 95}));
+    }
+  }
+  const auto r = calibrate(path("left"), path("right"));
+  ASSERT_EQ(r.status, 0) << r.err;
+  const nlohmann::json summary = nlohmann::json::parse(readFile(path("cal") / "summary.json"));
+  EXPECT_EQ(summary["pairs"]["used"], kPairs);
+  EXPECT_LT(summary["rms_px"]["stereo"].get<double>(), 0.3);
+}
+
+// Any image size works when the parameter file says it: an 800 x 600 rig, rendered and calibrated.
+TEST_F(CameraCommands, AnImageSizeThatMatchesTheRigIsAccepted) {
+  RobotParameters larger = shipped();
+  for (auto* camera : {&larger.cameras->left, &larger.cameras->right}) {
+    camera->image_size_px = {800, 600};
+    camera->focal_length_px *= 1.25;
+    camera->principal_point_px *= 1.25;
+  }
+  const fs::path file = writeFile("larger.yaml", doggy::robot::formatParameters(larger));
+  const auto rendered = runCli({"render-boards", "--params", file.string(), "--pairs", "6", "--out", path("set").string()});
+  ASSERT_EQ(rendered.status, 0) << rendered.err;
+  const auto r = calibrate(path("set") / "left-", path("set") / "right-", {"--params", file.string()});
+  ASSERT_EQ(r.status, 0) << r.err;
+  const RobotParameters result = doggy::robot::loadParameters(path("cal") / "parameters.yaml");
+  EXPECT_EQ(result.cameras->left.image_size_px, Eigen::Vector2i(800, 600));
+  EXPECT_NEAR(result.cameras->left.focal_length_px[0] / larger.cameras->left.focal_length_px[0], 1.0, 0.005);
+  // The shipped 640 x 480 rig refuses these images, naming the first.
+  fs::remove_all(path("cal"));
+  expectRefused(calibrate(path("set") / "left-", path("set") / "right-"),
+                "left-000.png: 800x600 px, but cameras.left.image_size_px");
+}
+
 TEST_F(CameraCommands, AParameterFileWithoutCamerasIsRefused) {
   RobotParameters old = shipped();
   old.cameras.reset();
