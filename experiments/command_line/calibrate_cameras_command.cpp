@@ -131,17 +131,27 @@ int calibrateCameras(const CalibrateCamerasOptions& options, const ResolvedCamer
   robot::RobotParameters calibrated = run.parameters;
   calibrated.cameras = perception::calibratedRig(given, result);
   const std::string text = robot::formatParameters(calibrated);
+  Summary summary = calibrationSummary(options, run, result, *calibrated.cameras);
+  OutputDirectory out = OutputDirectory::create(options.common.out_dir, {"parameters.yaml", "summary.json"});
   // The result must load as every parameter file does (a wild estimate, e.g. a principal point
-  // outside the image from degenerate views, is refused here rather than by the next command).
+  // outside the image from degenerate views, is refused here rather than by the next command):
+  // then the set is summary.json alone, and no earlier parameters.yaml stays beside it.
   try {
     robot::parseParameters(text, "parameters.yaml");
   } catch (const robot::ParameterError& error) {
-    log.error("calibrate-cameras: the calibrated rig is no valid parameter file: {}", error.what());
+    summary["status"] = "invalid result";
+    summary["message"] = error.what();
+    writeSummary(out, summary);
+    out.commit();
+    log.error("calibrate-cameras: the calibrated rig is no valid parameter file: {}; wrote {} (summary.json, no "
+              "parameters.yaml)",
+              error.what(), out.path().string());
     return kExitFailure;
   }
-  OutputDirectory out = OutputDirectory::create(options.common.out_dir, {"parameters.yaml", "summary.json"});
+  summary["status"] = "calibrated";
+  summary["message"] = "";
   out.writeFile("parameters.yaml", text);
-  writeSummary(out, calibrationSummary(options, run, result, *calibrated.cameras));
+  writeSummary(out, summary);
   out.commit();
   log.info("calibrate-cameras: RMS reprojection error left {:.3f} px, right {:.3f} px, stereo {:.3f} px; baseline {:.4f} m "
            "(given {:.4f} m)",
@@ -192,8 +202,8 @@ Subcommand addCalibrateCamerasCommand(CLI::App& parent) {
       "parameters.yaml keeps: a chessboard shows where the cameras are relative to each other, not where the rig "
       "sits on the robot. The right camera's pose follows from the left one's and the stereo extrinsics. A pair "
       "without the board in both images is skipped (summary.json lists it).\n"
-      "Exit status: 0 calibrated; 1 the result is no valid parameter file (the message names the key) or an "
-      "output could not be written; 2 bad option value, a parameter file without a cameras section, image sets "
+      "Exit status: 0 calibrated; 1 the result is no valid parameter file (summary.json names the key; no "
+      "parameters.yaml is written, and none of an earlier run stays in --out) or an output could not be written; 2 bad option value, a parameter file without a cameras section, image sets "
       "that do not pair up, an unreadable image or one of another size than its camera's, or the board in fewer "
       "than half of the pairs (or than 3) (one line naming the file; nothing is written), or an --out that cannot "
       "be written.");

@@ -11,10 +11,13 @@
 //                    pairs' left file names without a board in both images]}, rms_px {left,
 //                    right, stereo}, left and right {estimated, given: focal_length_px,
 //                    principal_point_px, distortion_k1_k2_p1_p2_k3, position_m,
-//                    pan_tilt_roll_rad}, baseline_m {estimated, given}, left_pose: "given".
+//                    pan_tilt_roll_rad}, baseline_m {estimated, given}, left_pose: "given",
+//                    status ("calibrated", or "invalid result" when the calibrated rig is no
+//                    valid parameter file), message (the loader's one line then, else "").
 //
-// Exit status: kExitOk calibrated; kExitFailure when the result is no valid parameter file (its
-// message names the key) or an output cannot be written; kExitUsage for a bad option, a
+// Exit status: kExitOk calibrated; kExitFailure when the result is no valid parameter file
+// (summary.json alone is written, its message names the key; no parameters.yaml, none of an
+// earlier run either) or an output cannot be written; kExitUsage for a bad option, a
 // parameter file without cameras, image sets that do not pair up, an unreadable image or one of
 // another size than its camera's, or too few pairs with the board in both images (fewer than
 // half, or than 3) — one line naming the file, nothing written.

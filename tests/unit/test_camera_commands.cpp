@@ -122,6 +122,7 @@ TEST_F(CameraCommands, RenderedBoardsRecoverTheRigTheyWereRenderedWith) {
   for (const char* camera : {"left", "right", "stereo"}) EXPECT_LT(summary["rms_px"][camera].get<double>(), 0.3) << camera;
   EXPECT_NEAR(summary["baseline_m"]["given"].get<double>(), 0.25, 1e-12);
   EXPECT_EQ(summary["left_pose"], "given");
+  EXPECT_EQ(summary["status"], "calibrated");
 }
 
 TEST_F(CameraCommands, AFolderOfImagesIsReadWhole) {
