@@ -133,3 +133,13 @@ doggy_add_test(test_throws SOURCES unit/test_throws.cpp LIBS doggy::ball)
 doggy_add_test(test_impact SOURCES unit/test_impact.cpp LIBS doggy::ball_task)
 doggy_add_test(test_ball_task SOURCES unit/test_ball_task.cpp LIBS doggy::ball_task)
 doggy_add_test(test_throw_task_command SOURCES unit/test_throw_task_command.cpp LIBS doggy::experiments LABELS sanitize)
+# The camera rig (robot/perception): poses through the bearing chain, projection, triangulation,
+# epipolar distance (against finite differences, OpenCV and Monte Carlo); the chessboard renderer
+# and the stereo calibration recovering a known rig.
+doggy_add_test(test_camera_geometry SOURCES unit/test_camera_geometry.cpp LIBS doggy::perception opencv_calib3d)
+doggy_add_test(test_stereo_calibration SOURCES unit/test_stereo_calibration.cpp LIBS doggy::perception)
+# doggy render-boards and doggy calibrate-cameras through the command line: recovery of a rendered
+# rig, and every bad input refused with one line. Not under the sanitizers: each test process
+# renders 20 images first (4 s here, minutes there); the parsing it adds is the parameter file's
+# (test_parameters) and file names.
+doggy_add_test(test_camera_commands SOURCES unit/test_camera_commands.cpp LIBS doggy::experiments opencv_imgcodecs)
