@@ -32,6 +32,6 @@ throws:
 hitting:
   tracking_time_s: 0.2                # the tracker's first prediction after release (10 frames at 50 Hz)
   lead_time_s: [0.3, 0.7]             # t_d range of a task (thesis §5.5.1)
-  max_head_speed_mps: 2.0             # |v_d| bound (the random tasks' range, problems/random_tasks.hpp)
+  max_head_speed_mps: 4.0             # |v_d| bound (estimate: tloc-ls reaches 4.4 m/s from rest in 0.3 s within 2.5 mm, docs/ball.md)
   max_landing_error_m: 0.5            # a hit whose rebound lands farther off is not issued (the
                                       # thrower catches within about half a metre; docs/ball.md)

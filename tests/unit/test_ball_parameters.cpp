@@ -74,7 +74,7 @@ TEST(BallFileErrors, EachNamesTheFileAndTheKey) {
       {edited("flight_time_s: \\[0.6, 1.0\\]", "flight_time_s: [0.6]"), "ball.yaml: throws.flight_time_s: expected a sequence of 2 numbers"},
       {edited("return_target: thrower", "return_target: robot"), "ball.yaml: throws.return_target: must be one of thrower, point"},
       {edited("azimuth_half_range_rad: 0.7854", "azimuth_half_range_rad: 45"), "ball.yaml: throws.azimuth_half_range_rad: must be in [0, 3.14"},
-      {edited("max_head_speed_mps: 2.0", "max_head_speed_mps: 0"), "ball.yaml: hitting.max_head_speed_mps: must be positive"},
+      {edited("max_head_speed_mps: 4.0", "max_head_speed_mps: 0"), "ball.yaml: hitting.max_head_speed_mps: must be positive"},
       {edited("hitting:", "hitting: 3\nunused:"), "ball.yaml: hitting: expected a mapping"},
       {"", "ball.yaml: empty ball file"},
       {"ball: [1\n", "ball.yaml: line"},
