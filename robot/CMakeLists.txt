@@ -23,6 +23,7 @@ add_library(doggy_ball
   ball/src/ball_parameters.cpp
   ball/src/flight.cpp
   ball/src/hitting_region.cpp
+  ball/src/sphere_contact.cpp
   ball/src/throws.cpp)
 add_library(doggy::ball ALIAS doggy_ball)
 target_include_directories(doggy_ball PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ball/include)

@@ -129,6 +129,7 @@ doggy_add_test(test_tune_command SOURCES unit/test_tune_command.cpp LIBS doggy::
 doggy_add_test(test_ball_parameters SOURCES unit/test_ball_parameters.cpp LIBS doggy::ball LABELS sanitize)
 doggy_add_test(test_ball_flight SOURCES unit/test_ball_flight.cpp LIBS doggy::ball)
 doggy_add_test(test_throws SOURCES unit/test_throws.cpp LIBS doggy::ball)
+doggy_add_test(test_sphere_contact SOURCES unit/test_sphere_contact.cpp LIBS doggy::ball)
 # From throws to batting tasks (problems/ball_task): the impact model and the hitting planner.
 doggy_add_test(test_impact SOURCES unit/test_impact.cpp LIBS doggy::ball_task)
 doggy_add_test(test_ball_task SOURCES unit/test_ball_task.cpp LIBS doggy::ball_task)
