@@ -20,9 +20,10 @@ target_compile_definitions(doggy_problems PRIVATE
 add_library(doggy_ball_task
   ball_task/src/impact.cpp
   ball_task/src/contact.cpp
-  ball_task/src/ball_task.cpp)
+  ball_task/src/ball_task.cpp
+  ball_task/src/tracked_task.cpp)
 add_library(doggy::ball_task ALIAS doggy_ball_task)
 target_include_directories(doggy_ball_task PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/ball_task/include)
 target_link_libraries(doggy_ball_task
-  PUBLIC doggy::problems doggy::ball
+  PUBLIC doggy::problems doggy::ball doggy::perception
   PRIVATE fmt::fmt doggy::warnings)

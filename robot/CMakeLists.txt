@@ -66,9 +66,14 @@ add_library(doggy_perception
   perception/src/projection.cpp
   perception/src/triangulation.cpp
   perception/src/chessboard.cpp
-  perception/src/stereo_calibration.cpp)
+  perception/src/stereo_calibration.cpp
+  perception/src/ball_ekf.cpp
+  perception/src/assignment.cpp
+  perception/src/tracker.cpp
+  perception/src/hit_prediction.cpp
+  perception/src/synthetic_candidates.cpp)
 add_library(doggy::perception ALIAS doggy_perception)
 target_include_directories(doggy_perception PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/perception/include)
 target_link_libraries(doggy_perception
-  PUBLIC doggy::robot opencv_core
+  PUBLIC doggy::robot doggy::ball opencv_core
   PRIVATE opencv_imgproc opencv_calib3d fmt::fmt doggy::warnings)

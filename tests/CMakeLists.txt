@@ -138,6 +138,10 @@ doggy_add_test(test_throw_task_command SOURCES unit/test_throw_task_command.cpp 
 # and the stereo calibration recovering a known rig.
 doggy_add_test(test_camera_geometry SOURCES unit/test_camera_geometry.cpp LIBS doggy::perception opencv_calib3d)
 doggy_add_test(test_stereo_calibration SOURCES unit/test_stereo_calibration.cpp LIBS doggy::perception)
+# The ball tracker: the EKF's consistency, c_d, confirmation and deletion, clutter rejection.
+doggy_add_test(test_tracker SOURCES unit/test_tracker.cpp LIBS doggy::perception)
+# The task from the tracker: none from an unconfirmed track, the prediction error on clean throws.
+doggy_add_test(test_tracked_task SOURCES unit/test_tracked_task.cpp LIBS doggy::ball_task)
 # doggy render-boards and doggy calibrate-cameras through the command line: recovery of a rendered
 # rig, and every bad input refused with one line. Not under the sanitizers: each test process
 # renders 20 images first (4 s here, minutes there); the parsing it adds is the parameter file's
