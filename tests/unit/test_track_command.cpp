@@ -1,0 +1,92 @@
+// `doggy track`: the output set with its columns, the figures within their targets on a small
+// plain run, and bad input (options, files, recordings, the missing image detector) refused with
+// one line, exit 2 and nothing written.
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "support/cli_fixture.hpp"
+
+namespace {
+
+using doggy::test::readFile;
+using doggy::test::runCli;
+using doggy::test::splitFields;
+using doggy::test::splitLines;
+
+class TrackCommand : public doggy::test::TempFolderTest {
+ protected:
+  TrackCommand() : TempFolderTest("doggy-track") {}
+  void writeImages(const std::string& folder, int count, int cols, int rows) {
+    std::filesystem::create_directories(path(folder));
+    for (int i = 0; i < count; ++i) {
+      cv::imwrite((path(folder) / ("frame-" + std::to_string(i) + ".png")).string(), cv::Mat(rows, cols, CV_8UC1, cv::Scalar(90)));
+    }
+  }
+};
+
+TEST_F(TrackCommand, WritesTheOutputSetAndTracksCleanThrows) {
+  const auto result = runCli({"track", "--throws", "10", "--seed", "2", "--out", path("out").string()});
+  ASSERT_EQ(result.status, 0) << result.err;
+  for (const char* name : {"tracks.csv", "predictions.csv", "summary.json", "prediction_error.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(path("out") / name)) << name;
+  }
+  const std::vector<std::string> lines = splitLines(readFile(path("out") / "predictions.csv"));
+  ASSERT_GT(lines.size(), 100U);
+  const std::size_t width = splitFields(lines[0]).size();
+  for (std::size_t i = 1; i < lines.size(); ++i) ASSERT_EQ(splitFields(lines[i]).size(), width) << lines[i];
+  const nlohmann::json summary = nlohmann::json::parse(readFile(path("out") / "summary.json"));
+  EXPECT_EQ(summary["throws"], 10);
+  EXPECT_GE(summary["tracked_rate"].get<double>(), 0.9);
+  EXPECT_EQ(summary["false_tracks_per_100_throws"].get<double>(), 0.0);
+  EXPECT_LT(summary["hit_point_error_m_at_300ms"]["median"].get<double>(), 0.03);
+  // Without the drag model the prediction is worse.
+  EXPECT_GT(summary["no_drag"]["hit_point_error_m_at_300ms"]["median"].get<double>(),
+            summary["hit_point_error_m_at_300ms"]["median"].get<double>());
+}
+
+TEST_F(TrackCommand, BadInputIsOneLineExitTwoAndNothingWritten) {
+  const std::filesystem::path bad_ball = writeFile("ball.yaml", "ball: 3\n");
+  writeImages("left", 3, 640, 480);
+  writeImages("right", 3, 640, 480);
+  writeImages("small", 3, 320, 240);
+  writeImages("two", 2, 640, 480);
+  const std::vector<std::vector<std::string>> cases = {
+      {"--throws", "0"},
+      {"--seed", "-1"},
+      {"--scene", "forest"},
+      {"--detections", "images"},
+      {"--sigma-px", "0"},
+      {"--occlusion", "1"},
+      {"--max-hit-sigma-m", "-1"},
+      {"--ball", bad_ball.string()},
+      {"--params", path("missing.yaml").string()},
+      {"--config", bad_ball.string()},
+      {"--left", path("left").string()},
+      {"--left", path("left").string(), "--right", path("nothing").string()},
+      {"--left", path("left").string(), "--right", path("small").string()},
+      {"--left", path("left").string(), "--right", path("two").string()},
+      // Well-formed recordings: the image detector is not available yet.
+      {"--left", path("left").string(), "--right", path("right").string()},
+  };
+  for (const auto& extra : cases) {
+    std::vector<std::string> arguments = {"track", "--out", path("out").string()};
+    arguments.insert(arguments.end(), extra.begin(), extra.end());
+    const auto result = runCli(arguments);
+    EXPECT_EQ(result.status, 2) << extra[0] << " " << extra.back();
+    EXPECT_EQ(doggy::test::countLines(result.err), 1U) << result.err;
+    EXPECT_FALSE(std::filesystem::exists(path("out"))) << extra[0];
+  }
+  const auto detector = runCli({"track", "--left", path("left").string(), "--right", path("right").string(), "--out",
+                                path("out").string()});
+  EXPECT_NE(detector.err.find("image detector is not available"), std::string::npos) << detector.err;
+}
+
+TEST_F(TrackCommand, HelpHasAnExitStatusParagraph) {
+  const auto result = runCli({"track", "--help"});
+  EXPECT_EQ(result.status, 0);
+  EXPECT_NE(result.out.find("Exit status: 0 success"), std::string::npos);
+}
+
+}  // namespace
