@@ -59,16 +59,22 @@ target_link_libraries(doggy_calibration
 
 # doggy_perception: the stereo camera on the yaw body (thesis §2.5): the cameras' poses through
 # the bearing chain, projection with distortion, triangulation, the epipolar distance, the image
-# radius of a ball; chessboard rendering and the stereo calibration on OpenCV. OpenCV is PUBLIC:
-# images (cv::Mat) and corners are OpenCV types in the chessboard and calibration headers.
+# radius of a ball; chessboard rendering and the stereo calibration on OpenCV; the synthetic throw
+# scenes (the ball flown by doggy::ball) and the ball detector with its stereo matcher. OpenCV is
+# PUBLIC: images (cv::Mat) and corners are OpenCV types in the chessboard, calibration, scene and
+# detector headers.
 add_library(doggy_perception
   perception/src/camera_geometry.cpp
   perception/src/projection.cpp
   perception/src/triangulation.cpp
   perception/src/chessboard.cpp
+  perception/src/pixel_rays.cpp
+  perception/src/scene_renderer.cpp
+  perception/src/detection.cpp
+  perception/src/stereo_matching.cpp
   perception/src/stereo_calibration.cpp)
 add_library(doggy::perception ALIAS doggy_perception)
 target_include_directories(doggy_perception PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/perception/include)
 target_link_libraries(doggy_perception
-  PUBLIC doggy::robot opencv_core
+  PUBLIC doggy::robot doggy::ball opencv_core
   PRIVATE opencv_imgproc opencv_calib3d fmt::fmt doggy::warnings)

@@ -137,6 +137,9 @@ doggy_add_test(test_throw_task_command SOURCES unit/test_throw_task_command.cpp 
 # epipolar distance (against finite differences, OpenCV and Monte Carlo); the chessboard renderer
 # and the stereo calibration recovering a known rig.
 doggy_add_test(test_camera_geometry SOURCES unit/test_camera_geometry.cpp LIBS doggy::perception opencv_calib3d)
+# The synthetic throw scenes and the ball detector: the ball's image against the camera model, motion
+# blur, determinism, detection on plain and clutter scenes, the triangulation at 3 m.
+doggy_add_test(test_ball_detection SOURCES unit/test_ball_detection.cpp LIBS doggy::perception)
 doggy_add_test(test_stereo_calibration SOURCES unit/test_stereo_calibration.cpp LIBS doggy::perception)
 # doggy render-boards and doggy calibrate-cameras through the command line: recovery of a rendered
 # rig, and every bad input refused with one line. Not under the sanitizers: each test process
