@@ -28,8 +28,8 @@ doggy_require_found(NLopt_FOUND "NLopt" "libnlopt-cxx-dev")
 find_package(Ceres QUIET CONFIG)
 doggy_require_found(Ceres_FOUND "Ceres Solver" "libceres-dev")
 
-find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs calib3d)
-doggy_require_found(OpenCV_FOUND "OpenCV (core, imgproc, imgcodecs, calib3d)" "libopencv-dev")
+find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs calib3d videoio)
+doggy_require_found(OpenCV_FOUND "OpenCV (core, imgproc, imgcodecs, calib3d, videoio)" "libopencv-dev")
 
 # --- application libraries ---------------------------------------------------
 find_package(yaml-cpp QUIET CONFIG)

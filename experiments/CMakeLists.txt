@@ -76,10 +76,10 @@ doggy_add_stage(command_line
           command_line/simulate_command.cpp command_line/sweep_command.cpp command_line/sweep_report_command.cpp
           command_line/tasks_command.cpp command_line/throw_task_command.cpp command_line/tune_command.cpp
           command_line/camera_calibration_options.cpp command_line/render_boards_command.cpp
-          command_line/calibrate_cameras_command.cpp
+          command_line/calibrate_cameras_command.cpp command_line/throw_command.cpp
   PUBLIC doggy::campaigns doggy::outputs doggy::closed_loop doggy::firmware_link doggy::inputs doggy::ball_task
          CLI11::CLI11 spdlog::spdlog fmt::fmt
-  PRIVATE NLopt::nlopt doggy::perception opencv_imgcodecs)
+  PRIVATE NLopt::nlopt doggy::perception opencv_imgcodecs opencv_videoio)
 
 # The whole back half, for the tests that run the command line.
 add_library(doggy_experiments INTERFACE)

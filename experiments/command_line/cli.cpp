@@ -18,6 +18,7 @@
 #include "simulate_command.hpp"
 #include "sweep_command.hpp"
 #include "tasks_command.hpp"
+#include "throw_command.hpp"
 #include "throw_task_command.hpp"
 #include "tune_command.hpp"
 #include "version.hpp"
@@ -80,6 +81,7 @@ int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream&
   subcommands.push_back(addReproduceCommand(app));
   subcommands.push_back(addTasksCommand(app));
   subcommands.push_back(addThrowTaskCommand(app));
+  subcommands.push_back(addThrowCommand(app));
   subcommands.push_back(addBenchCommand(app));
   subcommands.push_back(addTuneCommand(app));
   subcommands.push_back(addSweepCommand(app));

@@ -72,8 +72,12 @@ BlobMeasurement measureBlob(const cv::Mat& difference, const cv::Mat& labels, cv
   const double floor = settings.threshold_grey / 3.0;
   box = cv::Rect(box.x - 2, box.y - 2, box.width + 4, box.height + 4) & cv::Rect(0, 0, difference.cols, difference.rows);
   if (!(contrast > floor)) return blob;
+  // Saturate at 1.5 × the threshold, not at the blob's contrast: the ball's shaded side differs
+  // less from the background than its lit side, and full weight for both keeps the centroid on
+  // the disc's centre instead of pulling it towards the light.
+  const double saturation = std::min(contrast, 1.5 * settings.threshold_grey);
   double w_sum = 0.0, x_sum = 0.0, y_sum = 0.0, xx = 0.0, yy = 0.0, xy = 0.0;
-  const double scale = 1.0 / (contrast - floor);
+  const double scale = 1.0 / (saturation - floor);
   for (int row = box.y; row < box.y + box.height; ++row) {
     const auto* d = difference.ptr<unsigned char>(row);
     const auto* l = labels.ptr<int>(row);

@@ -40,9 +40,9 @@ struct DetectorSettings {
   /// from the background than the lit side, so a ball fills its outline by 0.7–1.
   double min_fill = 0.6;
   double max_fill = 1.2;   ///< and at most
-  /// Centroid noise per coordinate for the triangulation covariance, px (measured on the
-  /// synthetic scenes, docs/perception.md).
-  double centroid_sigma_px = 0.3;
+  /// Centroid noise per coordinate for the triangulation covariance, px: the plain scenes'
+  /// measured RMS of 0.17 px (test_ball_detection), rounded up (docs/perception.md).
+  double centroid_sigma_px = 0.2;
   double max_epipolar_px = 2.0;      ///< pairs farther from the epipolar line are not one ball
   double radius_tolerance = 0.3;     ///< |radius / sphereImageRadius_px − 1| at the triangulated point, at most
   double min_depth_m = 0.3;          ///< triangulated distance from the left camera, at least
