@@ -24,6 +24,8 @@
 #include "doggy/ball/throws.hpp"
 #include "doggy/ball_task/tracked_task.hpp"
 #include "doggy/perception/camera_geometry.hpp"
+#include "doggy/perception/detection.hpp"
+#include "doggy/perception/scene_renderer.hpp"
 #include "doggy/perception/synthetic_candidates.hpp"
 #include "doggy/perception/tracker.hpp"
 #include "doggy/problems/batting_problem.hpp"
@@ -50,11 +52,6 @@ constexpr double kNoImpactDuration_s = 1.2;
 // The prediction-error plot's bins of time before impact.
 constexpr double kPlotBin_s = 0.02, kPlotSpan_s = 0.7;
 
-/// The image detector behind --left/--right: images to a stereo frame. Empty until the
-/// detector (robot/perception, detection.hpp) is merged; docs/perception.md, "The seam".
-using ImageDetector = std::function<perception::StereoFrame(const cv::Mat& left, const cv::Mat& right, int index,
-                                                            double time_s)>;
-std::optional<ImageDetector> imageDetector() { return std::nullopt; }
 
 struct ResolvedTrack {
   robot::RobotParameters robot;
@@ -116,11 +113,11 @@ void resolveRecordings(const TrackOptions& options, const robot::RobotParameters
     throw UsageError(fmt::format("{}: {} frames, but {} has {} (frames are paired in order)", options.left.string(),
                                  left, options.right.string(), right));
   }
-  if (!imageDetector()) {
-    throw UsageError(fmt::format("{}: the image detector is not available in this build; doggy track reads the {} "
-                                 "frame pairs but cannot detect the ball in them (use --detections synthetic)",
-                                 options.left.string(), left));
-  }
+  // The recordings are sound; following the ball through them (the detector, then the tracker
+  // without a truth to score against) is not written yet.
+  throw UsageError(fmt::format("{}: tracking recorded frame pairs ({} of them) is not implemented yet; the image "
+                               "pipeline runs on rendered throws (--detections images)",
+                               options.left.string(), left));
 }
 
 void checkOptions(const TrackOptions& options) {
@@ -184,6 +181,9 @@ struct ThrowFrames {
   std::vector<perception::StereoFrame> frames;
   std::vector<std::vector<int>> origins;
   std::vector<ball::BallState> truth;
+  /// --detections images: the detector's time alone, s (rendering the scenes is not the robot's
+  /// work); negative: the source's whole time counts.
+  double detection_time_s = -1.0;
 };
 
 /// Which object each track's candidates came from.
@@ -281,9 +281,41 @@ void writeTrackRow(CsvWriter& csv, int throw_index, const perception::StereoFram
   csv.endRow();
 }
 
+/// The frames of one throw rendered as stereo images (robot/perception, scene_renderer.hpp) and
+/// put through the image detector: the whole pipeline of docs/perception.md. A candidate is the
+/// ball's when the renderer's truth says so (candidateIsBall); every other is clutter.
+ThrowFrames renderAndDetect(const TrackOptions& options, const ResolvedTrack& run, const ball::Throw& thrown,
+                            double end_s, int index) {
+  const perception::SceneKind scene =
+      options.scene == "clutter" ? perception::SceneKind::kClutter : perception::SceneKind::kPlain;
+  const double yaw = std::atan2(thrown.thrower_m.y(), thrown.thrower_m.x());
+  perception::SceneRenderer renderer(run.robot, run.ball, thrown.release, thrown.flight_time_s, scene,
+                                     options.seed * 1000003U + static_cast<std::uint64_t>(index));
+  perception::Detector detector(run.robot, run.ball);
+  ThrowFrames result;
+  result.detection_time_s = 0.0;
+  for (int i = 0; i < renderer.frameCount() && renderer.frameTime_s(i) <= end_s; ++i) {
+    const perception::RenderedFrame rendered = renderer.renderFrame(i, yaw);
+    const Clock::time_point detection_started = Clock::now();
+    perception::StereoFrame frame = detector.detect(rendered.left, rendered.right, rendered.poses, i, rendered.truth.time_s);
+    result.detection_time_s += secondsSince(detection_started);
+    std::vector<int> origins;
+    for (const perception::StereoCandidate& candidate : frame.candidates) {
+      origins.push_back(rendered.truth.released && perception::candidateIsBall(candidate, rendered.truth, rendered.poses)
+                            ? perception::kBallOrigin
+                            : 1);
+    }
+    result.frames.push_back(std::move(frame));
+    result.origins.push_back(std::move(origins));
+    result.truth.push_back(rendered.truth.ball);
+  }
+  return result;
+}
+
 /// The frames of one throw from the synthetic source, with the tracker's time measured.
 ThrowFrames synthesise(const TrackOptions& options, const ResolvedTrack& run, const ball::Throw& thrown, double end_s,
                        int index) {
+  if (options.detections == "images") return renderAndDetect(options, run, thrown, end_s, index);
   perception::SyntheticSourceSettings settings;
   settings.scene = options.scene == "clutter" ? perception::SyntheticScene::kClutter : perception::SyntheticScene::kPlain;
   settings.centroid_sigma_px = options.sigma_px;
@@ -397,7 +429,7 @@ void trackThrow(const TrackOptions& options, const ResolvedTrack& run, const bal
     drag_at_lead = on_ball ? std::optional<double>(chosen->estimate.dragCoefficient()) : std::nullopt;
   }
   figures.frames += static_cast<int>(frames.frames.size());
-  figures.tracking_time_s += source_s + tracker_s;
+  figures.tracking_time_s += (frames.detection_time_s >= 0.0 ? frames.detection_time_s : source_s) + tracker_s;
   figures.false_tracks += static_cast<int>(false_ids.size());
   if (!truth.first_touch) return;
   ++figures.throws_with_impact;
@@ -531,10 +563,10 @@ Subcommand addTrackCommand(CLI::App& parent) {
   addChoiceOption(*command, "--scene", options->scene, {"plain", "clutter"},
                   "plain: the ball alone; clutter: with leaves, the thrower's head and static round objects "
                   "(default: plain)");
-  addChoiceOption(*command, "--detections", options->detections, {"synthetic"},
+  addChoiceOption(*command, "--detections", options->detections, {"synthetic", "images"},
                   "synthetic: the candidate source without images (the true ball and clutter projected with "
-                  "centroid noise and triangulated); the image detector is used with --left/--right "
-                  "(default: synthetic)");
+                  "centroid noise and triangulated); images: every throw rendered as stereo images (the scenes of "
+                  "doggy throw, about 4 s a throw) and put through the image detector (default: synthetic)");
   addChoiceOption(*command, "--plan", options->plan, {"every-frame", "off"},
                   "every-frame: run the hitting planner at every frame with a trusted track; off: predictions only "
                   "(default: every-frame)");
@@ -568,8 +600,8 @@ Subcommand addTrackCommand(CLI::App& parent) {
   command->footer(
       "Exit status: 0 success; 1 an output or the plot could not be written; 2 bad option value, a folder that "
       "cannot be written, bad ball file, parameter file (or one without cameras), batting config, unreadable or "
-      "mismatched recordings (size, frame rate, count), or --left/--right while the image detector is not available "
-      "(nothing is written).");
+      "mismatched recordings (size, frame rate, count), or --left/--right, whose tracking is not implemented "
+      "yet (nothing is written).");
   return Subcommand{command, [options](const CommandStreams& streams) { return runTrack(*options, streams); }};
 }
 

@@ -11,8 +11,8 @@
 // image pairs (folders or videos) for the image detector, the seam for the image pipeline.
 //
 // Exit status: kExitOk; kExitFailure when an output or the plot cannot be written; kExitUsage for
-// a bad option, ball file, parameter file, batting config or image input, and for --left/--right
-// while the image detector is not available — one line on the error stream, nothing written.
+// a bad option, ball file, parameter file, batting config or image input, and for --left/--right,
+// whose tracking is not implemented yet — one line on the error stream, nothing written.
 
 #include <cstdint>
 #include <filesystem>

@@ -46,6 +46,20 @@ TEST_F(TrackCommand, WritesTheOutputSetAndTracksCleanThrows) {
             summary["hit_point_error_m_at_300ms"]["median"].get<double>());
 }
 
+// The whole pipeline: throws rendered as stereo images, the image detector, the tracker. Three
+// clutter throws (about 4 s each); every one whose ball reaches the hitting region is tracked,
+// no leaf or head becomes a track, and the hit 300 ms ahead is predicted within centimetres.
+TEST_F(TrackCommand, RenderedThrowsThroughTheImageDetectorAreTracked) {
+  const auto result = runCli({"track", "--throws", "3", "--seed", "1", "--scene", "clutter", "--detections", "images",
+                              "--out", path("images").string()});
+  ASSERT_EQ(result.status, 0) << result.err;
+  const nlohmann::json summary = nlohmann::json::parse(readFile(path("images") / "summary.json"));
+  ASSERT_GT(summary["throws_with_impact"].get<int>(), 0);
+  EXPECT_EQ(summary["tracked_rate"].get<double>(), 1.0);
+  EXPECT_EQ(summary["false_tracks_per_100_throws"].get<double>(), 0.0);
+  EXPECT_LT(summary["hit_point_error_m_at_300ms"]["p95"].get<double>(), 0.03);
+}
+
 TEST_F(TrackCommand, BadInputIsOneLineExitTwoAndNothingWritten) {
   const std::filesystem::path bad_ball = writeFile("ball.yaml", "ball: 3\n");
   writeImages("left", 3, 640, 480);
@@ -56,7 +70,7 @@ TEST_F(TrackCommand, BadInputIsOneLineExitTwoAndNothingWritten) {
       {"--throws", "0"},
       {"--seed", "-1"},
       {"--scene", "forest"},
-      {"--detections", "images"},
+      {"--detections", "pictures"},
       {"--sigma-px", "0"},
       {"--occlusion", "1"},
       {"--max-hit-sigma-m", "-1"},
@@ -67,7 +81,7 @@ TEST_F(TrackCommand, BadInputIsOneLineExitTwoAndNothingWritten) {
       {"--left", path("left").string(), "--right", path("nothing").string()},
       {"--left", path("left").string(), "--right", path("small").string()},
       {"--left", path("left").string(), "--right", path("two").string()},
-      // Well-formed recordings: the image detector is not available yet.
+      // Well-formed recordings: their tracking is not implemented yet.
       {"--left", path("left").string(), "--right", path("right").string()},
   };
   for (const auto& extra : cases) {
@@ -80,7 +94,7 @@ TEST_F(TrackCommand, BadInputIsOneLineExitTwoAndNothingWritten) {
   }
   const auto detector = runCli({"track", "--left", path("left").string(), "--right", path("right").string(), "--out",
                                 path("out").string()});
-  EXPECT_NE(detector.err.find("image detector is not available"), std::string::npos) << detector.err;
+  EXPECT_NE(detector.err.find("is not implemented yet"), std::string::npos) << detector.err;
 }
 
 TEST_F(TrackCommand, HelpHasAnExitStatusParagraph) {
