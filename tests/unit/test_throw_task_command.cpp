@@ -17,23 +17,25 @@ class ThrowTaskCommand : public doggy::test::TempFolderTest {
   ThrowTaskCommand() : TempFolderTest("doggy-throw-task") {}
 };
 
+// Eight throws, twice: the suite also runs under the sanitizers, where the planner's grid search
+// is some hundred times slower (40 throws took minutes there).
 TEST_F(ThrowTaskCommand, WritesOneRowPerThrowAndASummary) {
-  const auto result = runCli({"throw-task", "--seed", "3", "--throws", "40", "--out", path("out").string()});
+  const auto result = runCli({"throw-task", "--seed", "3", "--throws", "8", "--out", path("out").string()});
   ASSERT_EQ(result.status, 0) << result.err;
   const std::vector<std::string> lines = splitLines(readFile(path("out") / "throws.csv"));
-  ASSERT_EQ(lines.size(), 41U);
+  ASSERT_EQ(lines.size(), 9U);
   const std::vector<std::string> header = splitFields(lines[0]);
   EXPECT_EQ(header.front(), "throw");
   EXPECT_EQ(header.back(), "reason");
   for (std::size_t i = 1; i < lines.size(); ++i) EXPECT_EQ(splitFields(lines[i]).size(), header.size()) << lines[i];
   const nlohmann::json summary = nlohmann::json::parse(readFile(path("out") / "summary.json"));
-  EXPECT_EQ(summary["throws"], 40);
+  EXPECT_EQ(summary["throws"], 8);
   int total = 0;
   for (const auto& [status, count] : summary["statuses"].items()) total += count.get<int>();
-  EXPECT_EQ(total, 40);
+  EXPECT_EQ(total, 8);
   EXPECT_EQ(summary["tasks"], summary["statuses"]["hit"]);
   // The same seed gives the same file.
-  ASSERT_EQ(runCli({"throw-task", "--seed", "3", "--throws", "40", "--out", path("again").string()}).status, 0);
+  ASSERT_EQ(runCli({"throw-task", "--seed", "3", "--throws", "8", "--out", path("again").string()}).status, 0);
   EXPECT_EQ(readFile(path("again") / "throws.csv"), readFile(path("out") / "throws.csv"));
 }
 
