@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include "doggy/ball/ball_parameters.hpp"
 #include "doggy/robot/csv_text.hpp"
 
 namespace doggy::experiments {
@@ -43,6 +44,13 @@ CLI::Validator oneOf(const std::vector<std::string>& choices) {
 }
 
 }  // namespace
+
+void addBallOption(CLI::App& command, std::filesystem::path& ball_file) {
+  command
+      .add_option("--ball", ball_file,
+                  fmt::format("ball file (ball, impact, throws, hitting); default: {}", ball::defaultBallFile().string()))
+      ->type_name("FILE");
+}
 
 void addParamsOption(CLI::App& command, std::filesystem::path& params_file) {
   params_file = robot::defaultParameterFile();

@@ -34,6 +34,9 @@ void addCommonOptions(CLI::App& command, CommonOptions& options,
 /// Declares --params FILE alone, for a subcommand without an output folder (doggy sweep).
 void addParamsOption(CLI::App& command, std::filesystem::path& params_file);
 
+/// Declares --ball FILE (the ball file of robot/ball) with its default, for the ball commands.
+void addBallOption(CLI::App& command, std::filesystem::path& ball_file);
+
 /// Loads --params. Throws robot::ParameterError (one line naming the file and key).
 robot::RobotParameters loadCommonParameters(const CommonOptions& options);
 

@@ -312,10 +312,7 @@ Subcommand addThrowCommand(CLI::App& parent) {
       ->check(nonNegativeInteger());
   command->add_option("--scene", options->scene, "plain (static background) or clutter; default: plain")
       ->type_name("NAME");
-  command
-      ->add_option("--ball", options->ball_file,
-                   fmt::format("ball file (ball, impact, throws, hitting); default: {}", ball::defaultBallFile().string()))
-      ->type_name("FILE");
+  addBallOption(*command, options->ball_file);
   command->add_flag("--video", options->video, "write left.avi and right.avi (Motion JPEG) instead of PNG pairs");
   command->footer(
       "The same options give the same images and figures (but the wall times).\n"

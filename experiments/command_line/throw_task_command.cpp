@@ -214,10 +214,7 @@ Subcommand addThrowTaskCommand(CLI::App& parent) {
       ->add_option("--throws", options->throws,
                    fmt::format("number of throws, in [1, {}]; default: {}", kMaxThrows, options->throws))
       ->type_name("N");
-  command
-      ->add_option("--ball", options->ball_file,
-                   fmt::format("ball file (ball, impact, throws, hitting); default: {}", ball::defaultBallFile().string()))
-      ->type_name("FILE");
+  addBallOption(*command, options->ball_file);
   command
       ->add_option("--config", options->config_file,
                    fmt::format("batting config whose horizon and tolerances every task must satisfy; default: {}",

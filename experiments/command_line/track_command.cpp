@@ -583,15 +583,12 @@ Subcommand addTrackCommand(CLI::App& parent) {
       ->type_name("M")
       ->check(finiteNumber());
   command->add_option("--left", options->left,
-                      "recorded left images (a folder of PNG/JPEG files, or DIR/PREFIX) or a video; needs --right and "
-                      "the image detector")
+                      "recorded left images (a folder of PNG/JPEG files, or DIR/PREFIX) or a video; needs --right; "
+                      "checked against the rig, their tracking is not implemented yet")
       ->type_name("PATH");
   command->add_option("--right", options->right, "recorded right images or video, paired with --left in order")
       ->type_name("PATH");
-  command
-      ->add_option("--ball", options->ball_file,
-                   fmt::format("ball file (ball, impact, throws, hitting); default: {}", ball::defaultBallFile().string()))
-      ->type_name("FILE");
+  addBallOption(*command, options->ball_file);
   command
       ->add_option("--config", options->config_file,
                    fmt::format("batting config whose horizon and tolerances every task must satisfy; default: {}",
