@@ -2,7 +2,8 @@
 #
 #   inputs ─┐
 #           ├─> closed_loop (solver → policy → firmware → plant) ──> outputs ──> campaigns
-#   firmware_link ─┘                                                                │
+#   firmware_link ─┘                                                   │              │
+#                                                                     ├─> ball_tracking
 #                                              command_line (the `doggy` program) <─┘
 #
 # Each library's include path holds its own folder only, and it links just the stages it uses,
@@ -21,9 +22,9 @@ endfunction()
 
 # What drives a run besides the task: pwm profiles, excitation signals, calibration logs.
 doggy_add_stage(inputs
-  SOURCES inputs/pwm_profile.cpp inputs/excitation.cpp inputs/calibration_log_csv.cpp
-  PUBLIC doggy::robot doggy::calibration Eigen3::Eigen
-  PRIVATE fmt::fmt)
+  SOURCES inputs/pwm_profile.cpp inputs/excitation.cpp inputs/calibration_log_csv.cpp inputs/recorded_images.cpp
+  PUBLIC doggy::robot doggy::calibration Eigen3::Eigen opencv_core
+  PRIVATE fmt::fmt opencv_imgcodecs opencv_imgproc opencv_videoio)
 
 # The PC's end of the firmware link: the firmware in-process (SIL), in QEMU (PIL), on a serial
 # device, and the policy file it plays.
@@ -66,6 +67,14 @@ doggy_add_stage(campaigns
   PUBLIC doggy::closed_loop doggy::outputs
   PRIVATE SQLite::SQLite3 fmt::fmt)
 
+# Perception end to end: throws or a stereo recording through detection, tracking and the task
+# issuer, scored against the truth when there is one; the per-frame tables and the overlay video.
+doggy_add_stage(ball_tracking
+  SOURCES ball_tracking/tracking_tables.cpp ball_tracking/throw_tracking.cpp ball_tracking/recording_tracking.cpp
+          ball_tracking/overlay_video.cpp
+  PUBLIC doggy::outputs doggy::inputs doggy::ball_task doggy::perception opencv_core opencv_videoio
+  PRIVATE fmt::fmt opencv_imgproc)
+
 # The `doggy` command line: options, one file per subcommand, logging. Everything but main.cpp,
 # so tests can run the command line in-process.
 doggy_add_stage(command_line
@@ -78,6 +87,7 @@ doggy_add_stage(command_line
           command_line/camera_calibration_options.cpp command_line/render_boards_command.cpp
           command_line/calibrate_cameras_command.cpp command_line/track_command.cpp command_line/throw_command.cpp
   PUBLIC doggy::campaigns doggy::outputs doggy::closed_loop doggy::firmware_link doggy::inputs doggy::ball_task
+         doggy::ball_tracking
          CLI11::CLI11 spdlog::spdlog fmt::fmt
   PRIVATE NLopt::nlopt doggy::perception opencv_imgcodecs opencv_videoio)
 

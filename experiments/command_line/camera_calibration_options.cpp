@@ -10,16 +10,10 @@
 
 #include "command.hpp"
 #include "common_options.hpp"
+#include "recorded_images.hpp"
 
 namespace doggy::experiments {
 namespace {
-
-bool isImageName(const std::filesystem::path& file) {
-  std::string extension = file.extension().string();
-  std::transform(extension.begin(), extension.end(), extension.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return extension == ".png" || extension == ".jpg" || extension == ".jpeg";
-}
 
 bool parseCount(std::string_view text, int& value) {
   const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
@@ -68,27 +62,11 @@ const robot::CameraRigParameters& requireRig(const robot::RobotParameters& param
 }
 
 std::vector<std::filesystem::path> listImages(const std::filesystem::path& path, const std::string& option) {
-  std::error_code error;
-  std::filesystem::path folder = path;
-  std::string prefix;
-  if (!std::filesystem::is_directory(path, error)) {
-    folder = path.parent_path().empty() ? std::filesystem::path(".") : path.parent_path();
-    prefix = path.filename().string();
-    if (!std::filesystem::is_directory(folder, error)) {
-      throw UsageError(fmt::format("{} {}: neither a folder nor a folder and a file-name prefix", option, path.string()));
-    }
+  try {
+    return listImageFiles(path, option);
+  } catch (const RecordingError& error) {
+    throw UsageError(error.what());
   }
-  std::vector<std::filesystem::path> images;
-  for (const auto& entry : std::filesystem::directory_iterator(folder, error)) {
-    const std::string name = entry.path().filename().string();
-    if (entry.is_regular_file(error) && isImageName(entry.path()) && name.starts_with(prefix)) {
-      images.push_back(entry.path());
-    }
-  }
-  if (error) throw UsageError(fmt::format("{} {}: cannot list the folder: {}", option, folder.string(), error.message()));
-  if (images.empty()) throw UsageError(fmt::format("{} {}: no PNG or JPEG images", option, path.string()));
-  std::sort(images.begin(), images.end());
-  return images;
 }
 
 }  // namespace doggy::experiments

@@ -1,18 +1,16 @@
 #pragma once
-// `doggy track`: the ball tracker end to end. With --detections synthetic (the default), N throws
-// from the throw generator seen through the synthetic candidate source (robot/perception:
-// the true ball and, in the clutter scene, leaves, the thrower's head and static round objects,
-// projected with centroid noise and triangulated), tracked (robot/perception/tracker.hpp), the
-// first touch of the hitting region predicted and the batting task re-issued at every frame from
-// a trusted track (problems/ball_task/tracked_task.hpp); writes tracks.csv, predictions.csv,
-// summary.json (tracked rate, false tracks, triangulation RMS, the hit point and time errors
-// 300 ms before impact with c_d estimated and without the drag model, frames per second) and
-// prediction_error.png into --out, as one output set. With --left and --right it reads recorded
-// image pairs (folders or videos) for the image detector, the seam for the image pipeline.
+// `doggy track`: the ball tracker end to end (experiments/ball_tracking). With --throws, N throws
+// from the throw generator through the synthetic candidate source or (--detections images) the
+// rendered images and the image detector, scored against their truth: tracks.csv,
+// predictions.csv, summary.json (tracked rate, false tracks, triangulation RMS, the hit point and
+// time errors 300 ms before impact with c_d estimated and without the drag model, frames per
+// second) and prediction_error.png. With --left and --right a stereo recording (folders or
+// videos) instead: the same tables without truth, summary.json and predictions.png. --overlay
+// adds overlay.mp4. One output set.
 //
 // Exit status: kExitOk; kExitFailure when an output or the plot cannot be written; kExitUsage for
-// a bad option, ball file, parameter file, batting config or image input, and for --left/--right,
-// whose tracking is not implemented yet — one line on the error stream, nothing written.
+// a bad option, ball file, parameter file, batting config or recording — one line on the error
+// stream, nothing written.
 
 #include <cstdint>
 #include <filesystem>
@@ -34,6 +32,8 @@ struct TrackOptions {
   double occlusion = 0.05;
   double max_hit_sigma_m = 0.02;
   std::filesystem::path left, right;
+  double yaw_rad = 0.0;  ///< recordings: the robot's yaw while they were taken
+  bool overlay = false;  ///< also write overlay.mp4
   std::filesystem::path ball_file;    ///< empty = ball::defaultBallFile()
   std::filesystem::path config_file;  ///< empty = problems::defaultBattingConfigFile()
 };

@@ -1,10 +1,12 @@
 // `doggy track`: the output set with its columns, the figures within their targets on a small
-// plain run, and bad input (options, files, recordings, the missing image detector) refused with
-// one line, exit 2 and nothing written.
+// plain run, a recorded throw (`doggy throw`'s images) tracked through --left/--right with its
+// overlay video, and bad input (options, files, recordings) refused with one line, exit 2 and
+// nothing written.
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "support/cli_fixture.hpp"
 
@@ -81,9 +83,13 @@ TEST_F(TrackCommand, BadInputIsOneLineExitTwoAndNothingWritten) {
       {"--left", path("left").string(), "--right", path("nothing").string()},
       {"--left", path("left").string(), "--right", path("small").string()},
       {"--left", path("left").string(), "--right", path("two").string()},
-      // Well-formed recordings: their tracking is not implemented yet.
-      {"--left", path("left").string(), "--right", path("right").string()},
+      {"--left", path("left").string(), "--right", path("right").string(), "--yaw-rad", "7"},
+      {"--left", path("left").string(), "--right", path("corrupt").string()},
+      {"--overlay"},
+      {"--overlay", "--detections", "synthetic"},
   };
+  writeImages("corrupt", 3, 640, 480);
+  writeFile("corrupt/frame-1.png", "not a png");
   for (const auto& extra : cases) {
     std::vector<std::string> arguments = {"track", "--out", path("out").string()};
     arguments.insert(arguments.end(), extra.begin(), extra.end());
@@ -92,9 +98,50 @@ TEST_F(TrackCommand, BadInputIsOneLineExitTwoAndNothingWritten) {
     EXPECT_EQ(doggy::test::countLines(result.err), 1U) << result.err;
     EXPECT_FALSE(std::filesystem::exists(path("out"))) << extra[0];
   }
-  const auto detector = runCli({"track", "--left", path("left").string(), "--right", path("right").string(), "--out",
-                                path("out").string()});
-  EXPECT_NE(detector.err.find("is not implemented yet"), std::string::npos) << detector.err;
+}
+
+// A throw recorded as PNG pairs by `doggy throw` (clutter: leaves, the thrower, round things),
+// tracked through --left/--right without its truth: one ball track, its last predicted hit
+// within 1 cm of the true ball at the predicted time (truth.csv, the recording's clock shifted
+// by the first frame's time), the overlay video with one frame per pair.
+TEST_F(TrackCommand, ARecordedThrowIsTrackedAndItsOverlayWritten) {
+  ASSERT_EQ(runCli({"throw", "--seed", "1", "--scene", "clutter", "--out", path("throw").string()}).status, 0);
+  const auto result = runCli({"track", "--left", (path("throw") / "left-").string(), "--right",
+                              (path("throw") / "right-").string(), "--overlay", "--out", path("rec").string()});
+  ASSERT_EQ(result.status, 0) << result.err;
+  const nlohmann::json summary = nlohmann::json::parse(readFile(path("rec") / "summary.json"));
+  EXPECT_EQ(summary["detections"], "recording");
+  EXPECT_EQ(summary["status"], "tracked");
+  EXPECT_EQ(summary["confirmed_tracks"].get<int>(), 1);
+  const std::vector<std::string> truth = splitLines(readFile(path("throw") / "truth.csv"));
+  const int frames = summary["frames"].get<int>();
+  ASSERT_EQ(static_cast<int>(truth.size()), frames + 1);
+  const double clock_offset_s = std::stod(splitFields(truth[1])[1]);
+  const double impact_s = summary["last_prediction"]["impact_time_s"].get<double>() + clock_offset_s;
+  bool compared = false;
+  for (std::size_t row = 2; row < truth.size(); ++row) {
+    const auto a = splitFields(truth[row - 1]), b = splitFields(truth[row]);
+    const double ta = std::stod(a[1]), tb = std::stod(b[1]);
+    if (impact_s < ta || impact_s > tb) continue;
+    const double w = (impact_s - ta) / (tb - ta);  // 20 ms apart: linear is within 0.5 mm here
+    double squared = 0.0;
+    for (std::size_t axis = 0; axis < 3; ++axis) {
+      const double truth_m = (1.0 - w) * std::stod(a[3 + axis]) + w * std::stod(b[3 + axis]);
+      const double e = summary["last_prediction"]["impact_m"][axis].get<double>() - truth_m;
+      squared += e * e;
+    }
+    EXPECT_LT(std::sqrt(squared), 0.01);
+    compared = true;
+  }
+  EXPECT_TRUE(compared) << "the predicted impact time is outside the recording";
+  const std::vector<std::string> rows = splitLines(readFile(path("rec") / "tracks.csv"));
+  EXPECT_EQ(static_cast<int>(rows.size()), frames + 1);
+  EXPECT_TRUE(std::filesystem::exists(path("rec") / "predictions.png"));
+  cv::VideoCapture overlay((path("rec") / "overlay.mp4").string());
+  ASSERT_TRUE(overlay.isOpened());
+  int read = 0;
+  for (cv::Mat frame; overlay.read(frame); ++read) ASSERT_EQ(frame.size(), cv::Size(640, 480));
+  EXPECT_EQ(read, frames);
 }
 
 TEST_F(TrackCommand, HelpHasAnExitStatusParagraph) {
