@@ -3,7 +3,7 @@
 #   inputs ─┐
 #           ├─> closed_loop (solver → policy → firmware → plant) ──> outputs ──> campaigns
 #   firmware_link ─┘                                                   │              │
-#                                                                     ├─> ball_tracking
+#                                                                     ├─> ball_tracking, ball_game
 #                                              command_line (the `doggy` program) <─┘
 #
 # Each library's include path holds its own folder only, and it links just the stages it uses,
@@ -75,6 +75,13 @@ doggy_add_stage(ball_tracking
   PUBLIC doggy::outputs doggy::inputs doggy::ball_task doggy::perception opencv_core opencv_videoio
   PRIVATE fmt::fmt opencv_imgproc)
 
+# The ball game in closed loop: throws seen by the moving cameras, tracked, planned into tasks
+# every camera frame, hit by the MPC on the plant, contact and rebound; throws.csv and the plots.
+doggy_add_stage(ball_game
+  SOURCES ball_game/game_throw.cpp ball_game/game_outputs.cpp
+  PUBLIC doggy::closed_loop doggy::outputs doggy::ball_task doggy::perception
+  PRIVATE fmt::fmt)
+
 # The `doggy` command line: options, one file per subcommand, logging. Everything but main.cpp,
 # so tests can run the command line in-process.
 doggy_add_stage(command_line
@@ -86,8 +93,9 @@ doggy_add_stage(command_line
           command_line/tasks_command.cpp command_line/throw_task_command.cpp command_line/tune_command.cpp
           command_line/camera_calibration_options.cpp command_line/render_boards_command.cpp
           command_line/calibrate_cameras_command.cpp command_line/track_command.cpp command_line/throw_command.cpp
+          command_line/play_command.cpp
   PUBLIC doggy::campaigns doggy::outputs doggy::closed_loop doggy::firmware_link doggy::inputs doggy::ball_task
-         doggy::ball_tracking
+         doggy::ball_tracking doggy::ball_game
          CLI11::CLI11 spdlog::spdlog fmt::fmt
   PRIVATE NLopt::nlopt doggy::perception opencv_imgcodecs opencv_videoio)
 

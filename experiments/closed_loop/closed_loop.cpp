@@ -273,10 +273,7 @@ namespace {
 
 /// The task the controller pursues at sample k: `task` with its absolute hit sample (−1 with no
 /// task). remainingTask turns it into the problem of the solve at k.
-struct ActiveTask {
-  problems::Task task;
-  int hit_sample = -1;
-};
+using ActiveTask = SampleTask;
 
 /// Pseudo Code 1/2 over a number of sample periods from settings.initial_state (default rest at
 /// the zero pose), one method per part of a sample: the solve (PC1 lines 7-13), the firmware's
@@ -815,6 +812,25 @@ GoalSequenceResult runGoalSequence(const robot::RobotParameters& plant_parameter
   };
   sequence.run = ClosedLoopRun(plant_parameters, config, loop, samples).run(task_at, observe);
   return sequence;
+}
+
+ClosedLoopResult runClosedLoopWithTasks(const robot::RobotParameters& plant_parameters,
+                                        const problems::BattingConfig& config, const ClosedLoopSettings& settings,
+                                        const TaskAtSample& task_at, const SampleObserver& observe) {
+  if (!settings.duration_s) throw std::invalid_argument("runClosedLoopWithTasks: the duration must be given");
+  if (settings.mode != ClosedLoopMode::kMpc) throw std::invalid_argument("runClosedLoopWithTasks: only in mpc mode");
+  validateClosedLoop(plant_parameters, config, std::nullopt, settings);
+  const double sample_time_s = plant_parameters.sample_time_s;
+  const int samples = samplesFor(*settings.duration_s, sample_time_s);
+  const int horizon_steps = horizonStepsOf(controllerParameters(plant_parameters, settings.model), config);
+  const auto checked_task_at = [&](int k, const robot::PlantSample& now) {
+    SampleTask next = task_at(k, now);
+    // A hit in the past or beyond the horizon cannot be a problem: wait instead.
+    if (!next.task || next.hit_sample <= k || next.hit_sample - k >= horizon_steps) return SampleTask{};
+    next.task->hit_time_s = static_cast<double>(next.hit_sample) * sample_time_s;
+    return next;
+  };
+  return ClosedLoopRun(plant_parameters, config, settings, samples).run(checked_task_at, observe);
 }
 
 }  // namespace doggy::experiments

@@ -363,4 +363,27 @@ GoalSequenceResult runGoalSequence(const robot::RobotParameters& plant_parameter
                                    const problems::BattingConfig& config, const GoalSource& next_goal,
                                    const GoalSequenceSettings& settings);
 
+// --- a task that changes while the loop runs (the ball game) ------------------------------------
+
+/// The task the controller pursues from sample k on: a hit at the absolute sample hit_sample
+/// (task's hit_time_s is ignored: each solve's t_d is (hit_sample − k) T_s), or none (wait).
+struct SampleTask {
+  problems::Task task;
+  int hit_sample = -1;
+};
+
+/// Asked before the solve of every sample k with the plant's sample at k.
+using TaskAtSample = std::function<SampleTask(int k, const robot::PlantSample& now)>;
+/// Sees every recorded sample, in order.
+using SampleObserver = std::function<void(int k, const ClosedLoopSample& sample)>;
+
+/// The loop of runClosedLoop (mode kMpc, settings.duration_s given) with the task named anew at
+/// every sample: a task whose hit moves with a prediction is re-solved at the next camera sample.
+/// validateClosedLoop's checks of the settings apply; a task whose hit_sample lies in the past or
+/// beyond the horizon is the caller's to avoid (the solve of such a sample waits instead). Throws
+/// std::invalid_argument for bad settings.
+ClosedLoopResult runClosedLoopWithTasks(const robot::RobotParameters& plant_parameters,
+                                        const problems::BattingConfig& config, const ClosedLoopSettings& settings,
+                                        const TaskAtSample& task_at, const SampleObserver& observe);
+
 }  // namespace doggy::experiments

@@ -21,6 +21,7 @@
 #include "throw_command.hpp"
 #include "throw_task_command.hpp"
 #include "track_command.hpp"
+#include "play_command.hpp"
 #include "tune_command.hpp"
 #include "version.hpp"
 
@@ -83,6 +84,7 @@ int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream&
   subcommands.push_back(addTasksCommand(app));
   subcommands.push_back(addThrowTaskCommand(app));
   subcommands.push_back(addTrackCommand(app));
+  subcommands.push_back(addPlayCommand(app));
   subcommands.push_back(addThrowCommand(app));
   subcommands.push_back(addBenchCommand(app));
   subcommands.push_back(addTuneCommand(app));

@@ -224,6 +224,11 @@ BattingProblem::BattingProblem(const robot::RobotParameters& model_parameters, c
   const BattingWeights& w = config_.weights;
   const robot::RobotParameters& parameters = dynamics_.model().parameters();
   const robot::RigidChain& chain = dynamics_.model().chain();  // owned by dynamics_: terms point into it
+  if (!config_.rest_pose_rad.allFinite() ||
+      (config_.rest_pose_rad.array() <= parameters.joints.lower_limit_rad.array()).any() ||
+      (config_.rest_pose_rad.array() >= parameters.joints.upper_limit_rad.array()).any()) {
+    throw std::invalid_argument("BattingProblem: the rest pose must lie inside the joint range");
+  }
 
   if (task_) {
     validateTask(*task_, parameters.geometry, config_.horizon_s, sample_time_s, config_.task_tolerances);
@@ -249,10 +254,12 @@ BattingProblem::BattingProblem(const robot::RobotParameters& model_parameters, c
   // Zero weights leave a term out (nullptr); a negative or non-finite weight reaches the term's
   // constructor, which rejects it.
   if (w.return_position_per_rad2 != 0.0 || w.return_velocity_s2_per_rad2 != 0.0) {
-    return_ = std::make_unique<ReturnCost>(w.return_position_per_rad2, w.return_velocity_s2_per_rad2);
+    return_ = std::make_unique<ReturnCost>(w.return_position_per_rad2, w.return_velocity_s2_per_rad2,
+                                           config.rest_pose_rad);
     const double s = w.terminal_scale;
     if (s != 0.0) {
-      terminal_ = std::make_unique<ReturnCost>(s * w.return_position_per_rad2, s * w.return_velocity_s2_per_rad2);
+      terminal_ = std::make_unique<ReturnCost>(s * w.return_position_per_rad2, s * w.return_velocity_s2_per_rad2,
+                                               config.rest_pose_rad);
     }
   }
   if (w.torque_per_Nm2 != 0.0) torque_ = std::make_unique<TorqueCost>(w.torque_per_Nm2);

@@ -133,20 +133,23 @@ void HitVelocityCost::addExpansion(const State& x, const Input& /*u*/, CostExpan
 
 // --- Return to the initial position, thesis §5.4.1 (and terminal cost §5.4.3) -------------------
 
-ReturnCost::ReturnCost(double position_weight_per_rad2, double velocity_weight_s2_per_rad2)
-    : position_weight_(position_weight_per_rad2), velocity_weight_(velocity_weight_s2_per_rad2) {
+ReturnCost::ReturnCost(double position_weight_per_rad2, double velocity_weight_s2_per_rad2,
+                       const Eigen::Vector3d& rest_pose_rad)
+    : position_weight_(position_weight_per_rad2), velocity_weight_(velocity_weight_s2_per_rad2),
+      rest_pose_rad_(rest_pose_rad) {
   requireWeight(position_weight_per_rad2, "ReturnCost (position)");
   requireWeight(velocity_weight_s2_per_rad2, "ReturnCost (velocity)");
+  if (!rest_pose_rad.allFinite()) throw std::invalid_argument("ReturnCost: the rest pose must be finite");
 }
 
 double ReturnCost::value(const State& x, const Input& /*u*/) const {
-  return position_weight_ * x.segment<3>(kQ).squaredNorm() +
+  return position_weight_ * (x.segment<3>(kQ) - rest_pose_rad_).squaredNorm() +
          velocity_weight_ * x.segment<3>(kQd).squaredNorm();
 }
 
 void ReturnCost::addExpansion(const State& x, const Input& u, CostExpansion& e) const {
   e.value += value(x, u);
-  e.lx.segment<3>(kQ) += (2.0 * position_weight_) * x.segment<3>(kQ);
+  e.lx.segment<3>(kQ) += (2.0 * position_weight_) * (x.segment<3>(kQ) - rest_pose_rad_);
   e.lx.segment<3>(kQd) += (2.0 * velocity_weight_) * x.segment<3>(kQd);
   e.lxx.diagonal().segment<3>(kQ).array() += 2.0 * position_weight_;
   e.lxx.diagonal().segment<3>(kQd).array() += 2.0 * velocity_weight_;

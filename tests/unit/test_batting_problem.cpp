@@ -357,6 +357,24 @@ TEST(BattingProblem, TerminalCostIsTheScaledReturnCost) {
   }
 }
 
+// The ball game's rest pose (facing the thrower): the return and terminal costs pull to it, zero
+// there at rest; a pose outside the joint range is refused.
+TEST(BattingProblem, ReturnCostPullsToTheRestPose) {
+  BattingConfig config = shippedConfig();
+  config.rest_pose_rad = Eigen::Vector3d(0.6, 0.0, 0.0);
+  const auto problem = makeProblem(config);
+  State at_rest = State::Zero();
+  at_rest.segment<3>(0) = config.rest_pose_rad;
+  EXPECT_EQ(problem->terminalCost(at_rest), 0.0);
+  EXPECT_GT(problem->terminalCost(State::Zero()), 0.0);
+  const ReturnCost expected(config.weights.return_position_per_rad2, config.weights.return_velocity_s2_per_rad2,
+                            config.rest_pose_rad);
+  EXPECT_NEAR(problem->terminalCost(State::Zero()),
+              config.weights.terminal_scale * expected.value(State::Zero(), Input::Zero()), 1e-9);
+  config.rest_pose_rad = Eigen::Vector3d(10.0, 0.0, 0.0);
+  EXPECT_THROW(makeProblem(config), std::invalid_argument);
+}
+
 TEST(BattingProblem, TotalCostSumsStageAndTerminalCosts) {
   const auto problem = makeProblem();
   const auto steps = static_cast<std::size_t>(problem->horizonSteps());

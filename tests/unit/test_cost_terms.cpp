@@ -81,6 +81,9 @@ std::vector<TermCase> allTerms() {
                    },
                    1e5});
   cases.push_back({"return", [](const Targets&) { return std::make_unique<ReturnCost>(10.0, 1.0); }, {}, 0.0});
+  cases.push_back({"return to a rest pose",
+                   [](const Targets&) { return std::make_unique<ReturnCost>(10.0, 1.0, Eigen::Vector3d(0.6, -0.2, 0.1)); },
+                   {}, 0.0});
   cases.push_back({"torque", [](const Targets&) { return std::make_unique<TorqueCost>(1e-3); }, {}, 0.0});
   cases.push_back({"vibration", [](const Targets&) { return std::make_unique<VibrationCost>(50.0); }, {}, 0.0});
   for (const auto& [shape, steepness] : std::vector<std::pair<BarrierShape, double>>{
@@ -313,6 +316,7 @@ TEST(CostTerms, BarriersReachTheirWeightAtTheLimits) {
 TEST(CostTerms, ConstructorsRejectBadWeightsAndSteepness) {
   EXPECT_THROW(TorqueCost(-1.0), std::invalid_argument);
   EXPECT_THROW(ReturnCost(1.0, std::nan("")), std::invalid_argument);
+  EXPECT_THROW(ReturnCost(1.0, 1.0, Eigen::Vector3d(0.0, std::nan(""), 0.0)), std::invalid_argument);
   EXPECT_THROW(HitPositionCost(chain(), Vec3::Zero(), -1.0), std::invalid_argument);
   EXPECT_THROW(TorqueBarrier(25.0, 1.0, barrier(BarrierShape::kPower, 0.5)), std::invalid_argument);
   EXPECT_THROW(TorqueBarrier(0.0, 1.0, barrier(BarrierShape::kPower, 2.0)), std::invalid_argument);

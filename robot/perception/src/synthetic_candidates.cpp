@@ -112,18 +112,27 @@ void SyntheticCandidateSource::addObject(int object, const Eigen::Vector3d& cent
 
 std::optional<StereoFrame> SyntheticCandidateSource::next() {
   if (time_s_ > end_time_s_) return std::nullopt;
+  StereoFrame frame = observe(time_s_, truth_, rig_);
+  const double period_s = 1.0 / settings_.frame_rate_hz;
+  truth_ = ball::fly(truth_, period_s, ball_);
+  time_s_ += period_s;
+  return frame;
+}
+
+StereoFrame SyntheticCandidateSource::observe(double time_s, const ball::BallState& ball_truth, const StereoPose& rig) {
+  rig_ = rig;
   std::vector<Seen> left, right;
-  addObject(kBallOrigin, truth_.position_m, ball_.radius_m(), left, right);
+  addObject(kBallOrigin, ball_truth.position_m, ball_.radius_m(), left, right);
   std::normal_distribution<double> walk(0.0, kLeafWalk_m);
   for (std::size_t i = 0; i < clutter_.size(); ++i) {
     const ClutterObject& object = clutter_[i];
     if (object.kind == ClutterObject::Kind::kLeaf) walk_m_[i] += Eigen::Vector3d(walk(random_), walk(random_), walk(random_));
-    if (time_s_ < object.visible_from_s || time_s_ > object.visible_until_s) continue;
-    addObject(static_cast<int>(i) + 1, object.position(time_s_) + walk_m_[i], object.radius_m, left, right);
+    if (time_s < object.visible_from_s || time_s > object.visible_until_s) continue;
+    addObject(static_cast<int>(i) + 1, object.position(time_s) + walk_m_[i], object.radius_m, left, right);
   }
   StereoFrame frame;
   frame.index = index_;
-  frame.time_s = time_s_;
+  frame.time_s = time_s;
   origins_.clear();
   for (const Seen& l : left) {
     for (const Seen& r : right) {
@@ -139,10 +148,7 @@ std::optional<StereoFrame> SyntheticCandidateSource::next() {
     }
   }
   ++index_;
-  frame_truth_ = truth_;
-  const double period_s = 1.0 / settings_.frame_rate_hz;
-  truth_ = ball::fly(truth_, period_s, ball_);
-  time_s_ += period_s;
+  frame_truth_ = ball_truth;
   return frame;
 }
 

@@ -48,6 +48,10 @@ struct BattingConfig {
   robot::InputHold input_hold = robot::InputHold::kTorque;
   TaskTolerances task_tolerances;
   BattingWeights weights;
+  /// q_rest of the return cost, rad: where the robot waits and returns to. Not a key of the file:
+  /// zero, the thesis' initial position, unless a run sets it (the ball game faces the thrower).
+  /// Must lie inside the joint range (BattingProblem throws std::invalid_argument otherwise).
+  Eigen::Vector3d rest_pose_rad = Eigen::Vector3d::Zero();
 };
 
 /// The batting config shipped with the source tree (problems/batting.yaml).

@@ -93,10 +93,12 @@ class HitVelocityCost final : public CostTerm {
   double weight_;
 };
 
-/// Return to the initial position: w_pr ‖q‖² + w_vr ‖q̇‖². Exact.
+/// Return to the rest pose: w_pr ‖q − q_rest‖² + w_vr ‖q̇‖². q_rest is the initial position, zero,
+/// unless a run rests elsewhere (the ball game: facing the thrower). Exact.
 class ReturnCost final : public CostTerm {
  public:
-  ReturnCost(double position_weight_per_rad2, double velocity_weight_s2_per_rad2);
+  ReturnCost(double position_weight_per_rad2, double velocity_weight_s2_per_rad2,
+             const Eigen::Vector3d& rest_pose_rad = Eigen::Vector3d::Zero());
   std::string_view name() const override { return "return"; }
   double value(const State& x, const Input& u) const override;
   void addExpansion(const State& x, const Input& u, CostExpansion& e) const override;
@@ -104,6 +106,7 @@ class ReturnCost final : public CostTerm {
 
  private:
   double position_weight_, velocity_weight_;
+  Eigen::Vector3d rest_pose_rad_;
 };
 
 /// Motor torque: w_u ‖u‖². Exact.

@@ -72,6 +72,12 @@ class SyntheticCandidateSource final : public StereoFrameSource {
 
   std::optional<StereoFrame> next() override;
 
+  /// One frame at `time_s` (after the release) of the ball at `ball_truth` seen by `rig`, the
+  /// clutter moving on as in next(): for a loop that moves the cameras (the yaw joint) and the
+  /// ball itself (the rebound). Frames must come in time order; next() and observe() are not to
+  /// be mixed.
+  StereoFrame observe(double time_s, const ball::BallState& ball_truth, const StereoPose& rig);
+
   /// The origin of each candidate of the latest frame (kBallOrigin, ≥ 1, kGhostOrigin).
   const std::vector<int>& origins() const { return origins_; }
   /// The true ball at the latest frame.

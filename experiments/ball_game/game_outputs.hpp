@@ -1,0 +1,39 @@
+#pragma once
+// What `doggy play` leaves (docs/game.md has every column and key): throws.csv, one row per throw;
+// the game's figures for summary.json; and the three plots: the hit map on the head sphere, the
+// landing scatter around the target, the prediction error against the time to impact.
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "csv_writer.hpp"
+#include "game_throw.hpp"
+#include "plot.hpp"
+
+namespace doggy::experiments {
+
+std::vector<std::string> gameThrowColumns();
+void writeGameThrowRow(CsvWriter& csv, const ThrowOutcome& outcome);
+
+/// The landing error a rebound must stay within to count as returned, m (the 0.5 m).
+inline constexpr double kLandingWithin_m = 0.5;
+
+/// The figures of a game: throws, reachable_throws, hit_rate, … (docs/game.md).
+nlohmann::ordered_json gameFigures(const std::vector<ThrowOutcome>& outcomes, double camera_period_s);
+
+/// hit_map.png: the contact point on the head sphere, in the head's tangent plane (the offset of
+/// the contact normal from the head's radial direction), hits of reachable and other throws.
+PlotData hitMapData(const std::vector<ThrowOutcome>& outcomes);
+PngPlot hitMapPlot(const std::string& title);
+/// landing.png: the landing points relative to the target, in the target's frame (towards the
+/// robot, sideways), with the 0.5 m circle.
+PlotData landingData(const std::vector<ThrowOutcome>& outcomes);
+PngPlot landingPlot(const std::string& title);
+/// prediction_error.png: median and p95 of the predicted hit point's error against the time to
+/// the true impact, over every frame of every throw.
+PlotData gamePredictionErrorData(const std::vector<ThrowOutcome>& outcomes);
+PngPlot gamePredictionErrorPlot(const std::string& title);
+
+}  // namespace doggy::experiments

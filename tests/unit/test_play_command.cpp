@@ -1,0 +1,100 @@
+// `doggy play`: a short game's output set, its summary consistent with throws.csv, and bad input
+// refused with one line, exit 2 and nothing written.
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "support/cli_fixture.hpp"
+
+namespace {
+
+using doggy::test::readFile;
+using doggy::test::runCli;
+using doggy::test::splitFields;
+using doggy::test::splitLines;
+
+class PlayCommand : public doggy::test::TempFolderTest {
+ protected:
+  PlayCommand() : TempFolderTest("doggy-play") {}
+};
+
+std::size_t column(const std::vector<std::string>& header, const std::string& name) {
+  const auto it = std::find(header.begin(), header.end(), name);
+  EXPECT_NE(it, header.end()) << name;
+  return static_cast<std::size_t>(it - header.begin());
+}
+
+TEST_F(PlayCommand, AShortGameIsConsistentWithItsThrowsTable) {
+  const auto result = runCli({"play", "--throws", "6", "--seed", "1", "--out", path("out").string()});
+  ASSERT_EQ(result.status, 0) << result.err;
+  for (const char* name : {"throws.csv", "summary.json", "hit_map.png", "landing.png", "prediction_error.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(path("out") / name)) << name;
+  }
+  const nlohmann::json summary = nlohmann::json::parse(readFile(path("out") / "summary.json"));
+  for (const char* key : {"throws", "reachable_throws", "hit_rate", "landing_within_0_5m_rate", "median_landing_error_m",
+                          "divergences", "solve_time_p99_s", "camera_period_misses"}) {
+    EXPECT_TRUE(summary.contains(key)) << key;
+  }
+  const std::vector<std::string> lines = splitLines(readFile(path("out") / "throws.csv"));
+  ASSERT_EQ(lines.size(), 7U);
+  const std::vector<std::string> header = splitFields(lines[0]);
+  int reachable = 0, hits = 0, reachable_hits = 0, within = 0, divergences = 0, misses = 0;
+  for (std::size_t row = 1; row < lines.size(); ++row) {
+    const std::vector<std::string> f = splitFields(lines[row]);
+    ASSERT_EQ(f.size(), header.size()) << lines[row];
+    const bool is_reachable = f[column(header, "reachable")] == "1", hit = f[column(header, "hit")] == "1";
+    reachable += is_reachable ? 1 : 0;
+    hits += hit ? 1 : 0;
+    reachable_hits += hit && is_reachable ? 1 : 0;
+    if (hit && f[column(header, "landed")] == "1") within += std::stod(f[column(header, "landing_error_m")]) <= 0.5 ? 1 : 0;
+    divergences += f[column(header, "divergence")] == "1" ? 1 : 0;
+    misses += std::stoi(f[column(header, "camera_period_misses")]);
+  }
+  EXPECT_EQ(summary["throws"].get<int>(), 6);
+  EXPECT_EQ(summary["reachable_throws"].get<int>(), reachable);
+  EXPECT_EQ(summary["hits"].get<int>(), hits);
+  ASSERT_GT(reachable, 0);
+  EXPECT_DOUBLE_EQ(summary["hit_rate"].get<double>(), static_cast<double>(reachable_hits) / reachable);
+  if (hits > 0) {
+    EXPECT_DOUBLE_EQ(summary["landing_within_0_5m_rate"].get<double>(), static_cast<double>(within) / hits);
+  }
+  EXPECT_EQ(summary["divergences"].get<int>(), divergences);
+  EXPECT_EQ(summary["divergences"].get<int>(), 0);
+  EXPECT_EQ(summary["camera_period_misses"].get<int>(), misses);
+}
+
+TEST_F(PlayCommand, BadInputIsOneLineExitTwoAndNothingWritten) {
+  const std::filesystem::path bad_ball = writeFile("ball.yaml", "ball: 3\n");
+  // The shipped parameters without their cameras section (the last one of the file).
+  const std::string shipped = readFile(std::filesystem::path(DOGGY_SOURCE_DIR) / "robot" / "doggy.yaml");
+  const std::filesystem::path no_cameras = writeFile("nocam.yaml", shipped.substr(0, shipped.find("\ncameras:") + 1));
+  const std::vector<std::vector<std::string>> cases = {
+      {"--throws", "0"},         {"--seed", "-1"},           {"--solver", "magic"},
+      {"--scene", "forest"},     {"--perception", "dreams"}, {"--plant", "wooden"},
+      {"--firmware", "pil"},     {"--camera-latency-s", "-0.1"}, {"--freeze-at", "0"},
+      {"--sigma-px", "0"},       {"--occlusion", "1"},       {"--max-hit-sigma-m", "0"},
+      {"--min-update-lead-s", "-1"}, {"--threads", "-1"},    {"--ball", bad_ball.string()},
+      {"--params", no_cameras.string()}, {"--config", bad_ball.string()},
+  };
+  for (const auto& extra : cases) {
+    std::vector<std::string> arguments = {"play", "--throws", "2", "--out", path("out").string()};
+    arguments.insert(arguments.end(), extra.begin(), extra.end());
+    const auto result = runCli(arguments);
+    EXPECT_EQ(result.status, 2) << extra[0] << " " << extra.back() << ": " << result.err;
+    EXPECT_EQ(doggy::test::countLines(result.err), 1U) << result.err;
+    EXPECT_FALSE(std::filesystem::exists(path("out"))) << extra[0];
+  }
+  const auto without = runCli({"play", "--params", no_cameras.string(), "--out", path("out").string()});
+  EXPECT_NE(without.err.find("cameras"), std::string::npos) << without.err;
+}
+
+TEST_F(PlayCommand, HelpHasAnExitStatusParagraph) {
+  const auto result = runCli({"play", "--help"});
+  EXPECT_EQ(result.status, 0);
+  EXPECT_NE(result.out.find("Exit status: 0 success"), std::string::npos);
+}
+
+}  // namespace
