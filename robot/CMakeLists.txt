@@ -70,6 +70,7 @@ add_library(doggy_perception
   perception/src/triangulation.cpp
   perception/src/chessboard.cpp
   perception/src/pixel_rays.cpp
+  perception/src/background_warp.cpp
   perception/src/scene_renderer.cpp
   perception/src/detection.cpp
   perception/src/stereo_matching.cpp

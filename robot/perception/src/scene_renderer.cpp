@@ -9,7 +9,9 @@
 #include <vector>
 
 #include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
 
+#include "doggy/perception/background_warp.hpp"
 #include "doggy/perception/projection.hpp"
 #include "pixel_rays.hpp"
 
@@ -336,6 +338,30 @@ Eigen::Matrix3d axesAlong(const Eigen::Vector3d& along) {
   return axes;
 }
 
+/// The camera over one exposure: its pose at mid-exposure and its velocities there (first order
+/// is exact enough over 4 ms: at 3 rad/s the rotation's second-order term is 1e-4 rad).
+struct CameraPath {
+  Eigen::Isometry3d world_from_camera_mid = Eigen::Isometry3d::Identity();
+  double mid_time_s = 0.0;
+  Eigen::Vector3d angular_velocity_W_rad_per_s = Eigen::Vector3d::Zero();
+  Eigen::Vector3d velocity_W_m_per_s = Eigen::Vector3d::Zero();
+
+  bool moving() const { return angular_velocity_W_rad_per_s.norm() > 0.0 || velocity_W_m_per_s.norm() > 0.0; }
+
+  Eigen::Isometry3d worldFromCamera(double time_s) const {
+    const double dt = time_s - mid_time_s;
+    Eigen::Isometry3d pose = world_from_camera_mid;
+    const double angle_rad = angular_velocity_W_rad_per_s.norm() * dt;
+    if (angle_rad != 0.0) {
+      pose.linear() = Eigen::AngleAxisd(angle_rad, angular_velocity_W_rad_per_s.normalized()).toRotationMatrix() *
+                      world_from_camera_mid.linear();
+    }
+    pose.translation() += dt * velocity_W_m_per_s;
+    return pose;
+  }
+  Eigen::Isometry3d cameraFromWorld(double time_s) const { return worldFromCamera(time_s).inverse(); }
+};
+
 }  // namespace
 
 bool detectsBall(const ImageDetection& detection, const BallImageTruth& truth, bool released) {
@@ -387,11 +413,12 @@ struct SceneRenderer::State {
   void drawScene(Random& random);
   void drawClutter(Random& random);
   Eigen::Vector3d ballAt(double time_s) const { return ball::fly(release, time_s, ball).position_m; }
-  Smear ballSmear(double time_s, const Eigen::Isometry3d& camera_from_world) const;
-  std::vector<Smear> smears(double time_s, const Eigen::Isometry3d& camera_from_world) const;
-  void addThrower(std::vector<Smear>& out, double time_s, const Eigen::Isometry3d& camera_from_world) const;
+  Smear ballSmear(double time_s, const CameraPath& path) const;
+  std::vector<Smear> smears(double time_s, const CameraPath& path) const;
+  void addThrower(std::vector<Smear>& out, double time_s, const CameraPath& path) const;
   const cv::Mat& backgroundFor(int camera, const PosedCamera& pose);
-  cv::Mat render(int camera, const PosedCamera& pose, int index, double time_s);
+  cv::Mat smearedBackground(int camera, const PosedCamera& pose, const CameraPath& path);
+  cv::Mat render(int camera, const PosedCamera& pose, const CameraPath& path, int index);
   BallImageTruth ballTruth(const PosedCamera& pose, const FrameTruth& frame) const;
 };
 
@@ -457,14 +484,14 @@ void SceneRenderer::State::drawClutter(Random& random) {
   rolling_colour = hsvColour(random.uniform(), random.uniform(0.5, 1.0), random.uniform(0.5, 1.0));
 }
 
-void SceneRenderer::State::addThrower(std::vector<Smear>& out, double time_s,
-                                      const Eigen::Isometry3d& camera_from_world) const {
+void SceneRenderer::State::addThrower(std::vector<Smear>& out, double time_s, const CameraPath& path) const {
   // Slow bodies: two instants over the exposure, 2 × 2 samples per pixel, are enough.
   const double half = 0.5 * rig.exposure_s;
   std::array<double, 2> times = {time_s - 0.5 * half, time_s + 0.5 * half};
   const Thrower& p = thrower;
   std::array<Smear, 5> parts;
   for (double t : times) {
+    const Eigen::Isometry3d camera_from_world = path.cameraFromWorld(t);
     const Eigen::Vector3d sway = p.sway_m * std::sin(p.sway_rad_per_s * t) * p.lateral;
     const Eigen::Vector3d foot = p.foot_m + sway;
     const Eigen::Matrix3d upright = axesAlong(Eigen::Vector3d::UnitZ());
@@ -491,32 +518,34 @@ void SceneRenderer::State::addThrower(std::vector<Smear>& out, double time_s,
   for (Smear& part : parts) out.push_back(std::move(part));
 }
 
-Smear SceneRenderer::State::ballSmear(double time_s, const Eigen::Isometry3d& camera_from_world) const {
+Smear SceneRenderer::State::ballSmear(double time_s, const CameraPath& path) const {
   const int instants = settings.sub_exposures;
   Smear smear;
   smear.supersampling = settings.supersampling;
   for (int e = 0; e < instants; ++e) {
     const double t = time_s + rig.exposure_s * ((e + 0.5) / instants - 0.5);
     if (t < 0.0) continue;  // still in the hand
-    smear.instants.push_back(sphereBody(camera_from_world, ballAt(t), ball.radius_m(), lighting.ball_colour_bgr));
+    smear.instants.push_back(sphereBody(path.cameraFromWorld(t), ballAt(t), ball.radius_m(), lighting.ball_colour_bgr));
   }
   return smear;
 }
 
-std::vector<Smear> SceneRenderer::State::smears(double time_s, const Eigen::Isometry3d& camera_from_world) const {
+std::vector<Smear> SceneRenderer::State::smears(double time_s, const CameraPath& path) const {
   std::vector<Smear> out;
-  Smear ball_smear = ballSmear(time_s, camera_from_world);
+  Smear ball_smear = ballSmear(time_s, path);
   if (scene == SceneKind::kClutter) {
-    addThrower(out, time_s, camera_from_world);
+    addThrower(out, time_s, path);
     Smear rolling;
     for (double t : {time_s - 0.25 * rig.exposure_s, time_s + 0.25 * rig.exposure_s}) {
       rolling.instants.push_back(
-          sphereBody(camera_from_world, rolling_start_m + t * rolling_velocity_m_per_s, rolling_radius_m, rolling_colour));
+          sphereBody(path.cameraFromWorld(t), rolling_start_m + t * rolling_velocity_m_per_s, rolling_radius_m,
+                     rolling_colour));
     }
     out.push_back(std::move(rolling));
     for (const Leaf& leaf : leaves) {
       Smear smear;
       for (double t : {time_s - 0.3 * rig.exposure_s, time_s, time_s + 0.3 * rig.exposure_s}) {
+        const Eigen::Isometry3d camera_from_world = path.cameraFromWorld(t);
         Eigen::Vector3d p = leaf.start_m + t * leaf.drift_m_per_s;
         for (int k = 0; k < 3; ++k) p[k] = wrapInto(p[k], kLeafBoxLow[k], kLeafBoxHigh[k]);
         const double angle =
@@ -569,11 +598,32 @@ const cv::Mat& SceneRenderer::State::backgroundFor(int camera, const PosedCamera
   return cached;
 }
 
-cv::Mat SceneRenderer::State::render(int camera, const PosedCamera& pose, int index, double time_s) {
-  cv::Mat image = backgroundFor(camera, pose).clone();
-  const Eigen::Isometry3d camera_from_world = pose.world_from_camera.inverse();
-  const Eigen::Vector3d light_C = camera_from_world.linear() * lighting.sun_direction_W;
-  for (const Smear& smear : smears(time_s, camera_from_world)) {
+cv::Mat SceneRenderer::State::smearedBackground(int camera, const PosedCamera& pose, const CameraPath& path) {
+  const cv::Mat& sharp = backgroundFor(camera, pose);
+  if (!path.moving()) return sharp.clone();
+  // The camera turns during the exposure: average the mid-exposure background as each
+  // sub-exposure's camera sees it. Directions only (the infinite homography): the camera centre
+  // moves about a millimetre within the exposure, 0.06 px of parallax at the nearest
+  // background (the pole at 8 m).
+  const cv::Mat& map = maps[static_cast<std::size_t>(camera)];
+  const cv::Mat grid = map(cv::Rect(1, 1, sharp.cols, sharp.rows));  // the pixel centres
+  cv::Mat sum(sharp.size(), CV_32FC3, cv::Scalar::all(0.0)), warped, map_x, map_y;
+  const int instants = settings.sub_exposures;
+  for (int e = 0; e < instants; ++e) {
+    const double t = path.mid_time_s + rig.exposure_s * ((e + 0.5) / instants - 0.5);
+    const PosedCamera instant{pose.parameters, path.worldFromCamera(t)};
+    viewWarpMaps(pose, instant, grid, map_x, map_y);
+    cv::remap(sharp, warped, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    sum += warped;
+  }
+  return sum / static_cast<double>(instants);
+}
+
+cv::Mat SceneRenderer::State::render(int camera, const PosedCamera& pose, const CameraPath& path, int index) {
+  const double time_s = path.mid_time_s;
+  cv::Mat image = smearedBackground(camera, pose, path);
+  const Eigen::Vector3d light_C = pose.world_from_camera.linear().transpose() * lighting.sun_direction_W;
+  for (const Smear& smear : smears(time_s, path)) {
     composite(image, maps[static_cast<std::size_t>(camera)], pose.parameters, smear, light_C);
   }
   const double gain =
@@ -655,12 +705,45 @@ FrameTruth SceneRenderer::truth(int index, const StereoPose& poses) const {
 }
 
 RenderedFrame SceneRenderer::renderFrame(int index, double yaw_rad, const Eigen::Vector2d& bearing_rad) {
+  return renderFrame(index, RigMotion{yaw_rad, bearing_rad, 0.0, Eigen::Vector2d::Zero()});
+}
+
+namespace {
+
+/// Each camera's path over the exposure from the joints' rates, by central differences of the
+/// rig's kinematics over ±1 ms.
+std::array<CameraPath, 2> cameraPaths(const RigKinematics& kinematics, const RigMotion& motion, double mid_time_s) {
+  constexpr double kStep_s = 1e-3;
+  const auto posesAt = [&](double dt) {
+    return kinematics.cameraPoses(motion.yaw_rad + dt * motion.yaw_rate_rad_per_s,
+                                  motion.bearing_rad + dt * motion.bearing_rate_rad_per_s);
+  };
+  const StereoPose mid = posesAt(0.0), before = posesAt(-kStep_s), after = posesAt(kStep_s);
+  std::array<CameraPath, 2> paths;
+  for (int camera = 0; camera < 2; ++camera) {
+    const auto pick = [camera](const StereoPose& p) -> const Eigen::Isometry3d& {
+      return camera == 0 ? p.left.world_from_camera : p.right.world_from_camera;
+    };
+    CameraPath& path = paths[static_cast<std::size_t>(camera)];
+    path.world_from_camera_mid = pick(mid);
+    path.mid_time_s = mid_time_s;
+    const Eigen::AngleAxisd turn(pick(after).linear() * pick(before).linear().transpose());
+    path.angular_velocity_W_rad_per_s = turn.angle() / (2.0 * kStep_s) * turn.axis();
+    path.velocity_W_m_per_s = (pick(after).translation() - pick(before).translation()) / (2.0 * kStep_s);
+  }
+  return paths;
+}
+
+}  // namespace
+
+RenderedFrame SceneRenderer::renderFrame(int index, const RigMotion& motion) {
   State& s = *state_;
   RenderedFrame frame;
-  frame.poses = s.kinematics.cameraPoses(yaw_rad, bearing_rad);
+  frame.poses = s.kinematics.cameraPoses(motion.yaw_rad, motion.bearing_rad);
   frame.truth = truth(index, frame.poses);
-  frame.left = s.render(0, frame.poses.left, index, frame.truth.time_s);
-  frame.right = s.render(1, frame.poses.right, index, frame.truth.time_s);
+  const std::array<CameraPath, 2> paths = cameraPaths(s.kinematics, motion, frame.truth.time_s);
+  frame.left = s.render(0, frame.poses.left, paths[0], index);
+  frame.right = s.render(1, frame.poses.right, paths[1], index);
   return frame;
 }
 
@@ -671,7 +754,10 @@ std::pair<cv::Mat, cv::Mat> SceneRenderer::ballCoverage(int index, const StereoP
   for (int camera = 0; camera < 2; ++camera) {
     const PosedCamera& pose = camera == 0 ? poses.left : poses.right;
     cv::Mat image(pose.parameters.image_size_px.y(), pose.parameters.image_size_px.x(), CV_32FC3, cv::Scalar::all(0.0));
-    Smear smear = s.ballSmear(time_s, pose.world_from_camera.inverse());
+    CameraPath still;
+    still.world_from_camera_mid = pose.world_from_camera;
+    still.mid_time_s = time_s;
+    Smear smear = s.ballSmear(time_s, still);
     for (Body& body : smear.instants) {
       body.flat = true;
       body.colour = Colour::Ones();

@@ -95,6 +95,14 @@ bool detectsBall(const ImageDetection& detection, const BallImageTruth& truth, b
 /// camera) of the true centre (the depth error grows with the distance squared).
 bool candidateIsBall(const StereoCandidate& candidate, const FrameTruth& truth, const StereoPose& poses);
 
+/// The rig's joints at a frame's mid-exposure and their rates (all rates 0: a still camera).
+struct RigMotion {
+  double yaw_rad = 0.0;
+  Eigen::Vector2d bearing_rad = Eigen::Vector2d::Zero();
+  double yaw_rate_rad_per_s = 0.0;
+  Eigen::Vector2d bearing_rate_rad_per_s = Eigen::Vector2d::Zero();
+};
+
 class SceneRenderer {
  public:
   /// `parameters.cameras` must be set (throws std::invalid_argument otherwise); `release` is the
@@ -118,6 +126,10 @@ class SceneRenderer {
   /// Frame `index` as the rig sees it at yaw `yaw_rad` and bearing `bearing_rad` (at rest: 0).
   /// The background is traced once per pose and reused while the pose stays the same.
   RenderedFrame renderFrame(int index, double yaw_rad = 0.0, const Eigen::Vector2d& bearing_rad = Eigen::Vector2d::Zero());
+  /// Frame `index` with the rig moving: the cameras follow the joints' rates over the exposure,
+  /// so the background and every body are smeared by the camera's motion as well as their own
+  /// (the truth stays at mid-exposure). The sharp background is traced once per mid-exposure pose.
+  RenderedFrame renderFrame(int index, const RigMotion& motion);
 
   /// The ball's share of each pixel over the exposure (CV_32F in [0, 1], no background, shading,
   /// lighting or noise), by the same sampling as renderFrame: what the tests measure the image
