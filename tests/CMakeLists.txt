@@ -141,6 +141,9 @@ doggy_add_test(test_camera_geometry SOURCES unit/test_camera_geometry.cpp LIBS d
 # The synthetic throw scenes and the ball detector: the ball's image against the camera model, motion
 # blur, determinism, detection on plain and clutter scenes, the triangulation at 3 m.
 doggy_add_test(test_ball_detection SOURCES unit/test_ball_detection.cpp LIBS doggy::perception)
+# The detector while the yaw pans the rig: the background warp against projected points and K R K⁻¹,
+# the parallax, the renderer's camera-motion blur, newly exposed pixels, the detection rate in a pan.
+doggy_add_test(test_moving_camera SOURCES unit/test_moving_camera.cpp LIBS doggy::perception opencv_imgproc)
 # doggy throw through the command line: its files, its scores against them, the video pair, bad input.
 doggy_add_test(test_throw_command SOURCES unit/test_throw_command.cpp LIBS doggy::experiments opencv_imgcodecs opencv_videoio)
 doggy_add_test(test_stereo_calibration SOURCES unit/test_stereo_calibration.cpp LIBS doggy::perception)

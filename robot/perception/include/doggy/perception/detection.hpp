@@ -12,6 +12,12 @@
 // for a stadium. Kept: radius in range, elongation no more than a swept ball's, and an area that
 // fills the fitted stadium (leaves with lobes and the thrower's limbs do not).
 //
+// When the camera moves (the yaw pans the rig, the bearing tilts it), the background is warped
+// into the new view (background_warp.hpp) instead of being learned afresh; pixels the old view
+// did not see are relearned over a few frames and detect nothing until then, and the running
+// mean learns faster while the camera moves, so that what the warp gets wrong (parallax of near
+// structure, the changing motion blur, resampling) fades within a few frames.
+//
 // Per pair (matchStereo, stereo_matching.hpp): the epipolar distance, the triangulated depth and
 // the image radii against sphereImageRadius_px at that point. docs/perception.md has the choice of
 // method and the measured figures.
@@ -48,6 +54,24 @@ struct DetectorSettings {
   double min_depth_m = 0.3;          ///< triangulated distance from the left camera, at least
   double max_depth_m = 15.0;         ///< and at most
   int max_blobs_per_image = 64;      ///< the largest are measured first; more are dropped
+  /// When the poses change between calls: warp the backgrounds into the new view (true), or
+  /// learn them afresh (false: the detector then needs a still camera).
+  bool warp_background = true;
+  /// The distance the warp assumes the background at, m: the scenes' buildings, fence and pole
+  /// stand at 8–20 m (docs/perception.md); the sky, at infinity, is smooth and does not mind.
+  double background_distance_m = 12.0;
+  /// While the camera moves and for settle_frames images after its last move: the running
+  /// mean's weight of a new frame everywhere but on the ball-like blobs (these keep
+  /// background_rate every tenth frame), ...
+  double moving_background_rate = 0.25;
+  /// ... and foreground only where the image is outside the range of the background within
+  /// half the camera's sweep over the exposure (1 px at least, this many at most): the warp's
+  /// residual (parallax, the motion blur changing with the pan's speed) grows with the speed.
+  int misregistration_px = 2;
+  int settle_frames = 10;
+  /// Frames a newly exposed pixel must agree with its background (learned at half weight; a
+  /// frame that differs starts it afresh) before it may detect anything.
+  int relearn_frames = 2;
 };
 
 /// The detections of one image, measured.
@@ -66,8 +90,19 @@ class ImageBallDetector {
   /// The ball-like blobs of `image` (8-bit BGR or grey, always the same size), then learns it
   /// into the background. The first frame only starts the background (no detections).
   std::vector<ImageDetection> detect(const cv::Mat& image);
-  /// Forget the background (e.g. after the camera moved: it no longer matches the image).
+  /// Forget the background.
   void reset();
+  /// Carries the background into the view of a camera that moved: pixel (x, y) of the new view
+  /// takes the background at (map_x_px, map_y_px) of the old one (viewWarpMaps, CV_32FC1 of the
+  /// image's size). Pixels that map outside the old image are unseen: they detect nothing until
+  /// `relearn_frames` frames in a row have agreed with their relearned background. No-op before
+  /// the first image.
+  /// `camera_sweep_px`: how far the camera's motion moves the image over one exposure; while the
+  /// background settles, a ball may be swept by that much more than max_sweep_radii.
+  void warpBackground(const cv::Mat& map_x_px, const cv::Mat& map_y_px, double camera_sweep_px = 0.0);
+  /// Per pixel, the frames learned since it was last unseen (CV_8U, saturating at 255; empty
+  /// before the first image): below relearn_frames it detects nothing.
+  const cv::Mat& learnedFrames() const { return learned_frames_; }
   /// The measurements of every blob of the last image, kept or not (tests and diagnostics).
   const std::vector<BlobMeasurement>& lastBlobs() const { return blobs_; }
 
@@ -75,7 +110,19 @@ class ImageBallDetector {
   DetectorSettings settings_;
   cv::Mat background_;  // CV_32FC3 or CV_32FC1
   cv::Mat background8_, difference3_, difference_, mask_, still_, labels_, stats_, centroids_;
+  cv::Mat learned_frames_, mature_, young_, warped_;
   int frames_ = 0;
+  int frames_since_warp_ = 0;
+  double camera_sweep_px_ = 0.0;  // images since the background was last warped (up to settle_frames)
+  cv::Mat background_low_, background_high_, below_, ball_like_;
+
+  void relearnUnseen(const cv::Mat& image);
+  void restartDisagreeing(const cv::Mat& image);
+  bool settling() const;
+  void markBlob(int label, const cv::Rect& box);
+  void toleratingDifference(const cv::Mat& image);
+  int tolerancePx() const;
+  void learn(const cv::Mat& image);
   std::vector<BlobMeasurement> blobs_;
 };
 
@@ -87,7 +134,8 @@ class Detector {
 
   /// The stereo candidates of one pair taken with the cameras at `poses` (the image detections
   /// are in lastLeft()/lastRight()). When the poses differ from the last call's (the yaw or the
-  /// bearing moved), the backgrounds are learned afresh: this detector needs a still camera.
+  /// bearing moved), the backgrounds are warped into the new views (settings.warp_background;
+  /// otherwise learned afresh).
   StereoFrame detect(const cv::Mat& left, const cv::Mat& right, const StereoPose& poses, int index = 0,
                      double time_s = 0.0);
 
@@ -106,6 +154,13 @@ class Detector {
   ImageBallDetector right_;
   bool have_pose_ = false;
   StereoPose last_pose_;
+  cv::Mat left_grid_, right_grid_;  // normalisedPixelGrid of each camera, made at the first warp
+  cv::Mat map_x_px_, map_y_px_;
+
+  double exposure_per_frame_ = 0.0;  // exposure over the frame period
+
+  void warpBackgrounds(const StereoPose& poses);
+  double cameraSweep_px() const;
   std::vector<ImageDetection> left_detections_;
   std::vector<ImageDetection> right_detections_;
 };
