@@ -355,7 +355,7 @@ TEST(Detector, KeepsFindingTheBallWhileThePlainScenePans) {
   const int throws = 6;
   const PanComparison c = comparePan(SceneKind::kPlain, 1, throws);
   printPan("plain", throws, c);
-  // Measured (docs/perception.md): 98.7 % against the still camera's 100 %, 0.089 false
+  // Measured (docs/perception.md): 98.1 % against the still camera's 100 %, 0.094 false
   // detections per image against 0.021 (more than the aim of double); after the pan 0.043.
   EXPECT_GT(c.max_yaw_rate_rad_per_s, 2.9);
   EXPECT_GT(c.warp.visible, 100);
@@ -372,7 +372,7 @@ TEST(Detector, KeepsFindingTheBallWhileTheClutterScenePans) {
   const int throws = 4;
   const PanComparison c = comparePan(SceneKind::kClutter, 11, throws);
   printPan("clutter", throws, c);
-  // Measured (docs/perception.md): 95.9 % against the still camera's 97.6 %, 5.1 false
+  // Measured (docs/perception.md): 95.1 % against the still camera's 97.6 %, 5.2 false
   // detections per image against 6.5 (the leaves and the thrower); after the pan 82.9 % against 100 %.
   EXPECT_GT(c.warp.visible, 60);
   EXPECT_GE(c.warp.rate(), c.still.rate() - 0.06);
