@@ -143,7 +143,13 @@ doggy_add_test(test_camera_geometry SOURCES unit/test_camera_geometry.cpp LIBS d
 doggy_add_test(test_ball_detection SOURCES unit/test_ball_detection.cpp LIBS doggy::perception)
 # The detector while the yaw pans the rig: the background warp against projected points and K R K⁻¹,
 # the parallax, the renderer's camera-motion blur, newly exposed pixels, the detection rate in a pan.
+# The detector on a panning camera: the warp, the renderer's blur and the newly exposed pixels in
+# the default suite; the two pans over rendered throws (about 3.5 min) built with
+# DOGGY_MOVING_CAMERA_SLOW_TESTS (label slow).
 doggy_add_test(test_moving_camera SOURCES unit/test_moving_camera.cpp LIBS doggy::perception opencv_imgproc)
+doggy_add_test(test_moving_camera_slow SOURCES unit/test_moving_camera.cpp LIBS doggy::perception opencv_imgproc
+               LABELS slow)
+target_compile_definitions(test_moving_camera_slow PRIVATE DOGGY_MOVING_CAMERA_SLOW_TESTS=1)
 # doggy throw through the command line: its files, its scores against them, the video pair, bad input.
 doggy_add_test(test_throw_command SOURCES unit/test_throw_command.cpp LIBS doggy::experiments opencv_imgcodecs opencv_videoio)
 doggy_add_test(test_stereo_calibration SOURCES unit/test_stereo_calibration.cpp LIBS doggy::perception)

@@ -3,7 +3,8 @@
 // against K R K⁻¹, the parallax of the scene's depths, the renderer's camera-motion blur against
 // averaged still renders, newly exposed pixels, and the detection rate during a hit-like pan
 // against the reset behaviour and a still camera. The figures it prints are quoted in
-// docs/perception.md ("The detector and why").
+// docs/perception.md ("The detector and why"). Built twice: the pans only with
+// DOGGY_MOVING_CAMERA_SLOW_TESTS (test_moving_camera_slow, label slow), the rest without.
 
 #include <cmath>
 #include <cstdio>
@@ -44,7 +45,7 @@ SceneRenderer makeRenderer(std::uint64_t seed, SceneKind scene, SceneSettings se
 
 /// The largest distance between the warp's map and project() of the point each pixel sees at
 /// `distance_m` (a pixel every 23 px), for the left camera moving from `from` to `to`.
-double worstWarpError_px(const PosedCamera& from, const PosedCamera& to, double distance_m) {
+[[maybe_unused]] double worstWarpError_px(const PosedCamera& from, const PosedCamera& to, double distance_m) {
   const cv::Mat grid = normalisedPixelGrid(to.parameters);
   cv::Mat map_x, map_y;
   viewWarpMaps(from, to, grid, map_x, map_y, distance_m);
@@ -67,6 +68,7 @@ double worstWarpError_px(const PosedCamera& from, const PosedCamera& to, double 
   return worst;
 }
 
+#ifndef DOGGY_MOVING_CAMERA_SLOW_TESTS
 TEST(BackgroundWarp, MapsEachPixelWhereTheOldCameraSawItsPoint) {
   const RigKinematics rig(shipped());
   const PosedCamera from = rig.cameraPoses(0.3, Eigen::Vector2d(0.0, 0.0)).left;
@@ -243,7 +245,9 @@ TEST(Detector, NewlyExposedPixelsDetectNothingUntilRelearned) {
   }
   EXPECT_TRUE(detectsNear(detector.detect(rampImage(-shift_px, &in_strip)), in_strip));
 }
+#endif  // DOGGY_MOVING_CAMERA_SLOW_TESTS
 
+#ifdef DOGGY_MOVING_CAMERA_SLOW_TESTS
 // --- the pan -------------------------------------------------------------------------------------
 
 /// A hit-like pan: rest, then a turn of 0.5 rad with a raised-cosine velocity peaking at 3 rad/s
@@ -380,6 +384,8 @@ TEST(Detector, KeepsFindingTheBallWhileTheClutterScenePans) {
   EXPECT_LT(c.warp.falsePerImage(), 1.5 * c.still.falsePerImage());
   EXPECT_GE(c.warp_after.rate(), 0.7);
 }
+
+#endif  // DOGGY_MOVING_CAMERA_SLOW_TESTS
 
 }  // namespace
 }  // namespace doggy::perception
