@@ -52,13 +52,15 @@ struct PursuedTask {
 class ThrowGame {
  public:
   ThrowGame(const GameModels& models, const GameSettings& settings, const ball_task::TaskIssuer& issuer,
-            const ball_task::TaskIssuer& update_issuer, const ball::Throw& thrown, std::uint64_t seed, const std::optional<ball::ContactSphereCrossing>& true_touch)
+            const ball_task::TaskIssuer& update_issuer, const ball::Throw& thrown, std::uint64_t seed,
+            const std::optional<ball::ContactSphereCrossing>& true_touch, GameRecorder* recorder)
       : models_(models),
         settings_(settings),
         issuer_(issuer),
         update_issuer_(update_issuer),
         thrown_(thrown),
         true_touch_(true_touch),
+        recorder_(recorder),
         kinematics_(models.robot),
         sample_time_s_(models.robot.sample_time_s),
         period_samples_(settings.loop.update_period_samples),
@@ -84,6 +86,7 @@ class ThrowGame {
     const double time_s = sample.time_s;
     if (k > 0) advanceBall(*previous_, sample);
     previous_ = sample;
+    if (recorder_ != nullptr) recorder_->sample(k, sample, ball_);
     if (k % period_samples_ == phase_samples_ && !contact_) exposeFrame(k, time_s, sample);
   }
 
@@ -135,6 +138,7 @@ class ThrowGame {
     }
     contact_ = touch;
     contact_task_ = pursued_;
+    if (recorder_ != nullptr) recorder_->contact(*touch, contact_task_.has_value());
     const ball_task::ImpactResult impact =
         ball_task::impact(touch->ball.velocity_m_per_s, touch->head_velocity_mps, touch->normal, models_.ball.impact,
                           models_.ball.ball.mass_kg);
@@ -159,6 +163,9 @@ class ThrowGame {
                                    ? (task.prediction->ball.position_m - true_touch_->ball.position_m).norm()
                                    : kNaN;
     frames_.push_back(record);
+    if (recorder_ != nullptr) {
+      recorder_->frame({k, time_s, &poses, &frame, nullptr, nullptr, &tracker_, &task});
+    }
     if (chosen != nullptr && chosen->status == perception::TrackStatus::kConfirmed) tracked_ = true;
     if (task.decision == ball_task::TaskDecision::kIssued) ++tasks_issued_;
     pending_.push_back({k + latency_samples_, k, std::move(task)});
@@ -190,6 +197,7 @@ class ThrowGame {
   const ball_task::TaskIssuer& update_issuer_;
   const ball::Throw& thrown_;
   const std::optional<ball::ContactSphereCrossing>& true_touch_;
+  GameRecorder* recorder_;
   const perception::RigKinematics kinematics_;
   const double sample_time_s_;
   const int period_samples_;
@@ -268,7 +276,8 @@ GameThrowRunner::GameThrowRunner(GameModels models, GameSettings settings)
   settings_.loop.mode = ClosedLoopMode::kMpc;
 }
 
-ThrowOutcome GameThrowRunner::play(const ball::Throw& thrown, int index, std::uint64_t seed) const {
+ThrowOutcome GameThrowRunner::play(const ball::Throw& thrown, int index, std::uint64_t seed,
+                                   GameRecorder* recorder) const {
   const Clock::time_point started = Clock::now();
   ThrowOutcome outcome;
   outcome.index = index;
@@ -288,7 +297,8 @@ ThrowOutcome GameThrowRunner::play(const ball::Throw& thrown, int index, std::ui
   ClosedLoopSettings loop = settings_.loop;
   loop.duration_s = last_chance_s + settings_.after_s;
   loop.initial_state = robot::RigidModel::restState(batting.rest_pose_rad, batting.rest_pose_rad);
-  ThrowGame game(models_, settings_, issuer_, update_issuer_, thrown, seed, true_touch);
+  if (recorder != nullptr) recorder->begin(thrown, index, batting.rest_pose_rad);
+  ThrowGame game(models_, settings_, issuer_, update_issuer_, thrown, seed, true_touch, recorder);
   const ClosedLoopResult run = runClosedLoopWithTasks(
       models_.robot, batting, loop, [&game](int k, const robot::PlantSample&) { return game.taskAt(k); },
       [&game](int k, const ClosedLoopSample& sample) { game.observe(k, sample); });
@@ -296,6 +306,7 @@ ThrowOutcome GameThrowRunner::play(const ball::Throw& thrown, int index, std::ui
   const double camera_period_s = 1.0 / models_.robot.cameras->frame_rate_Hz;
   scoreRun(run, camera_period_s, models_.robot.torqueLimit_Nm(), batting.rest_pose_rad, outcome);
   outcome.wall_time_s = std::chrono::duration<double>(Clock::now() - started).count();
+  if (recorder != nullptr) recorder->end(outcome);
   return outcome;
 }
 

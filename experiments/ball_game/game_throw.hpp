@@ -27,12 +27,15 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <opencv2/core.hpp>
 
 #include "closed_loop.hpp"
 #include "doggy/ball/ball_parameters.hpp"
+#include "doggy/ball/sphere_contact.hpp"
 #include "doggy/ball/throws.hpp"
 #include "doggy/ball_task/tracked_task.hpp"
 #include "doggy/perception/synthetic_candidates.hpp"
+#include "doggy/perception/tracker.hpp"
 #include "doggy/problems/batting_problem.hpp"
 #include "doggy/robot/parameters.hpp"
 
@@ -118,13 +121,41 @@ struct ThrowOutcome {
   double wall_time_s = 0.0;
 };
 
+/// One camera frame as the game saw it, for a recorder. Pointers live for the call only; the
+/// images are empty when the perception draws no images (--perception model).
+struct GameFrameView {
+  int sample = 0;
+  double time_s = 0.0;
+  const perception::StereoPose* poses = nullptr;
+  const perception::StereoFrame* frame = nullptr;
+  const cv::Mat* left_image = nullptr;
+  const std::vector<perception::ImageDetection>* left_detections = nullptr;
+  const perception::Tracker* tracker = nullptr;
+  const ball_task::TrackedTask* task = nullptr;
+};
+
+/// What a throw shows a recorder (the video): called on the thread that plays the throw.
+class GameRecorder {
+ public:
+  virtual ~GameRecorder() = default;
+  virtual void begin(const ball::Throw& thrown, int index, const Eigen::Vector3d& rest_pose_rad) = 0;
+  /// Every plant sample k, with the ball at the sample's time.
+  virtual void sample(int k, const ClosedLoopSample& sample, const ball::BallState& ball) = 0;
+  /// Every camera frame, after the tracker and the task decision.
+  virtual void frame(const GameFrameView& view) = 0;
+  /// The first touch of ball and head (at most once a throw).
+  virtual void contact(const ball::SphereContact& contact, bool hit) = 0;
+  virtual void end(const ThrowOutcome& outcome) = 0;
+};
+
 class GameThrowRunner {
  public:
   /// Throws std::invalid_argument for settings that cannot be used (a latency that is not finite
   /// or negative, a freeze time that is not positive, no camera rig).
   GameThrowRunner(GameModels models, GameSettings settings);
-  /// Plays `thrown` (its index in the game; `seed` draws the camera phase and the candidates' noise).
-  ThrowOutcome play(const ball::Throw& thrown, int index, std::uint64_t seed) const;
+  /// Plays `thrown` (its index in the game; `seed` draws the camera phase and the candidates' noise);
+  /// `recorder`, if given, sees every sample and frame.
+  ThrowOutcome play(const ball::Throw& thrown, int index, std::uint64_t seed, GameRecorder* recorder = nullptr) const;
   const GameSettings& settings() const { return settings_; }
 
  private:
