@@ -78,7 +78,7 @@ doggy_add_stage(ball_tracking
 # The ball game in closed loop: throws seen by the moving cameras, tracked, planned into tasks
 # every camera frame, hit by the MPC on the plant, contact and rebound; throws.csv and the plots.
 doggy_add_stage(ball_game
-  SOURCES ball_game/game_throw.cpp ball_game/game_outputs.cpp
+  SOURCES ball_game/game_throw.cpp ball_game/game_outputs.cpp ball_game/game_run.cpp ball_game/open_campus.cpp
   PUBLIC doggy::closed_loop doggy::outputs doggy::ball_task doggy::perception
   PRIVATE fmt::fmt)
 
@@ -93,7 +93,7 @@ doggy_add_stage(command_line
           command_line/tasks_command.cpp command_line/throw_task_command.cpp command_line/tune_command.cpp
           command_line/camera_calibration_options.cpp command_line/render_boards_command.cpp
           command_line/calibrate_cameras_command.cpp command_line/track_command.cpp command_line/throw_command.cpp
-          command_line/play_command.cpp
+          command_line/play_command.cpp command_line/reproduce_open_campus.cpp
   PUBLIC doggy::campaigns doggy::outputs doggy::closed_loop doggy::firmware_link doggy::inputs doggy::ball_task
          doggy::ball_tracking doggy::ball_game
          CLI11::CLI11 spdlog::spdlog fmt::fmt

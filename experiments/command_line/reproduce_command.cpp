@@ -16,6 +16,9 @@
 #include "calibrate_command.hpp"
 #include "closed_loop.hpp"
 #include "command_support.hpp"
+#include "doggy/ball/ball_parameters.hpp"
+#include "open_campus.hpp"
+#include "reproduce_open_campus.hpp"
 #include "doggy/calibration/calibration.hpp"
 #include "doggy/problems/batting_problem.hpp"
 #include "doggy/problems/random_tasks.hpp"
@@ -152,6 +155,8 @@ struct ResolvedReproduce {
 
 /// Longest --seeds range: 1000 runs of 14 s of MPC are about an hour with tloc.
 constexpr std::uint64_t kMaxSeeds = 1000;
+/// Most open-campus throws: 100 000 are about 15 hours on the 2-core machine.
+constexpr int kMaxOpenCampusThrows = 100000;
 
 /// --seeds "A-B": A ≤ B, non-negative integers, at most kMaxSeeds of them (UsageError).
 std::vector<std::uint64_t> parseSeedRange(const std::string& text) {
@@ -203,6 +208,12 @@ ResolvedReproduce resolveReproduce(const ReproduceOptions& options) {
   if (options.solver != "tloc" && options.name != "random-goals") {
     throw UsageError("--solver: only with random-goals (the tables are the thesis' TLOC)");
   }
+  if (options.throws && options.name != "open-campus" && options.name != "all") {
+    throw UsageError("--throws: only with open-campus (or all)");
+  }
+  if (options.throws && (*options.throws < 1 || *options.throws > kMaxOpenCampusThrows)) {
+    throw UsageError(fmt::format("--throws: must be in [1, {}], got {}", kMaxOpenCampusThrows, *options.throws));
+  }
   if (solvers::findSolver(options.solver) == nullptr) {
     throw UsageError(fmt::format("--solver: unknown solver '{}' (known: {})", options.solver,
                                  fmt::join(solvers::registeredSolverNames(), ", ")));
@@ -220,6 +231,10 @@ ResolvedReproduce resolveReproduce(const ReproduceOptions& options) {
         throw UsageError(error.what());
       }
     }
+  }
+  if (options.name == "open-campus" || options.name == "all") {
+    parameters.requireCameras(options.common.params_file.string(),
+                              "doggy reproduce open-campus needs the camera rig; robot/doggy.yaml has one");
   }
   requireGnuplot();
   return ResolvedReproduce{options.name,
@@ -1192,11 +1207,17 @@ bool reproduceCalibration(const ReproduceOptions& options, const ResolvedReprodu
 std::string thesisSection(const std::string& name) {
   if (name == "calibration") return "ch. 4, Fig. 4.2/4.3, 4.5/4.6";
   if (name == "random-goals") return "§5.5.1, Fig. 5.4";
+  if (name == "open-campus") return "§6.1";
   return makeTable(name).section + ", Table " + name.substr(std::string_view("table-").size());
 }
 
 bool reproduceOne(const ReproduceOptions& options, const ResolvedReproduce& run, const std::string& name,
                   const std::filesystem::path& out_dir, spdlog::logger& log, const CommandStreams& streams) {
+  if (name == "open-campus") {
+    return reproduceOpenCampus({run.parameters, run.config, ball::defaultBallFile(), options.seed,
+                                options.throws.value_or(kOpenCampusThrows), name},
+                               out_dir, log);
+  }
   if (name == "random-goals" && !run.seeds.empty()) return reproduceRandomGoalSeeds(options, run, out_dir, log);
   if (name == "random-goals") return reproduceRandomGoals(options, run, out_dir, log);
   if (name == "calibration") return reproduceCalibration(options, run, out_dir, log, streams);
@@ -1252,8 +1273,8 @@ int reproduce(const ReproduceOptions& options, const ResolvedReproduce& run, spd
 }  // namespace
 
 const std::vector<std::string>& reproduceNames() {
-  static const std::vector<std::string> names = {"table-5.1", "table-5.2",   "table-5.3",
-                                                 "random-goals", "calibration", "all"};
+  static const std::vector<std::string> names = {"table-5.1",   "table-5.2",   "table-5.3", "random-goals",
+                                                 "calibration", "open-campus", "all"};
   return names;
 }
 
@@ -1271,16 +1292,17 @@ Subcommand addReproduceCommand(CLI::App& parent) {
   CLI::App* command = parent.add_subcommand(
       "reproduce",
       "Regenerate a thesis result (table-5.1, table-5.2, table-5.3, random-goals of §5.5; calibration: the "
-      "calibration and estimator figures of ch. 4; or all of them) into --out: report.md (our figures beside the "
-      "thesis'), summary.json, config.yaml, CSVs and plots.");
+      "calibration and estimator figures of ch. 4; open-campus: the ball game of §6.1; or all of them) into --out: "
+      "report.md (our figures beside the thesis'), summary.json, config.yaml, CSVs and plots.");
   auto options = std::make_shared<ReproduceOptions>();
   addCommonOptions(*command, options->common, kReproduceDefaultOutRoot / "<name>");
   options->common.out_dir.clear();  // resolved per name
   command->add_option("name", options->name,
                       "table-5.1, table-5.2, table-5.3, random-goals, calibration (thesis ch. 4: a simulated "
                       "calibration log of the bearing plant identified from a guess 20 % off, its prediction "
-                      "and the firmware's Kalman filter over it; 31 s on the 2-core machine) or all (each into a "
-                      "subfolder with an index report.md; 37 s)")
+                      "and the firmware's Kalman filter over it; 31 s on the 2-core machine), open-campus (the ball game "
+                      "of §6.1: the audience all round, throws from 3-10 m, leaves in view; --throws) or all (each "
+                      "into a subfolder with an index report.md)")
       ->required()
       ->type_name("NAME");
   command
@@ -1313,8 +1335,13 @@ Subcommand addReproduceCommand(CLI::App& parent) {
                       "log (default: {}); with all, of both",
                       kDefaultRandomGoalsDuration_s, defaultExcitationDuration_s(Excitation::kCalibration)))
       ->type_name("SECONDS");
+  command
+      ->add_option_function<int>(
+          "--throws", [options](const int& value) { options->throws = value; },
+          fmt::format("open-campus' number of throws, in [1, {}]; default: {}", kMaxOpenCampusThrows, kOpenCampusThrows))
+      ->type_name("N");
   command->footer(
-      "Exit status: 0 success; 1 a run reported a solver or plant failure, or the calibration did not identify "
+      "Exit status: 0 success; 1 a run reported a solver or plant failure, a game a divergence, or the calibration did not identify "
       "the model (everything is written), or an output could not be written; 2 unknown name, bad option value, "
       "parameter file or batting config, an --out that cannot be written, or gnuplot missing (nothing written). "
       "See experiments/command_line/reproduce_command.hpp for the files and summary keys.");

@@ -35,7 +35,10 @@
 //                 largest torque over τ_lim in N m, the largest joint-range excess in rad) and a
 //                 report.md whose first lines say how many seeds failed, how many solves failed and
 //                 the worst limit figures.
-//   all           the five into subfolders of --out, and an index report.md linking each, with
+//   open-campus   §6.1: the ball game (experiments/ball_game, open_campus.hpp) with the audience
+//                 all round the robot, throws from 3–10 m and the clutter scene; --throws (default
+//                 200); files and keys in reproduce_open_campus.hpp.
+//   all           the six into subfolders of --out, and an index report.md linking each, with
 //                 its wall time and the total.
 //
 // Files: report.md (our figures beside the thesis' figures), summary.json, config.yaml (options,
@@ -99,6 +102,8 @@ struct ReproduceOptions {
   std::string solver = "tloc";
   /// random-goals' run length (default 14 s) and the calibration log's (default 60 s)
   std::optional<double> duration_s;
+  /// open-campus' number of throws (default kOpenCampusThrows)
+  std::optional<int> throws;
 };
 
 /// Declares `reproduce` on `parent` and returns how to run it.

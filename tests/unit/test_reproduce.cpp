@@ -251,13 +251,14 @@ TEST_F(DoggyReproduce, CalibrationWritesTheChapter4FiguresAndSummary) {
 
 TEST_F(DoggyReproduce, AllLinksEveryPartAndStatesTheTotalWallTime) {
   const fs::path out = path("all");
-  // --duration shortens random-goals and the calibration log alike.
-  const CliResult result = runCli({"reproduce", "all", "--out", out.string(), "--duration", "2"});
+  // --duration shortens random-goals and the calibration log alike, --throws the open campus.
+  const CliResult result =
+      runCli({"reproduce", "all", "--out", out.string(), "--duration", "2", "--throws", "2"});
   ASSERT_EQ(result.status, 0) << result.err;
   const std::string index = readFile(out / "report.md");
   const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
-  ASSERT_EQ(summary["parts"].size(), 5u);
-  for (const char* part : {"table-5.1", "table-5.2", "table-5.3", "random-goals", "calibration"}) {
+  ASSERT_EQ(summary["parts"].size(), 6u);
+  for (const char* part : {"table-5.1", "table-5.2", "table-5.3", "random-goals", "calibration", "open-campus"}) {
     EXPECT_NE(index.find(fmt::format("[{0}]({0}/report.md)", part)), std::string::npos) << part;
     EXPECT_TRUE(fs::is_regular_file(out / part / "report.md")) << part;
     EXPECT_TRUE(fs::is_regular_file(out / part / "summary.json")) << part;
@@ -266,6 +267,27 @@ TEST_F(DoggyReproduce, AllLinksEveryPartAndStatesTheTotalWallTime) {
   EXPECT_NE(index.find("Total wall time: "), std::string::npos) << index;
   EXPECT_EQ(summary["status"], "ok");
   EXPECT_TRUE(summary["wall_time_s"].is_number());
+}
+
+// The Open Campus day: a short game's report sets the figures beside the thesis' account, and
+// summary.json agrees with throws.csv's rows.
+TEST_F(DoggyReproduce, OpenCampusReportsTheGameBesideTheThesisAccount) {
+  const fs::path out = path("open-campus");
+  const CliResult result = runCli({"reproduce", "open-campus", "--throws", "6", "--out", out.string()});
+  ASSERT_EQ(result.status, 0) << result.err;
+  const std::string report = readFile(out / "report.md");
+  for (const char* text : {"a great amount of ball hits", "Most balls were hit back randomly", "leaves", "7 hours"}) {
+    EXPECT_NE(report.find(text), std::string::npos) << text;
+  }
+  const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  EXPECT_EQ(summary["name"], "open-campus");
+  EXPECT_EQ(summary["throws"].get<int>(), 6);
+  EXPECT_EQ(splitLines(readFile(out / "throws.csv")).size(), 7u);
+  EXPECT_EQ(runCli({"reproduce", "table-5.1", "--throws", "3", "--out", path("t").string()}).status,
+            doggy::experiments::kExitUsage);
+  EXPECT_EQ(runCli({"reproduce", "open-campus", "--throws", "0", "--out", path("t").string()}).status,
+            doggy::experiments::kExitUsage);
+  EXPECT_FALSE(fs::exists(path("t")));
 }
 
 TEST_F(DoggyReproduce, ACalibrationThatDoesNotIdentifyExitsOneWithEverythingWritten) {
@@ -314,7 +336,7 @@ TEST_F(DoggyReproduce, AnUnknownNameListsTheNames) {
   const CliResult result = runCli({"reproduce", "table-9.9", "--out", out.string()});
   EXPECT_EQ(result.status, doggy::experiments::kExitUsage);
   EXPECT_EQ(countLines(result.err), 1u) << result.err;
-  for (const char* name : {"table-5.1", "table-5.2", "table-5.3", "random-goals", "calibration", "all"}) {
+  for (const char* name : {"table-5.1", "table-5.2", "table-5.3", "random-goals", "calibration", "open-campus", "all"}) {
     EXPECT_NE(result.err.find(name), std::string::npos) << result.err;
   }
   EXPECT_FALSE(fs::exists(out));
