@@ -2,6 +2,7 @@
 // more row here.
 #include "doggy/solvers/solver_registry.hpp"
 
+#include <cmath>
 #include <stdexcept>
 #include <utility>
 
@@ -26,12 +27,17 @@ SolverFactory ipoptFactory(IpoptSettings settings) {
   return [settings](const SolverOverrides& overrides) {
     IpoptSettings s = settings;
     if (overrides.iterations) s.max_iterations = *overrides.iterations;
+    if (overrides.deadline_s) s.deadline_s = *overrides.deadline_s;
     return std::make_unique<IpoptSolver>(s);
   };
 }
 
 SolverFactory nloptFactory(NloptSettings settings) {
-  return [settings](const SolverOverrides&) { return std::make_unique<NloptSolver>(settings); };
+  return [settings](const SolverOverrides& overrides) {
+    NloptSettings s = settings;
+    if (overrides.deadline_s) s.deadline_s = *overrides.deadline_s;
+    return std::make_unique<NloptSolver>(s);
+  };
 }
 
 TlocSettings lineSearchTloc() {
@@ -58,13 +64,16 @@ NloptSettings nloptHitAsEquality() {
 // --- the rows ------------------------------------------------------------------------------------
 
 constexpr SolverTraits kSoftLimits{.hard_limits = false, .hit_as_equality = false, .knot_parameterised = false,
-                                   .reentrant = true, .has_iteration_count = true, .real_time = false};
+                                   .reentrant = true, .has_iteration_count = true, .has_deadline = false,
+                                   .real_time = false};
 // Ipopt: MUMPS is not thread-safe (ipopt_solver.cpp holds a process-wide lock around it).
 constexpr SolverTraits kIpopt{.hard_limits = true, .hit_as_equality = false, .knot_parameterised = false,
-                              .reentrant = false, .has_iteration_count = true, .real_time = false};
+                              .reentrant = false, .has_iteration_count = true, .has_deadline = true,
+                              .real_time = false};
 // NLopt counts objective evaluations, not iterations (nlopt.hpp, "SolveResult").
 constexpr SolverTraits kNlopt{.hard_limits = true, .hit_as_equality = false, .knot_parameterised = true,
-                              .reentrant = true, .has_iteration_count = false, .real_time = false};
+                              .reentrant = true, .has_iteration_count = false, .has_deadline = true,
+                              .real_time = false};
 
 SolverTraits withHitAsEquality(SolverTraits traits) {
   traits.hit_as_equality = true;
@@ -135,6 +144,12 @@ std::unique_ptr<Solver> SolverRegistry::make(std::string_view name, const Solver
     const std::string why = row->no_iteration_count_reason.empty() ? "" : " (" + row->no_iteration_count_reason + ")";
     throw std::invalid_argument("solver '" + row->name + "' has no iteration count to set" + why);
   }
+  if (overrides.deadline_s && !row->traits.has_deadline) {
+    throw std::invalid_argument("solver '" + row->name + "' has no deadline to set");
+  }
+  if (overrides.deadline_s && !(*overrides.deadline_s > 0.0 && std::isfinite(*overrides.deadline_s))) {
+    throw std::invalid_argument("solver '" + row->name + "': the deadline must be positive and finite");
+  }
   return row->factory(overrides);
 }
 
@@ -160,13 +175,13 @@ std::string SolverRegistry::helpText() const {
 
 std::string SolverRegistry::markdownTable() const {
   std::string table =
-      "| name | what | hard limits | hit as equality | knot inputs | reentrant | iteration count | real time |\n"
-      "|---|---|---|---|---|---|---|---|\n";
+      "| name | what | hard limits | hit as equality | knot inputs | reentrant | iteration count | deadline | real time |\n"
+      "|---|---|---|---|---|---|---|---|---|\n";
   for (const SolverEntry& row : rows_) {
     const SolverTraits& t = row.traits;
     table += "| `" + row.name + "` | " + row.description + " | " + yesNo(t.hard_limits) + " | " +
              yesNo(t.hit_as_equality) + " | " + yesNo(t.knot_parameterised) + " | " + yesNo(t.reentrant) + " | " +
-             yesNo(t.has_iteration_count) + " | " + yesNo(t.real_time) + " |\n";
+             yesNo(t.has_iteration_count) + " | " + yesNo(t.has_deadline) + " | " + yesNo(t.real_time) + " |\n";
   }
   return table;
 }

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "doggy/solvers/ipopt.hpp"
+#include "doggy/solvers/nlopt.hpp"
 #include "doggy/solvers/solver_registry.hpp"
 #include "doggy/solvers/tloc.hpp"
 #include "support/test_parameters.hpp"
@@ -57,6 +59,23 @@ TEST(SolverRegistry, TraitsOfTheRegisteredSolvers) {
   EXPECT_TRUE(traits("tloc").real_time && !traits("tloc-ls").real_time);
   EXPECT_FALSE(traits("tloc").hard_limits || traits("tloc-ls").hard_limits);
   EXPECT_TRUE(traits("ipopt").hard_limits && traits("nlopt").hard_limits);
+  EXPECT_TRUE(traits("ipopt").has_deadline && traits("ipopt-hit").has_deadline && traits("nlopt").has_deadline &&
+              traits("nlopt-hit").has_deadline);
+  EXPECT_FALSE(traits("tloc").has_deadline || traits("tloc-ls").has_deadline);
+}
+
+// A deadline reaches the solvers that have one and is refused by the others.
+TEST(SolverRegistry, DeadlineOverride) {
+  SolverOverrides budget, negative;
+  budget.deadline_s = 0.02;
+  negative.deadline_s = -1.0;
+  EXPECT_EQ(errorOf([&] { (void)doggy::solvers::makeSolver("tloc", budget); }), "solver 'tloc' has no deadline to set");
+  EXPECT_EQ(errorOf([&] { (void)doggy::solvers::makeSolver("ipopt", negative); }),
+            "solver 'ipopt': the deadline must be positive and finite");
+  const auto ipopt = doggy::solvers::makeSolver("ipopt", budget);
+  EXPECT_EQ(dynamic_cast<const doggy::solvers::IpoptSolver&>(*ipopt).settings().deadline_s, 0.02);
+  const auto nlopt = doggy::solvers::makeSolver("nlopt-hit", budget);
+  EXPECT_EQ(dynamic_cast<const doggy::solvers::NloptSolver&>(*nlopt).settings().deadline_s, 0.02);
 }
 
 TEST(SolverRegistry, ErrorMessages) {
@@ -85,9 +104,10 @@ TEST(SolverRegistry, HelpTextAndMarkdownTable) {
             "camera period): tloc");
   const std::string table = doggy::solvers::solverMarkdownTable();
   EXPECT_EQ(table.substr(0, table.find('\n')),
-            "| name | what | hard limits | hit as equality | knot inputs | reentrant | iteration count | real time |");
+            "| name | what | hard limits | hit as equality | knot inputs | reentrant | iteration count | deadline | "
+            "real time |");
   EXPECT_NE(table.find("| `ipopt` | Ipopt, direct multiple shooting, hard limits, the hit as the task cost | yes | no | "
-                       "no | no | yes | no |\n"),
+                       "no | no | yes | yes | no |\n"),
             std::string::npos)
       << table;
 }

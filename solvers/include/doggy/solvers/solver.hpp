@@ -90,6 +90,10 @@ struct SolverOverrides {
   /// ipopt/ipopt-hit's maximum. A solver without one (SolverTraits::has_iteration_count: nlopt and
   /// nlopt-hit count objective evaluations) refuses it (std::invalid_argument). Must be positive.
   std::optional<int> iterations;
+  /// A wall-clock budget per solve, s: a solver with one (SolverTraits::has_deadline: ipopt,
+  /// nlopt and their -hit variants) stops at it with status kDeadline and its best answer so far;
+  /// the others refuse it (std::invalid_argument). Must be positive and finite.
+  std::optional<double> deadline_s;
 
   bool operator==(const SolverOverrides&) const = default;
 };

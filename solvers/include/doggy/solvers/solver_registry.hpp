@@ -34,6 +34,9 @@ struct SolverTraits {
   bool reentrant = true;
   /// SolverOverrides::iterations applies (else the override is refused).
   bool has_iteration_count = true;
+  /// SolverOverrides::deadline_s applies: the solver stops at a wall-clock budget with its best
+  /// answer so far (else the override is refused).
+  bool has_deadline = false;
   /// The work of a solve is bounded in advance (a fixed iteration count, no convergence test; a
   /// damped step at most min_step's halvings more), and that work fits the 20 ms camera period
   /// of MPC on the 2-core machine. The conformance test
