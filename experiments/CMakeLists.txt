@@ -76,11 +76,12 @@ doggy_add_stage(ball_tracking
   PRIVATE fmt::fmt opencv_imgproc)
 
 # The ball game in closed loop: throws seen by the moving cameras, tracked, planned into tasks
-# every camera frame, hit by the MPC on the plant, contact and rebound; throws.csv and the plots.
+# every camera frame, hit by the MPC on the plant, contact and rebound; throws.csv and the plots;
+# the game's video (the overlay painter and writer of ball_tracking).
 doggy_add_stage(ball_game
-  SOURCES ball_game/game_throw.cpp ball_game/game_outputs.cpp
-  PUBLIC doggy::closed_loop doggy::outputs doggy::ball_task doggy::perception
-  PRIVATE fmt::fmt)
+  SOURCES ball_game/game_throw.cpp ball_game/game_outputs.cpp ball_game/game_video.cpp
+  PUBLIC doggy::closed_loop doggy::outputs doggy::ball_task doggy::perception doggy::ball_tracking
+  PRIVATE fmt::fmt opencv_imgcodecs opencv_imgproc)
 
 # The `doggy` command line: options, one file per subcommand, logging. Everything but main.cpp,
 # so tests can run the command line in-process.

@@ -159,6 +159,8 @@ doggy_add_test(test_tracker SOURCES unit/test_tracker.cpp LIBS doggy::perception
 doggy_add_test(test_tracked_task SOURCES unit/test_tracked_task.cpp LIBS doggy::ball_task)
 doggy_add_test(test_ball_game SOURCES unit/test_ball_game.cpp LIBS doggy::ball_game)
 doggy_add_test(test_play_command SOURCES unit/test_play_command.cpp LIBS doggy::experiments)
+# doggy play --video: one frame per camera period of every throw, in throw order; bad names refused.
+doggy_add_test(test_game_video SOURCES unit/test_game_video.cpp LIBS doggy::experiments opencv_videoio)
 doggy_add_test(test_track_command SOURCES unit/test_track_command.cpp LIBS doggy::experiments opencv_imgcodecs opencv_videoio)
 # doggy render-boards and doggy calibrate-cameras through the command line: recovery of a rendered
 # rig, and every bad input refused with one line. Not under the sanitizers: each test process

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <utility>
@@ -22,6 +23,7 @@
 #include "evaluation_pool.hpp"
 #include "game_outputs.hpp"
 #include "game_throw.hpp"
+#include "game_video.hpp"
 #include "json_summary.hpp"
 #include "logging.hpp"
 #include "output_directory.hpp"
@@ -73,6 +75,9 @@ void checkOptions(const PlayOptions& options) {
   }
   if (std::string problem = OutputDirectory::problemWith(options.common.out_dir); !problem.empty()) {
     throw UsageError(problem);
+  }
+  if (options.video) {
+    if (std::string problem = gameVideoNameProblem(*options.video); !problem.empty()) throw UsageError("--video: " + problem);
   }
 }
 
@@ -126,7 +131,8 @@ std::vector<std::string> playOutputNames() {
   return names;
 }
 
-std::vector<ThrowOutcome> playThrows(const PlayOptions& options, const ResolvedPlay& run, spdlog::logger& log) {
+std::vector<ThrowOutcome> playThrows(const PlayOptions& options, const ResolvedPlay& run, GameVideo* video,
+                                     spdlog::logger& log) {
   const GameThrowRunner runner(run.models, run.settings);
   std::vector<ThrowOutcome> outcomes(run.throws.size());
   EvaluationJobs jobs;
@@ -134,7 +140,8 @@ std::vector<ThrowOutcome> playThrows(const PlayOptions& options, const ResolvedP
   jobs.takesTurns = [&](std::size_t) { return runsOneAtATime(options.solver); };
   jobs.run = [&](std::size_t i) {
     const int index = static_cast<int>(i);
-    outcomes[i] = runner.play(run.throws[i], index, options.seed * 1000003U + static_cast<std::uint64_t>(i));
+    const std::unique_ptr<ThrowVideoRecorder> recorder = video != nullptr ? video->recorder(index) : nullptr;
+    outcomes[i] = runner.play(run.throws[i], index, options.seed * 1000003U + static_cast<std::uint64_t>(i), recorder.get());
   };
   const Clock::time_point started = Clock::now();
   Clock::time_point last_report = started;
@@ -142,6 +149,10 @@ std::vector<ThrowOutcome> playThrows(const PlayOptions& options, const ResolvedP
   int hits = 0;
   runEvaluationPool(jobs, static_cast<std::size_t>(run.threads), [&](const std::vector<std::size_t>& finished) {
     done += finished.size();
+    // The video takes the throws in throw order, each as soon as the ones before it are in.
+    for (const std::size_t i : finished) {
+      if (video != nullptr) video->finished(static_cast<int>(i));
+    }
     for (const std::size_t i : finished) hits += outcomes[i].hit ? 1 : 0;
     if (secondsSince(last_report) < kProgressInterval_s || done == outcomes.size()) return;
     const double rate = static_cast<double>(done) / secondsSince(started);
@@ -192,8 +203,20 @@ void renderIfAny(const OutputDirectory& out, const PngPlot& plot, const PlotData
 int play(const PlayOptions& options, const ResolvedPlay& run, spdlog::logger& log, Clock::time_point started) {
   log.info("play: {} throws, solver {}, {} plant, firmware {}, {} perception ({} scene), {} threads", options.throws,
            options.solver, options.plant, options.firmware, options.perception, options.scene, run.threads);
-  OutputDirectory out = OutputDirectory::create(options.common.out_dir, playOutputNames());
-  const std::vector<ThrowOutcome> outcomes = playThrows(options, run, log);
+  std::vector<std::string> output_names = playOutputNames();
+  if (options.video) output_names.push_back(*options.video);
+  OutputDirectory out = OutputDirectory::create(options.common.out_dir, output_names);
+  std::optional<GameVideo> video;
+  if (options.video) {
+    video.emplace(out.stage(*options.video), *options.video, gameVideoSetup(run.models, run.settings, options.seed),
+                  options.throws);
+  }
+  const std::vector<ThrowOutcome> outcomes = playThrows(options, run, video ? &*video : nullptr, log);
+  if (video) {
+    video->close();
+    log.info("play: {}: {} frames of {}x{} px", *options.video, video->frames(), video->size().width,
+             video->size().height);
+  }
   AtomicFile throws_file = out.open("throws.csv");
   CsvWriter csv(throws_file, gameThrowColumns());
   for (const ThrowOutcome& outcome : outcomes) writeGameThrowRow(csv, outcome);
@@ -202,7 +225,11 @@ int play(const PlayOptions& options, const ResolvedPlay& run, spdlog::logger& lo
   renderIfAny(out, hitMapPlot(title), hitMapData(outcomes), log);
   renderIfAny(out, landingPlot(title), landingData(outcomes), log);
   renderIfAny(out, gamePredictionErrorPlot(title), gamePredictionErrorData(outcomes), log);
-  const Summary summary = playSummary(options, run, outcomes, secondsSince(started));
+  Summary summary = playSummary(options, run, outcomes, secondsSince(started));
+  if (video) {
+    summary["video"] = *options.video;
+    summary["video_frames"] = video->frames();
+  }
   writeSummary(out, summary);
   out.commit();
   log.info("play: {} throws, {} reachable, hit rate {:.3f}, {:.3f} of hits within 0.5 m, {} divergences; wrote {} in {}",
@@ -230,7 +257,7 @@ Subcommand addPlayCommand(CLI::App& parent) {
       "Play the ball game in closed loop (thesis ch. 6): throws from the throw generator, seen by the stereo "
       "camera on the moving yaw body, tracked, predicted and planned into a batting task at every camera frame, "
       "hit by the MPC on the plant, the contact and the rebound simulated; write throws.csv, summary.json, "
-      "hit_map.png, landing.png and prediction_error.png.");
+      "hit_map.png, landing.png and prediction_error.png (and, with --video, the game's video).");
   auto options = std::make_shared<PlayOptions>();
   addCommonOptions(*command, options->common, "doggy-out/play");
   command->add_option("--seed", options->seed, "seed of the throws, camera phases and candidate noise; default: 1")
@@ -284,6 +311,13 @@ Subcommand addPlayCommand(CLI::App& parent) {
       ->check(finiteNumber());
   command->add_option("--threads", options->threads, "throws played at once, in [0, 256]; 0: every core; default: 0")
       ->type_name("N");
+  command
+      ->add_option_function<std::string>(
+          "--video", [options](const std::string& name) { options->video = name; },
+                   "also write the game's video into --out: a bare file name ending in .mp4 (no folder); per camera "
+                   "frame the left camera's image with the perception drawn on it beside the robot and the ball in "
+                   "a side and a top view, the throws in order (docs/game.md); default: no video")
+      ->type_name("NAME.mp4");
   addBallOption(*command, options->ball_file);
   command
       ->add_option("--config", options->config_file,

@@ -38,6 +38,7 @@ struct PlayOptions {
   int threads = 0;  ///< 0: every core
   std::filesystem::path ball_file;    ///< empty = ball::defaultBallFile()
   std::filesystem::path config_file;  ///< empty = problems::defaultBattingConfigFile()
+  std::optional<std::string> video;  ///< the game's video, a bare .mp4 name written into --out
 };
 
 /// Declares `play` on `parent` and returns how to run it.
