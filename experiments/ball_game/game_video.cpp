@@ -261,7 +261,7 @@ void writeFrame(std::ofstream& stream, const std::vector<uchar>& jpeg) {
 std::string gameVideoNameProblem(const std::string& name) {
   const fs::path path(name);
   if (name.empty()) return "the video's file name is empty";
-  if (path.has_parent_path() || path.filename() != path || name == "." || name == "..") {
+  if (path.has_parent_path() || path.filename() != path) {
     return fmt::format("'{}': a bare file name, without a folder (the video goes into --out)", name);
   }
   if (path.extension() != ".mp4" || path.stem().empty()) return fmt::format("'{}': the video must be a .mp4 file", name);
@@ -308,7 +308,16 @@ struct ThrowVideoRecorder::State {
   }
 
   cv::Mat leftImage(const GameFrameView* view) {
-    if (view != nullptr && view->left_image != nullptr && !view->left_image->empty()) return view->left_image->clone();
+    if (view != nullptr && view->left_image != nullptr && !view->left_image->empty()) {
+      // The overlay's colours need BGR; a grey camera image is shown as grey.
+      cv::Mat left;
+      if (view->left_image->channels() == 1) {
+        cv::cvtColor(*view->left_image, left, cv::COLOR_GRAY2BGR);
+      } else {
+        left = view->left_image->clone();
+      }
+      return left;
+    }
     return renderer->render(last_sample.time_s, last_ball, contact.has_value(), rigPose(last_sample.state));
   }
 

@@ -4,7 +4,8 @@
 // candidate model of robot/perception), tracked, predicted, planned into a task at every camera
 // frame, hit by the MPC (--solver) on the plant (--plant) with the firmware (--firmware), the
 // contact and the rebound simulated; the throws run on every core. Writes throws.csv,
-// summary.json, hit_map.png, landing.png and prediction_error.png into --out, as one output set.
+// summary.json, hit_map.png, landing.png and prediction_error.png into --out, as one output set;
+// with --video NAME.mp4 also the game's video (experiments/ball_game/game_video.hpp).
 //
 // Exit status: kExitOk; kExitFailure when an output or a plot cannot be written; kExitUsage for a
 // bad option, ball file, parameter file (or one without cameras) or batting config — one line on

@@ -89,7 +89,7 @@ int readBack(const std::filesystem::path& file, cv::Size expected_size) {
 }
 
 // Two throws recorded, the second finishing first: nothing is appended until the first is in,
-// then both, the first's frames first; each throw holds one frame per camera period of its run
+// then both; each throw holds one frame per camera period of its run
 // (more than the game's camera frames when the ball was touched: the rebound is filmed too).
 TEST_F(GameVideoTest, ThrowsAreAppendedInThrowOrderWithOneFramePerCameraPeriod) {
   const GameModels models = shippedModels();
