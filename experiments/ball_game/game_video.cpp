@@ -34,7 +34,6 @@ constexpr int kPanelWidth_px = 640;
 constexpr int kTextBand_px = 62;
 constexpr double kViewScale_px_per_m = 70.0;
 constexpr double kViewNearest_m = -0.9;  ///< the side and top views' left edge, along the thrower line
-constexpr double kHeadRadius_m = 0.20;
 
 const cv::Scalar kPanelColour(245, 245, 245), kGridColour(222, 222, 222), kGroundColour(90, 140, 90);
 const cv::Scalar kLinkColour(60, 60, 60), kHeadColour(80, 170, 240), kBallColour(0, 0, 230);
@@ -161,9 +160,11 @@ struct ThrowPicture {
   const ball::SphereContact* contact = nullptr;  ///< null: no touch
   const ThrowOutcome* outcome = nullptr;
   Eigen::Vector3d thrower_m = Eigen::Vector3d::Zero();
+  double head_radius_m = 0.2;
 };
 
-void drawRobot(cv::Mat& panel, const View& view, const robot::BearingChain& chain, const JointVector& q) {
+void drawRobot(cv::Mat& panel, const View& view, const robot::BearingChain& chain, const JointVector& q,
+               double head_radius_m) {
   const robot::BearingChain::Poses poses = chain.poses(q);
   const std::vector<Eigen::Vector3d> points = {Eigen::Vector3d::Zero(), poses.origin_m[2], poses.origin_m[3],
                                                poses.origin_m[4], poses.head.translation()};
@@ -171,7 +172,7 @@ void drawRobot(cv::Mat& panel, const View& view, const robot::BearingChain& chai
     cv::line(panel, view.pixel(points[i - 1]), view.pixel(points[i]), kLinkColour, 3, cv::LINE_AA);
   }
   for (std::size_t i = 1; i + 1 < points.size(); ++i) cv::circle(panel, view.pixel(points[i]), 3, kLinkColour, cv::FILLED);
-  cv::circle(panel, view.pixel(points.back()), view.radius(kHeadRadius_m), kHeadColour, 2, cv::LINE_AA);
+  cv::circle(panel, view.pixel(points.back()), view.radius(head_radius_m), kHeadColour, 2, cv::LINE_AA);
 }
 
 void drawTrail(cv::Mat& panel, const View& view, const ThrowPicture& picture, std::size_t samples) {
@@ -187,7 +188,7 @@ void drawMarks(cv::Mat& panel, const View& view, const FrameRecord& record, cons
   cv::drawMarker(panel, view.pixel(picture.outcome->target_m), kTargetColour, cv::MARKER_CROSS, 12, 2, cv::LINE_AA);
   const bool after_contact = picture.contact != nullptr && record.time_s >= picture.contact->time_s;
   if (!after_contact && record.planned_head_m) {
-    cv::circle(panel, view.pixel(*record.planned_head_m), view.radius(kHeadRadius_m), kHitColour, 1, cv::LINE_AA);
+    cv::circle(panel, view.pixel(*record.planned_head_m), view.radius(picture.head_radius_m), kHitColour, 1, cv::LINE_AA);
   }
   if (!after_contact && record.predicted_hit_m) {
     cv::drawMarker(panel, view.pixel(*record.predicted_hit_m), kHitColour, cv::MARKER_TILTED_CROSS, 12, 2, cv::LINE_AA);
@@ -231,7 +232,7 @@ cv::Mat drawPanel(const FrameRecord& record, const ThrowPicture& picture, const 
     cv::drawMarker(panel, view->pixel(picture.thrower_m), kLinkColour, cv::MARKER_SQUARE, 8, 1);
     drawTrail(panel, *view, picture, record.trail_samples);
     drawMarks(panel, *view, record, picture);
-    drawRobot(panel, *view, chain, record.joints_rad);
+    drawRobot(panel, *view, chain, record.joints_rad, picture.head_radius_m);
     if (record.trail_samples > 0) {
       cv::circle(panel, view->pixel((*picture.trail)[record.trail_samples - 1]), 4, kBallColour, cv::FILLED, cv::LINE_AA);
     }
@@ -344,6 +345,7 @@ struct ThrowVideoRecorder::State {
     picture.contact = contact ? &*contact : nullptr;
     picture.outcome = &outcome;
     picture.thrower_m = thrower_m;
+    picture.head_radius_m = setup.models.ball.impact.head_radius_m;
     std::vector<uchar> jpeg;
     for (const FrameRecord& record : frames) {
       const cv::Mat left = cv::imdecode(record.left_jpeg, cv::IMREAD_COLOR);

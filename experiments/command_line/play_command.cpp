@@ -150,8 +150,8 @@ std::vector<ThrowOutcome> playThrows(const PlayOptions& options, const ResolvedP
   runEvaluationPool(jobs, static_cast<std::size_t>(run.threads), [&](const std::vector<std::size_t>& finished) {
     done += finished.size();
     // The video takes the throws in throw order, each as soon as the ones before it are in.
-    for (const std::size_t i : finished) {
-      if (video != nullptr) video->finished(static_cast<int>(i));
+    if (video != nullptr) {
+      for (const std::size_t i : finished) video->finished(static_cast<int>(i));
     }
     for (const std::size_t i : finished) hits += outcomes[i].hit ? 1 : 0;
     if (secondsSince(last_report) < kProgressInterval_s || done == outcomes.size()) return;
@@ -314,9 +314,9 @@ Subcommand addPlayCommand(CLI::App& parent) {
   command
       ->add_option_function<std::string>(
           "--video", [options](const std::string& name) { options->video = name; },
-                   "also write the game's video into --out: a bare file name ending in .mp4 (no folder); per camera "
-                   "frame the left camera's image with the perception drawn on it beside the robot and the ball in "
-                   "a side and a top view, the throws in order (docs/game.md); default: no video")
+          "also write the game's video into --out: a bare file name ending in .mp4 (no folder); per camera frame the "
+          "left camera's image with the perception drawn on it beside the robot and the ball in a side and a top "
+          "view, the throws in order (docs/game.md); default: no video")
       ->type_name("NAME.mp4");
   addBallOption(*command, options->ball_file);
   command
