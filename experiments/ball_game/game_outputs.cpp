@@ -31,7 +31,7 @@ std::int64_t flag(bool value) { return value ? 1 : 0; }
 }  // namespace
 
 std::vector<std::string> gameThrowColumns() {
-  return {"throw", "thrower_x_m", "thrower_y_m", "thrower_z_m", "aimed", "reachable", "true_status", "tracked",
+  return {"solver", "throw", "thrower_x_m", "thrower_y_m", "thrower_z_m", "aimed", "reachable", "true_status", "tracked",
           "tasks_issued", "touched", "hit", "rest_yaw_rad", "contact_time_s", "contact_offset_m", "head_speed_at_contact_mps", "landed",
           "landing_x_m", "landing_y_m", "landing_z_m", "landing_error_m", "solves", "failed_solves",
           "refused_policies", "camera_period_misses", "worst_solve_time_s", "divergence", "joint_limit_excess_rad",
@@ -40,7 +40,7 @@ std::vector<std::string> gameThrowColumns() {
 
 void writeGameThrowRow(CsvWriter& csv, const ThrowOutcome& o) {
   const Eigen::Vector3d nan3 = Eigen::Vector3d::Constant(kNaN);
-  csv.add(static_cast<std::int64_t>(o.index)).add(o.thrower_m).add(flag(o.aimed)).add(flag(o.reachable));
+  csv.addText(o.solver).add(static_cast<std::int64_t>(o.index)).add(o.thrower_m).add(flag(o.aimed)).add(flag(o.reachable));
   csv.addText(o.true_status).add(flag(o.tracked)).add(static_cast<std::int64_t>(o.tasks_issued)).add(flag(o.touched));
   csv.add(flag(o.hit)).add(o.rest_yaw_rad);
   csv.add(o.touched ? o.contact_time_s : kNaN).add(o.hit ? o.contact_offset_m : kNaN);
@@ -110,6 +110,32 @@ nlohmann::ordered_json gameFigures(const std::vector<ThrowOutcome>& outcomes, do
   json["returned_to_rest_rate"] = share(returned, static_cast<int>(outcomes.size()));
   json["decisions_of_reachable_throws"] = decisions;
   return json;
+}
+
+std::vector<std::string> solverTableColumns() {
+  return {"solver", "deadline_s", "throws", "reachable_throws", "hit_rate", "landing_within_0_5m_rate",
+          "median_landing_error_m", "solve_time_median_s", "solve_time_p90_s", "solve_time_p99_s", "solve_time_max_s",
+          "camera_period_misses", "failed_solves", "refused_policies", "divergences", "wall_time_s"};
+}
+
+void writeSolverRow(CsvWriter& csv, const std::string& solver, std::optional<double> deadline_s,
+                    const std::vector<ThrowOutcome>& outcomes, const nlohmann::ordered_json& figures,
+                    double wall_time_s) {
+  std::vector<double> solve_times;
+  for (const ThrowOutcome& o : outcomes) solve_times.insert(solve_times.end(), o.solve_times_s.begin(), o.solve_times_s.end());
+  const auto number = [&figures](const char* key) {
+    return figures.at(key).is_number() ? figures.at(key).get<double>() : kNaN;
+  };
+  csv.addText(solver).add(deadline_s.value_or(kNaN)).add(static_cast<std::int64_t>(outcomes.size()));
+  csv.add(static_cast<std::int64_t>(figures.at("reachable_throws").get<int>())).add(number("hit_rate"));
+  csv.add(number("landing_within_0_5m_rate")).add(number("median_landing_error_m"));
+  csv.add(quantileOf(solve_times, 0.5)).add(quantileOf(solve_times, 0.9)).add(quantileOf(solve_times, 0.99));
+  csv.add(number("solve_time_max_s"));
+  for (const char* key : {"camera_period_misses", "failed_solves", "refused_policies", "divergences"}) {
+    csv.add(static_cast<std::int64_t>(figures.at(key).get<int>()));
+  }
+  csv.add(wall_time_s);
+  csv.endRow();
 }
 
 PlotData hitMapData(const std::vector<ThrowOutcome>& outcomes) {

@@ -3,6 +3,7 @@
 // the game's figures for summary.json; and the three plots: the hit map on the head sphere, the
 // landing scatter around the target, the prediction error against the time to impact.
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,12 @@ inline constexpr double kLandingWithin_m = 0.5;
 
 /// The figures of a game: throws, reachable_throws, hit_rate, … (docs/game.md).
 nlohmann::ordered_json gameFigures(const std::vector<ThrowOutcome>& outcomes, double camera_period_s);
+
+/// solvers.csv (`doggy play --solvers`): one row per solver on the same throws.
+std::vector<std::string> solverTableColumns();
+void writeSolverRow(CsvWriter& csv, const std::string& solver, std::optional<double> deadline_s,
+                    const std::vector<ThrowOutcome>& outcomes, const nlohmann::ordered_json& figures,
+                    double wall_time_s);
 
 /// hit_map.png: the contact point on the head sphere, in the head's tangent plane (the offset of
 /// the contact normal from the head's radial direction), hits of reachable and other throws.

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -17,13 +18,20 @@ namespace doggy::experiments {
 /// The seed of throw `index`'s camera phase and candidate noise in a game of seed `seed`.
 std::uint64_t throwSeed(std::uint64_t seed, std::size_t index);
 
-/// Called on the calling thread with the throws done so far and the hits among them.
-using GameProgress = std::function<void(std::size_t done, std::size_t total, int hits)>;
+/// What a game's caller may hook in (every member optional).
+struct GameHooks {
+  /// Makes throw i's recorder, on the worker that plays it (the video).
+  std::function<std::unique_ptr<GameRecorder>(int index)> recorder;
+  /// On the calling thread, for every finished throw, in finishing order.
+  std::function<void(std::size_t index)> finished;
+  /// On the calling thread after throws finish: the throws done so far and the hits among them.
+  std::function<void(std::size_t done, std::size_t total, int hits)> progress;
+};
 
 /// Plays every throw (outcome i for throw i) on `threads` threads; `takes_turns`: the solver is
-/// not reentrant (one throw at a time). `progress` (if set) is called after throws finish.
+/// not reentrant (one throw at a time).
 std::vector<ThrowOutcome> playGame(const GameThrowRunner& runner, const std::vector<ball::Throw>& throws,
                                    std::uint64_t seed, std::size_t threads, bool takes_turns,
-                                   const GameProgress& progress = {});
+                                   const GameHooks& hooks = {});
 
 }  // namespace doggy::experiments

@@ -281,6 +281,7 @@ ThrowOutcome GameThrowRunner::play(const ball::Throw& thrown, int index, std::ui
   const Clock::time_point started = Clock::now();
   ThrowOutcome outcome;
   outcome.index = index;
+  outcome.solver = settings_.loop.solver;
   outcome.thrower_m = thrown.thrower_m;
   outcome.target_m = thrown.return_target_m;
   outcome.aimed = thrown.aimed;

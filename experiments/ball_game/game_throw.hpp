@@ -85,6 +85,7 @@ struct GameFrame {
 /// What became of one throw.
 struct ThrowOutcome {
   int index = 0;
+  std::string solver;              ///< the MPC's
   Eigen::Vector3d thrower_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d target_m = Eigen::Vector3d::Zero();  ///< where the rebound should land
   bool aimed = false;

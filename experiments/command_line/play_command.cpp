@@ -11,6 +11,7 @@
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
 #include "bench_run.hpp"
@@ -22,6 +23,7 @@
 #include "doggy/solvers/solver_registry.hpp"
 #include "evaluation_pool.hpp"
 #include "game_outputs.hpp"
+#include "game_run.hpp"
 #include "game_throw.hpp"
 #include "game_video.hpp"
 #include "json_summary.hpp"
@@ -42,6 +44,7 @@ constexpr double kProgressInterval_s = 10.0;
 struct ResolvedPlay {
   GameModels models;
   GameSettings settings;
+  std::vector<std::string> solvers;  ///< in the order given; settings.loop.solver is the first
   fs::path ball_file, config_file;
   std::vector<ball::Throw> throws;
   int threads = 1;
@@ -81,6 +84,38 @@ void checkOptions(const PlayOptions& options) {
   }
 }
 
+/// --solvers "a,b,c" (or --solver alone): registered names, each once.
+std::vector<std::string> parseSolvers(const PlayOptions& options) {
+  if (options.solvers.empty()) return {options.solver};
+  std::vector<std::string> names;
+  std::size_t start = 0;
+  while (start <= options.solvers.size()) {
+    const std::size_t comma = std::min(options.solvers.find(',', start), options.solvers.size());
+    const std::string name = options.solvers.substr(start, comma - start);
+    if (solvers::findSolver(name) == nullptr) {
+      throw UsageError(fmt::format("--solvers: unknown solver '{}' (known: {})", name,
+                                   fmt::join(solvers::registeredSolverNames(), ", ")));
+    }
+    if (std::find(names.begin(), names.end(), name) != names.end()) {
+      throw UsageError(fmt::format("--solvers: '{}' twice", name));
+    }
+    names.push_back(name);
+    start = comma + 1;
+  }
+  return names;
+}
+
+/// The game's settings for `solver`: a solver that is not real time but has a deadline (Ipopt,
+/// NLopt) solves within the camera period, with its best answer so far when the period ends.
+GameSettings settingsForSolver(GameSettings settings, const std::string& solver, double camera_period_s) {
+  settings.loop.solver = solver;
+  const solvers::SolverEntry* entry = solvers::findSolver(solver);
+  if (entry != nullptr && !entry->traits.real_time && entry->traits.has_deadline) {
+    settings.loop.solver_overrides.deadline_s = camera_period_s;
+  }
+  return settings;
+}
+
 GameSettings gameSettings(const PlayOptions& options) {
   GameSettings settings;
   settings.loop.solver = options.solver;
@@ -105,7 +140,10 @@ ResolvedPlay resolvePlay(const PlayOptions& options) {
   run.models.ball = ball::loadBallParameters(run.ball_file);
   run.config_file = options.config_file.empty() ? problems::defaultBattingConfigFile() : options.config_file;
   run.models.batting = problems::loadBattingConfig(run.config_file);
-  run.settings = gameSettings(options);
+  run.solvers = parseSolvers(options);
+  if (options.video && run.solvers.size() > 1) throw UsageError("--video: with one solver only (not with --solvers)");
+  run.settings = settingsForSolver(gameSettings(options), run.solvers.front(),
+                                   1.0 / run.models.robot.cameras->frame_rate_Hz);
   try {
     const GameThrowRunner probe(run.models, run.settings);
   } catch (const std::invalid_argument& error) {
@@ -124,43 +162,33 @@ ResolvedPlay resolvePlay(const PlayOptions& options) {
 }
 
 std::vector<std::string> playOutputNames() {
-  std::vector<std::string> names = {"throws.csv", "summary.json"};
+  std::vector<std::string> names = {"throws.csv", "solvers.csv", "summary.json"};
   for (const char* plot : {"hit_map", "landing", "prediction_error"}) {
     for (std::string& name : plotFileNames(plot)) names.push_back(std::move(name));
   }
   return names;
 }
 
-std::vector<ThrowOutcome> playThrows(const PlayOptions& options, const ResolvedPlay& run, GameVideo* video,
-                                     spdlog::logger& log) {
-  const GameThrowRunner runner(run.models, run.settings);
-  std::vector<ThrowOutcome> outcomes(run.throws.size());
-  EvaluationJobs jobs;
-  jobs.count = run.throws.size();
-  jobs.takesTurns = [&](std::size_t) { return runsOneAtATime(options.solver); };
-  jobs.run = [&](std::size_t i) {
-    const int index = static_cast<int>(i);
-    const std::unique_ptr<ThrowVideoRecorder> recorder = video != nullptr ? video->recorder(index) : nullptr;
-    outcomes[i] = runner.play(run.throws[i], index, options.seed * 1000003U + static_cast<std::uint64_t>(i), recorder.get());
-  };
+std::vector<ThrowOutcome> playThrows(const PlayOptions& options, const ResolvedPlay& run,
+                                     const GameSettings& settings, GameVideo* video, spdlog::logger& log) {
+  const GameThrowRunner runner(run.models, settings);
   const Clock::time_point started = Clock::now();
   Clock::time_point last_report = started;
-  std::size_t done = 0;
-  int hits = 0;
-  runEvaluationPool(jobs, static_cast<std::size_t>(run.threads), [&](const std::vector<std::size_t>& finished) {
-    done += finished.size();
+  GameHooks hooks;
+  if (video != nullptr) {
+    hooks.recorder = [video](int index) -> std::unique_ptr<GameRecorder> { return video->recorder(index); };
     // The video takes the throws in throw order, each as soon as the ones before it are in.
-    if (video != nullptr) {
-      for (const std::size_t i : finished) video->finished(static_cast<int>(i));
-    }
-    for (const std::size_t i : finished) hits += outcomes[i].hit ? 1 : 0;
-    if (secondsSince(last_report) < kProgressInterval_s || done == outcomes.size()) return;
+    hooks.finished = [video](std::size_t index) { video->finished(static_cast<int>(index)); };
+  }
+  hooks.progress = [&](std::size_t done, std::size_t total, int hits) {
+    if (secondsSince(last_report) < kProgressInterval_s || done == total) return;
     const double rate = static_cast<double>(done) / secondsSince(started);
-    log.info("play: [{}/{}] {} hits, {:.1f} throws/min, ETA {}", done, outcomes.size(), hits, 60.0 * rate,
-             durationText(static_cast<double>(outcomes.size() - done) / rate));
+    log.info("play: [{}/{}] {} hits, {:.1f} throws/min, ETA {}", done, total, hits, 60.0 * rate,
+             durationText(static_cast<double>(total - done) / rate));
     last_report = Clock::now();
-  });
-  return outcomes;
+  };
+  return playGame(runner, run.throws, options.seed, static_cast<std::size_t>(run.threads),
+                  runsOneAtATime(settings.loop.solver), hooks);
 }
 
 Summary playSummary(const PlayOptions& options, const ResolvedPlay& run, const std::vector<ThrowOutcome>& outcomes,
@@ -172,7 +200,7 @@ Summary playSummary(const PlayOptions& options, const ResolvedPlay& run, const s
   summary["ball_file"] = run.ball_file.string();
   summary["config"] = run.config_file.string();
   summary["seed"] = options.seed;
-  summary["solver"] = options.solver;
+  summary["solver"] = run.solvers.front();
   summary["plant"] = options.plant;
   summary["firmware"] = options.firmware;
   summary["perception"] = options.perception;
@@ -202,7 +230,7 @@ void renderIfAny(const OutputDirectory& out, const PngPlot& plot, const PlotData
 
 int play(const PlayOptions& options, const ResolvedPlay& run, spdlog::logger& log, Clock::time_point started) {
   log.info("play: {} throws, solver {}, {} plant, firmware {}, {} perception ({} scene), {} threads", options.throws,
-           options.solver, options.plant, options.firmware, options.perception, options.scene, run.threads);
+           fmt::join(run.solvers, ", "), options.plant, options.firmware, options.perception, options.scene, run.threads);
   std::vector<std::string> output_names = playOutputNames();
   if (options.video) output_names.push_back(*options.video);
   OutputDirectory out = OutputDirectory::create(options.common.out_dir, output_names);
@@ -211,7 +239,30 @@ int play(const PlayOptions& options, const ResolvedPlay& run, spdlog::logger& lo
     video.emplace(out.stage(*options.video), *options.video, gameVideoSetup(run.models, run.settings, options.seed),
                   options.throws);
   }
-  const std::vector<ThrowOutcome> outcomes = playThrows(options, run, video ? &*video : nullptr, log);
+  // The same throws with every solver; the first one's game is the video's, the plots' and the
+  // summary's top level.
+  std::vector<std::vector<ThrowOutcome>> games;
+  nlohmann::ordered_json per_solver = nlohmann::ordered_json::array();
+  AtomicFile solvers_file = out.open("solvers.csv");
+  CsvWriter solvers_csv(solvers_file, solverTableColumns());
+  const double camera_period_s = 1.0 / run.models.robot.cameras->frame_rate_Hz;
+  for (const std::string& solver : run.solvers) {
+    const GameSettings settings = settingsForSolver(run.settings, solver, camera_period_s);
+    if (run.solvers.size() > 1) log.info("play: solver {}", solver);
+    const Clock::time_point solver_started = Clock::now();
+    games.push_back(playThrows(options, run, settings, games.empty() && video ? &*video : nullptr, log));
+    const double solver_s = secondsSince(solver_started);
+    nlohmann::ordered_json figures = gameFigures(games.back(), camera_period_s);
+    writeSolverRow(solvers_csv, solver, settings.loop.solver_overrides.deadline_s, games.back(), figures, solver_s);
+    nlohmann::ordered_json row = {{"solver", solver}};
+    row["deadline_s"] = settings.loop.solver_overrides.deadline_s ? nlohmann::ordered_json(*settings.loop.solver_overrides.deadline_s)
+                                                                   : nlohmann::ordered_json(nullptr);
+    for (auto it = figures.begin(); it != figures.end(); ++it) row[it.key()] = it.value();
+    row["wall_time_s"] = solver_s;
+    per_solver.push_back(std::move(row));
+  }
+  solvers_file.commit();
+  const std::vector<ThrowOutcome>& outcomes = games.front();
   if (video) {
     video->close();
     log.info("play: {}: {} frames of {}x{} px", *options.video, video->frames(), video->size().width,
@@ -219,13 +270,17 @@ int play(const PlayOptions& options, const ResolvedPlay& run, spdlog::logger& lo
   }
   AtomicFile throws_file = out.open("throws.csv");
   CsvWriter csv(throws_file, gameThrowColumns());
-  for (const ThrowOutcome& outcome : outcomes) writeGameThrowRow(csv, outcome);
+  for (const std::vector<ThrowOutcome>& game : games) {
+    for (const ThrowOutcome& outcome : game) writeGameThrowRow(csv, outcome);
+  }
   throws_file.commit();
-  const std::string title = fmt::format("doggy play: {} throws, {}, seed {}", options.throws, options.solver, options.seed);
+  const std::string title =
+      fmt::format("doggy play: {} throws, {}, seed {}", options.throws, run.solvers.front(), options.seed);
   renderIfAny(out, hitMapPlot(title), hitMapData(outcomes), log);
   renderIfAny(out, landingPlot(title), landingData(outcomes), log);
   renderIfAny(out, gamePredictionErrorPlot(title), gamePredictionErrorData(outcomes), log);
   Summary summary = playSummary(options, run, outcomes, secondsSince(started));
+  summary["solvers"] = std::move(per_solver);
   if (video) {
     summary["video"] = *options.video;
     summary["video_frames"] = video->frames();
@@ -267,6 +322,13 @@ Subcommand addPlayCommand(CLI::App& parent) {
       ->type_name("N");
   addChoiceOption(*command, "--solver", options->solver, solvers::registeredSolverNames(),
                   "solver of the MPC: " + solvers::solverHelpText() + "; default: tloc");
+  command
+      ->add_option("--solvers", options->solvers,
+                   "play the same throws with each of these solvers (comma-separated; a solver that is not real time "
+                   "but has a deadline, ipopt and nlopt, solves within the 20 ms camera period) and compare them in "
+                   "solvers.csv; default: --solver alone")
+      ->type_name("A,B,...")
+      ->excludes("--solver");
   addChoiceOption(*command, "--scene", options->scene, {"plain", "clutter"},
                   "plain: the ball alone; clutter: leaves, the thrower's head and static round objects (default: "
                   "plain)");

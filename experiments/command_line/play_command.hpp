@@ -26,6 +26,8 @@ struct PlayOptions {
   std::uint64_t seed = 1;
   int throws = 100;
   std::string solver = "tloc";
+  /// --solvers: play the same throws with each (comma-separated names); empty: --solver alone.
+  std::string solvers;
   std::string scene = "plain";
   std::string perception = "model";
   std::string plant = "nominal";

@@ -51,13 +51,14 @@ bool reproduceOpenCampus(const OpenCampusRun& run, const std::filesystem::path& 
       std::min<std::size_t>(std::max(1U, std::thread::hardware_concurrency()), static_cast<std::size_t>(run.throws));
   log.info("reproduce open-campus: {} throws on {} threads", run.throws, threads);
   Clock::time_point last_report = started;
-  const std::vector<ThrowOutcome> outcomes = playGame(
-      runner, throws, run.seed, threads, runsOneAtATime(scenario.game.loop.solver),
-      [&](std::size_t done, std::size_t total, int hits) {
-        if (secondsSince(last_report) < 10.0 || done == total) return;
-        log.info("reproduce open-campus: [{}/{}] {} hits", done, total, hits);
-        last_report = Clock::now();
-      });
+  GameHooks hooks;
+  hooks.progress = [&](std::size_t done, std::size_t total, int hits) {
+    if (secondsSince(last_report) < 10.0 || done == total) return;
+    log.info("reproduce open-campus: [{}/{}] {} hits", done, total, hits);
+    last_report = Clock::now();
+  };
+  const std::vector<ThrowOutcome> outcomes =
+      playGame(runner, throws, run.seed, threads, runsOneAtATime(scenario.game.loop.solver), hooks);
   AtomicFile throws_file = out.open("throws.csv");
   CsvWriter csv(throws_file, gameThrowColumns());
   for (const ThrowOutcome& outcome : outcomes) writeGameThrowRow(csv, outcome);

@@ -78,6 +78,8 @@ TEST_F(PlayCommand, BadInputIsOneLineExitTwoAndNothingWritten) {
       {"--sigma-px", "0"},       {"--occlusion", "1"},       {"--max-hit-sigma-m", "0"},
       {"--min-update-lead-s", "-1"}, {"--threads", "-1"},    {"--ball", bad_ball.string()},
       {"--params", no_cameras.string()}, {"--config", bad_ball.string()},
+      {"--solvers", "tloc,magic"},       {"--solvers", "tloc,tloc"}, {"--solvers", "tloc", "--solver", "tloc"},
+      {"--solvers", "tloc,tloc-ls", "--video", "game.mp4"},
   };
   for (const auto& extra : cases) {
     std::vector<std::string> arguments = {"play", "--throws", "2", "--out", path("out").string()};
@@ -89,6 +91,32 @@ TEST_F(PlayCommand, BadInputIsOneLineExitTwoAndNothingWritten) {
   }
   const auto without = runCli({"play", "--params", no_cameras.string(), "--out", path("out").string()});
   EXPECT_NE(without.err.find("cameras"), std::string::npos) << without.err;
+}
+
+// --solvers: the same throws with each solver, one row each in solvers.csv, every game's rows in
+// throws.csv (by solver), summary.json's solvers list; ipopt gets the camera period as deadline.
+TEST_F(PlayCommand, SolversPlayTheSameThrowsAndAreComparedInOneTable) {
+  const auto result =
+      runCli({"play", "--throws", "2", "--seed", "3", "--solvers", "tloc,ipopt", "--out", path("out").string()});
+  ASSERT_EQ(result.status, 0) << result.err;
+  const std::vector<std::string> table = splitLines(readFile(path("out") / "solvers.csv"));
+  ASSERT_EQ(table.size(), 3U);
+  const std::vector<std::string> header = splitFields(table[0]);
+  EXPECT_EQ(splitFields(table[1])[column(header, "solver")], "tloc");
+  EXPECT_EQ(splitFields(table[1])[column(header, "deadline_s")], "nan");
+  EXPECT_EQ(splitFields(table[2])[column(header, "solver")], "ipopt");
+  EXPECT_EQ(std::stod(splitFields(table[2])[column(header, "deadline_s")]), 0.02);
+  const std::vector<std::string> throws = splitLines(readFile(path("out") / "throws.csv"));
+  ASSERT_EQ(throws.size(), 5U);
+  const std::vector<std::string> throw_header = splitFields(throws[0]);
+  EXPECT_EQ(splitFields(throws[1])[column(throw_header, "solver")], "tloc");
+  EXPECT_EQ(splitFields(throws[4])[column(throw_header, "solver")], "ipopt");
+  const nlohmann::json summary = nlohmann::json::parse(readFile(path("out") / "summary.json"));
+  ASSERT_EQ(summary["solvers"].size(), 2U);
+  EXPECT_EQ(summary["solvers"][1]["solver"], "ipopt");
+  EXPECT_EQ(summary["solver"], "tloc");
+  // The first solver's figures are the summary's top level.
+  EXPECT_EQ(summary["hit_rate"], summary["solvers"][0]["hit_rate"]);
 }
 
 TEST_F(PlayCommand, HelpHasAnExitStatusParagraph) {
