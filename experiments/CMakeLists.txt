@@ -75,10 +75,11 @@ doggy_add_stage(ball_tracking
   PUBLIC doggy::outputs doggy::inputs doggy::ball_task doggy::perception opencv_core opencv_videoio
   PRIVATE fmt::fmt opencv_imgproc)
 
-# The ball game in closed loop: throws seen by the moving cameras, tracked, planned into tasks
+# The ball game in closed loop: throws seen by the moving cameras (the candidate model or rendered
+# images through the detector), tracked, planned into tasks
 # every camera frame, hit by the MPC on the plant, contact and rebound; throws.csv and the plots.
 doggy_add_stage(ball_game
-  SOURCES ball_game/game_throw.cpp ball_game/game_outputs.cpp
+  SOURCES ball_game/game_throw.cpp ball_game/game_perception.cpp ball_game/game_outputs.cpp
   PUBLIC doggy::closed_loop doggy::outputs doggy::ball_task doggy::perception
   PRIVATE fmt::fmt)
 

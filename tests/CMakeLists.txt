@@ -157,7 +157,12 @@ doggy_add_test(test_stereo_calibration SOURCES unit/test_stereo_calibration.cpp 
 doggy_add_test(test_tracker SOURCES unit/test_tracker.cpp LIBS doggy::perception)
 # The task from the tracker: none from an unconfirmed track, the prediction error on clean throws.
 doggy_add_test(test_tracked_task SOURCES unit/test_tracked_task.cpp LIBS doggy::ball_task)
+# The ball game: known outcomes of whole throws, one of them in rendered images (about 20 s); the
+# hit rates of the images and of the candidate model on the same 30 throws (about 10 min on two
+# cores) built with DOGGY_BALL_GAME_SLOW_TESTS (label slow).
 doggy_add_test(test_ball_game SOURCES unit/test_ball_game.cpp LIBS doggy::ball_game)
+doggy_add_test(test_ball_game_slow SOURCES unit/test_ball_game.cpp LIBS doggy::ball_game LABELS slow)
+target_compile_definitions(test_ball_game_slow PRIVATE DOGGY_BALL_GAME_SLOW_TESTS=1)
 doggy_add_test(test_play_command SOURCES unit/test_play_command.cpp LIBS doggy::experiments)
 doggy_add_test(test_track_command SOURCES unit/test_track_command.cpp LIBS doggy::experiments opencv_imgcodecs opencv_videoio)
 # doggy render-boards and doggy calibrate-cameras through the command line: recovery of a rendered

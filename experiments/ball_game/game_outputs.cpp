@@ -30,6 +30,23 @@ std::int64_t flag(bool value) { return value ? 1 : 0; }
 
 }  // namespace
 
+nlohmann::ordered_json perceptionMeasured(const std::vector<ThrowOutcome>& outcomes, bool images) {
+  PerceptionTally all;
+  for (const ThrowOutcome& o : outcomes) all.add(o.perception);
+  const auto figure = [images](double value) { return images ? nlohmann::ordered_json(value) : nlohmann::ordered_json(nullptr); };
+  const auto rms = [&all](int axis) {
+    return all.centroid_errors > 0 ? std::sqrt(all.centroid_error_squares_px2[axis] / all.centroid_errors) : kNaN;
+  };
+  nlohmann::ordered_json measured;
+  measured["frames"] = all.frames;
+  measured["false_candidates_per_frame"] = share(all.false_candidates, all.frames);
+  measured["whole_ball_images"] = images ? nlohmann::ordered_json(all.whole_ball_images) : nlohmann::ordered_json(nullptr);
+  measured["ball_miss_rate"] = figure(share(all.missed_ball_images, all.whole_ball_images));
+  measured["centroid_rms_x_px"] = figure(rms(0));
+  measured["centroid_rms_y_px"] = figure(rms(1));
+  return measured;
+}
+
 std::vector<std::string> gameThrowColumns() {
   return {"throw", "thrower_x_m", "thrower_y_m", "thrower_z_m", "aimed", "reachable", "true_status", "tracked",
           "tasks_issued", "touched", "hit", "rest_yaw_rad", "contact_time_s", "contact_offset_m", "head_speed_at_contact_mps", "landed",

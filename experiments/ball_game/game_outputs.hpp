@@ -23,6 +23,12 @@ inline constexpr double kLandingWithin_m = 0.5;
 /// The figures of a game: throws, reachable_throws, hit_rate, … (docs/game.md).
 nlohmann::ordered_json gameFigures(const std::vector<ThrowOutcome>& outcomes, double camera_period_s);
 
+/// The perception measured against the truth over every frame of every throw (docs/game.md,
+/// "The candidate model, measured"): frames, false_candidates_per_frame, and with images
+/// (`images`) whole_ball_images, ball_miss_rate, centroid_rms_x_px, centroid_rms_y_px (null
+/// for the candidate model, whose centroid noise and misses are its settings).
+nlohmann::ordered_json perceptionMeasured(const std::vector<ThrowOutcome>& outcomes, bool images);
+
 /// hit_map.png: the contact point on the head sphere, in the head's tangent plane (the offset of
 /// the contact normal from the head's radial direction), hits of reachable and other throws.
 PlotData hitMapData(const std::vector<ThrowOutcome>& outcomes);

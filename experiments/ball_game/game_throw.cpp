@@ -30,6 +30,7 @@ constexpr double kMaxLandingSearch_s = 5.0;
 constexpr double kRestAngle_rad = 0.05, kRestRate_rad_per_s = 0.1;
 // The plant state's link coordinates (eq. (3.19)): the two bearing angles, then q1..q3.
 constexpr Eigen::Index kBearingQ = robot::BearingModel::kQ;
+constexpr Eigen::Index kBearingQd = robot::BearingModel::kQd;
 constexpr Eigen::Index kLinkQ = robot::BearingModel::kQ + robot::BearingModel::kBearingDof;
 constexpr Eigen::Index kLinkQd = robot::BearingModel::kQd + robot::BearingModel::kBearingDof;
 
@@ -69,6 +70,9 @@ class ThrowGame {
         source_(kinematics_.cameraPoses(0.0, Eigen::Vector2d::Zero()), models.ball.ball, thrown.release,
                 thrown.thrower_m, 0.0, modelSettings(models, settings), seed),
         ball_(thrown.release) {
+    if (settings.perception == GamePerception::kImages) {
+      images_.emplace(models.robot, models.ball, thrown, sceneOf(settings.model.scene), seed);
+    }
     std::mt19937_64 random(seed ^ 0x9E3779B97F4A7C15ULL);
     phase_samples_ = std::uniform_int_distribution<int>(0, period_samples_ - 1)(random);
   }
@@ -94,6 +98,7 @@ class ThrowGame {
     outcome.frames = frames_;
     outcome.tracked = tracked_;
     outcome.tasks_issued = tasks_issued_;
+    outcome.perception = images_ ? images_->tally() : model_tally_;
     outcome.touched = contact_.has_value();
     outcome.hit = contact_.has_value() && contact_task_.has_value();
     if (!contact_) return;
@@ -114,6 +119,10 @@ class ThrowGame {
   }
 
  private:
+  static perception::SceneKind sceneOf(perception::SyntheticScene scene) {
+    return scene == perception::SyntheticScene::kClutter ? perception::SceneKind::kClutter : perception::SceneKind::kPlain;
+  }
+
   static perception::SyntheticSourceSettings modelSettings(const GameModels& models, const GameSettings& settings) {
     perception::SyntheticSourceSettings s = settings.model;
     s.frame_rate_hz = models.robot.cameras->frame_rate_Hz;
@@ -146,10 +155,25 @@ class ThrowGame {
     ball_ = ball::fly(rebound_, now.time_s - touch->time_s, models_.ball.ball);
   }
 
+  /// The stereo frame exposed at `time_s`: the candidate model's, or the rendered images' through
+  /// the detector (the renderer's ball is the free flight, right until the contact, after which
+  /// no frame is exposed).
+  perception::StereoFrame perceive(double time_s, const ClosedLoopSample& sample, const perception::StereoPose& poses) {
+    if (images_) {
+      const perception::RigMotion motion{sample.state[kLinkQ], sample.state.segment<2>(kBearingQ),
+                                         sample.state[kLinkQd], sample.state.segment<2>(kBearingQd)};
+      return images_->expose(frame_index_++, time_s, motion);
+    }
+    perception::StereoFrame frame = source_.observe(time_s, ball_, poses);
+    ++model_tally_.frames;
+    for (const int origin : source_.origins()) model_tally_.false_candidates += origin != perception::kBallOrigin ? 1 : 0;
+    return frame;
+  }
+
   void exposeFrame(int k, double time_s, const ClosedLoopSample& sample) {
     const Eigen::Vector2d bearing = sample.state.segment<2>(kBearingQ);
     const perception::StereoPose poses = kinematics_.cameraPoses(sample.state[kLinkQ], bearing);
-    const perception::StereoFrame frame = source_.observe(time_s, ball_, poses);
+    const perception::StereoFrame frame = perceive(time_s, sample, poses);
     tracker_.process(frame);
     const perception::Track* chosen = tracker_.chosen();
     const Eigen::Vector3d target_m = chosen != nullptr ? chosen->start_position_m : thrown_.return_target_m;
@@ -164,7 +188,8 @@ class ThrowGame {
                                    : kNaN;
     frames_.push_back(record);
     if (recorder_ != nullptr) {
-      recorder_->frame({k, time_s, &poses, &frame, nullptr, nullptr, &tracker_, &task});
+      recorder_->frame({k, time_s, &poses, &frame, images_ ? &images_->leftImage() : nullptr,
+                        images_ ? &images_->leftDetections() : nullptr, &tracker_, &task});
     }
     if (chosen != nullptr && chosen->status == perception::TrackStatus::kConfirmed) tracked_ = true;
     if (task.decision == ball_task::TaskDecision::kIssued) ++tasks_issued_;
@@ -205,6 +230,9 @@ class ThrowGame {
   int phase_samples_ = 0;
   perception::Tracker tracker_;
   perception::SyntheticCandidateSource source_;
+  std::optional<ImagePerception> images_;  ///< --perception images
+  PerceptionTally model_tally_;            ///< the candidate model's (frames, false candidates)
+  int frame_index_ = 0;
   ball::BallState ball_;     ///< at the latest observed sample
   ball::BallState rebound_;  ///< just after the contact
   std::optional<ClosedLoopSample> previous_;

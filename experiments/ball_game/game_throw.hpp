@@ -30,6 +30,7 @@
 #include <opencv2/core.hpp>
 
 #include "closed_loop.hpp"
+#include "game_perception.hpp"
 #include "doggy/ball/ball_parameters.hpp"
 #include "doggy/ball/sphere_contact.hpp"
 #include "doggy/ball/throws.hpp"
@@ -44,14 +45,16 @@ namespace doggy::experiments {
 /// Where the game's stereo candidates come from.
 enum class GamePerception {
   kModel,   ///< the synthetic candidate source (noise, misses, clutter) with the moving cameras
+  kImages,  ///< every frame rendered with the moving cameras, then the image detector (game_perception.hpp)
 };
 
 struct GameSettings {
   /// The loop: solver, firmware, plant, guard (mode kMpc; the duration is set per throw).
   ClosedLoopSettings loop;
   GamePerception perception = GamePerception::kModel;
-  /// The candidate model: scene, centroid noise, misses (frame_rate_hz is the rig's).
-  perception::SyntheticSourceSettings model;
+  /// The candidate model: scene, centroid noise, misses (frame_rate_hz is the rig's). Its scene
+  /// is the rendered images' scene too. Defaults: measured on the images (game_perception.hpp).
+  perception::SyntheticSourceSettings model = measuredCandidateModel();
   /// Exposure middle → the frame's decision reaches the controller, s (an estimate: half the
   /// 4 ms exposure, read-out and transfer, detection and tracking, one camera period in all).
   double camera_latency_s = 0.02;
@@ -118,11 +121,12 @@ struct ThrowOutcome {
   bool returned_to_rest = false;   ///< at the end: |q_i| < 0.05 rad, |q̇_i| < 0.1 rad/s
   std::string run_status;          ///< ClosedLoopResult::status()
   std::vector<GameFrame> frames;
+  PerceptionTally perception;      ///< the perception against the truth, every frame
   double wall_time_s = 0.0;
 };
 
 /// One camera frame as the game saw it, for a recorder. Pointers live for the call only; the
-/// images are empty when the perception draws no images (--perception model).
+/// images are null when the perception draws no images (--perception model).
 struct GameFrameView {
   int sample = 0;
   double time_s = 0.0;

@@ -81,6 +81,7 @@ GameSettings gameSettings(const PlayOptions& options) {
   settings.loop.solver = options.solver;
   settings.loop.plant = plantVariantOptions(options.plant, options.seed);
   settings.loop.firmware = options.firmware == "sil" ? FirmwareLoop::kSil : FirmwareLoop::kIdeal;
+  settings.perception = options.perception == "images" ? GamePerception::kImages : GamePerception::kModel;
   settings.model.scene = options.scene == "clutter" ? perception::SyntheticScene::kClutter : perception::SyntheticScene::kPlain;
   settings.model.centroid_sigma_px = options.sigma_px;
   settings.model.occlusion_probability = options.occlusion;
@@ -172,6 +173,7 @@ Summary playSummary(const PlayOptions& options, const ResolvedPlay& run, const s
   summary["freeze_at_s"] = options.freeze_at_s ? nlohmann::ordered_json(*options.freeze_at_s) : nlohmann::ordered_json(nullptr);
   const nlohmann::ordered_json figures = gameFigures(outcomes, 1.0 / run.models.robot.cameras->frame_rate_Hz);
   for (auto it = figures.begin(); it != figures.end(); ++it) summary[it.key()] = it.value();
+  summary["perception_measured"] = perceptionMeasured(outcomes, run.settings.perception == GamePerception::kImages);
   summary["threads"] = run.threads;
   summary["wall_time_s"] = wall_s;
   summary["throws_per_minute"] = wall_s > 0.0 ? 60.0 * static_cast<double>(outcomes.size()) / wall_s : 0.0;
@@ -243,9 +245,10 @@ Subcommand addPlayCommand(CLI::App& parent) {
   addChoiceOption(*command, "--scene", options->scene, {"plain", "clutter"},
                   "plain: the ball alone; clutter: leaves, the thrower's head and static round objects (default: "
                   "plain)");
-  addChoiceOption(*command, "--perception", options->perception, {"model"},
+  addChoiceOption(*command, "--perception", options->perception, {"model", "images"},
                   "model: the candidate model of robot/perception (the true ball and clutter projected into the "
-                  "moving cameras with centroid noise and misses, then triangulated) (default: model)");
+                  "moving cameras with centroid noise and misses, then triangulated); images: every frame rendered "
+                  "with the moving cameras (--scene) and the image detector, about 100 times slower (default: model)");
   addChoiceOption(*command, "--plant", options->plant, plantVariantNames(),
                   "simulated plant: nominal, bearing, coriolis, bearing+coriolis (as doggy bat); default: nominal");
   addChoiceOption(*command, "--firmware", options->firmware, {"ideal", "sil"},
@@ -264,11 +267,18 @@ Subcommand addPlayCommand(CLI::App& parent) {
           "stop re-planning this long before the hit, s, in (0, 2] (the ablation); default: re-plan at every frame")
       ->type_name("SECONDS")
       ->check(finiteNumber());
-  command->add_option("--sigma-px", options->sigma_px, "candidate model: centroid noise per image coordinate, px; default: 0.2")
+  command
+      ->add_option("--sigma-px", options->sigma_px,
+                   fmt::format("candidate model: centroid noise per image coordinate, px (measured on the images: "
+                               "docs/game.md); default: {}",
+                               kMeasuredCentroidSigma_px))
       ->type_name("PX")
       ->check(finiteNumber());
-  command->add_option("--occlusion", options->occlusion,
-                      "candidate model: probability that an object is missed in one image in one frame; default: 0.05")
+  command
+      ->add_option("--occlusion", options->occlusion,
+                   fmt::format("candidate model: probability that an object is missed in one image in one frame "
+                               "(measured on the images: docs/game.md); default: {}",
+                               kMeasuredMissProbability))
       ->type_name("P")
       ->check(finiteNumber());
   command

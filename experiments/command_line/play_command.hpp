@@ -1,8 +1,8 @@
 #pragma once
 // `doggy play`: the ball game in closed loop (experiments/ball_game, docs/game.md). N throws of
 // the throw generator (--seed), each seen by the stereo camera on the moving yaw body (the
-// candidate model of robot/perception), tracked, predicted, planned into a task at every camera
-// frame, hit by the MPC (--solver) on the plant (--plant) with the firmware (--firmware), the
+// candidate model of robot/perception, or rendered images through the detector: --perception),
+// tracked, predicted, planned into a task at every camera frame, hit by the MPC (--solver) on the plant (--plant) with the firmware (--firmware), the
 // contact and the rebound simulated; the throws run on every core. Writes throws.csv,
 // summary.json, hit_map.png, landing.png and prediction_error.png into --out, as one output set.
 //
@@ -17,6 +17,7 @@
 
 #include "command.hpp"
 #include "common_options.hpp"
+#include "game_perception.hpp"
 
 namespace doggy::experiments {
 
@@ -31,8 +32,8 @@ struct PlayOptions {
   std::string firmware = "ideal";
   double camera_latency_s = 0.02;
   std::optional<double> freeze_at_s;
-  double sigma_px = 0.2;
-  double occlusion = 0.05;
+  double sigma_px = kMeasuredCentroidSigma_px;
+  double occlusion = kMeasuredMissProbability;
   double max_hit_sigma_m = 0.05;
   double min_update_lead_s = 0.04;
   int threads = 0;  ///< 0: every core

@@ -1,8 +1,15 @@
-// The ball game (experiments/ball_game): whole throws end to end with a known outcome, and the
-// loop whose task changes while it runs (runClosedLoopWithTasks).
+// The ball game (experiments/ball_game): whole throws end to end with a known outcome, one of them
+// seen in rendered images (--perception images), and the loop whose task changes while it runs
+// (runClosedLoopWithTasks). Built twice: the hit rates of the images and of the candidate model on
+// the same 30 throws only with DOGGY_BALL_GAME_SLOW_TESTS (test_ball_game_slow, label slow, about
+// 10 minutes), the rest without.
 
+#include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <optional>
+#include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -41,6 +48,7 @@ doggy::ball::Throw firstThrow(const GameModels& models, const GameThrowRunner& r
   return generator.generate(1, 0);
 }
 
+#ifndef DOGGY_BALL_GAME_SLOW_TESTS
 // A throw the hitting planner hits on its true flight: seen, tracked, planned, hit by the MPC,
 // and the rebound lands within 0.5 m of the thrower; the robot is back at rest afterwards, no
 // joint left its range and every solve kept the camera period's budget of the guard.
@@ -119,5 +127,114 @@ TEST(ClosedLoopWithTasks, StaleAndFarTasksAreWaitedOut) {
                    [](int, const doggy::experiments::ClosedLoopSample&) {}),
                std::invalid_argument);
 }
+
+
+/// Counts the frames a recorder is shown with a left image of the camera's size and detections.
+class ImageFrameCounter final : public doggy::experiments::GameRecorder {
+ public:
+  explicit ImageFrameCounter(cv::Size image_size) : image_size_(image_size) {}
+  void begin(const doggy::ball::Throw&, int, const Eigen::Vector3d&) override {}
+  void sample(int, const doggy::experiments::ClosedLoopSample&, const doggy::ball::BallState&) override {}
+  void frame(const doggy::experiments::GameFrameView& view) override {
+    ++frames;
+    const bool shown = view.left_image != nullptr && view.left_image->size() == image_size_ &&
+                       view.left_detections != nullptr;
+    frames_with_images += shown ? 1 : 0;
+    frames_with_detections += shown && !view.left_detections->empty() ? 1 : 0;
+  }
+  void contact(const doggy::ball::SphereContact&, bool) override {}
+  void end(const ThrowOutcome&) override {}
+  int frames = 0, frames_with_images = 0, frames_with_detections = 0;
+
+ private:
+  cv::Size image_size_;
+};
+
+// Throw 1 of seed 1 (reachable), seen in rendered images with the moving cameras through the
+// detector, as `doggy play --perception images --seed 1` plays it: tracked, tasks issued, hit;
+// every frame reaches the recorder with its left image and detections; the detector against the
+// renderer's truth finds nearly every whole ball with a centroid error of a fraction of a pixel.
+TEST(BallGame, AThrowSeenInRenderedImagesIsTrackedAndHit) {
+  const GameModels models = shippedModels();
+  GameSettings settings;
+  settings.perception = doggy::experiments::GamePerception::kImages;
+  const GameThrowRunner runner(models, settings);
+  const doggy::ball::Throw thrown = doggy::ball::ThrowGenerator(models.ball, models.robot).generate(1, 1);
+  const Eigen::Vector2i size = models.robot.cameras->left.image_size_px;
+  ImageFrameCounter counter(cv::Size(size.x(), size.y()));
+  const ThrowOutcome outcome = runner.play(thrown, 1, 1 * 1000003U + 1U, &counter);
+  ASSERT_TRUE(outcome.reachable);
+  EXPECT_TRUE(outcome.tracked);
+  EXPECT_GT(outcome.tasks_issued, 0);
+  EXPECT_TRUE(outcome.hit);
+  EXPECT_FALSE(outcome.divergence);
+  EXPECT_GT(counter.frames, 20);
+  EXPECT_EQ(counter.frames_with_images, counter.frames);
+  EXPECT_GT(counter.frames_with_detections, counter.frames / 2);
+  const doggy::experiments::PerceptionTally& tally = outcome.perception;
+  EXPECT_EQ(tally.frames, counter.frames);
+  ASSERT_GT(tally.whole_ball_images, 20);
+  EXPECT_LT(static_cast<double>(tally.missed_ball_images) / tally.whole_ball_images, 0.1);
+  ASSERT_GT(tally.centroid_errors, 0);
+  const Eigen::Vector2d rms_px = (tally.centroid_error_squares_px2 / tally.centroid_errors).cwiseSqrt();
+  std::printf("one throw in images: %d frames, %d of %d whole-ball images missed, centroid RMS %.3f, %.3f px\n",
+              tally.frames, tally.missed_ball_images, tally.whole_ball_images, rms_px.x(), rms_px.y());
+  EXPECT_LT(rms_px.maxCoeff(), 0.5);
+}
+#endif  // DOGGY_BALL_GAME_SLOW_TESTS
+
+#ifdef DOGGY_BALL_GAME_SLOW_TESTS
+/// The outcomes of throws 0..count−1 of `seed`, played as `doggy play --seed seed` plays them, on
+/// two threads.
+std::vector<ThrowOutcome> playGame(const GameModels& models, const GameSettings& settings, std::uint64_t seed,
+                                   int count) {
+  const GameThrowRunner runner(models, settings);
+  const doggy::ball::ThrowGenerator generator(models.ball, models.robot);
+  std::vector<ThrowOutcome> outcomes(static_cast<std::size_t>(count));
+  std::atomic<int> next{0};
+  const auto work = [&] {
+    for (int i = next++; i < count; i = next++) {
+      outcomes[static_cast<std::size_t>(i)] =
+          runner.play(generator.generate(seed, i), i, seed * 1000003U + static_cast<std::uint64_t>(i));
+    }
+  };
+  std::thread other(work);
+  work();
+  other.join();
+  return outcomes;
+}
+
+// The candidate model stands in for the images: on the same 30 throws of seed 2 (not the throws
+// its defaults were measured on, seed 1), the hit rate of reachable throws with rendered images
+// equals the model's within two standard errors of their difference (pooled binomial).
+TEST(BallGame, TheCandidateModelHitsAsOftenAsTheImages) {
+  constexpr int kThrows = 30;
+  constexpr std::uint64_t kSeed = 2;
+  const GameModels models = shippedModels();
+  GameSettings images;
+  images.perception = doggy::experiments::GamePerception::kImages;
+  const std::vector<ThrowOutcome> with_images = playGame(models, images, kSeed, kThrows);
+  const std::vector<ThrowOutcome> with_model = playGame(models, GameSettings{}, kSeed, kThrows);
+  int reachable = 0, image_hits = 0, model_hits = 0;
+  for (int i = 0; i < kThrows; ++i) {
+    const ThrowOutcome& a = with_images[static_cast<std::size_t>(i)];
+    const ThrowOutcome& b = with_model[static_cast<std::size_t>(i)];
+    ASSERT_EQ(a.reachable, b.reachable) << "throw " << i;  // the truth does not depend on the perception
+    if (!a.reachable) continue;
+    ++reachable;
+    image_hits += a.hit ? 1 : 0;
+    model_hits += b.hit ? 1 : 0;
+  }
+  ASSERT_GE(reachable, 8);
+  const double n = reachable, image_rate = image_hits / n, model_rate = model_hits / n;
+  const double pooled = (image_hits + model_hits) / (2.0 * n);
+  const double standard_error = std::sqrt(pooled * (1.0 - pooled) * 2.0 / n);
+  std::printf("hit rate of %d reachable throws of %d (seed %d): images %.3f (%d), model %.3f (%d), "
+              "difference %.3f, two standard errors %.3f\n",
+              reachable, kThrows, static_cast<int>(kSeed), image_rate, image_hits, model_rate, model_hits,
+              image_rate - model_rate, 2.0 * standard_error);
+  EXPECT_LE(std::abs(image_rate - model_rate), 2.0 * standard_error);
+}
+#endif  // DOGGY_BALL_GAME_SLOW_TESTS
 
 }  // namespace

@@ -1,14 +1,16 @@
 // The ball detector while the yaw pans the rig (robot/perception: background_warp.hpp,
 // detection.hpp, scene_renderer.hpp): the background warp against projected 3D points and
 // against K R K⁻¹, the parallax of the scene's depths, the renderer's camera-motion blur against
-// averaged still renders, newly exposed pixels, and the detection rate during a hit-like pan
-// against the reset behaviour and a still camera. The figures it prints are quoted in
+// averaged still renders, a frame rendered at a time against the scheduled frame, newly exposed
+// pixels, and the detection rate during a hit-like pan against the reset behaviour and a still
+// camera. The figures it prints are quoted in
 // docs/perception.md ("The detector and why"). Built twice: the pans only with
 // DOGGY_MOVING_CAMERA_SLOW_TESTS (test_moving_camera_slow, label slow), the rest without.
 
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <stdexcept>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -244,6 +246,36 @@ TEST(Detector, NewlyExposedPixelsDetectNothingUntilRelearned) {
     EXPECT_TRUE(detector.detect(rampImage(-shift_px, nullptr)).empty());
   }
   EXPECT_TRUE(detectsNear(detector.detect(rampImage(-shift_px, &in_strip)), in_strip));
+}
+
+// A frame at a time (the ball game's frames, off the renderer's schedule) is the scheduled frame
+// at that time but for the sensor noise: the same truth and poses, images that differ by the
+// noise of two independent draws alone (σ = 2 grey per channel: a mean absolute difference of
+// 2 · 2 / √π ≈ 2.26 grey), and a frame between two scheduled ones has the ball between theirs.
+TEST(SceneRenderer, AFrameAtATimeIsTheScheduledFrameButForItsNoise) {
+  SceneRenderer renderer = makeRenderer(3, SceneKind::kPlain);
+  const int index = renderer.settings().pre_roll_frames + 15;
+  const RigMotion motion{0.2, Eigen::Vector2d(0.002, -0.001), 1.5, Eigen::Vector2d(0.05, 0.02)};
+  const RenderedFrame scheduled = renderer.renderFrame(index, motion);
+  const RenderedFrame timed = renderer.renderFrameAt(renderer.frameTime_s(index), motion);
+  EXPECT_EQ(timed.truth.index, kUnscheduledFrame);
+  EXPECT_EQ(timed.truth.ball.position_m, scheduled.truth.ball.position_m);
+  EXPECT_EQ(timed.truth.left.centre_px, scheduled.truth.left.centre_px);
+  EXPECT_TRUE(timed.poses.left.world_from_camera.isApprox(scheduled.poses.left.world_from_camera, 0.0));
+  cv::Mat difference;
+  cv::absdiff(timed.left, scheduled.left, difference);
+  const double mean_difference = cv::mean(difference.reshape(1))[0];
+  std::printf("frame at a time vs the scheduled frame: mean |difference| %.2f grey (noise alone: 2.26)\n",
+              mean_difference);
+  EXPECT_GT(mean_difference, 1.8);  // the noise is drawn afresh ...
+  EXPECT_LT(mean_difference, 2.7);  // ... and nothing else differs
+  EXPECT_THROW(renderer.renderFrameAt(std::nan(""), motion), std::invalid_argument);
+  const double between_s = renderer.frameTime_s(index) + 0.3 / shipped().cameras->frame_rate_Hz;
+  const FrameTruth later = renderer.truth(index + 1, scheduled.poses);
+  const FrameTruth at = renderer.truthAt(between_s, scheduled.poses);
+  EXPECT_GT((at.ball.position_m - scheduled.truth.ball.position_m).norm(), 0.0);
+  EXPECT_LT((at.ball.position_m - scheduled.truth.ball.position_m).norm(),
+            (later.ball.position_m - scheduled.truth.ball.position_m).norm());
 }
 #endif  // DOGGY_MOVING_CAMERA_SLOW_TESTS
 

@@ -418,7 +418,9 @@ struct SceneRenderer::State {
   void addThrower(std::vector<Smear>& out, double time_s, const CameraPath& path) const;
   const cv::Mat& backgroundFor(int camera, const PosedCamera& pose);
   cv::Mat smearedBackground(int camera, const PosedCamera& pose, const CameraPath& path);
-  cv::Mat render(int camera, const PosedCamera& pose, const CameraPath& path, int index);
+  /// `noise_key`: which noise stream the frame draws (frameNoiseKey / timedNoiseKey).
+  cv::Mat render(int camera, const PosedCamera& pose, const CameraPath& path, std::uint64_t noise_key);
+  RenderedFrame renderAt(FrameTruth truth, const RigMotion& motion, std::uint64_t noise_key);
   BallImageTruth ballTruth(const PosedCamera& pose, const FrameTruth& frame) const;
 };
 
@@ -619,7 +621,8 @@ cv::Mat SceneRenderer::State::smearedBackground(int camera, const PosedCamera& p
   return sum / static_cast<double>(instants);
 }
 
-cv::Mat SceneRenderer::State::render(int camera, const PosedCamera& pose, const CameraPath& path, int index) {
+cv::Mat SceneRenderer::State::render(int camera, const PosedCamera& pose, const CameraPath& path,
+                                     std::uint64_t noise_key) {
   const double time_s = path.mid_time_s;
   cv::Mat image = smearedBackground(camera, pose, path);
   const Eigen::Vector3d light_C = pose.world_from_camera.linear().transpose() * lighting.sun_direction_W;
@@ -630,7 +633,7 @@ cv::Mat SceneRenderer::State::render(int camera, const PosedCamera& pose, const 
       lighting.gain * (1.0 + lighting.drift_amplitude * std::sin(2.0 * kPi * time_s / lighting.drift_period_s + drift_phase));
   image.convertTo(image, -1, 255.0 * gain, 255.0 * lighting.offset);
   // One noise stream per (seed, frame, camera): a frame does not depend on which were drawn before.
-  const std::uint64_t stream = seed * std::uint64_t{0x9e3779b97f4a7c15} + static_cast<std::uint64_t>(index) * 2u +
+  const std::uint64_t stream = seed * std::uint64_t{0x9e3779b97f4a7c15} + noise_key * 2u +
                                static_cast<std::uint64_t>(camera) + 1u;
   cv::RNG rng(static_cast<uint64>(stream));
   cv::Mat noise(image.size(), CV_32FC3);
@@ -692,10 +695,16 @@ double SceneRenderer::frameTime_s(int index) const {
 }
 
 FrameTruth SceneRenderer::truth(int index, const StereoPose& poses) const {
+  FrameTruth frame = truthAt(frameTime_s(index), poses);
+  frame.index = index;
+  return frame;
+}
+
+FrameTruth SceneRenderer::truthAt(double time_s, const StereoPose& poses) const {
   const State& s = *state_;
   FrameTruth frame;
-  frame.index = index;
-  frame.time_s = frameTime_s(index);
+  frame.index = kUnscheduledFrame;
+  frame.time_s = time_s;
   // Released once the whole exposure is after the release.
   frame.released = frame.time_s - 0.5 * s.rig.exposure_s >= 0.0;
   frame.ball = frame.time_s > 0.0 ? ball::fly(s.release, frame.time_s, s.ball) : s.release;
@@ -734,17 +743,42 @@ std::array<CameraPath, 2> cameraPaths(const RigKinematics& kinematics, const Rig
   return paths;
 }
 
+// The noise streams: a scheduled frame's is its index (as it always was, so that those frames
+// are unchanged); a frame at a time draws from the streams above 2^32, one per microsecond of its
+// time, so the two never share a stream.
+// Frames at a time are rendered within this of the release (the timed streams' range).
+constexpr double kMaxFrameTime_s = 1000.0;
+
+std::uint64_t frameNoiseKey(int index) { return static_cast<std::uint64_t>(index); }
+std::uint64_t timedNoiseKey(double time_s) {
+  constexpr std::uint64_t kTimedStreams = std::uint64_t{1} << 32;
+  constexpr double kMicroseconds_per_s = 1e6;
+  return kTimedStreams + static_cast<std::uint64_t>(std::llround(time_s * kMicroseconds_per_s) + (std::int64_t{1} << 30));
+}
+
 }  // namespace
 
-RenderedFrame SceneRenderer::renderFrame(int index, const RigMotion& motion) {
-  State& s = *state_;
+RenderedFrame SceneRenderer::State::renderAt(FrameTruth truth, const RigMotion& motion, std::uint64_t noise_key) {
   RenderedFrame frame;
-  frame.poses = s.kinematics.cameraPoses(motion.yaw_rad, motion.bearing_rad);
-  frame.truth = truth(index, frame.poses);
-  const std::array<CameraPath, 2> paths = cameraPaths(s.kinematics, motion, frame.truth.time_s);
-  frame.left = s.render(0, frame.poses.left, paths[0], index);
-  frame.right = s.render(1, frame.poses.right, paths[1], index);
+  frame.poses = kinematics.cameraPoses(motion.yaw_rad, motion.bearing_rad);
+  frame.truth = std::move(truth);
+  const std::array<CameraPath, 2> paths = cameraPaths(kinematics, motion, frame.truth.time_s);
+  frame.left = render(0, frame.poses.left, paths[0], noise_key);
+  frame.right = render(1, frame.poses.right, paths[1], noise_key);
   return frame;
+}
+
+RenderedFrame SceneRenderer::renderFrame(int index, const RigMotion& motion) {
+  const StereoPose poses = state_->kinematics.cameraPoses(motion.yaw_rad, motion.bearing_rad);
+  return state_->renderAt(truth(index, poses), motion, frameNoiseKey(index));
+}
+
+RenderedFrame SceneRenderer::renderFrameAt(double time_s, const RigMotion& motion) {
+  if (!std::isfinite(time_s) || std::abs(time_s) > kMaxFrameTime_s) {
+    throw std::invalid_argument("SceneRenderer::renderFrameAt: the time must be finite and within 1000 s");
+  }
+  const StereoPose poses = state_->kinematics.cameraPoses(motion.yaw_rad, motion.bearing_rad);
+  return state_->renderAt(truthAt(time_s, poses), motion, timedNoiseKey(time_s));
 }
 
 std::pair<cv::Mat, cv::Mat> SceneRenderer::ballCoverage(int index, const StereoPose& poses) const {

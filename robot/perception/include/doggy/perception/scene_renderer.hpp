@@ -11,8 +11,8 @@
 // per throw, drifting slowly within it) and sensor noise. The `clutter` scene adds what the
 // Open Campus day had: drifting, fluttering leaves (irregular, some ball-sized), the thrower (a
 // moving silhouette with a round head), a large ball rolling slowly over the ground and a round
-// lamp. Deterministic: a frame depends only on the seed, the throw, the frame index and the pose
-// (docs/perception.md, "Synthetic scenes").
+// lamp. Deterministic: a frame depends only on the seed, the throw, the frame index (or its time)
+// and the pose (docs/perception.md, "Synthetic scenes").
 
 #include <cstdint>
 #include <memory>
@@ -61,8 +61,11 @@ struct BallImageTruth {
   bool whole_in_image = false;
 };
 
+/// FrameTruth::index of a frame rendered at a given time (renderFrameAt), off the schedule.
+inline constexpr int kUnscheduledFrame = -1;
+
 struct FrameTruth {
-  int index = 0;
+  int index = 0;  ///< the frame's index, or kUnscheduledFrame
   double time_s = 0.0;  ///< mid-exposure, since the release (negative in the pre-roll)
   bool released = false;
   ball::BallState ball;  ///< at time_s (the release state before it)
@@ -123,6 +126,8 @@ class SceneRenderer {
   double frameTime_s(int index) const;
   /// The truth alone (no images) at frame `index` for the cameras at `poses`.
   FrameTruth truth(int index, const StereoPose& poses) const;
+  /// The truth alone at mid-exposure time `time_s` (s since the release), off the schedule.
+  FrameTruth truthAt(double time_s, const StereoPose& poses) const;
   /// Frame `index` as the rig sees it at yaw `yaw_rad` and bearing `bearing_rad` (at rest: 0).
   /// The background is traced once per pose and reused while the pose stays the same.
   RenderedFrame renderFrame(int index, double yaw_rad = 0.0, const Eigen::Vector2d& bearing_rad = Eigen::Vector2d::Zero());
@@ -130,6 +135,12 @@ class SceneRenderer {
   /// so the background and every body are smeared by the camera's motion as well as their own
   /// (the truth stays at mid-exposure). The sharp background is traced once per mid-exposure pose.
   RenderedFrame renderFrame(int index, const RigMotion& motion);
+  /// A frame at mid-exposure time `time_s` (s since the release, |time_s| ≤ 1000 s; throws
+  /// std::invalid_argument otherwise) with the rig moving, for a loop whose frames are not on
+  /// the renderer's schedule (the ball game's random camera phase). The same scene, ball and
+  /// blur as renderFrame; its noise is drawn from streams of its own, one per microsecond of
+  /// time, so the scheduled frames are unchanged. The truth's index is kUnscheduledFrame.
+  RenderedFrame renderFrameAt(double time_s, const RigMotion& motion);
 
   /// The ball's share of each pixel over the exposure (CV_32F in [0, 1], no background, shading,
   /// lighting or noise), by the same sampling as renderFrame: what the tests measure the image
