@@ -20,12 +20,20 @@ std::optional<Eigen::Vector2d> ballCentroidError(const std::vector<perception::I
 
 }  // namespace
 
-perception::SyntheticSourceSettings measuredCandidateModel() {
+const MeasuredCandidateModel& measuredModelOf(perception::SyntheticScene scene) {
+  return scene == perception::SyntheticScene::kClutter ? kMeasuredClutterModel : kMeasuredPlainModel;
+}
+
+perception::SyntheticSourceSettings measuredCandidateModel(perception::SyntheticScene scene) {
+  const MeasuredCandidateModel& measured = measuredModelOf(scene);
   perception::SyntheticSourceSettings model;
-  model.centroid_sigma_px = kMeasuredCentroidSigma_px;
-  model.occlusion_probability = kMeasuredMissProbability;
-  model.leaves = kMeasuredClutterLeaves;
-  model.static_objects = kMeasuredClutterStaticObjects;
+  model.scene = scene;
+  model.centroid_sigma_px = measured.centroid_sigma_px;
+  model.occlusion_probability = measured.miss_probability;
+  if (scene == perception::SyntheticScene::kClutter) {
+    model.leaves = measured.leaves;
+    model.static_objects = measured.static_objects;
+  }
   return model;
 }
 

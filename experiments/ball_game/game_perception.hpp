@@ -22,18 +22,30 @@
 
 namespace doggy::experiments {
 
-/// The candidate model's defaults in the game, set from the image pipeline measured in the game
-/// itself (`doggy play --perception images`, summary.json's perception_measured; docs/game.md,
-/// "The candidate model, measured"): the centroid noise per image coordinate (the detector's
-/// RMS error, rounded up), the probability that a whole ball is missed in one image, and the
-/// clutter scene's objects (as many false stereo candidates per frame as the rendered clutter).
-inline constexpr double kMeasuredCentroidSigma_px = 0.2;
-inline constexpr double kMeasuredMissProbability = 0.05;
-inline constexpr int kMeasuredClutterLeaves = 4;
-inline constexpr int kMeasuredClutterStaticObjects = 2;
+/// The candidate model's defaults in the game, per scene, set from the image pipeline measured in
+/// the game itself (`doggy play --perception images --throws 20 --seed 1 --threads 1`,
+/// summary.json's perception_measured; docs/game.md, "The candidate model, measured"): the
+/// centroid noise per image coordinate (the larger coordinate's RMS error, rounded up), the
+/// probability that a whole ball is missed in one image (the miss rate, rounded), and in the
+/// clutter scene as many objects as give about the rendered clutter's false stereo candidates
+/// per frame.
+struct MeasuredCandidateModel {
+  double centroid_sigma_px = 0.0;
+  double miss_probability = 0.0;
+  int leaves = 0;
+  int static_objects = 0;
+};
+/// plain: RMS 0.092, 0.144 px; 2 of 1127 whole balls missed; 0.003 false candidates per frame.
+inline constexpr MeasuredCandidateModel kMeasuredPlainModel{0.15, 0.002, 0, 0};
+/// clutter: RMS 0.213, 0.230 px; 5.2 % of 1128 missed; 1.71 false candidates per frame (the
+/// model with one leaf, no static object and the thrower's head: 1.66; with its former 4 leaves
+/// and 2 static objects, 5.1).
+inline constexpr MeasuredCandidateModel kMeasuredClutterModel{0.25, 0.05, 1, 0};
 
-/// The synthetic candidate source with those defaults (the scene: plain).
-perception::SyntheticSourceSettings measuredCandidateModel();
+const MeasuredCandidateModel& measuredModelOf(perception::SyntheticScene scene);
+
+/// The synthetic candidate source of `scene` with those defaults.
+perception::SyntheticSourceSettings measuredCandidateModel(perception::SyntheticScene scene);
 
 /// What the perception did against the truth over a throw's camera frames (the pre-roll not
 /// counted). The image figures stay zero for the candidate model, which draws no images.

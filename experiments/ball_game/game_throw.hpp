@@ -54,7 +54,7 @@ struct GameSettings {
   GamePerception perception = GamePerception::kModel;
   /// The candidate model: scene, centroid noise, misses (frame_rate_hz is the rig's). Its scene
   /// is the rendered images' scene too. Defaults: measured on the images (game_perception.hpp).
-  perception::SyntheticSourceSettings model = measuredCandidateModel();
+  perception::SyntheticSourceSettings model = measuredCandidateModel(perception::SyntheticScene::kPlain);
   /// Exposure middle → the frame's decision reaches the controller, s (an estimate: half the
   /// 4 ms exposure, read-out and transfer, detection and tracking, one camera period in all).
   double camera_latency_s = 0.02;

@@ -56,11 +56,11 @@ void checkOptions(const PlayOptions& options) {
   if (options.freeze_at_s && !(*options.freeze_at_s > 0.0 && *options.freeze_at_s <= 2.0)) {
     throw UsageError(fmt::format("--freeze-at: must be in (0, 2] s, got {}", *options.freeze_at_s));
   }
-  if (!(options.sigma_px > 0.0 && options.sigma_px <= 10.0)) {
-    throw UsageError(fmt::format("--sigma-px: must be in (0, 10], got {}", options.sigma_px));
+  if (options.sigma_px && !(*options.sigma_px > 0.0 && *options.sigma_px <= 10.0)) {
+    throw UsageError(fmt::format("--sigma-px: must be in (0, 10], got {}", *options.sigma_px));
   }
-  if (!(options.occlusion >= 0.0 && options.occlusion < 1.0)) {
-    throw UsageError(fmt::format("--occlusion: must be in [0, 1), got {}", options.occlusion));
+  if (options.occlusion && !(*options.occlusion >= 0.0 && *options.occlusion < 1.0)) {
+    throw UsageError(fmt::format("--occlusion: must be in [0, 1), got {}", *options.occlusion));
   }
   if (!(options.max_hit_sigma_m > 0.0 && options.max_hit_sigma_m <= 1.0)) {
     throw UsageError(fmt::format("--max-hit-sigma-m: must be in (0, 1], got {}", options.max_hit_sigma_m));
@@ -82,9 +82,10 @@ GameSettings gameSettings(const PlayOptions& options) {
   settings.loop.plant = plantVariantOptions(options.plant, options.seed);
   settings.loop.firmware = options.firmware == "sil" ? FirmwareLoop::kSil : FirmwareLoop::kIdeal;
   settings.perception = options.perception == "images" ? GamePerception::kImages : GamePerception::kModel;
-  settings.model.scene = options.scene == "clutter" ? perception::SyntheticScene::kClutter : perception::SyntheticScene::kPlain;
-  settings.model.centroid_sigma_px = options.sigma_px;
-  settings.model.occlusion_probability = options.occlusion;
+  settings.model = measuredCandidateModel(options.scene == "clutter" ? perception::SyntheticScene::kClutter
+                                                                     : perception::SyntheticScene::kPlain);
+  settings.model.centroid_sigma_px = options.sigma_px.value_or(settings.model.centroid_sigma_px);
+  settings.model.occlusion_probability = options.occlusion.value_or(settings.model.occlusion_probability);
   settings.camera_latency_s = options.camera_latency_s;
   settings.freeze_at_s = options.freeze_at_s;
   settings.max_hit_sigma_m = options.max_hit_sigma_m;
@@ -167,8 +168,8 @@ Summary playSummary(const PlayOptions& options, const ResolvedPlay& run, const s
   summary["firmware"] = options.firmware;
   summary["perception"] = options.perception;
   summary["scene"] = options.scene;
-  summary["sigma_px"] = options.sigma_px;
-  summary["occlusion"] = options.occlusion;
+  summary["sigma_px"] = run.settings.model.centroid_sigma_px;
+  summary["occlusion"] = run.settings.model.occlusion_probability;
   summary["camera_latency_s"] = options.camera_latency_s;
   summary["freeze_at_s"] = options.freeze_at_s ? nlohmann::ordered_json(*options.freeze_at_s) : nlohmann::ordered_json(nullptr);
   const nlohmann::ordered_json figures = gameFigures(outcomes, 1.0 / run.models.robot.cameras->frame_rate_Hz);
@@ -268,17 +269,19 @@ Subcommand addPlayCommand(CLI::App& parent) {
       ->type_name("SECONDS")
       ->check(finiteNumber());
   command
-      ->add_option("--sigma-px", options->sigma_px,
-                   fmt::format("candidate model: centroid noise per image coordinate, px (measured on the images: "
-                               "docs/game.md); default: {}",
-                               kMeasuredCentroidSigma_px))
+      ->add_option_function<double>(
+          "--sigma-px", [options](const double& value) { options->sigma_px = value; },
+          fmt::format("candidate model: centroid noise per image coordinate, px, in (0, 10]; default: the scene's, "
+                      "measured on the images (docs/game.md): {} plain, {} clutter",
+                      kMeasuredPlainModel.centroid_sigma_px, kMeasuredClutterModel.centroid_sigma_px))
       ->type_name("PX")
       ->check(finiteNumber());
   command
-      ->add_option("--occlusion", options->occlusion,
-                   fmt::format("candidate model: probability that an object is missed in one image in one frame "
-                               "(measured on the images: docs/game.md); default: {}",
-                               kMeasuredMissProbability))
+      ->add_option_function<double>(
+          "--occlusion", [options](const double& value) { options->occlusion = value; },
+          fmt::format("candidate model: probability that an object is missed in one image in one frame, in [0, 1); "
+                      "default: the scene's, measured on the images: {} plain, {} clutter",
+                      kMeasuredPlainModel.miss_probability, kMeasuredClutterModel.miss_probability))
       ->type_name("P")
       ->check(finiteNumber());
   command

@@ -17,7 +17,6 @@
 
 #include "command.hpp"
 #include "common_options.hpp"
-#include "game_perception.hpp"
 
 namespace doggy::experiments {
 
@@ -32,8 +31,8 @@ struct PlayOptions {
   std::string firmware = "ideal";
   double camera_latency_s = 0.02;
   std::optional<double> freeze_at_s;
-  double sigma_px = kMeasuredCentroidSigma_px;
-  double occlusion = kMeasuredMissProbability;
+  /// Empty: the scene's measured candidate model (game_perception.hpp).
+  std::optional<double> sigma_px, occlusion;
   double max_hit_sigma_m = 0.05;
   double min_update_lead_s = 0.04;
   int threads = 0;  ///< 0: every core

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "game_perception.hpp"
 #include "support/cli_fixture.hpp"
 
 namespace {
@@ -64,6 +65,16 @@ TEST_F(PlayCommand, AShortGameIsConsistentWithItsThrowsTable) {
   EXPECT_EQ(summary["divergences"].get<int>(), divergences);
   EXPECT_EQ(summary["divergences"].get<int>(), 0);
   EXPECT_EQ(summary["camera_period_misses"].get<int>(), misses);
+  // The candidate model: its measured defaults for the plain scene; it draws no images, so the
+  // image figures of perception_measured are null.
+  EXPECT_EQ(summary["perception"], "model");
+  EXPECT_DOUBLE_EQ(summary["sigma_px"].get<double>(), doggy::experiments::kMeasuredPlainModel.centroid_sigma_px);
+  EXPECT_DOUBLE_EQ(summary["occlusion"].get<double>(), doggy::experiments::kMeasuredPlainModel.miss_probability);
+  const nlohmann::json& measured = summary["perception_measured"];
+  EXPECT_GT(measured["frames"].get<int>(), 0);
+  EXPECT_EQ(measured["false_candidates_per_frame"].get<double>(), 0.0);  // the plain scene: the ball alone
+  EXPECT_TRUE(measured["ball_miss_rate"].is_null());
+  EXPECT_TRUE(measured["centroid_rms_x_px"].is_null());
 }
 
 TEST_F(PlayCommand, BadInputIsOneLineExitTwoAndNothingWritten) {
