@@ -249,7 +249,7 @@ Subcommand addPlayCommand(CLI::App& parent) {
   addChoiceOption(*command, "--perception", options->perception, {"model", "images"},
                   "model: the candidate model of robot/perception (the true ball and clutter projected into the "
                   "moving cameras with centroid noise and misses, then triangulated); images: every frame rendered "
-                  "with the moving cameras (--scene) and the image detector, about 100 times slower (default: model)");
+                  "with the moving cameras (--scene) and the image detector, 10-20 times slower (default: model)");
   addChoiceOption(*command, "--plant", options->plant, plantVariantNames(),
                   "simulated plant: nominal, bearing, coriolis, bearing+coriolis (as doggy bat); default: nominal");
   addChoiceOption(*command, "--firmware", options->firmware, {"ideal", "sil"},
