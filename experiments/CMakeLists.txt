@@ -75,12 +75,13 @@ doggy_add_stage(ball_tracking
   PUBLIC doggy::outputs doggy::inputs doggy::ball_task doggy::perception opencv_core opencv_videoio
   PRIVATE fmt::fmt opencv_imgproc)
 
-# The ball game in closed loop: throws seen by the moving cameras, tracked, planned into tasks
-# every camera frame, hit by the MPC on the plant, contact and rebound; throws.csv and the plots;
-# the game's video (the overlay painter and writer of ball_tracking).
+# The ball game in closed loop: throws seen by the moving cameras (the candidate model or rendered
+# images through the detector), tracked, planned into tasks every camera frame, hit by the MPC on
+# the plant, contact and rebound; throws.csv and the plots; the game's video (the overlay painter
+# and writer of ball_tracking).
 doggy_add_stage(ball_game
-  SOURCES ball_game/game_throw.cpp ball_game/game_outputs.cpp ball_game/game_run.cpp ball_game/open_campus.cpp
-          ball_game/game_video.cpp
+  SOURCES ball_game/game_throw.cpp ball_game/game_perception.cpp ball_game/game_outputs.cpp ball_game/game_run.cpp
+          ball_game/open_campus.cpp ball_game/game_video.cpp
   PUBLIC doggy::closed_loop doggy::outputs doggy::ball_task doggy::perception doggy::ball_tracking
   PRIVATE fmt::fmt opencv_imgcodecs opencv_imgproc)
 

@@ -61,11 +61,11 @@ void checkOptions(const PlayOptions& options) {
   if (options.freeze_at_s && !(*options.freeze_at_s > 0.0 && *options.freeze_at_s <= 2.0)) {
     throw UsageError(fmt::format("--freeze-at: must be in (0, 2] s, got {}", *options.freeze_at_s));
   }
-  if (!(options.sigma_px > 0.0 && options.sigma_px <= 10.0)) {
-    throw UsageError(fmt::format("--sigma-px: must be in (0, 10], got {}", options.sigma_px));
+  if (options.sigma_px && !(*options.sigma_px > 0.0 && *options.sigma_px <= 10.0)) {
+    throw UsageError(fmt::format("--sigma-px: must be in (0, 10], got {}", *options.sigma_px));
   }
-  if (!(options.occlusion >= 0.0 && options.occlusion < 1.0)) {
-    throw UsageError(fmt::format("--occlusion: must be in [0, 1), got {}", options.occlusion));
+  if (options.occlusion && !(*options.occlusion >= 0.0 && *options.occlusion < 1.0)) {
+    throw UsageError(fmt::format("--occlusion: must be in [0, 1), got {}", *options.occlusion));
   }
   if (!(options.max_hit_sigma_m > 0.0 && options.max_hit_sigma_m <= 1.0)) {
     throw UsageError(fmt::format("--max-hit-sigma-m: must be in (0, 1], got {}", options.max_hit_sigma_m));
@@ -121,9 +121,11 @@ GameSettings gameSettings(const PlayOptions& options) {
   settings.loop.solver = options.solver;
   settings.loop.plant = plantVariantOptions(options.plant, options.seed);
   settings.loop.firmware = options.firmware == "sil" ? FirmwareLoop::kSil : FirmwareLoop::kIdeal;
-  settings.model.scene = options.scene == "clutter" ? perception::SyntheticScene::kClutter : perception::SyntheticScene::kPlain;
-  settings.model.centroid_sigma_px = options.sigma_px;
-  settings.model.occlusion_probability = options.occlusion;
+  settings.perception = options.perception == "images" ? GamePerception::kImages : GamePerception::kModel;
+  settings.model = measuredCandidateModel(options.scene == "clutter" ? perception::SyntheticScene::kClutter
+                                                                     : perception::SyntheticScene::kPlain);
+  settings.model.centroid_sigma_px = options.sigma_px.value_or(settings.model.centroid_sigma_px);
+  settings.model.occlusion_probability = options.occlusion.value_or(settings.model.occlusion_probability);
   settings.camera_latency_s = options.camera_latency_s;
   settings.freeze_at_s = options.freeze_at_s;
   settings.max_hit_sigma_m = options.max_hit_sigma_m;
@@ -205,12 +207,13 @@ Summary playSummary(const PlayOptions& options, const ResolvedPlay& run, const s
   summary["firmware"] = options.firmware;
   summary["perception"] = options.perception;
   summary["scene"] = options.scene;
-  summary["sigma_px"] = options.sigma_px;
-  summary["occlusion"] = options.occlusion;
+  summary["sigma_px"] = run.settings.model.centroid_sigma_px;
+  summary["occlusion"] = run.settings.model.occlusion_probability;
   summary["camera_latency_s"] = options.camera_latency_s;
   summary["freeze_at_s"] = options.freeze_at_s ? nlohmann::ordered_json(*options.freeze_at_s) : nlohmann::ordered_json(nullptr);
   const nlohmann::ordered_json figures = gameFigures(outcomes, 1.0 / run.models.robot.cameras->frame_rate_Hz);
   for (auto it = figures.begin(); it != figures.end(); ++it) summary[it.key()] = it.value();
+  summary["perception_measured"] = perceptionMeasured(outcomes, run.settings.perception == GamePerception::kImages);
   summary["threads"] = run.threads;
   summary["wall_time_s"] = wall_s;
   summary["throws_per_minute"] = wall_s > 0.0 ? 60.0 * static_cast<double>(outcomes.size()) / wall_s : 0.0;
@@ -332,9 +335,10 @@ Subcommand addPlayCommand(CLI::App& parent) {
   addChoiceOption(*command, "--scene", options->scene, {"plain", "clutter"},
                   "plain: the ball alone; clutter: leaves, the thrower's head and static round objects (default: "
                   "plain)");
-  addChoiceOption(*command, "--perception", options->perception, {"model"},
+  addChoiceOption(*command, "--perception", options->perception, {"model", "images"},
                   "model: the candidate model of robot/perception (the true ball and clutter projected into the "
-                  "moving cameras with centroid noise and misses, then triangulated) (default: model)");
+                  "moving cameras with centroid noise and misses, then triangulated); images: every frame rendered "
+                  "with the moving cameras (--scene) and the image detector, 10-20 times slower (default: model)");
   addChoiceOption(*command, "--plant", options->plant, plantVariantNames(),
                   "simulated plant: nominal, bearing, coriolis, bearing+coriolis (as doggy bat); default: nominal");
   addChoiceOption(*command, "--firmware", options->firmware, {"ideal", "sil"},
@@ -353,11 +357,20 @@ Subcommand addPlayCommand(CLI::App& parent) {
           "stop re-planning this long before the hit, s, in (0, 2] (the ablation); default: re-plan at every frame")
       ->type_name("SECONDS")
       ->check(finiteNumber());
-  command->add_option("--sigma-px", options->sigma_px, "candidate model: centroid noise per image coordinate, px; default: 0.2")
+  command
+      ->add_option_function<double>(
+          "--sigma-px", [options](const double& value) { options->sigma_px = value; },
+          fmt::format("candidate model: centroid noise per image coordinate, px, in (0, 10]; default: the scene's, "
+                      "measured on the images (docs/game.md): {} plain, {} clutter",
+                      kMeasuredPlainModel.centroid_sigma_px, kMeasuredClutterModel.centroid_sigma_px))
       ->type_name("PX")
       ->check(finiteNumber());
-  command->add_option("--occlusion", options->occlusion,
-                      "candidate model: probability that an object is missed in one image in one frame; default: 0.05")
+  command
+      ->add_option_function<double>(
+          "--occlusion", [options](const double& value) { options->occlusion = value; },
+          fmt::format("candidate model: probability that an object is missed in one image in one frame, in [0, 1); "
+                      "default: the scene's, measured on the images: {} plain, {} clutter",
+                      kMeasuredPlainModel.miss_probability, kMeasuredClutterModel.miss_probability))
       ->type_name("P")
       ->check(finiteNumber());
   command
