@@ -5,6 +5,8 @@
 
 #include <fmt/format.h>
 
+#include "game_perception.hpp"
+
 namespace doggy::experiments {
 namespace {
 
@@ -35,7 +37,8 @@ OpenCampusScenario openCampusScenario(const ball::BallParameters& shipped, const
   throws.release_height_m = kReleaseHeight_m;
   throws.flight_time_s = kFlightTime_s;
   throws.aimed_fraction = kAimedFraction;
-  scenario.game.model.scene = perception::SyntheticScene::kClutter;
+  // The clutter scene, with the candidate model measured on its rendered images.
+  scenario.game.model = measuredCandidateModel(perception::SyntheticScene::kClutter);
   return scenario;
 }
 
