@@ -49,7 +49,7 @@ nlohmann::ordered_json perceptionMeasured(const std::vector<ThrowOutcome>& outco
 
 std::vector<std::string> gameThrowColumns() {
   return {"solver", "throw", "thrower_x_m", "thrower_y_m", "thrower_z_m", "aimed", "reachable", "true_status", "tracked",
-          "tasks_issued", "touched", "hit", "rest_yaw_rad", "contact_time_s", "contact_offset_m", "head_speed_at_contact_mps", "landed",
+          "tasks_issued", "false_tracks", "tasks_from_clutter", "touched", "hit", "rest_yaw_rad", "contact_time_s", "contact_offset_m", "head_speed_at_contact_mps", "landed",
           "landing_x_m", "landing_y_m", "landing_z_m", "landing_error_m", "solves", "failed_solves",
           "refused_policies", "camera_period_misses", "worst_solve_time_s", "divergence", "joint_limit_excess_rad",
           "returned_to_rest", "run_status", "wall_time_s"};
@@ -58,7 +58,8 @@ std::vector<std::string> gameThrowColumns() {
 void writeGameThrowRow(CsvWriter& csv, const ThrowOutcome& o) {
   const Eigen::Vector3d nan3 = Eigen::Vector3d::Constant(kNaN);
   csv.addText(o.solver).add(static_cast<std::int64_t>(o.index)).add(o.thrower_m).add(flag(o.aimed)).add(flag(o.reachable));
-  csv.addText(o.true_status).add(flag(o.tracked)).add(static_cast<std::int64_t>(o.tasks_issued)).add(flag(o.touched));
+  csv.addText(o.true_status).add(flag(o.tracked)).add(static_cast<std::int64_t>(o.tasks_issued));
+  csv.add(static_cast<std::int64_t>(o.false_tracks)).add(static_cast<std::int64_t>(o.tasks_from_clutter)).add(flag(o.touched));
   csv.add(flag(o.hit)).add(o.rest_yaw_rad);
   csv.add(o.touched ? o.contact_time_s : kNaN).add(o.hit ? o.contact_offset_m : kNaN);
   csv.add(o.touched ? o.head_speed_at_contact_mps : kNaN).add(flag(o.landed));
@@ -73,6 +74,7 @@ void writeGameThrowRow(CsvWriter& csv, const ThrowOutcome& o) {
 }
 
 nlohmann::ordered_json gameFigures(const std::vector<ThrowOutcome>& outcomes, double camera_period_s) {
+  int false_tracks = 0, clutter_tasks = 0, clutter_throws = 0;
   int touches = 0, reachable = 0, hits = 0, reachable_hits = 0, unreachable_hits = 0, within = 0, divergences = 0, misses = 0,
       solves = 0, refused = 0, failed = 0, tracked = 0, returned = 0, landed = 0;
   std::vector<double> landing_errors, solve_times, offsets;
@@ -84,6 +86,9 @@ nlohmann::ordered_json gameFigures(const std::vector<ThrowOutcome>& outcomes, do
     reachable += o.reachable ? 1 : 0;
     hits += o.hit ? 1 : 0;
     touches += o.touched ? 1 : 0;
+    false_tracks += o.false_tracks;
+    clutter_tasks += o.tasks_from_clutter;
+    clutter_throws += o.tasks_from_clutter > 0 ? 1 : 0;
     reachable_hits += o.hit && o.reachable ? 1 : 0;
     unreachable_hits += o.hit && !o.reachable ? 1 : 0;
     tracked += o.reachable && o.tracked ? 1 : 0;
@@ -110,6 +115,9 @@ nlohmann::ordered_json gameFigures(const std::vector<ThrowOutcome>& outcomes, do
   json["hits_of_unreachable"] = unreachable_hits;
   json["hit_rate"] = share(reachable_hits, reachable);
   json["tracked_rate"] = share(tracked, reachable);
+  json["false_tracks_per_100_throws"] = outcomes.empty() ? kNaN : 100.0 * false_tracks / static_cast<double>(outcomes.size());
+  json["tasks_from_clutter"] = clutter_tasks;
+  json["throws_moved_by_clutter"] = clutter_throws;
   json["landed_hits"] = landed;
   json["landing_within_0_5m_rate"] = share(within, hits);
   json["median_landing_error_m"] = quantileOf(landing_errors, 0.5);

@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
+#include <map>
+#include <set>
 #include <limits>
 #include <random>
 #include <stdexcept>
@@ -98,6 +100,8 @@ class ThrowGame {
     outcome.frames = frames_;
     outcome.tracked = tracked_;
     outcome.tasks_issued = tasks_issued_;
+    outcome.false_tracks = static_cast<int>(false_tracks_.size());
+    outcome.tasks_from_clutter = tasks_from_clutter_;
     outcome.perception = images_ ? images_->tally() : model_tally_;
     outcome.touched = contact_.has_value();
     outcome.hit = contact_.has_value() && contact_task_.has_value();
@@ -175,6 +179,7 @@ class ThrowGame {
     const perception::StereoPose poses = kinematics_.cameraPoses(sample.state[kLinkQ], bearing);
     const perception::StereoFrame frame = perceive(time_s, sample, poses);
     tracker_.process(frame);
+    labelTracks(frame);
     const perception::Track* chosen = tracker_.chosen();
     const Eigen::Vector3d target_m = chosen != nullptr ? chosen->start_position_m : thrown_.return_target_m;
     const ball_task::TaskIssuer& issuer = pursued_ ? update_issuer_ : issuer_;
@@ -193,7 +198,35 @@ class ThrowGame {
     }
     if (chosen != nullptr && chosen->status == perception::TrackStatus::kConfirmed) tracked_ = true;
     if (task.decision == ball_task::TaskDecision::kIssued) ++tasks_issued_;
+    if (task.decision == ball_task::TaskDecision::kIssued && !onBall(chosen->id)) ++tasks_from_clutter_;
     pending_.push_back({k + latency_samples_, k, std::move(task)});
+  }
+
+  /// Which tracks follow the ball: a candidate is the ball's when it lies within 0.1 m of the
+  /// true ball or inside its own triangulation covariance's 99.9 % ellipsoid about it (far throws
+  /// triangulate decimetres off along the depth); a track is on the ball while at least 80 % of
+  /// its candidates were. A confirmed track that is not is a false track (a leaf, a head, a ghost
+  /// pairing taken for a ball).
+  void labelTracks(const perception::StereoFrame& frame) {
+    constexpr double kBallDistance_m = 0.1, kChiSquare3_999 = 16.27, kOnBallShare = 0.8;
+    for (const perception::Track& track : tracker_.tracks()) {
+      if (track.candidate < 0) continue;
+      const perception::StereoCandidate& c = frame.candidates[static_cast<std::size_t>(track.candidate)];
+      const Eigen::Vector3d d = c.position_W_m - ball_.position_m;
+      const bool ball = d.norm() <= kBallDistance_m || d.dot(c.covariance_m2.ldlt().solve(d)) <= kChiSquare3_999;
+      auto& [ball_hits, other] = track_labels_[track.id];
+      (ball ? ball_hits : other) += 1;
+    }
+    for (const perception::Track& track : tracker_.tracks()) {
+      const auto& [ball_hits, other] = track_labels_[track.id];
+      if (track.status == perception::TrackStatus::kConfirmed && ball_hits < kOnBallShare * (ball_hits + other)) {
+        false_tracks_.insert(track.id);
+      }
+    }
+  }
+  bool onBall(int id) const {
+    const auto it = track_labels_.find(id);
+    return it != track_labels_.end() && false_tracks_.count(id) == 0 && it->second.first > 0;
   }
 
   /// A decision that reached the controller: the newest issued task replaces the pursued one,
@@ -242,6 +275,9 @@ class ThrowGame {
   std::vector<GameFrame> frames_;
   bool tracked_ = false;
   int tasks_issued_ = 0;
+  int tasks_from_clutter_ = 0;
+  std::map<int, std::pair<int, int>> track_labels_;  ///< track id → (ball candidates, others)
+  std::set<int> false_tracks_;
 };
 
 /// The pose the robot waits in for a throw: facing the thrower (the yaw turned towards the release

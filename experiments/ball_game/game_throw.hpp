@@ -97,6 +97,8 @@ struct ThrowOutcome {
   std::string true_status;         ///< that plan's status
   bool tracked = false;            ///< a confirmed track on the ball before the contact
   int tasks_issued = 0;            ///< frames whose decision was an issued task
+  int false_tracks = 0;            ///< confirmed tracks not on the ball (leaves, heads, ghosts)
+  int tasks_from_clutter = 0;      ///< issued tasks whose track was not on the ball
   bool touched = false;            ///< ball and head touched
   /// touched while the controller pursued a task (a ball that meets the waiting head is only
   /// touched: its rebound goes anywhere)

@@ -70,9 +70,11 @@ std::string openCampusReport(const OpenCampusScenario& scenario, const nlohmann:
       number(figures, "landing_within_0_5m_rate"), number(figures, "median_landing_error_m"),
       number(figures, "p90_landing_error_m"));
   report += fmt::format(
-      "| \"leaves were sometimes recognized as valid trajectories, leading to a motion of the robot\" | the "
-      "tracker's physics check rejects the leaves: tracked rate {:.3f} of reachable throws |\n",
-      number(figures, "tracked_rate"));
+      "| \"leaves were sometimes recognized as valid trajectories, leading to a motion of the robot\" | {:.1f} false "
+      "tracks (leaves, the thrower's head, ghost pairings confirmed as balls) per 100 throws; {} tasks issued "
+      "from them, in {} throws; the ball itself tracked in {:.3f} of the reachable throws |\n",
+      number(figures, "false_tracks_per_100_throws"), figures.at("tasks_from_clutter").get<int>(),
+      figures.at("throws_moved_by_clutter").get<int>(), number(figures, "tracked_rate"));
   report += fmt::format(
       "| \"The robot ran for 7 hours\" | {} throws, {} divergences (a joint out of its range, a runaway command), "
       "{} failed and {} refused solves; the robot back at rest after {:.3f} of the throws |\n",
