@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "doggy/ball_task/ball_task.hpp"
+#include "json_summary.hpp"
 #include "doggy/ball_task/tracked_task.hpp"
 
 namespace doggy::experiments {
@@ -18,11 +19,6 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // The prediction-error plot's bins of time before impact.
 constexpr double kPlotBin_s = 0.02, kPlotSpan_s = 0.8;
 
-/// The q-quantile (element at q (n − 1) rounded down of the sorted values); NaN if empty.
-double quantileOf(std::vector<double> values, double q) {
-  std::sort(values.begin(), values.end());
-  return values.empty() ? kNaN : values[static_cast<std::size_t>(q * static_cast<double>(values.size() - 1))];
-}
 
 double share(int part, int whole) { return whole > 0 ? static_cast<double>(part) / whole : kNaN; }
 
@@ -120,15 +116,15 @@ nlohmann::ordered_json gameFigures(const std::vector<ThrowOutcome>& outcomes, do
   json["throws_moved_by_clutter"] = clutter_throws;
   json["landed_hits"] = landed;
   json["landing_within_0_5m_rate"] = share(within, hits);
-  json["median_landing_error_m"] = quantileOf(landing_errors, 0.5);
-  json["p90_landing_error_m"] = quantileOf(landing_errors, 0.9);
-  json["median_contact_offset_m"] = quantileOf(offsets, 0.5);
+  json["median_landing_error_m"] = lowerQuantile(landing_errors, 0.5);
+  json["p90_landing_error_m"] = lowerQuantile(landing_errors, 0.9);
+  json["median_contact_offset_m"] = lowerQuantile(offsets, 0.5);
   json["divergences"] = divergences;
   json["solves"] = solves;
   json["failed_solves"] = failed;
   json["refused_policies"] = refused;
-  json["solve_time_median_s"] = quantileOf(solve_times, 0.5);
-  json["solve_time_p99_s"] = quantileOf(solve_times, 0.99);
+  json["solve_time_median_s"] = lowerQuantile(solve_times, 0.5);
+  json["solve_time_p99_s"] = lowerQuantile(solve_times, 0.99);
   json["solve_time_max_s"] = solve_times.empty() ? kNaN : *std::max_element(solve_times.begin(), solve_times.end());
   json["camera_period_s"] = camera_period_s;
   json["camera_period_misses"] = misses;
@@ -154,7 +150,7 @@ void writeSolverRow(CsvWriter& csv, const std::string& solver, std::optional<dou
   csv.addText(solver).add(deadline_s.value_or(kNaN)).add(static_cast<std::int64_t>(outcomes.size()));
   csv.add(static_cast<std::int64_t>(figures.at("reachable_throws").get<int>())).add(number("hit_rate"));
   csv.add(number("landing_within_0_5m_rate")).add(number("median_landing_error_m"));
-  csv.add(quantileOf(solve_times, 0.5)).add(quantileOf(solve_times, 0.9)).add(quantileOf(solve_times, 0.99));
+  csv.add(lowerQuantile(solve_times, 0.5)).add(lowerQuantile(solve_times, 0.9)).add(lowerQuantile(solve_times, 0.99));
   csv.add(number("solve_time_max_s"));
   for (const char* key : {"camera_period_misses", "failed_solves", "refused_policies", "divergences"}) {
     csv.add(static_cast<std::int64_t>(figures.at(key).get<int>()));
@@ -236,7 +232,7 @@ PlotData gamePredictionErrorData(const std::vector<ThrowOutcome>& outcomes) {
   }
   PlotData data({"time_before_impact_s", "median_m", "p95_m", "frames"});
   for (const auto& [bin, errors] : binned) {
-    data.addRow({(bin + 0.5) * kPlotBin_s, quantileOf(errors, 0.5), quantileOf(errors, 0.95),
+    data.addRow({(bin + 0.5) * kPlotBin_s, lowerQuantile(errors, 0.5), lowerQuantile(errors, 0.95),
                  static_cast<double>(errors.size())});
   }
   return data;

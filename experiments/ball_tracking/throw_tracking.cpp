@@ -15,6 +15,7 @@
 #include "doggy/perception/detection.hpp"
 #include "doggy/perception/scene_renderer.hpp"
 #include "doggy/perception/synthetic_candidates.hpp"
+#include "json_summary.hpp"
 
 namespace doggy::experiments {
 namespace {
@@ -160,15 +161,10 @@ struct ThrowScore {
 };
 
 nlohmann::ordered_json spread(const std::vector<double>& values) {
-  return {{"median", quantile(values, 0.5)}, {"p95", quantile(values, 0.95)}, {"count", values.size()}};
+  return {{"median", lowerQuantile(values, 0.5)}, {"p95", lowerQuantile(values, 0.95)}, {"count", values.size()}};
 }
 
 }  // namespace
-
-double quantile(std::vector<double> values, double q) {
-  std::sort(values.begin(), values.end());
-  return values.empty() ? kNaN : values[static_cast<std::size_t>(q * static_cast<double>(values.size() - 1))];
-}
 
 ThrowTracking::ThrowTracking(TrackingModels models, ThrowTrackingSettings settings)
     : models_(std::move(models)),
@@ -282,8 +278,8 @@ PlotData predictionErrorData(const TrackingFigures& f) {
       const auto it = m.find(bin);
       return it == m.end() ? std::vector<double>{} : it->second;
     };
-    data.addRow({(bin + 0.5) * kPlotBin_s, quantile(values(f.binned), 0.5), quantile(values(f.binned), 0.95),
-                 quantile(values(f.nodrag_binned), 0.5), quantile(values(f.nodrag_binned), 0.95)});
+    data.addRow({(bin + 0.5) * kPlotBin_s, lowerQuantile(values(f.binned), 0.5), lowerQuantile(values(f.binned), 0.95),
+                 lowerQuantile(values(f.nodrag_binned), 0.5), lowerQuantile(values(f.nodrag_binned), 0.95)});
   }
   return data;
 }

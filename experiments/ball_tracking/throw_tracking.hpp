@@ -82,9 +82,6 @@ class ThrowTracking {
 /// Adds summary.json's figures of a run to `summary`: tracked_rate … decisions (docs/perception.md lists them).
 void addTrackingFigures(nlohmann::ordered_json& summary, const TrackingFigures& figures);
 
-/// The q-quantile (element at q (n − 1) rounded down of the sorted values); NaN if empty.
-double quantile(std::vector<double> values, double q);
-
 /// prediction_error.png: median and p95 hit point error against the time before impact, with c_d
 /// estimated and without drag.
 PlotData predictionErrorData(const TrackingFigures& figures);

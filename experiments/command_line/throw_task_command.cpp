@@ -118,11 +118,6 @@ void writeRow(CsvWriter& csv, const ball::Throw& t, const ball_task::HitPlan& pl
   csv.endRow();
 }
 
-/// The q-quantile of `values` (sorted here): the element at q (n − 1) rounded down; NaN if empty.
-double quantile(std::vector<double> values, double q) {
-  std::sort(values.begin(), values.end());
-  return values.empty() ? kNotDefined : values[static_cast<std::size_t>(q * static_cast<double>(values.size() - 1))];
-}
 
 /// What the issued tasks add up to.
 struct TaskFigures {
@@ -150,14 +145,14 @@ Summary makeSummary(const ThrowTaskOptions& options, const ResolvedThrowTask& ru
   summary["tasks"] = tasks.landing_errors_m.size();
   summary["aimed_tasks"] = tasks.aimed_tasks;
   summary["aimed_task_rate"] = aimed > 0 ? static_cast<double>(tasks.aimed_tasks) / aimed : kNotDefined;
-  summary["landing_error_median_m"] = quantile(tasks.landing_errors_m, 0.5);
-  summary["landing_error_p95_m"] = quantile(tasks.landing_errors_m, 0.95);
-  summary["landing_error_max_m"] = quantile(tasks.landing_errors_m, 1.0);
-  summary["head_speed_min_mps"] = quantile(tasks.head_speeds_mps, 0.0);
-  summary["head_speed_median_mps"] = quantile(tasks.head_speeds_mps, 0.5);
-  summary["head_speed_p95_mps"] = quantile(tasks.head_speeds_mps, 0.95);
-  summary["head_speed_max_mps"] = quantile(tasks.head_speeds_mps, 1.0);
-  summary["too_slow_needed_speed_median_mps"] = quantile(tasks.needed_speeds_mps, 0.5);
+  summary["landing_error_median_m"] = lowerQuantile(tasks.landing_errors_m, 0.5);
+  summary["landing_error_p95_m"] = lowerQuantile(tasks.landing_errors_m, 0.95);
+  summary["landing_error_max_m"] = lowerQuantile(tasks.landing_errors_m, 1.0);
+  summary["head_speed_min_mps"] = lowerQuantile(tasks.head_speeds_mps, 0.0);
+  summary["head_speed_median_mps"] = lowerQuantile(tasks.head_speeds_mps, 0.5);
+  summary["head_speed_p95_mps"] = lowerQuantile(tasks.head_speeds_mps, 0.95);
+  summary["head_speed_max_mps"] = lowerQuantile(tasks.head_speeds_mps, 1.0);
+  summary["too_slow_needed_speed_median_mps"] = lowerQuantile(tasks.needed_speeds_mps, 0.5);
   summary["status"] = "ok";
   return summary;
 }

@@ -191,7 +191,7 @@ int trackThrows(const TrackOptions& options, const ResolvedTrack& run, spdlog::l
   log.info("track: {} throws, tracked rate {:.3f}, {:.1f} false tracks per 100 throws, hit point error at 300 ms "
            "median {:.4f} m; wrote {} in {:.2f} s",
            options.throws, summary["tracked_rate"].get<double>(), summary["false_tracks_per_100_throws"].get<double>(),
-           quantile(figures.point_errors_m, 0.5), out.path().string(), secondsSince(started));
+           lowerQuantile(figures.point_errors_m, 0.5), out.path().string(), secondsSince(started));
   return kExitOk;
 }
 

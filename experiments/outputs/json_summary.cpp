@@ -1,5 +1,8 @@
 #include "json_summary.hpp"
 
+#include <algorithm>
+#include <limits>
+
 namespace doggy::experiments {
 
 void writeSummary(const OutputDirectory& dir, const Summary& summary, std::string_view name) {
@@ -8,6 +11,12 @@ void writeSummary(const OutputDirectory& dir, const Summary& summary, std::strin
   std::string text = summary.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
   text += '\n';
   dir.writeFile(name, text);
+}
+
+double lowerQuantile(std::vector<double> values, double q) {
+  std::sort(values.begin(), values.end());
+  return values.empty() ? std::numeric_limits<double>::quiet_NaN()
+                        : values[static_cast<std::size_t>(q * static_cast<double>(values.size() - 1))];
 }
 
 }  // namespace doggy::experiments
