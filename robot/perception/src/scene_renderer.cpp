@@ -728,6 +728,9 @@ std::array<CameraPath, 2> cameraPaths(const RigKinematics& kinematics, const Rig
                                   motion.bearing_rad + dt * motion.bearing_rate_rad_per_s);
   };
   const StereoPose mid = posesAt(0.0), before = posesAt(-kStep_s), after = posesAt(kStep_s);
+  // A still rig stays still: central differences of equal poses leave round-off (1e-16 rad),
+  // which would send every still frame through the moving-camera background.
+  const bool still = motion.yaw_rate_rad_per_s == 0.0 && motion.bearing_rate_rad_per_s.isZero();
   std::array<CameraPath, 2> paths;
   for (int camera = 0; camera < 2; ++camera) {
     const auto pick = [camera](const StereoPose& p) -> const Eigen::Isometry3d& {
@@ -736,6 +739,7 @@ std::array<CameraPath, 2> cameraPaths(const RigKinematics& kinematics, const Rig
     CameraPath& path = paths[static_cast<std::size_t>(camera)];
     path.world_from_camera_mid = pick(mid);
     path.mid_time_s = mid_time_s;
+    if (still) continue;
     const Eigen::AngleAxisd turn(pick(after).linear() * pick(before).linear().transpose());
     path.angular_velocity_W_rad_per_s = turn.angle() / (2.0 * kStep_s) * turn.axis();
     path.velocity_W_m_per_s = (pick(after).translation() - pick(before).translation()) / (2.0 * kStep_s);
