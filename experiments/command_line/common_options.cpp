@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "doggy/ball/ball_parameters.hpp"
+#include "doggy/problems/batting_problem.hpp"
 #include "doggy/robot/csv_text.hpp"
 
 namespace doggy::experiments {
@@ -49,6 +50,13 @@ void addBallOption(CLI::App& command, std::filesystem::path& ball_file) {
   command
       .add_option("--ball", ball_file,
                   fmt::format("ball file (ball, impact, throws, hitting); default: {}", ball::defaultBallFile().string()))
+      ->type_name("FILE");
+}
+
+void addBattingConfigOption(CLI::App& command, std::filesystem::path& config_file, const std::string& use) {
+  command
+      .add_option("--config", config_file,
+                  fmt::format("batting config ({}); default: {}", use, problems::defaultBattingConfigFile().string()))
       ->type_name("FILE");
 }
 

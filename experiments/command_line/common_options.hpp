@@ -37,6 +37,10 @@ void addParamsOption(CLI::App& command, std::filesystem::path& params_file);
 /// Declares --ball FILE (the ball file of robot/ball) with its default, for the ball commands.
 void addBallOption(CLI::App& command, std::filesystem::path& ball_file);
 
+/// Declares --config FILE (a batting config, problems/batting.yaml's layout) with its default;
+/// `use` says what the command takes from it, e.g. "horizon, cost weights".
+void addBattingConfigOption(CLI::App& command, std::filesystem::path& config_file, const std::string& use);
+
 /// Loads --params. Throws robot::ParameterError (one line naming the file and key).
 robot::RobotParameters loadCommonParameters(const CommonOptions& options);
 

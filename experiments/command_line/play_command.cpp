@@ -394,11 +394,7 @@ Subcommand addPlayCommand(CLI::App& parent) {
           "view, the throws in order (docs/game.md); default: no video")
       ->type_name("NAME.mp4");
   addBallOption(*command, options->ball_file);
-  command
-      ->add_option("--config", options->config_file,
-                   fmt::format("batting config (horizon, cost weights); default: {}",
-                               problems::defaultBattingConfigFile().string()))
-      ->type_name("FILE");
+  addBattingConfigOption(*command, options->config_file, "horizon, cost weights");
   command->footer(
       "The same options give the same throws.csv and figures (but the times).\n"
       "Exit status: 0 success; 1 an output or a plot could not be written; 2 bad option value, a folder that cannot "

@@ -210,11 +210,7 @@ Subcommand addThrowTaskCommand(CLI::App& parent) {
                    fmt::format("number of throws, in [1, {}]; default: {}", kMaxThrows, options->throws))
       ->type_name("N");
   addBallOption(*command, options->ball_file);
-  command
-      ->add_option("--config", options->config_file,
-                   fmt::format("batting config whose horizon and tolerances every task must satisfy; default: {}",
-                               problems::defaultBattingConfigFile().string()))
-      ->type_name("FILE");
+  addBattingConfigOption(*command, options->config_file, "whose horizon and tolerances every task must satisfy");
   command->footer(
       "Exit status: 0 success; 1 an output could not be written; 2 bad option value, a folder that cannot be "
       "written, bad ball file (or throw ranges that admit no throw), parameter file or batting config "

@@ -291,11 +291,7 @@ Subcommand addTrackCommand(CLI::App& parent) {
                     "also write overlay.mp4: the left images with detections, candidates, tracks and the predicted "
                     "flight and hit drawn (needs images: --detections images or --left/--right)");
   addBallOption(*command, options->ball_file);
-  command
-      ->add_option("--config", options->config_file,
-                   fmt::format("batting config whose horizon and tolerances every task must satisfy; default: {}",
-                               problems::defaultBattingConfigFile().string()))
-      ->type_name("FILE");
+  addBattingConfigOption(*command, options->config_file, "whose horizon and tolerances every task must satisfy");
   command->footer(
       "Exit status: 0 success; 1 an output or the plot could not be written; 2 bad option value, a folder that "
       "cannot be written, bad ball file, parameter file (or one without cameras), batting config, unreadable or "

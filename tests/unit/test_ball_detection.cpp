@@ -22,24 +22,13 @@
 #include "doggy/perception/stereo_matching.hpp"
 #include "doggy/perception/triangulation.hpp"
 #include "doggy/robot/parameters.hpp"
+#include "support/perception_fixtures.hpp"
 
 namespace doggy::perception {
 namespace {
 
-const robot::RobotParameters& shipped() {
-  static const robot::RobotParameters parameters = robot::loadParameters(robot::defaultParameterFile());
-  return parameters;
-}
-
-const ball::BallParameters& shippedBall() {
-  static const ball::BallParameters ball = ball::loadBallParameters(ball::defaultBallFile());
-  return ball;
-}
-
-SceneRenderer makeRenderer(std::uint64_t seed, SceneKind scene, SceneSettings settings = {}) {
-  const ball::Throw thrown = ball::ThrowGenerator(shippedBall(), shipped()).generate(seed, 0);
-  return SceneRenderer(shipped(), shippedBall(), thrown.release, thrown.flight_time_s, scene, seed, settings);
-}
+using test::makeRenderer;
+using test::shippedBall;
 
 /// Coverage moments: area, centroid, covariance.
 struct Moments {
@@ -79,7 +68,7 @@ TEST(SceneRenderer, BallImageHasTheProjectedCentreAndRadius) {
   int checked = 0;
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {
     SceneRenderer renderer = makeRenderer(seed, SceneKind::kPlain, settings);
-    const StereoPose poses = RigKinematics(shipped()).cameraPoses(0.0, Eigen::Vector2d::Zero());
+    const StereoPose poses = RigKinematics(test::shippedParameters()).cameraPoses(0.0, Eigen::Vector2d::Zero());
     for (int index = 0; index < renderer.frameCount(); index += 3) {
       const FrameTruth truth = renderer.truth(index, poses);
       const auto [left, right] = renderer.ballCoverage(index, poses);
@@ -116,8 +105,8 @@ TEST(SceneRenderer, MotionBlurStretchesTheBallAlongItsImageVelocity) {
   blurred_settings.supersampling = 8;
   SceneSettings sharp_settings = blurred_settings;
   sharp_settings.sub_exposures = 1;
-  const StereoPose poses = RigKinematics(shipped()).cameraPoses(0.0, Eigen::Vector2d::Zero());
-  const double exposure_s = shipped().cameras->exposure_s;
+  const StereoPose poses = RigKinematics(test::shippedParameters()).cameraPoses(0.0, Eigen::Vector2d::Zero());
+  const double exposure_s = test::shippedParameters().cameras->exposure_s;
   int checked = 0;
   double worst = 0.0;
   for (std::uint64_t seed = 1; seed <= 4; ++seed) {
@@ -199,7 +188,7 @@ ThrowScore scoreThrows(SceneKind scene, std::uint64_t first_seed, int throws) {
   ThrowScore score;
   for (std::uint64_t seed = first_seed; seed < first_seed + static_cast<std::uint64_t>(throws); ++seed) {
     SceneRenderer renderer = makeRenderer(seed, scene);
-    Detector detector(shipped(), shippedBall());
+    Detector detector(test::shippedParameters(), shippedBall());
     for (int index = 0; index < renderer.frameCount(); ++index) {
       const RenderedFrame frame = renderer.renderFrame(index);
       const StereoFrame stereo = detector.detect(frame.left, frame.right, frame.poses, index, frame.truth.time_s);
@@ -261,7 +250,7 @@ TEST(Detector, LeavesGiveImageDetectionsButFewStereoCandidates) {
 TEST(Triangulation, ErrorAtThreeMetresWithCentroidNoise) {
   // Points 2.5–3.5 m in front of the rig, their true pixels with 0.3 px of noise per coordinate:
   // the RMS 3D error, against the covariance's prediction.
-  const StereoPose rig = RigKinematics(shipped()).cameraPoses(0.0, Eigen::Vector2d::Zero());
+  const StereoPose rig = RigKinematics(test::shippedParameters()).cameraPoses(0.0, Eigen::Vector2d::Zero());
   std::mt19937_64 engine(7);
   std::normal_distribution<double> noise(0.0, 0.3);
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);
@@ -285,7 +274,7 @@ TEST(Triangulation, ErrorAtThreeMetresWithCentroidNoise) {
 }
 
 TEST(StereoMatching, GatesRefuseWrongPairs) {
-  const StereoPose rig = RigKinematics(shipped()).cameraPoses(0.0, Eigen::Vector2d::Zero());
+  const StereoPose rig = RigKinematics(test::shippedParameters()).cameraPoses(0.0, Eigen::Vector2d::Zero());
   const DetectorSettings settings;
   const double r_ball = shippedBall().ball.radius_m();
   const Eigen::Vector3d p(3.0, 0.2, 1.8);
@@ -313,11 +302,11 @@ TEST(StereoMatching, GatesRefuseWrongPairs) {
 }
 
 TEST(BadInput, RefusedWithoutCamerasOrWithBadImages) {
-  robot::RobotParameters no_cameras = shipped();
+  robot::RobotParameters no_cameras = test::shippedParameters();
   no_cameras.cameras.reset();
   EXPECT_THROW(Detector(no_cameras, shippedBall()), std::invalid_argument);
   EXPECT_THROW(SceneRenderer(no_cameras, shippedBall(), {}, 0.8, SceneKind::kPlain, 1), std::invalid_argument);
-  EXPECT_THROW(SceneRenderer(shipped(), shippedBall(), {}, -1.0, SceneKind::kPlain, 1), std::invalid_argument);
+  EXPECT_THROW(SceneRenderer(test::shippedParameters(), shippedBall(), {}, -1.0, SceneKind::kPlain, 1), std::invalid_argument);
   ImageBallDetector detector;
   EXPECT_THROW(detector.detect(cv::Mat()), std::invalid_argument);
   EXPECT_THROW(detector.detect(cv::Mat(10, 10, CV_32FC3)), std::invalid_argument);

@@ -24,26 +24,15 @@
 #include "doggy/perception/projection.hpp"
 #include "doggy/perception/scene_renderer.hpp"
 #include "doggy/robot/parameters.hpp"
+#include "support/perception_fixtures.hpp"
 
 namespace doggy::perception {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-const robot::RobotParameters& shipped() {
-  static const robot::RobotParameters parameters = robot::loadParameters(robot::defaultParameterFile());
-  return parameters;
-}
-
-const ball::BallParameters& shippedBall() {
-  static const ball::BallParameters ball = ball::loadBallParameters(ball::defaultBallFile());
-  return ball;
-}
-
-SceneRenderer makeRenderer(std::uint64_t seed, SceneKind scene, SceneSettings settings = {}) {
-  const ball::Throw thrown = ball::ThrowGenerator(shippedBall(), shipped()).generate(seed, 0);
-  return SceneRenderer(shipped(), shippedBall(), thrown.release, thrown.flight_time_s, scene, seed, settings);
-}
+using test::makeRenderer;
+using test::shippedBall;
 
 /// The largest distance between the warp's map and project() of the point each pixel sees at
 /// `distance_m` (a pixel every 23 px), for the left camera moving from `from` to `to`.
@@ -72,7 +61,7 @@ SceneRenderer makeRenderer(std::uint64_t seed, SceneKind scene, SceneSettings se
 
 #ifndef DOGGY_MOVING_CAMERA_SLOW_TESTS
 TEST(BackgroundWarp, MapsEachPixelWhereTheOldCameraSawItsPoint) {
-  const RigKinematics rig(shipped());
+  const RigKinematics rig(test::shippedParameters());
   const PosedCamera from = rig.cameraPoses(0.3, Eigen::Vector2d(0.0, 0.0)).left;
   const PosedCamera to = rig.cameraPoses(0.36, Eigen::Vector2d(0.003, -0.0015)).left;  // one frame at 3 rad/s
   double worst = 0.0;
@@ -82,7 +71,7 @@ TEST(BackgroundWarp, MapsEachPixelWhereTheOldCameraSawItsPoint) {
 }
 
 TEST(BackgroundWarp, IsTheInfiniteHomographyWithoutDistortion) {
-  robot::RobotParameters undistorted = shipped();
+  robot::RobotParameters undistorted = test::shippedParameters();
   undistorted.cameras->left.distortion_k1_k2_p1_p2_k3 = {0.0, 0.0, 0.0, 0.0, 0.0};
   undistorted.cameras->right.distortion_k1_k2_p1_p2_k3 = {0.0, 0.0, 0.0, 0.0, 0.0};
   const RigKinematics rig(undistorted);
@@ -114,12 +103,12 @@ TEST(BackgroundWarp, IsTheInfiniteHomographyWithoutDistortion) {
 
 TEST(BackgroundWarp, ParallaxOfTheScenesDepthsOverOneFrameAtThreeRadPerSecond) {
   // The cameras sit off the yaw axis, so a turn moves them: f t / d of parallax at distance d.
-  const RigKinematics rig(shipped());
-  const double frame_s = 1.0 / shipped().cameras->frame_rate_Hz, yaw_step_rad = 3.0 * frame_s;
+  const RigKinematics rig(test::shippedParameters());
+  const double frame_s = 1.0 / test::shippedParameters().cameras->frame_rate_Hz, yaw_step_rad = 3.0 * frame_s;
   const PosedCamera from = rig.cameraPoses(0.0, Eigen::Vector2d::Zero()).left;
   const PosedCamera to = rig.cameraPoses(yaw_step_rad, Eigen::Vector2d::Zero()).left;
   const double moved_m = (to.world_from_camera.translation() - from.world_from_camera.translation()).norm();
-  const Eigen::Vector3d offset_m = shipped().cameras->left.position_m;
+  const Eigen::Vector3d offset_m = test::shippedParameters().cameras->left.position_m;
   EXPECT_NEAR(moved_m, std::hypot(offset_m.x(), offset_m.y()) * yaw_step_rad, 1e-4);  // a chord of the yaw circle
   const cv::Mat grid = normalisedPixelGrid(to.parameters);
   cv::Mat far_x, far_y, near_x, near_y, assumed_x, assumed_y;
@@ -159,7 +148,7 @@ TEST(SceneRenderer, CameraMotionBlurIsTheMeanOfStillRendersOverTheExposure) {
   const cv::Mat smeared = renderer.renderFrame(index, motion).left;
   const cv::Mat still = renderer.renderFrame(index, motion.yaw_rad, motion.bearing_rad).left;
   cv::Mat sum(smeared.size(), CV_32FC3, cv::Scalar::all(0.0));
-  const double exposure_s = shipped().cameras->exposure_s;
+  const double exposure_s = test::shippedParameters().cameras->exposure_s;
   for (int e = 0; e < instants; ++e) {
     const double dt = exposure_s * ((e + 0.5) / instants - 0.5);
     const cv::Mat frame = renderer.renderFrame(index, motion.yaw_rad + dt * motion.yaw_rate_rad_per_s,
@@ -270,7 +259,7 @@ TEST(SceneRenderer, AFrameAtATimeIsTheScheduledFrameButForItsNoise) {
   EXPECT_GT(mean_difference, 1.8);  // the noise is drawn afresh ...
   EXPECT_LT(mean_difference, 2.7);  // ... and nothing else differs
   EXPECT_THROW(renderer.renderFrameAt(std::nan(""), motion), std::invalid_argument);
-  const double between_s = renderer.frameTime_s(index) + 0.3 / shipped().cameras->frame_rate_Hz;
+  const double between_s = renderer.frameTime_s(index) + 0.3 / test::shippedParameters().cameras->frame_rate_Hz;
   const FrameTruth later = renderer.truth(index + 1, scheduled.poses);
   const FrameTruth at = renderer.truthAt(between_s, scheduled.poses);
   EXPECT_GT((at.ball.position_m - scheduled.truth.ball.position_m).norm(), 0.0);
@@ -355,7 +344,7 @@ PanComparison comparePan(SceneKind scene, std::uint64_t first_seed, int throws) 
   PanComparison out;
   for (std::uint64_t seed = first_seed; seed < first_seed + static_cast<std::uint64_t>(throws); ++seed) {
     SceneRenderer renderer = makeRenderer(seed, scene);
-    Detector warp(shipped(), shippedBall()), reset(shipped(), shippedBall(), resetting), still(shipped(), shippedBall());
+    Detector warp(test::shippedParameters(), shippedBall()), reset(test::shippedParameters(), shippedBall(), resetting), still(test::shippedParameters(), shippedBall());
     PanScore ignored;  // the frames before the pan
     for (int index = 0; index < renderer.frameCount(); ++index) {
       const double t = renderer.frameTime_s(index);
