@@ -60,12 +60,12 @@ doggy_add_stage(outputs
   PRIVATE fmt::fmt)
 target_compile_definitions(doggy_outputs PRIVATE DOGGY_VERSION="${PROJECT_VERSION}")
 
-# Many runs: the sweep config and its designs, the results store (SQLite stays in here), the
-# tuning's file and objective.
+# Many runs: the sweep config and its designs (a bench task or a game of throws per evaluation),
+# the results store (SQLite stays in here), the tuning's file and objective.
 doggy_add_stage(campaigns
   SOURCES campaigns/sweep_config.cpp campaigns/sweep_store.cpp campaigns/tune_config.cpp
   PUBLIC doggy::closed_loop doggy::outputs
-  PRIVATE SQLite::SQLite3 fmt::fmt)
+  PRIVATE doggy::ball SQLite::SQLite3 fmt::fmt)
 
 # Perception end to end: throws or a stereo recording through detection, tracking and the task
 # issuer, scored against the truth when there is one; the per-frame tables and the overlay video.

@@ -1,6 +1,9 @@
 #include "game_run.hpp"
 
+#include "bench_run.hpp"
+#include "doggy/solvers/solver_registry.hpp"
 #include "evaluation_pool.hpp"
+#include "game_outputs.hpp"
 
 namespace doggy::experiments {
 
@@ -31,6 +34,50 @@ std::vector<ThrowOutcome> playGame(const GameThrowRunner& runner, const std::vec
     if (hooks.progress) hooks.progress(done, throws.size(), hits);
   });
   return outcomes;
+}
+
+std::vector<ball::Throw> gameThrows(const GameModels& models, int count, std::uint64_t seed) {
+  const ball::ThrowGenerator generator(models.ball, models.robot);
+  std::vector<ball::Throw> throws;
+  for (int i = 0; i < count; ++i) throws.push_back(generator.generate(seed, i));
+  return throws;
+}
+
+GameSettings withSolver(GameSettings settings, const std::string& solver, double camera_period_s) {
+  settings.loop.solver = solver;
+  const solvers::SolverEntry* entry = solvers::findSolver(solver);
+  if (entry != nullptr && !entry->traits.real_time && entry->traits.has_deadline) {
+    settings.loop.solver_overrides.deadline_s = camera_period_s;
+  }
+  return settings;
+}
+
+GameSettings gameEvaluationSettings(const ClosedLoopSettings& loop, const std::string& scene,
+                                    const robot::RobotParameters& robot) {
+  GameSettings settings;
+  settings.loop = loop;
+  settings.loop.mode = ClosedLoopMode::kMpc;
+  settings.model = measuredCandidateModel(scene == "clutter" ? perception::SyntheticScene::kClutter
+                                                             : perception::SyntheticScene::kPlain);
+  const double camera_period_s = robot.cameras ? 1.0 / robot.cameras->frame_rate_Hz : 0.02;
+  return withSolver(std::move(settings), loop.solver, camera_period_s);
+}
+
+std::vector<ThrowOutcome> playGameThrows(const GameModels& models, const GameSettings& settings,
+                                         const std::vector<ball::Throw>& throws, std::uint64_t seed, std::size_t threads) {
+  const GameThrowRunner runner(models, settings);
+  return playGame(runner, throws, seed, threads, runsOneAtATime(settings.loop.solver));
+}
+
+nlohmann::ordered_json playGameFigures(const GameModels& models, const GameSettings& settings,
+                                       const std::vector<ball::Throw>& throws, std::uint64_t seed, std::size_t threads) {
+  return gameFigures(playGameThrows(models, settings, throws, seed, threads), 1.0 / models.robot.cameras->frame_rate_Hz);
+}
+
+const std::vector<std::string>& gameWallClockFigureNames() {
+  static const std::vector<std::string> names = {"solve_time_median_s", "solve_time_p99_s", "solve_time_max_s",
+                                                 "camera_period_misses"};
+  return names;
 }
 
 }  // namespace doggy::experiments

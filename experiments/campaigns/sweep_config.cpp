@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "bench_run.hpp"
+#include "doggy/ball/ball_parameters.hpp"
 #include "doggy/robot/yaml_schema.hpp"
 #include "plant_variant.hpp"
 
@@ -25,6 +26,8 @@ constexpr int kMaxPoints = 1000000;
 constexpr std::size_t kMaxEvaluations = 10000000;
 constexpr int kMaxRepeats = 100;
 constexpr int kMaxIterations = 10000;
+constexpr int kMaxGameThrows = 100000;
+constexpr double kMaxSeed = 9007199254740992.0;  // 2^53: every integer exact
 
 enum class Kind { kReal, kInteger, kShape };
 
@@ -194,6 +197,100 @@ std::vector<std::string> readNames(const Field& field, const std::vector<std::st
   return names;
 }
 
+std::uint64_t readSeed(const Field& field) {
+  const double seed = field.number(0.0, kMaxSeed);
+  if (std::floor(seed) != seed) field.fail("expected a non-negative integer");
+  return static_cast<std::uint64_t>(seed);
+}
+
+/// The `game` section; `tuning`: a tune file's, which also takes `held_out_seed`.
+SweepGame readGame(const Field& field, const std::filesystem::path& base_folder, bool tuning) {
+  return field.mapping([&](Keys& keys) {
+    SweepGame game;
+    const Field throws = keys["throws"];
+    const double count = throws.number(1.0, kMaxGameThrows);
+    if (std::floor(count) != count) throws.fail("expected an integer");
+    game.throws = static_cast<int>(count);
+    game.seed = readSeed(keys["seed"]);
+    if (const std::optional<Field> scene = keys.optional("scene")) {
+      game.scene = scene->text();
+      if (game.scene != "plain" && game.scene != "clutter") {
+        scene->fail(fmt::format("expected plain or clutter, got '{}'", game.scene));
+      }
+    }
+    const std::optional<Field> ball = keys.optional("ball");
+    game.ball_file = ball ? base_folder / ball->text() : ball::defaultBallFile();
+    try {
+      (void)ball::loadBallParameters(game.ball_file);
+      game.ball_file_hash = stableHash(robot::yaml::readFile(game.ball_file, {"ball file", "YAML document"}));
+    } catch (const std::exception& error) {
+      if (ball) ball->fail(error.what());
+      throw SweepConfigError(error.what());
+    }
+    if (tuning) {
+      const Field held_out = keys["held_out_seed"];
+      game.held_out_seed = readSeed(held_out);
+      if (*game.held_out_seed == game.seed) held_out.fail("must differ from seed (the held-out throws are others)");
+    }
+    return game;
+  });
+}
+
+std::vector<SweepTaskSet> readTaskSets(const Field& tasks, const std::filesystem::path& base_folder,
+                                       const robot::RobotParameters& robot_parameters,
+                                       const problems::BattingConfig& base) {
+  std::vector<SweepTaskSet> sets;
+  for (const Field& element : tasks.elements("a list of task-set files")) {
+    SweepTaskSet set;
+    set.name = element.text();
+    set.file = set.name == "default" ? defaultTaskSetFile() : base_folder / set.name;
+    for (const SweepTaskSet& other : sets) {
+      if (other.name == set.name) element.fail(fmt::format("'{}' is listed twice", set.name));
+    }
+    try {
+      set.tasks = problems::loadTaskSet(set.file, robot_parameters, base);
+    } catch (const problems::TaskSetError& error) {
+      element.fail(error.what());
+    }
+    sets.push_back(std::move(set));
+  }
+  if (sets.empty()) tasks.fail("expected at least one task set");
+  return sets;
+}
+
+/// `evaluation` (bench by default) and what it needs: bench's tasks, mode and repeats, or the
+/// game section (whose throws take the place of the tasks, always in the MPC).
+void readEvaluation(Keys& keys, SweepConfig& config, const std::filesystem::path& base_folder,
+                    const robot::RobotParameters& robot_parameters, bool tuning) {
+  if (const std::optional<Field> kind = keys.optional("evaluation")) {
+    const std::string text = kind->text();
+    if (text != "bench" && text != "game") kind->fail(fmt::format("expected bench or game, got '{}'", text));
+    config.evaluation = text == "game" ? EvaluationKind::kGame : EvaluationKind::kBench;
+  }
+  if (config.evaluation == EvaluationKind::kGame) {
+    for (const char* bench_only : {"tasks", "mode", "repeats"}) {
+      if (const std::optional<Field> field = keys.optional(bench_only)) {
+        field->fail("not with evaluation: game (the game's throws are its tasks, played by the MPC)");
+      }
+    }
+    config.game = readGame(keys["game"], base_folder, tuning);
+    config.mode = ClosedLoopMode::kMpc;
+    return;
+  }
+  if (const std::optional<Field> game = keys.optional("game")) game->fail("only with evaluation: game");
+  config.task_sets = readTaskSets(keys["tasks"], base_folder, robot_parameters, config.base_config);
+  if (const std::optional<Field> mode = keys.optional("mode")) {
+    const std::string text = mode->text();
+    if (text != "open-loop" && text != "mpc") mode->fail(fmt::format("expected open-loop or mpc, got '{}'", text));
+    config.mode = text == "mpc" ? ClosedLoopMode::kMpc : ClosedLoopMode::kOpenLoop;
+  }
+  if (const std::optional<Field> repeats = keys.optional("repeats")) {
+    const double count = repeats->number(1.0, kMaxRepeats);
+    if (std::floor(count) != count) repeats->fail("expected an integer");
+    config.repeats = static_cast<int>(count);
+  }
+}
+
 /// `read_extra` null: a sweep config (with `design`). Otherwise the tune file's form: no
 /// `design` (the parameters are read as a random design's, so they may take ranges), and
 /// `read_extra` reads its own keys from the same mapping.
@@ -221,10 +318,7 @@ SweepConfig readSweepConfig(const Field& root, const std::filesystem::path& base
         const double points = n.number(1.0, kMaxPoints);
         if (std::floor(points) != points) n.fail("expected an integer");
         config.points = static_cast<int>(points);
-        const Field seed_field = design["seed"];
-        const double seed = seed_field.number(0.0, 9007199254740992.0);  // 2^53: every integer exact
-        if (std::floor(seed) != seed) seed_field.fail("expected a non-negative integer");
-        config.seed = static_cast<std::uint64_t>(seed);
+        config.seed = readSeed(design["seed"]);
       }
       return 0;
     });
@@ -243,34 +337,9 @@ SweepConfig readSweepConfig(const Field& root, const std::filesystem::path& base
       config.parameters.push_back(readParameter(element, config.design, config.base_config,
                                                 robot_parameters.sample_time_s, seen));
     }
-    const Field tasks = keys["tasks"];
-    for (const Field& element : tasks.elements("a list of task-set files")) {
-      SweepTaskSet set;
-      set.name = element.text();
-      set.file = set.name == "default" ? defaultTaskSetFile() : base_folder / set.name;
-      for (const SweepTaskSet& other : config.task_sets) {
-        if (other.name == set.name) element.fail(fmt::format("'{}' is listed twice", set.name));
-      }
-      try {
-        set.tasks = problems::loadTaskSet(set.file, robot_parameters, config.base_config);
-      } catch (const problems::TaskSetError& error) {
-        element.fail(error.what());
-      }
-      config.task_sets.push_back(std::move(set));
-    }
-    if (config.task_sets.empty()) tasks.fail("expected at least one task set");
+    readEvaluation(keys, config, base_folder, robot_parameters, read_extra != nullptr);
     config.plants = readNames(keys["plants"], plantVariantNames(), "a list of plant variants");
     config.solvers = readNames(keys["solvers"], solvers::registeredSolverNames(), "a list of solvers");
-    if (const std::optional<Field> mode = keys.optional("mode")) {
-      const std::string text = mode->text();
-      if (text != "open-loop" && text != "mpc") mode->fail(fmt::format("expected open-loop or mpc, got '{}'", text));
-      config.mode = text == "mpc" ? ClosedLoopMode::kMpc : ClosedLoopMode::kOpenLoop;
-    }
-    if (const std::optional<Field> repeats = keys.optional("repeats")) {
-      const double count = repeats->number(1.0, kMaxRepeats);
-      if (std::floor(count) != count) repeats->fail("expected an integer");
-      config.repeats = static_cast<int>(count);
-    }
     return config;
   });
 }
@@ -353,6 +422,8 @@ nlohmann::json taskJson(const SweepTaskSet& set, const problems::TaskSetEntry& e
 }
 
 }  // namespace
+
+const char* toString(EvaluationKind kind) { return kind == EvaluationKind::kGame ? "game" : "bench"; }
 
 const char* toString(SweepDesign design) {
   switch (design) {
@@ -485,13 +556,69 @@ ClosedLoopSettings evaluationSettings(const SweepConfig& config, const SweepPoin
   settings.solver_overrides = point.overrides;
   settings.mode = config.mode;
   settings.plant = plantVariantOptions(config.plants[evaluation.plant], 1);
+  if (config.evaluation == EvaluationKind::kGame) return settings;  // the game sets each throw's duration
   // Open loop, the run covers the horizon the policy was computed for (as doggy bench).
   if (config.mode == ClosedLoopMode::kOpenLoop) settings.duration_s = point.config.horizon_s;
   return settings;
 }
 
+namespace {
+
+nlohmann::json gameJson(const SweepGame& game) {
+  return {{"throws", game.throws}, {"seed", game.seed}, {"scene", game.scene}, {"perception", "model"},
+          {"ball_file_hash", game.ball_file_hash}};
+}
+
+/// Adds `e` unless its settings are already in the list (then they are one evaluation).
+void addEvaluation(const SweepConfig& config, SweepEvaluation e, const nlohmann::json& settings_json,
+                   std::set<std::string>& keys, std::vector<SweepEvaluation>& evaluations) {
+  e.settings_json = settings_json.dump();
+  e.key = stableHash(e.settings_json);
+  if (!keys.insert(e.key).second) return;
+  e.index = evaluations.size();
+  evaluations.push_back(std::move(e));
+  if (evaluations.size() > kMaxEvaluations) {
+    throw SweepConfigError(fmt::format("{}: more than {} evaluations", config.file.string(), kMaxEvaluations));
+  }
+}
+
+nlohmann::json iterationsJson(const SweepPoint& point) {
+  return point.overrides.iterations ? nlohmann::json(*point.overrides.iterations) : nlohmann::json(nullptr);
+}
+
+/// A game sweep's list: points × plants × solvers, each a game of the same throws.
+std::vector<SweepEvaluation> gameEvaluations(const SweepConfig& config, const std::vector<SweepPoint>& points) {
+  std::vector<SweepEvaluation> evaluations;
+  std::set<std::string> keys;
+  const nlohmann::json game = gameJson(config.game);
+  for (std::size_t p = 0; p < points.size(); ++p) {
+    const nlohmann::json batting = battingConfigJson(points[p].config);
+    for (std::size_t plant = 0; plant < config.plants.size(); ++plant) {
+      for (std::size_t solver = 0; solver < config.solvers.size(); ++solver) {
+        SweepEvaluation e;
+        e.point = p;
+        e.plant = plant;
+        e.solver = solver;
+        const nlohmann::json settings_json = {{"batting_config", batting},
+                                              {"parameters", points[p].values},
+                                              {"game", game},
+                                              {"plant", config.plants[plant]},
+                                              {"solver", config.solvers[solver]},
+                                              {"iterations", iterationsJson(points[p])},
+                                              {"mode", toString(ClosedLoopMode::kMpc)},
+                                              {"firmware", "ideal"}};
+        addEvaluation(config, e, settings_json, keys, evaluations);
+      }
+    }
+  }
+  return evaluations;
+}
+
+}  // namespace
+
 std::vector<SweepEvaluation> sweepEvaluations(const SweepConfig& config, const std::vector<SweepPoint>& points,
                                               const robot::RobotParameters& parameters) {
+  if (config.evaluation == EvaluationKind::kGame) return gameEvaluations(config, points);
   std::vector<SweepEvaluation> evaluations;
   std::set<std::string> keys;
   for (std::size_t p = 0; p < points.size(); ++p) {
@@ -523,19 +650,11 @@ std::vector<SweepEvaluation> sweepEvaluations(const SweepConfig& config, const s
                 {"task", task},
                 {"plant", config.plants[plant]},
                 {"solver", settings.solver},
-                {"iterations", points[p].overrides.iterations ? nlohmann::json(*points[p].overrides.iterations)
-                                                              : nlohmann::json(nullptr)},
+                {"iterations", iterationsJson(points[p])},
                 {"mode", toString(config.mode)},
                 {"repeats", config.repeats},
                 {"firmware", "ideal"}};
-            e.settings_json = settings_json.dump();
-            e.key = stableHash(e.settings_json);
-            if (!keys.insert(e.key).second) continue;  // the same settings again: one evaluation
-            e.index = evaluations.size();
-            evaluations.push_back(std::move(e));
-            if (evaluations.size() > kMaxEvaluations) {
-              throw SweepConfigError(fmt::format("{}: more than {} evaluations", config.file.string(), kMaxEvaluations));
-            }
+            addEvaluation(config, e, settings_json, keys, evaluations);
           }
         }
       }
@@ -562,7 +681,7 @@ std::string sweepDescription(const SweepConfig& config, const robot::RobotParame
     for (const problems::TaskSetEntry& entry : set.tasks) tasks.push_back(taskJson(set, entry));
     task_sets.push_back({{"name", set.name}, {"tasks", std::move(tasks)}});
   }
-  const nlohmann::json description = {
+  nlohmann::json description = {
       {"design", {{"type", toString(config.design)}, {"n", config.points}, {"seed", config.seed}}},
       {"parameters", std::move(described_parameters)},
       {"task_sets", std::move(task_sets)},
@@ -572,6 +691,11 @@ std::string sweepDescription(const SweepConfig& config, const robot::RobotParame
       {"repeats", config.repeats},
       {"base_batting_config", battingConfigJson(config.base_config)},
       {"robot_parameters_hash", stableHash(robot::formatParameters(parameters))}};
+  // A bench sweep's description is what it was before games came (its databases stay valid).
+  if (config.evaluation == EvaluationKind::kGame) {
+    description["evaluation"] = toString(config.evaluation);
+    description["game"] = gameJson(config.game);
+  }
   return description.dump();
 }
 

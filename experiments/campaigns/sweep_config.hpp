@@ -12,12 +12,24 @@
 //       scale: log           #   … drawn uniformly in linear (default) or log scale
 //     - name: torque_barrier_shape
 //       values: [power, cosh]  # grid: these values; random / LHS: drawn from them uniformly
-//   tasks: [default]         # required: task-set files (relative to this file) or "default"
+//   evaluation: bench        # optional: bench (default) or game, what one evaluation is (below)
+//   tasks: [default]         # bench (required): task-set files (relative to this file) or "default"
+//   game:                    # game (required): the throws every point plays
+//     throws: 20             #   throws per evaluation, in [1, 100000]
+//     seed: 1                #   the throws', camera phases' and candidate noise's seed
+//     scene: plain           #   optional: plain (default) or clutter, the candidate model's scene
+//     ball: FILE             #   optional: the ball and throw file, default robot/ball/ball.yaml
 //   plants: [nominal]        # required: plant variants (plant_variant.hpp)
 //   solvers: [tloc]          # required: registered solver names
-//   mode: open-loop          # optional: open-loop (Pseudo Code 2, default) or mpc
-//   repeats: 1               # optional: solves per evaluation (bench_run.hpp), default 1
+//   mode: open-loop          # bench, optional: open-loop (Pseudo Code 2, default) or mpc
+//   repeats: 1               # bench, optional: solves per evaluation (bench_run.hpp), default 1
 //   batting_config: FILE     # optional: the base batting config, default problems/batting.yaml
+//
+// What one evaluation is: `bench` solves one task and runs it in the plant as `doggy bench` does
+// (bench_run.hpp); `game` plays the game's throws as `doggy play --perception model` does
+// (experiments/ball_game), the same throws for every point, and its metrics are the game's
+// figures (hit rate, landing error, …: docs/game.md). A game is always the MPC with the ideal
+// firmware.
 //
 // Points: grid = the Cartesian product of the values lists, the first parameter varying
 // slowest; random = every coordinate uniform, point after point; latin-hypercube = per parameter
@@ -26,8 +38,8 @@
 // seed gives the same points on every platform. Integer parameters (substeps, iterations) draw
 // uniformly among the integers of their range; the horizon is rounded to whole samples.
 //
-// Evaluations: points × task sets × tasks × plants × solvers, in that nesting (the last varies
-// fastest); identical settings (e.g. a random design over a short list of values) are one
+// Evaluations: points × task sets × tasks × plants × solvers (bench) or points × plants ×
+// solvers (game), in that nesting (the last varies fastest); identical settings (e.g. a random design over a short list of values) are one
 // evaluation. Each evaluation's settings are one canonical JSON object (sorted keys, shortest
 // round-trip numbers) and its key is the FNV-1a 64-bit hash of that text in 16 hex digits.
 //
@@ -82,13 +94,31 @@ struct SweepTaskSet {
   problems::TaskSet tasks;
 };
 
+/// What one evaluation is (see the top of this file).
+enum class EvaluationKind { kBench, kGame };
+/// "bench", "game".
+const char* toString(EvaluationKind kind);
+
+/// The `game` section: the throws every point of a game sweep or tuning plays.
+struct SweepGame {
+  int throws = 20;
+  std::uint64_t seed = 1;
+  std::string scene = "plain";      ///< plain | clutter: the measured candidate model of that scene
+  std::filesystem::path ball_file;  ///< the ball and its throws (resolved; the shipped one by default)
+  std::string ball_file_hash;       ///< stableHash of the ball file's text (the sweep's identity)
+  /// `doggy tune` only: the seed of the held-out throws the result is judged on.
+  std::optional<std::uint64_t> held_out_seed;
+};
+
 struct SweepConfig {
   std::filesystem::path file;
+  EvaluationKind evaluation = EvaluationKind::kBench;
+  SweepGame game;             ///< with EvaluationKind::kGame
   SweepDesign design = SweepDesign::kGrid;
   int points = 0;             ///< n (random / latin-hypercube)
   std::uint64_t seed = 0;     ///< random / latin-hypercube
   std::vector<SweptParameter> parameters;
-  std::vector<SweepTaskSet> task_sets;
+  std::vector<SweepTaskSet> task_sets;  ///< bench only (empty for a game)
   std::vector<std::string> plants;
   std::vector<std::string> solvers;
   ClosedLoopMode mode = ClosedLoopMode::kOpenLoop;
@@ -123,19 +153,19 @@ struct SweepEvaluation {
   std::string key;            ///< stableHash(settings_json)
 };
 
-/// The evaluation list (see the top of this file), every evaluation checked by
+/// The evaluation list (see the top of this file), every bench evaluation checked by
 /// validateClosedLoop with its point's config and solver settings (SweepConfigError naming the
-/// point, task and solver otherwise).
+/// point, task and solver otherwise; a game's settings are checked by the game's runner).
 std::vector<SweepEvaluation> sweepEvaluations(const SweepConfig& config, const std::vector<SweepPoint>& points,
                                               const robot::RobotParameters& parameters);
 
 /// The closed-loop settings of one evaluation (its solver, iteration override, mode, plant;
-/// open loop over the point's horizon).
+/// open loop over the point's horizon; a game's: the MPC, the duration set per throw).
 ClosedLoopSettings evaluationSettings(const SweepConfig& config, const SweepPoint& point,
                                       const SweepEvaluation& evaluation);
 
-/// What identifies the sweep, as canonical JSON: the design and its parameters, the task sets'
-/// tasks, plants, solvers, mode, repeats, the base batting config and the robot parameters'
+/// What identifies the sweep, as canonical JSON: the design and its parameters, the evaluation
+/// kind, the task sets' tasks or the game's throws, plants, solvers, mode, repeats, the base batting config and the robot parameters'
 /// hash. Stored in the database's meta so a database of another sweep is refused.
 std::string sweepDescription(const SweepConfig& config, const robot::RobotParameters& parameters);
 

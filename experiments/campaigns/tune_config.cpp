@@ -1,6 +1,7 @@
 #include "tune_config.hpp"
 
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include <fmt/format.h>
@@ -24,6 +25,7 @@ struct Extra {
   int max_evaluations = 0;
   std::uint64_t seed = 1;
   TuneObjectiveWeights objective;
+  TuneGameObjectiveWeights game_objective;
 };
 
 TuneAlgorithm algorithmOf(const Field& field) {
@@ -35,7 +37,13 @@ TuneAlgorithm algorithmOf(const Field& field) {
   field.fail(fmt::format("expected bobyqa, cobyla, nelder-mead or global, got '{}'", name));
 }
 
-void readExtra(Keys& keys, Extra& extra) {
+void readHeldOut(Keys& keys, Extra& extra, bool game) {
+  if (game) {
+    if (const std::optional<Field> held_out = keys.optional("held_out")) {
+      held_out->fail("not with evaluation: game (the held-out throws are game.held_out_seed's)");
+    }
+    return;
+  }
   const Field held_out = keys["held_out"];
   for (const Field& element : held_out.elements("a list of task-set files")) {
     std::string name = element.text();
@@ -45,6 +53,9 @@ void readExtra(Keys& keys, Extra& extra) {
     extra.held_out_names.push_back(std::move(name));
   }
   if (extra.held_out_names.empty()) held_out.fail("expected at least one task set");
+}
+
+void readTuning(Keys& keys, Extra& extra) {
   keys["tuning"].mapping([&extra](Keys& tuning) {
     extra.algorithm = algorithmOf(tuning["algorithm"]);
     const Field count = tuning["max_evaluations"];
@@ -58,21 +69,43 @@ void readExtra(Keys& keys, Extra& extra) {
     }
     return 0;
   });
-  if (const std::optional<Field> objective = keys.optional("objective")) {
-    objective->mapping([&extra](Keys& weights) {
-      TuneObjectiveWeights& w = extra.objective;
-      const auto read = [&weights](const char* key, double& value, robot::yaml::Range range) {
-        if (const std::optional<Field> field = weights.optional(key)) value = field->number(range);
-      };
-      read("position_scale_m", w.position_scale_m, robot::yaml::Range::kPositive);
-      read("velocity_scale_mps", w.velocity_scale_mps, robot::yaml::Range::kPositive);
-      read("torque_penalty_per_Nm", w.torque_penalty_per_Nm, robot::yaml::Range::kNonNegative);
-      read("joint_penalty_per_rad", w.joint_penalty_per_rad, robot::yaml::Range::kNonNegative);
-      read("miss_position_m", w.miss_position_m, robot::yaml::Range::kNonNegative);
-      read("miss_velocity_mps", w.miss_velocity_mps, robot::yaml::Range::kNonNegative);
+}
+
+/// The objective's weights: a bench tuning's or a game tuning's keys (the other kind's fail as
+/// unknown keys).
+void readObjective(Keys& keys, Extra& extra, bool game) {
+  const std::optional<Field> objective = keys.optional("objective");
+  if (!objective) return;
+  objective->mapping([&extra, game](Keys& weights) {
+    const auto read = [&weights](const char* key, double& value, robot::yaml::Range range) {
+      if (const std::optional<Field> field = weights.optional(key)) value = field->number(range);
+    };
+    if (game) {
+      TuneGameObjectiveWeights& w = extra.game_objective;
+      read("miss_rate_scale", w.miss_rate_scale, robot::yaml::Range::kPositive);
+      read("landing_scale_m", w.landing_scale_m, robot::yaml::Range::kPositive);
+      read("divergence_penalty", w.divergence_penalty, robot::yaml::Range::kNonNegative);
+      read("no_landing_error_m", w.no_landing_error_m, robot::yaml::Range::kNonNegative);
       return 0;
-    });
-  }
+    }
+    TuneObjectiveWeights& w = extra.objective;
+    read("position_scale_m", w.position_scale_m, robot::yaml::Range::kPositive);
+    read("velocity_scale_mps", w.velocity_scale_mps, robot::yaml::Range::kPositive);
+    read("torque_penalty_per_Nm", w.torque_penalty_per_Nm, robot::yaml::Range::kNonNegative);
+    read("joint_penalty_per_rad", w.joint_penalty_per_rad, robot::yaml::Range::kNonNegative);
+    read("miss_position_m", w.miss_position_m, robot::yaml::Range::kNonNegative);
+    read("miss_velocity_mps", w.miss_velocity_mps, robot::yaml::Range::kNonNegative);
+    return 0;
+  });
+}
+
+void readExtra(Keys& keys, Extra& extra) {
+  // The sweep schema reads `evaluation` itself (and checks it); its kind decides the keys here.
+  const std::optional<Field> kind = keys.optional("evaluation");
+  const bool game = kind && kind->text() == "game";
+  readHeldOut(keys, extra, game);
+  readTuning(keys, extra);
+  readObjective(keys, extra, game);
 }
 
 }  // namespace
@@ -131,6 +164,7 @@ TuneConfig parseTuneConfig(const std::string& yaml_text, const std::string& sour
   config.max_evaluations = extra.max_evaluations;
   config.seed = extra.seed;
   config.objective = extra.objective;
+  config.game_objective = extra.game_objective;
   return config;
 }
 
@@ -147,6 +181,30 @@ double evaluationObjective(const BenchRow& row, const TuneObjectiveWeights& w) {
   return position_m / w.position_scale_m + velocity_mps / w.velocity_scale_mps +
          w.torque_penalty_per_Nm * finiteOr(row.plant_torque_over_limit_Nm, 0.0) +
          w.joint_penalty_per_rad * finiteOr(row.plant_joint_violation_rad, 0.0);
+}
+
+}  // namespace doggy::experiments
+
+namespace doggy::experiments {
+
+namespace {
+/// A figure of gameFigures, NaN when it is null (no reachable throw, no landing) or missing.
+double gameFigure(const nlohmann::json& figures, const char* key) {
+  const auto found = figures.find(key);
+  return found != figures.end() && found->is_number() ? found->get<double>()
+                                                       : std::numeric_limits<double>::quiet_NaN();
+}
+}  // namespace
+
+double gameObjective(const nlohmann::json& figures, const TuneGameObjectiveWeights& w) {
+  const double hit_rate = gameFigure(figures, "hit_rate");
+  const double landing_m = gameFigure(figures, "median_landing_error_m");
+  const double throws = gameFigure(figures, "throws");
+  const double divergences = gameFigure(figures, "divergences");
+  const double divergence_rate = throws > 0.0 && std::isfinite(divergences) ? divergences / throws : 0.0;
+  return (1.0 - (std::isfinite(hit_rate) ? hit_rate : 0.0)) / w.miss_rate_scale +
+         (std::isfinite(landing_m) ? landing_m : w.no_landing_error_m) / w.landing_scale_m +
+         w.divergence_penalty * divergence_rate;
 }
 
 }  // namespace doggy::experiments

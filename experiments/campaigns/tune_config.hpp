@@ -4,10 +4,12 @@
 //
 // The file is a sweep config (sweep_config.hpp, docs/sweeps.md) without `design`: the same
 // `parameters` (each with a `range` of a real-valued setting, linear or log scale: NLopt searches
-// the unit cube of these ranges), `tasks` (the training task sets), `plants`, `solvers`, `mode`,
-// `repeats` and `batting_config` (the start: the weights the tuning is compared with), plus
+// the unit cube of these ranges), `evaluation`, `tasks` (the training task sets) or `game` (the
+// training throws), `plants`, `solvers`, `mode`, `repeats` and `batting_config` (the start: the
+// weights the tuning is compared with), plus
 //
-//   held_out: [held-out.csv]   # required: task sets the result is judged on, never tuned on
+//   held_out: [held-out.csv]   # bench, required: task sets the result is judged on, never tuned on
+//                              # (a game's held-out throws are game.held_out_seed's, required there)
 //   tuning:                    # required
 //     algorithm: bobyqa        # bobyqa | cobyla | nelder-mead | global (NLopt's LN_BOBYQA,
 //                              #   LN_COBYLA, LN_NELDERMEAD, GN_CRS2_LM)
@@ -31,6 +33,18 @@
 // millimetre of position error, a centimetre per second of velocity error, a newton metre over
 // the torque limit and a milliradian past a joint limit each cost 1.
 //
+// With `evaluation: game` the objective of a weight set is, over its games (plant × solver, each
+// the game's throws as `doggy play --perception model` plays them) pooled into one tally,
+//
+//   j = (1 − hit_rate) / s_h + median_landing_error_m / s_l + c_d · divergences / throws
+//
+// with the game's figures (docs/game.md), and these `objective` keys (the defaults):
+//     miss_rate_scale: 0.01     # s_h: a percent of the reachable throws missed costs 1
+//     landing_scale_m: 0.01     # s_l: a centimetre of median landing error costs 1
+//     divergence_penalty: 1000  # c_d: per diverged throw over the throws (1 in 100 costs 10)
+//     no_landing_error_m: 4.0   # the landing error scored for a game without a landing (the
+//                               # target is 4 m away); no reachable throw scores hit_rate 0
+//
 // Errors are TuneConfigError, one line naming the file and the key path.
 
 #include <cstdint>
@@ -38,6 +52,8 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "bench_run.hpp"
 #include "sweep_config.hpp"
@@ -62,6 +78,13 @@ struct TuneObjectiveWeights {
   double miss_velocity_mps = 1.0;
 };
 
+struct TuneGameObjectiveWeights {
+  double miss_rate_scale = 0.01;
+  double landing_scale_m = 0.01;
+  double divergence_penalty = 1000.0;
+  double no_landing_error_m = 4.0;
+};
+
 struct TuneConfig {
   /// parameters (all ranged, real-valued), tasks (training), plants, solvers, mode, repeats,
   /// the base batting config.
@@ -70,7 +93,8 @@ struct TuneConfig {
   TuneAlgorithm algorithm = TuneAlgorithm::kBobyqa;
   int max_evaluations = 0;
   std::uint64_t seed = 1;
-  TuneObjectiveWeights objective;
+  TuneObjectiveWeights objective;          ///< bench
+  TuneGameObjectiveWeights game_objective;  ///< game
 };
 
 /// Reads and checks a tune file (see the top of this file). Throws TuneConfigError.
@@ -81,5 +105,8 @@ TuneConfig parseTuneConfig(const std::string& yaml_text, const std::string& sour
 
 /// j of one evaluation (see the top of this file).
 double evaluationObjective(const BenchRow& row, const TuneObjectiveWeights& weights);
+/// j of one game, from its figures (gameFigures of experiments/ball_game: hit_rate,
+/// median_landing_error_m, divergences, throws; see the top of this file).
+double gameObjective(const nlohmann::json& figures, const TuneGameObjectiveWeights& weights);
 
 }  // namespace doggy::experiments

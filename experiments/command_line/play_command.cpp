@@ -105,17 +105,6 @@ std::vector<std::string> parseSolvers(const PlayOptions& options) {
   return names;
 }
 
-/// The game's settings for `solver`: a solver that is not real time but has a deadline (Ipopt,
-/// NLopt) solves within the camera period, with its best answer so far when the period ends.
-GameSettings settingsForSolver(GameSettings settings, const std::string& solver, double camera_period_s) {
-  settings.loop.solver = solver;
-  const solvers::SolverEntry* entry = solvers::findSolver(solver);
-  if (entry != nullptr && !entry->traits.real_time && entry->traits.has_deadline) {
-    settings.loop.solver_overrides.deadline_s = camera_period_s;
-  }
-  return settings;
-}
-
 GameSettings gameSettings(const PlayOptions& options) {
   GameSettings settings;
   settings.loop.solver = options.solver;
@@ -144,7 +133,7 @@ ResolvedPlay resolvePlay(const PlayOptions& options) {
   run.models.batting = problems::loadBattingConfig(run.config_file);
   run.solvers = parseSolvers(options);
   if (options.video && run.solvers.size() > 1) throw UsageError("--video: with one solver only (not with --solvers)");
-  run.settings = settingsForSolver(gameSettings(options), run.solvers.front(),
+  run.settings = withSolver(gameSettings(options), run.solvers.front(),
                                    1.0 / run.models.robot.cameras->frame_rate_Hz);
   try {
     const GameThrowRunner probe(run.models, run.settings);
@@ -152,9 +141,8 @@ ResolvedPlay resolvePlay(const PlayOptions& options) {
     throw UsageError(fmt::format("{}: horizon_s: {}", run.config_file.string(), error.what()));
   }
   requireGnuplot();
-  const ball::ThrowGenerator generator(run.models.ball, run.models.robot);
   try {
-    for (int i = 0; i < options.throws; ++i) run.throws.push_back(generator.generate(options.seed, i));
+    run.throws = gameThrows(run.models, options.throws, options.seed);
   } catch (const ball::ThrowError& error) {
     throw UsageError(fmt::format("{}: {}", run.ball_file.string(), error.what()));
   }
@@ -250,7 +238,7 @@ int play(const PlayOptions& options, const ResolvedPlay& run, spdlog::logger& lo
   CsvWriter solvers_csv(solvers_file, solverTableColumns());
   const double camera_period_s = 1.0 / run.models.robot.cameras->frame_rate_Hz;
   for (const std::string& solver : run.solvers) {
-    const GameSettings settings = settingsForSolver(run.settings, solver, camera_period_s);
+    const GameSettings settings = withSolver(run.settings, solver, camera_period_s);
     if (run.solvers.size() > 1) log.info("play: solver {}", solver);
     const Clock::time_point solver_started = Clock::now();
     games.push_back(playThrows(options, run, settings, games.empty() && video ? &*video : nullptr, log));

@@ -18,10 +18,13 @@
 #include <spdlog/spdlog.h>
 
 #include "bench_run.hpp"
+#include "camera_calibration_options.hpp"
 #include "command_support.hpp"
 #include "common_options.hpp"
 #include "doggy/robot/parameters.hpp"
+#include "doggy/ball/ball_parameters.hpp"
 #include "evaluation_pool.hpp"
+#include "game_run.hpp"
 #include "logging.hpp"
 #include "sweep_config.hpp"
 #include "sweep_report_command.hpp"
@@ -131,10 +134,47 @@ struct ResolvedSweep {
   std::vector<SweepPoint> points;
   std::vector<SweepEvaluation> evaluations;
   std::map<std::string, std::string> meta;
+  GameModels game_models;               ///< evaluation: game (the batting config is each point's)
+  std::vector<ball::Throw> game_throws;  ///< evaluation: game
   Shard shard;
   int jobs = 1;
   std::optional<SweepStoreLock> lock;  // held until the sweep ends
 };
+
+/// A game sweep's models and throws, every point's batting config checked by the game's runner.
+void prepareGame(ResolvedSweep& run, const std::filesystem::path& params_file) {
+  const SweepConfig& config = run.config;
+  requireRig(run.parameters, params_file, "sweep");
+  run.game_models.robot = run.parameters;
+  run.game_models.ball = ball::loadBallParameters(config.game.ball_file);
+  try {
+    run.game_throws = gameThrows(run.game_models, config.game.throws, config.game.seed);
+  } catch (const ball::ThrowError& error) {
+    throw SweepConfigError(fmt::format("{}: game: {}: {}", config.file.string(), config.game.ball_file.string(), error.what()));
+  }
+  for (std::size_t p = 0; p < run.points.size(); ++p) {
+    GameModels models = run.game_models;
+    models.batting = run.points[p].config;
+    try {
+      const GameThrowRunner probe(std::move(models), gameEvaluationSettings({}, config.game.scene, run.parameters));
+    } catch (const std::invalid_argument& error) {
+      throw SweepConfigError(fmt::format("{}: point {} ({}): the game refuses it: {}", config.file.string(), p + 1,
+                                         run.points[p].values.dump(), error.what()));
+    }
+  }
+}
+
+/// One game evaluation: the point's batting config plays the sweep's throws on one thread.
+SweepRow runGameEvaluation(const ResolvedSweep& run, const SweepEvaluation& e) {
+  const Clock::time_point started = Clock::now();
+  GameModels models = run.game_models;
+  models.batting = run.points[e.point].config;
+  const GameSettings settings =
+      gameEvaluationSettings(evaluationSettings(run.config, run.points[e.point], e), run.config.game.scene, run.parameters);
+  const nlohmann::ordered_json figures = playGameFigures(models, settings, run.game_throws, run.config.game.seed, 1);
+  const std::string status = figures.value("divergences", 0) > 0 ? "diverged" : "ok";
+  return SweepRow{e.key, e.settings_json, figures.dump(), status, secondsSince(started), {}};
+}
 
 ResolvedSweep resolveSweep(const SweepOptions& options) {
   if (options.config_file.empty()) throw UsageError("--config: required (the sweep config file)");
@@ -153,6 +193,7 @@ ResolvedSweep resolveSweep(const SweepOptions& options) {
   run.config = loadSweepConfig(options.config_file, run.parameters);
   run.points = designPoints(run.config, run.parameters);
   run.evaluations = sweepEvaluations(run.config, run.points, run.parameters);
+  if (run.config.evaluation == EvaluationKind::kGame) prepareGame(run, options.params_file);
   run.meta = sweepMeta(run.config, run.parameters, run.evaluations.size());
   run.lock = lockDatabase(options.db_file);
   if (holdsDatabase(options.db_file)) {
@@ -191,10 +232,14 @@ int sweep(const SweepOptions& options, const ResolvedSweep& run, spdlog::logger&
   const std::size_t threads = std::max<std::size_t>(1, std::min<std::size_t>(static_cast<std::size_t>(run.jobs), pending.size()));
   std::size_t tasks = 0;
   for (const SweepTaskSet& set : run.config.task_sets) tasks += set.tasks.size();
-  log.info("sweep: {} evaluations ({} points of a {} design x {} tasks x {} plants x {} solvers); shard {}/{}: {}, "
+  const std::string per_point = run.config.evaluation == EvaluationKind::kGame
+                                    ? fmt::format("a game of {} throws", run.config.game.throws)
+                                    : fmt::format("{} tasks", tasks);
+  log.info("sweep: {} evaluations ({} points of a {} design x {} x {} plants x {} solvers); shard {}/{}: {}, "
            "{} already in {}, {} to run with {} jobs",
-           run.evaluations.size(), run.points.size(), toString(run.config.design), tasks, run.config.plants.size(), run.config.solvers.size(), run.shard.index, run.shard.count, in_shard, already,
-           options.db_file.string(), pending.size(), threads);
+           run.evaluations.size(), run.points.size(), toString(run.config.design), per_point, run.config.plants.size(),
+           run.config.solvers.size(), run.shard.index, run.shard.count, in_shard, already, options.db_file.string(),
+           pending.size(), threads);
 
   // Workers compute; the calling thread is the one writer (SQLite connection, progress).
   std::vector<SweepRow> results(pending.size());
@@ -203,6 +248,10 @@ int sweep(const SweepOptions& options, const ResolvedSweep& run, spdlog::logger&
   jobs.takesTurns = [&](std::size_t i) { return runsOneAtATime(run.config.solvers[pending[i]->solver]); };
   jobs.run = [&](std::size_t i) {
     const SweepEvaluation& e = *pending[i];
+    if (run.config.evaluation == EvaluationKind::kGame) {
+      results[i] = runGameEvaluation(run, e);
+      return;
+    }
     const SweepPoint& point = run.points[e.point];
     const problems::TaskSetEntry& entry = run.config.task_sets[e.task_set].tasks[e.task];
     const ClosedLoopSettings settings = evaluationSettings(run.config, point, e);
@@ -245,7 +294,7 @@ int sweep(const SweepOptions& options, const ResolvedSweep& run, spdlog::logger&
 }
 
 int runSweep(const SweepOptions& options, const CommandStreams& streams) {
-  return runCommand<robot::ParameterError, SweepConfigError, UsageError>(
+  return runCommand<robot::ParameterError, SweepConfigError, ball::BallFileError, UsageError>(
       "sweep", streams, [&options] { return resolveSweep(options); },
       [&](const ResolvedSweep& run) {
         const std::shared_ptr<spdlog::logger> log = makeCommandLogger("sweep", streams.err);
@@ -332,6 +381,7 @@ struct CompareOptions {
 std::string deterministicMetrics(const std::string& metrics_json) {
   nlohmann::json metrics = nlohmann::json::parse(metrics_json);
   for (const std::string& name : wallClockMetricNames()) metrics.erase(name);
+  for (const std::string& name : gameWallClockFigureNames()) metrics.erase(name);
   return metrics.dump();
 }
 
@@ -381,8 +431,8 @@ Subcommand addSweepCommand(CLI::App& parent) {
   CLI::App* command = parent.add_subcommand(
       "sweep",
       "Run a sweep of cost weights and barrier parameters (grid, random or latin-hypercube design; docs/sweeps.md): "
-      "every evaluation is one closed-loop run as doggy bench runs it, written as one row into an SQLite "
-      "database; a restarted sweep skips the rows it finds. Subcommands: merge (shard databases), compare, report.");
+      "every evaluation is one closed-loop run as doggy bench runs it, or with evaluation: game a game of throws as "
+      "doggy play --perception model plays it, written as one row into an SQLite database; a restarted sweep skips the rows it finds. Subcommands: merge (shard databases), compare, report.");
   command->require_subcommand(0, 1);
   auto options = std::make_shared<SweepOptions>();
   command->add_option("--config", options->config_file, "the sweep config file (YAML, docs/sweeps.md); required")

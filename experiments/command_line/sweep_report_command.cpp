@@ -159,22 +159,55 @@ double spearman(const std::vector<double>& x, const std::vector<double>& y) {
   return sxx > 0.0 && syy > 0.0 ? sxy / std::sqrt(sxx * syy) : kNan;
 }
 
-/// One swept parameter: its values and errors over the successful evaluations.
+/// What the sensitivities are of: a figure of each evaluation (NaN: left out), and how the
+/// report shows it.
+struct SensitivityMetric {
+  double (*of)(const Evaluation&);
+  const char* json_key;     ///< a bin's median in summary.json
+  const char* column;       ///< sensitivity.dat's column suffixes: the evaluations', the bins'
+  const char* bin_column;
+  const char* axis_label;   ///< the y axis
+  const char* title;        ///< "the hit error"
+  double plot_scale;        ///< SI value → the plotted unit
+  bool log_axis;
+  const char* y_range = "";  ///< gnuplot's, for a bounded figure
+};
+
+/// Bench: |Δp| at t_d of a successful evaluation.
+double benchErrorOf(const Evaluation& e) {
+  const double error = metric(e.metrics, "position_error_m");
+  return e.row.status == "ok" ? error : kNan;
+}
+constexpr SensitivityMetric kBenchSensitivity{
+    benchErrorOf, "median_position_error_m", "_position_error_mm", "_bin_median_error_mm", "|dp| at t_d (mm)",
+    "the hit error", 1e3, true};
+/// Game: the hit rate of a game (of its reachable throws).
+double gameHitRateOf(const Evaluation& e) { return metric(e.metrics, "hit_rate"); }
+/// Game: the median landing error of its hits' rebounds.
+double gameLandingOf(const Evaluation& e) { return metric(e.metrics, "median_landing_error_m"); }
+constexpr SensitivityMetric kGameLandingSensitivity{
+    gameLandingOf, "median_landing_error_m", "_landing_error_m", "_bin_median_landing_error_m",
+    "median landing error (m)", "the landing error", 1.0, false};
+constexpr SensitivityMetric kGameSensitivity{
+    gameHitRateOf, "median_hit_rate", "_hit_rate", "_bin_median_hit_rate", "hit rate of the reachable throws",
+    "the hit rate", 1.0, false, "set yrange [0:1.05]\n"};
+
+/// One swept parameter: its values and the metric over the evaluations that have both.
 struct Sensitivity {
   std::string name;
   bool log_scale = false;
   std::vector<std::string> categories;  // shape names (values are their indices)
-  std::vector<double> values, errors_m;
+  std::vector<double> values, metric_values;
   struct Bin {
     double value;
     int evaluations;
-    double median_error_m;
+    double median_metric;
   };
   std::vector<Bin> bins;
   double correlation = kNan;
 };
 
-std::vector<Sensitivity> sensitivities(const ResolvedReport& report) {
+std::vector<Sensitivity> sensitivities(const ResolvedReport& report, const SensitivityMetric& metric_of) {
   std::vector<Sensitivity> list;
   for (const nlohmann::json& p : report.sweep.value("parameters", nlohmann::json::array())) {
     Sensitivity s;
@@ -184,8 +217,8 @@ std::vector<Sensitivity> sensitivities(const ResolvedReport& report) {
       if (v.is_string()) s.categories.push_back(v.get<std::string>());
     }
     for (const Evaluation& e : report.evaluations) {
-      const double error = metric(e.metrics, "position_error_m");
-      if (e.row.status != "ok" || !std::isfinite(error)) continue;
+      const double error = metric_of.of(e);
+      if (!std::isfinite(error)) continue;
       const nlohmann::json value = e.settings["parameters"].value(s.name, nlohmann::json());
       double x = kNan;
       if (value.is_number()) x = value.get<double>();
@@ -195,9 +228,9 @@ std::vector<Sensitivity> sensitivities(const ResolvedReport& report) {
       }
       if (!std::isfinite(x)) continue;
       s.values.push_back(x);
-      s.errors_m.push_back(error);
+      s.metric_values.push_back(error);
     }
-    s.correlation = spearman(s.values, s.errors_m);
+    s.correlation = spearman(s.values, s.metric_values);
     const std::set<double> distinct(s.values.begin(), s.values.end());
     if (!distinct.empty()) {
       std::vector<std::pair<double, double>> edges;  // [low, high] per bin
@@ -220,7 +253,7 @@ std::vector<Sensitivity> sensitivities(const ResolvedReport& report) {
           if (s.values[i] >= edges[b].first && (s.values[i] < edges[b].second || (last && s.values[i] <= edges[b].second) ||
                                                 edges[b].first == edges[b].second)) {
             if (edges[b].first == edges[b].second && s.values[i] != edges[b].first) continue;
-            in_bin.push_back(s.errors_m[i]);
+            in_bin.push_back(s.metric_values[i]);
             at.push_back(s.values[i]);
           }
         }
@@ -370,11 +403,12 @@ set key top right
   renderLogged(out, plot, data, log);
 }
 
-void writeSensitivityPlot(const OutputDirectory& out, const std::vector<Sensitivity>& list, spdlog::logger& log) {
+void writeSensitivityPlot(const OutputDirectory& out, const std::vector<Sensitivity>& list,
+                          const SensitivityMetric& metric_of, spdlog::logger& log) {
   std::vector<std::string> columns;
   std::size_t rows = 0;
   for (const Sensitivity& s : list) {
-    for (const char* suffix : {"_value", "_position_error_mm", "_bin_value", "_bin_median_error_mm"}) {
+    for (const char* suffix : {"_value", metric_of.column, "_bin_value", metric_of.bin_column}) {
       columns.push_back(s.name + suffix);
     }
     rows = std::max(rows, s.values.size());
@@ -389,9 +423,9 @@ void writeSensitivityPlot(const OutputDirectory& out, const std::vector<Sensitiv
     row.clear();
     for (const Sensitivity& s : list) {
       row.push_back(i < s.values.size() ? s.values[i] : kNan);
-      row.push_back(i < s.values.size() ? 1e3 * s.errors_m[i] : kNan);
+      row.push_back(i < s.values.size() ? metric_of.plot_scale * s.metric_values[i] : kNan);
       row.push_back(i < s.bins.size() ? s.bins[i].value : kNan);
-      row.push_back(i < s.bins.size() ? 1e3 * s.bins[i].median_error_m : kNan);
+      row.push_back(i < s.bins.size() ? metric_of.plot_scale * s.bins[i].median_metric : kNan);
     }
     data.addRow(row);
   }
@@ -399,12 +433,13 @@ void writeSensitivityPlot(const OutputDirectory& out, const std::vector<Sensitiv
   const std::size_t across = std::min<std::size_t>(panels, 3);
   const std::size_t down = (panels + across - 1) / across;
   std::string commands = fmt::format(
-      "# |dp| at t_d of every successful evaluation against each swept parameter, and the median per bin.\n"
-      "# Columns of sensitivity.dat, per parameter j (1-based, in the sweep's order): 4j-3 its value, 4j-2 |dp|\n"
-      "# (mm), 4j-1 the bin's median value, 4j the bin's median |dp| (mm); nan past the last.\n"
-      "set multiplot layout {},{} title \"doggy sweep report: sensitivity of the hit error\" font \",12\"\n"
-      "set grid\nset logscale y\nset ylabel \"|dp| at t_d (mm)\"\nset key top right\n",
-      down, across);
+      "# {0} of every evaluation that has it against each swept parameter, and the median per bin.\n"
+      "# Columns of sensitivity.dat, per parameter j (1-based, in the sweep's order): 4j-3 its value, 4j-2 {0},\n"
+      "# 4j-1 the bin's median value, 4j the bin's median {0}; nan past the last.\n"
+      "set multiplot layout {1},{2} title \"doggy sweep report: sensitivity of {3}\" font \",12\"\n"
+      "set grid\n{4}{5}set ylabel \"{0}\"\nset key top right\n",
+      metric_of.axis_label, down, across, metric_of.title, metric_of.log_axis ? "set logscale y\n" : "unset logscale y\n",
+      metric_of.y_range);
   for (std::size_t j = 0; j < panels; ++j) {
     const Sensitivity& s = list[j];
     const std::size_t c = 4 * j + 1;
@@ -460,7 +495,7 @@ ReportFigures reportFigures(const ResolvedReport& run) {
   ReportFigures f;
   f.list = configurations(run.evaluations);
   f.fronts = {paretoFront(f.list, torqueOf), paretoFront(f.list, torqueOverOf), paretoFront(f.list, jointViolationOf)};
-  f.sensitivity = sensitivities(run);
+  f.sensitivity = sensitivities(run, kBenchSensitivity);
   for (const Evaluation& e : run.evaluations) {
     ++f.statuses[e.row.status];
     f.successes += e.row.status == "ok" ? 1 : 0;
@@ -474,14 +509,14 @@ ReportFigures reportFigures(const ResolvedReport& run) {
   return f;
 }
 
-nlohmann::ordered_json sensitivityJson(const std::vector<Sensitivity>& sensitivity) {
+nlohmann::ordered_json sensitivityJson(const std::vector<Sensitivity>& sensitivity, const SensitivityMetric& metric_of) {
   nlohmann::ordered_json sensitivity_json = nlohmann::ordered_json::object();
   for (const Sensitivity& s : sensitivity) {
     nlohmann::ordered_json bins = nlohmann::ordered_json::array();
     for (const Sensitivity::Bin& b : s.bins) {
       nlohmann::ordered_json value = s.categories.empty() ? nlohmann::ordered_json(b.value)
                                                            : nlohmann::ordered_json(s.categories[static_cast<std::size_t>(b.value)]);
-      bins.push_back({{"value", value}, {"evaluations", b.evaluations}, {"median_position_error_m", b.median_error_m}});
+      bins.push_back({{"value", value}, {"evaluations", b.evaluations}, {metric_of.json_key, b.median_metric}});
     }
     sensitivity_json[s.name] = {{"spearman_rank_correlation", std::isfinite(s.correlation) ? nlohmann::ordered_json(s.correlation)
                                                                                             : nlohmann::ordered_json(nullptr)},
@@ -512,7 +547,7 @@ Summary reportSummary(const ReportOptions& options, const ResolvedReport& run, c
     pareto[front_names[i]] = std::move(entries);
   }
   summary["pareto"] = std::move(pareto);
-  summary["sensitivity"] = sensitivityJson(f.sensitivity);
+  summary["sensitivity"] = sensitivityJson(f.sensitivity, kBenchSensitivity);
   return summary;
 }
 
@@ -553,7 +588,7 @@ std::string reportMarkdown(const ReportOptions& options, const ResolvedReport& r
     for (const Sensitivity::Bin& b : s.bins) {
       bins += fmt::format("{}{} → {}", bins.empty() ? "" : "; ",
                           s.categories.empty() ? figure(b.value) : s.categories[static_cast<std::size_t>(b.value)],
-                          mm(b.median_error_m));
+                          mm(b.median_metric));
     }
     md += fmt::format("| {} | {} | {} |\n", s.name, figure(s.correlation), bins);
   }
@@ -570,12 +605,209 @@ std::vector<std::string> sweepReportOutputs() {
   return names;
 }
 
+
+// --- a game sweep (evaluation: game): every evaluation is a configuration ----------------------
+
+bool isGameSweep(const ResolvedReport& run) { return run.sweep.value("evaluation", "bench") == "game"; }
+
+std::string rate(double value) { return std::isfinite(value) ? fmt::format("{:.3f}", value) : "–"; }
+
+/// One game: a design point with a plant and a solver, over the sweep's throws.
+struct GameConfiguration {
+  nlohmann::json settings;
+  nlohmann::json figures;  // the game's (gameFigures)
+
+  double hitRate() const { return metric(figures, "hit_rate"); }
+  double landing() const { return metric(figures, "median_landing_error_m"); }
+
+  nlohmann::ordered_json json() const {
+    nlohmann::ordered_json j = {{"parameters", settings.value("parameters", nlohmann::json::object())},
+                                {"plant", settings.value("plant", "")},
+                                {"solver", settings.value("solver", "")}};
+    for (const char* key : {"throws", "reachable_throws", "hit_rate", "landing_within_0_5m_rate", "median_landing_error_m",
+                            "divergences", "solve_time_p99_s", "camera_period_misses"}) {
+      j[key] = figures.contains(key) ? figures[key] : nlohmann::json(nullptr);
+    }
+    return j;
+  }
+};
+
+std::vector<GameConfiguration> gameConfigurations(const std::vector<Evaluation>& evaluations) {
+  std::vector<GameConfiguration> list;
+  for (const Evaluation& e : evaluations) list.push_back({e.settings, e.metrics});
+  return list;
+}
+
+/// The configurations no other beats in both hit rate (higher) and median landing error (lower),
+/// by increasing landing error; those without both figures are left out.
+std::vector<std::size_t> gameParetoFront(const std::vector<GameConfiguration>& list) {
+  std::vector<std::size_t> candidates;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    if (std::isfinite(list[i].hitRate()) && std::isfinite(list[i].landing())) candidates.push_back(i);
+  }
+  std::sort(candidates.begin(), candidates.end(), [&](std::size_t a, std::size_t b) {
+    return list[a].landing() != list[b].landing() ? list[a].landing() < list[b].landing()
+                                                  : list[a].hitRate() > list[b].hitRate();
+  });
+  std::vector<std::size_t> front;
+  double best_hit_rate = -1.0;
+  for (const std::size_t i : candidates) {
+    if (list[i].hitRate() > best_hit_rate) {
+      front.push_back(i);
+      best_hit_rate = list[i].hitRate();
+    }
+  }
+  return front;
+}
+
+/// The highest hit rate, ties broken by the lower landing error; list.size() for none.
+std::size_t bestGame(const std::vector<GameConfiguration>& list) {
+  std::size_t best = list.size();
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    if (!std::isfinite(list[i].hitRate())) continue;
+    if (best == list.size() || list[i].hitRate() > list[best].hitRate() ||
+        (list[i].hitRate() == list[best].hitRate() && list[i].landing() < list[best].landing())) {
+      best = i;
+    }
+  }
+  return best;
+}
+
+struct GameReportFigures {
+  std::vector<GameConfiguration> list;
+  std::vector<std::size_t> front;
+  std::vector<Sensitivity> hit_rate, landing;
+  std::map<std::string, int> statuses;
+  std::size_t best = 0;
+};
+
+GameReportFigures gameReportFigures(const ResolvedReport& run) {
+  GameReportFigures f;
+  f.list = gameConfigurations(run.evaluations);
+  f.front = gameParetoFront(f.list);
+  f.hit_rate = sensitivities(run, kGameSensitivity);
+  f.landing = sensitivities(run, kGameLandingSensitivity);
+  for (const Evaluation& e : run.evaluations) ++f.statuses[e.row.status];
+  f.best = bestGame(f.list);
+  return f;
+}
+
+void writeGameTradeoffPlot(const OutputDirectory& out, const GameReportFigures& f, spdlog::logger& log) {
+  PlotData data({"median_landing_error_m", "hit_rate", "on_front"});
+  for (std::size_t i = 0; i < f.list.size(); ++i) {
+    if (!std::isfinite(f.list[i].hitRate()) || !std::isfinite(f.list[i].landing())) continue;
+    const bool on = std::find(f.front.begin(), f.front.end(), i) != f.front.end();
+    data.addRow({f.list[i].landing(), f.list[i].hitRate(), on ? 1.0 : 0.0});
+  }
+  if (data.rows() == 0) {
+    log.warn("sweep report: no game has both a hit rate and a landing, so tradeoffs.png is not drawn");
+    return;
+  }
+  PngPlot plot;
+  plot.name = "tradeoffs";
+  plot.width_px = 900;
+  plot.height_px = 650;
+  plot.commands = R"gp(# Per game (design point x plant x solver, over the sweep's throws): columns of tradeoffs.dat:
+# 1 median landing error of the rebounds (m), 2 hit rate of the reachable throws, 3 on the
+# Pareto front (no other game has a higher hit rate and a lower landing error: 1/0).
+set title "doggy sweep report: hit rate against landing error, per game"
+set grid
+set xlabel "median landing error to the target (m)"
+set ylabel "hit rate of the reachable throws"
+set key bottom right
+plot data_file using 1:2 with points pt 7 ps 0.8 lc rgb "gray40" title "games", \
+     '' using 1:($3 > 0 ? $2 : NaN) with points pt 6 ps 2 lw 2 lc rgb "red" title "Pareto front"
+)gp";
+  renderLogged(out, plot, data, log);
+}
+
+Summary gameReportSummary(const ReportOptions& options, const ResolvedReport& run, const GameReportFigures& f) {
+  Summary summary;
+  summary["command"] = "sweep report";
+  summary["doggy_version"] = std::string(doggyVersion());
+  summary["status"] = "ok";
+  summary["database"] = std::filesystem::absolute(options.db_file).string();
+  summary["evaluation"] = "game";
+  summary["game"] = run.sweep.value("game", nlohmann::json::object());
+  summary["evaluations"] = run.evaluations.size();
+  summary["statuses"] = f.statuses;
+  summary["configurations"] = f.list.size();
+  std::vector<std::string> names;
+  for (const Sensitivity& s : f.hit_rate) names.push_back(s.name);
+  summary["swept_parameters"] = names;
+  summary["best"] = f.best < f.list.size() ? f.list[f.best].json() : nlohmann::ordered_json(nullptr);
+  nlohmann::ordered_json front = nlohmann::ordered_json::array();
+  for (const std::size_t i : f.front) front.push_back(f.list[i].json());
+  summary["pareto"] = {{"hit_rate_landing_error", std::move(front)}};
+  summary["sensitivity"] = sensitivityJson(f.hit_rate, kGameSensitivity);
+  summary["landing_sensitivity"] = sensitivityJson(f.landing, kGameLandingSensitivity);
+  return summary;
+}
+
+std::string gameRow(const GameConfiguration& c) {
+  return fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} |\n", rate(c.hitRate()),
+                     rate(metric(c.figures, "landing_within_0_5m_rate")), rate(c.landing()),
+                     c.figures.value("divergences", 0), figure(1e3 * metric(c.figures, "solve_time_p99_s")),
+                     c.settings.value("plant", ""), c.settings.value("solver", ""), parametersText(c.settings["parameters"]));
+}
+
+std::string gameReportMarkdown(const ReportOptions& options, const ResolvedReport& run, const GameReportFigures& f) {
+  const nlohmann::json game = run.sweep.value("game", nlohmann::json::object());
+  std::string md = fmt::format(
+      "# doggy sweep report: a game sweep\n\n"
+      "Database {}: {} games (design point × plant × solver), each {} throws of seed {} in the {} scene, played as "
+      "`doggy play --perception model` plays them. doggy {}.\n\nStatuses:",
+      std::filesystem::absolute(options.db_file).string(), run.evaluations.size(), game.value("throws", 0),
+      game.value("seed", 0), game.value("scene", "plain"), doggyVersion());
+  for (const auto& [status, count] : f.statuses) md += fmt::format(" {} × {};", count, status);
+  const std::string header =
+      "| hit rate | within 0.5 m | median landing error (m) | divergences | solve p99 (ms) | plant | solver | "
+      "parameters |\n|---|---|---|---|---|---|---|---|\n";
+  md += "\n\n";
+  if (f.best < f.list.size()) md += "## The best game (highest hit rate, then lowest landing error)\n\n" + header + gameRow(f.list[f.best]);
+  md += "\n## Pareto set: hit rate against landing error\n\nNo other game has both a higher hit rate and a lower median "
+        "landing error (tradeoffs.png).\n\n" + header;
+  for (const std::size_t i : f.front) md += gameRow(f.list[i]);
+  md += "\n## Sensitivities\n\nSpearman's rank correlation of each swept parameter with the hit rate and with the "
+        "median landing error over the games (positive: larger values, larger figures), and the median hit rate per "
+        "bin (sensitivity.png).\n\n| parameter | with hit rate | with landing error | median hit rate per bin: value → "
+        "rate |\n|---|---|---|---|\n";
+  for (std::size_t j = 0; j < f.hit_rate.size(); ++j) {
+    const Sensitivity& s = f.hit_rate[j];
+    std::string bins;
+    for (const Sensitivity::Bin& b : s.bins) {
+      bins += fmt::format("{}{} → {}", bins.empty() ? "" : "; ",
+                          s.categories.empty() ? figure(b.value) : s.categories[static_cast<std::size_t>(b.value)],
+                          rate(b.median_metric));
+    }
+    md += fmt::format("| {} | {} | {} | {} |\n", s.name, figure(s.correlation), figure(f.landing[j].correlation), bins);
+  }
+  md += "\nPer game: evaluations.csv (every figure of docs/game.md as metrics.*). Plots: tradeoffs.png, "
+        "sensitivity.png (each with its .dat and .gp).\n";
+  return md;
+}
+
+int gameReport(const ReportOptions& options, const ResolvedReport& run, spdlog::logger& log) {
+  const GameReportFigures figures = gameReportFigures(run);
+  OutputDirectory out = OutputDirectory::create(options.out_dir, sweepReportOutputs());
+  writeEvaluationsCsv(out, run.evaluations);
+  writeGameTradeoffPlot(out, figures, log);
+  writeSensitivityPlot(out, figures.hit_rate, kGameSensitivity, log);
+  writeSummary(out, gameReportSummary(options, run, figures));
+  out.writeFile("report.md", gameReportMarkdown(options, run, figures));
+  out.commit();
+  log.info("sweep report: {} games, {} on the hit-rate/landing Pareto front; wrote {}", run.evaluations.size(),
+           figures.front.size(), out.path().string());
+  return kExitOk;
+}
+
 int report(const ReportOptions& options, const ResolvedReport& run, spdlog::logger& log) {
+  if (isGameSweep(run)) return gameReport(options, run, log);
   const ReportFigures figures = reportFigures(run);
   OutputDirectory out = OutputDirectory::create(options.out_dir, sweepReportOutputs());
   writeEvaluationsCsv(out, run.evaluations);
   writeTradeoffPlot(out, figures.list, figures.fronts, log);
-  writeSensitivityPlot(out, figures.sensitivity, log);
+  writeSensitivityPlot(out, figures.sensitivity, kBenchSensitivity, log);
   writeSummary(out, reportSummary(options, run, figures));
   out.writeFile("report.md", reportMarkdown(options, run, figures));
   out.commit();

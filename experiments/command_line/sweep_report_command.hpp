@@ -32,6 +32,18 @@
 //                    error against torque use, the sensitivities.
 // Each plot with its .dat and .gp.
 //
+// A game sweep (evaluation: game, docs/sweeps.md) is reported per game (design point × plant ×
+// solver, over the sweep's throws): tradeoffs.png is the hit rate against the median landing
+// error, the Pareto front (no other game has a higher hit rate and a lower landing error)
+// circled; sensitivity.png the hit rate against each swept parameter; summary.json has
+// evaluation ("game"), game (its settings), evaluations, statuses, configurations,
+// swept_parameters, best (the highest hit rate, then the lowest landing error), pareto
+// {hit_rate_landing_error: [games by increasing landing error]}, sensitivity {name:
+// {spearman_rank_correlation (with the hit rate), bins [{value, evaluations, median_hit_rate}]}},
+// landing_sensitivity (the same with median_landing_error_m); a game: parameters, plant,
+// solver, throws, reachable_throws, hit_rate, landing_within_0_5m_rate, median_landing_error_m,
+// divergences, solve_time_p99_s, camera_period_misses.
+//
 // Exit status: 0; 1 an output could not be written; 2 a missing database, one that is not a
 // sweep database (or was not written by doggy sweep), one without rows, a bad --out, or no
 // gnuplot (nothing written).

@@ -1,6 +1,7 @@
 #include "tune_command.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <exception>
 #include <filesystem>
@@ -21,7 +22,11 @@
 #include "command_support.hpp"
 #include "common_options.hpp"
 #include "csv_writer.hpp"
+#include "camera_calibration_options.hpp"
+#include "doggy/ball/ball_parameters.hpp"
 #include "evaluation_pool.hpp"
+#include "game_outputs.hpp"
+#include "game_run.hpp"
 #include "json_summary.hpp"
 #include "logging.hpp"
 #include "output_directory.hpp"
@@ -50,9 +55,13 @@ struct ResolvedTune {
   TuneConfig config;
   SweepConfig held_out_search;  ///< config.search with the held-out task sets in place of the training ones
   SweepPoint start;             ///< the batting config's own values of the parameters
-  std::size_t training_runs = 0, held_out_runs = 0;  ///< runs of one point on each list
+  std::size_t training_runs = 0, held_out_runs = 0;  ///< runs (tasks or games) of one point on each list
+  GameModels game_models;                              ///< evaluation: game (the batting config is each point's)
+  std::vector<ball::Throw> training_throws, held_out_throws;  ///< evaluation: game
   std::filesystem::path out_dir;
   int jobs = 1;
+
+  bool game() const { return config.search.evaluation == EvaluationKind::kGame; }
 };
 
 /// What a weight set achieved over a list of task sets.
@@ -66,7 +75,16 @@ struct PointStats {
   double max_joint_limit_violation_rad = 0.0;
   int evaluations = 0;
   int unsuccessful = 0;
+  /// evaluation: game: the figures of its games pooled (gameFigures; the fields above are unused)
+  nlohmann::ordered_json game;
 };
+
+/// The game figures a game tuning's history, summary and report show, in that order.
+const std::vector<std::string>& gameStatNames() {
+  static const std::vector<std::string> names = {"throws", "reachable_throws", "hit_rate", "landing_within_0_5m_rate",
+                                                 "median_landing_error_m", "divergences", "solve_time_p99_s"};
+  return names;
+}
 
 struct HistoryRow {
   std::vector<double> values;  ///< per parameter, in its unit
@@ -88,6 +106,28 @@ std::vector<nlohmann::json> valuesAt(const SweepConfig& search, const std::vecto
     values.push_back(sweptValueAt(search.parameters[i], u[i], sample_time_s));
   }
   return values;
+}
+
+/// A game tuning's models and its training and held-out throws; the start checked by the game's
+/// runner (the points NLopt draws share its horizon, the one setting the runner checks).
+void prepareGame(ResolvedTune& run, const std::filesystem::path& params_file) {
+  const SweepGame& game = run.config.search.game;
+  requireRig(run.parameters, params_file, "tune");
+  run.game_models.robot = run.parameters;
+  run.game_models.ball = ball::loadBallParameters(game.ball_file);
+  try {
+    run.training_throws = gameThrows(run.game_models, game.throws, game.seed);
+    run.held_out_throws = gameThrows(run.game_models, game.throws, *game.held_out_seed);
+  } catch (const ball::ThrowError& error) {
+    throw UsageError(fmt::format("{}: game: {}: {}", run.config.search.file.string(), game.ball_file.string(), error.what()));
+  }
+  GameModels models = run.game_models;
+  models.batting = run.start.config;
+  try {
+    const GameThrowRunner probe(std::move(models), gameEvaluationSettings({}, game.scene, run.parameters));
+  } catch (const std::invalid_argument& error) {
+    throw UsageError(fmt::format("{}: the game refuses the batting config: {}", run.config.search.file.string(), error.what()));
+  }
 }
 
 ResolvedTune resolveTune(const TuneOptions& options) {
@@ -112,6 +152,7 @@ ResolvedTune resolveTune(const TuneOptions& options) {
   run.start = sweepPointOf(run.config.search, startValues(run.config.search));
   run.training_runs = sweepEvaluations(run.config.search, {run.start}, run.parameters).size();
   run.held_out_runs = sweepEvaluations(run.held_out_search, {run.start}, run.parameters).size();
+  if (run.game()) prepareGame(run, options.common.params_file);
   requireGnuplot();
   const int cores = static_cast<int>(std::max(1U, std::thread::hardware_concurrency()));
   run.jobs = options.jobs > 0 ? options.jobs : cores;
@@ -182,6 +223,39 @@ PointStats statsOf(const std::vector<BenchRow>& rows, const TuneObjectiveWeights
   return stats;
 }
 
+/// A game tuning's point: its games (plant × solver) on `throws`, pooled, and their objective.
+PointStats gameStatsOf(const ResolvedTune& run, const SweepPoint& point, bool held_out) {
+  const SweepConfig& search = run.config.search;
+  GameModels models = run.game_models;
+  models.batting = point.config;
+  std::vector<ThrowOutcome> outcomes;
+  for (std::size_t plant = 0; plant < search.plants.size(); ++plant) {
+    for (std::size_t solver = 0; solver < search.solvers.size(); ++solver) {
+      SweepEvaluation evaluation;
+      evaluation.plant = plant;
+      evaluation.solver = solver;
+      const GameSettings settings =
+          gameEvaluationSettings(evaluationSettings(search, point, evaluation), search.game.scene, run.parameters);
+      std::vector<ThrowOutcome> game =
+          playGameThrows(models, settings, held_out ? run.held_out_throws : run.training_throws,
+                         held_out ? *search.game.held_out_seed : search.game.seed, static_cast<std::size_t>(run.jobs));
+      outcomes.insert(outcomes.end(), std::make_move_iterator(game.begin()), std::make_move_iterator(game.end()));
+    }
+  }
+  PointStats stats;
+  stats.game = gameFigures(outcomes, 1.0 / run.parameters.cameras->frame_rate_Hz);
+  stats.objective = gameObjective(stats.game, run.config.game_objective);
+  stats.evaluations = static_cast<int>(search.plants.size() * search.solvers.size());
+  return stats;
+}
+
+/// What `point` achieves on the training (or the held-out) tasks or throws.
+PointStats measure(const ResolvedTune& run, const SweepPoint& point, bool held_out) {
+  if (run.game()) return gameStatsOf(run, point, held_out);
+  const SweepConfig& search = held_out ? run.held_out_search : run.config.search;
+  return statsOf(runPoint(run, search, point), run.config.objective);
+}
+
 nlopt::algorithm nloptAlgorithm(TuneAlgorithm algorithm) {
   switch (algorithm) {
     case TuneAlgorithm::kBobyqa: return nlopt::LN_BOBYQA;
@@ -219,7 +293,7 @@ struct Search {
     const SweepPoint point = sweepPointOf(search, values);
     HistoryRow row;
     for (const nlohmann::json& v : values) row.values.push_back(v.get<double>());
-    row.stats = statsOf(runPoint(*run, search, point), run->config.objective);
+    row.stats = measure(*run, point, false);
     row.wall_time_s = secondsSince(t0);
     history.push_back(std::move(row));
     if (history.back().stats.objective < history[best].stats.objective) best = history.size() - 1;
@@ -246,6 +320,10 @@ struct Search {
 nlohmann::ordered_json statsJson(const PointStats& s) {
   nlohmann::ordered_json j;
   j["objective"] = s.objective;
+  if (!s.game.is_null()) {
+    for (const std::string& name : gameStatNames()) j[name] = s.game.value(name, nlohmann::ordered_json(nullptr));
+    return j;
+  }
   j["mean_position_error_m"] = s.mean_position_error_m;
   j["median_position_error_m"] = s.median_position_error_m;
   j["max_position_error_m"] = s.max_position_error_m;
@@ -257,7 +335,35 @@ nlohmann::ordered_json statsJson(const PointStats& s) {
   return j;
 }
 
+/// history.csv of a game tuning: the parameters, the objective and the game figures.
+void writeGameHistory(const OutputDirectory& out, const SweepConfig& search, const std::vector<HistoryRow>& history) {
+  std::vector<std::string> columns = {"evaluation"};
+  for (const SweptParameter& p : search.parameters) columns.push_back(p.name);
+  columns.emplace_back("objective");
+  for (const std::string& name : gameStatNames()) columns.push_back(name);
+  columns.emplace_back("wall_time_s");
+  AtomicFile file = out.open("history.csv");
+  CsvWriter csv(file, columns);
+  for (std::size_t i = 0; i < history.size(); ++i) {
+    const HistoryRow& row = history[i];
+    csv.add(static_cast<std::int64_t>(i + 1));
+    for (const double v : row.values) csv.add(v);
+    csv.add(row.stats.objective);
+    for (const std::string& name : gameStatNames()) {
+      const nlohmann::ordered_json& value = row.stats.game[name];
+      csv.add(value.is_number() ? value.get<double>() : kNan);
+    }
+    csv.add(row.wall_time_s);
+    csv.endRow();
+  }
+  file.commit();
+}
+
 void writeHistory(const OutputDirectory& out, const SweepConfig& search, const std::vector<HistoryRow>& history) {
+  if (search.evaluation == EvaluationKind::kGame) {
+    writeGameHistory(out, search, history);
+    return;
+  }
   std::vector<std::string> columns = {"evaluation"};
   for (const SweptParameter& p : search.parameters) columns.push_back(p.name);
   for (const char* name : {"objective", "mean_position_error_m", "max_position_error_m", "mean_velocity_error_mps",
@@ -313,6 +419,53 @@ std::string figureOr(double value, const char* format, double scale = 1.0) {
   return std::isfinite(value) ? fmt::format(fmt::runtime(format), value * scale) : std::string("n/a");
 }
 
+/// Which tasks or throws the tuning trains on and is judged on, for the report.
+std::string trainingLine(const ResolvedTune& run) {
+  const SweepConfig& s = run.config.search;
+  if (run.game()) {
+    return fmt::format("- training throws: {} of seed {}; held-out: {} of seed {}; {} scene; plants: {}; solvers: {}\n\n",
+                       s.game.throws, s.game.seed, s.game.throws, *s.game.held_out_seed, s.game.scene,
+                       fmt::join(s.plants, ", "), fmt::join(s.solvers, ", "));
+  }
+  std::string training, held;
+  for (const SweepTaskSet& t : s.task_sets) training += (training.empty() ? "" : ", ") + t.name;
+  for (const SweepTaskSet& t : run.config.held_out) held += (held.empty() ? "" : ", ") + t.name;
+  return fmt::format("- training task sets: {}; held-out: {}; plants: {}; solvers: {}\n\n", training, held,
+                     fmt::join(s.plants, ", "), fmt::join(s.solvers, ", "));
+}
+
+/// The figures table: the start and the tuned weights on the training and the held-out runs.
+std::string figuresTable(const ResolvedTune& run, const std::array<const PointStats*, 4>& rows) {
+  const char* const weights[4] = {"start", "tuned", "start", "tuned"};
+  const char* const sets[4] = {"training", "training", "held-out", "held-out"};
+  std::string md;
+  if (run.game()) {
+    md = "\n| weights | throws | objective | hit rate | within 0.5 m | median landing error (m) | divergences | "
+         "solve p99 (ms) |\n|---|---|---|---|---|---|---|---|\n";
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      const nlohmann::ordered_json& g = rows[i]->game;
+      const auto number = [&g](const char* key) { return g[key].is_number() ? g[key].get<double>() : kNan; };
+      md += fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} |\n", weights[i], sets[i],
+                        figureOr(rows[i]->objective, "{:.4g}"), figureOr(number("hit_rate"), "{:.3f}"),
+                        figureOr(number("landing_within_0_5m_rate"), "{:.3f}"),
+                        figureOr(number("median_landing_error_m"), "{:.3f}"), figureOr(number("divergences"), "{:.0f}"),
+                        figureOr(number("solve_time_p99_s"), "{:.2f}", 1e3));
+    }
+    return md;
+  }
+  md = "\n| weights | task sets | objective | mean \\|Δp\\| (mm) | max \\|Δp\\| (mm) | mean \\|Δv\\| (m/s) | "
+       "torque over τ_lim (N m) | joint-limit violation (rad) | unsuccessful |\n|---|---|---|---|---|---|---|---|---|\n";
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    const PointStats& st = *rows[i];
+    md += fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} | {}/{} |\n", weights[i], sets[i],
+                      figureOr(st.objective, "{:.4g}"), figureOr(st.mean_position_error_m, "{:.3f}", 1e3),
+                      figureOr(st.max_position_error_m, "{:.3f}", 1e3), figureOr(st.mean_velocity_error_mps, "{:.4f}"),
+                      figureOr(st.max_torque_over_limit_Nm, "{:.3g}"), figureOr(st.max_joint_limit_violation_rad, "{:.3g}"),
+                      st.unsuccessful, st.evaluations);
+  }
+  return md;
+}
+
 std::string reportMarkdown(const ResolvedTune& run, const Search& search, const std::vector<double>& tuned_values,
                            const PointStats& start_training, const PointStats& start_held, const PointStats& tuned_held,
                            const std::string& nlopt_result) {
@@ -321,32 +474,16 @@ std::string reportMarkdown(const ResolvedTune& run, const Search& search, const 
   md += fmt::format("- algorithm: {} ({}), {} of at most {} objective evaluations, seed {}\n",
                     toString(run.config.algorithm), nlopt_result, search.history.size(), run.config.max_evaluations,
                     run.config.seed);
-  std::string training, held;
-  for (const SweepTaskSet& t : s.task_sets) training += (training.empty() ? "" : ", ") + t.name;
-  for (const SweepTaskSet& t : run.config.held_out) held += (held.empty() ? "" : ", ") + t.name;
-  md += fmt::format("- training task sets: {}; held-out: {}; plants: {}; solvers: {}\n\n", training, held,
-                    fmt::join(s.plants, ", "), fmt::join(s.solvers, ", "));
+  md += trainingLine(run);
   md += "| parameter | range | scale | start | tuned |\n|---|---|---|---|---|\n";
   for (std::size_t i = 0; i < s.parameters.size(); ++i) {
     const SweptParameter& p = s.parameters[i];
     md += fmt::format("| {} | [{:.4g}, {:.4g}] | {} | {:.4g} | {:.4g} |\n", p.name, (*p.range)[0], (*p.range)[1],
                       p.log_scale ? "log" : "linear", sweptRealValue(s.base_config, p.name), tuned_values[i]);
   }
-  const PointStats& best = search.history[search.best].stats;
-  md += "\n| weights | task sets | objective | mean \\|Δp\\| (mm) | max \\|Δp\\| (mm) | mean \\|Δv\\| (m/s) | "
-        "torque over τ_lim (N m) | joint-limit violation (rad) | unsuccessful |\n|---|---|---|---|---|---|---|---|---|\n";
-  const auto line = [](const char* weights, const char* sets, const PointStats& st) {
-    return fmt::format("| {} | {} | {} | {} | {} | {} | {} | {} | {}/{} |\n", weights, sets, figureOr(st.objective, "{:.4g}"),
-                       figureOr(st.mean_position_error_m, "{:.3f}", 1e3), figureOr(st.max_position_error_m, "{:.3f}", 1e3),
-                       figureOr(st.mean_velocity_error_mps, "{:.4f}"), figureOr(st.max_torque_over_limit_Nm, "{:.3g}"),
-                       figureOr(st.max_joint_limit_violation_rad, "{:.3g}"), st.unsuccessful, st.evaluations);
-  };
-  md += line("start", "training", start_training);
-  md += line("tuned", "training", best);
-  md += line("start", "held-out", start_held);
-  md += line("tuned", "held-out", tuned_held);
-  md += fmt::format("\nOn the held-out task sets the tuned weights' objective is {} of the start's ({}).\n",
-                    figureOr(tuned_held.objective / start_held.objective, "{:.3f}"),
+  md += figuresTable(run, {&start_training, &search.history[search.best].stats, &start_held, &tuned_held});
+  md += fmt::format("\nOn the held-out {} the tuned weights' objective is {} of the start's ({}).\n",
+                    run.game() ? "throws" : "task sets", figureOr(tuned_held.objective / start_held.objective, "{:.3f}"),
                     tuned_held.objective < start_held.objective ? "better" : "not better");
   md += "\n`weights.yaml` is the tuned batting config: `doggy bat --config weights.yaml`. The search: tune.png, "
         "history.csv.\n";
@@ -408,13 +545,24 @@ Summary tuneSummary(const ResolvedTune& run, const Search& search, const SearchO
   summary["evaluations"] = search.history.size();
   summary["nlopt_result"] = outcome.nlopt_result;
   summary["seed"] = run.config.seed;
-  const TuneObjectiveWeights& w = run.config.objective;
-  summary["objective"] = {{"position_scale_m", w.position_scale_m},
-                          {"velocity_scale_mps", w.velocity_scale_mps},
-                          {"torque_penalty_per_Nm", w.torque_penalty_per_Nm},
-                          {"joint_penalty_per_rad", w.joint_penalty_per_rad},
-                          {"miss_position_m", w.miss_position_m},
-                          {"miss_velocity_mps", w.miss_velocity_mps}};
+  summary["evaluation"] = toString(s.evaluation);
+  if (run.game()) {
+    const TuneGameObjectiveWeights& w = run.config.game_objective;
+    summary["objective"] = {{"miss_rate_scale", w.miss_rate_scale},
+                            {"landing_scale_m", w.landing_scale_m},
+                            {"divergence_penalty", w.divergence_penalty},
+                            {"no_landing_error_m", w.no_landing_error_m}};
+    summary["game"] = {{"throws", s.game.throws}, {"seed", s.game.seed}, {"held_out_seed", *s.game.held_out_seed},
+                       {"scene", s.game.scene}};
+  } else {
+    const TuneObjectiveWeights& w = run.config.objective;
+    summary["objective"] = {{"position_scale_m", w.position_scale_m},
+                            {"velocity_scale_mps", w.velocity_scale_mps},
+                            {"torque_penalty_per_Nm", w.torque_penalty_per_Nm},
+                            {"joint_penalty_per_rad", w.joint_penalty_per_rad},
+                            {"miss_position_m", w.miss_position_m},
+                            {"miss_velocity_mps", w.miss_velocity_mps}};
+  }
   nlohmann::ordered_json parameters;
   for (std::size_t i = 0; i < s.parameters.size(); ++i) {
     const SweptParameter& p = s.parameters[i];
@@ -457,13 +605,14 @@ int tune(const ResolvedTune& run, spdlog::logger& log) {
   const Clock::time_point started = Clock::now();
   const SweepConfig& s = run.config.search;
   const std::size_t dimensions = s.parameters.size();
-  log.info("tune: {} over {} parameters, at most {} evaluations of {} runs each ({} jobs); held-out: {} runs",
-           toString(run.config.algorithm), dimensions, run.config.max_evaluations, run.training_runs, run.jobs,
-           run.held_out_runs);
+  log.info("tune: {} over {} parameters, at most {} evaluations of {} {} each ({} jobs); held-out: {} {}",
+           toString(run.config.algorithm), dimensions, run.config.max_evaluations, run.training_runs,
+           run.game() ? fmt::format("games of {} throws", s.game.throws) : std::string("runs"), run.jobs,
+           run.held_out_runs, run.game() ? "games of other throws" : "runs");
 
   const SweepPoint& start = run.start;
   TuneFigures figures;
-  figures.start_training = statsOf(runPoint(run, s, start), run.config.objective);
+  figures.start_training = measure(run, start, false);
   log.info("tune: the start (the batting config's weights): objective {:.4g} on the training runs",
            figures.start_training.objective);
 
@@ -483,10 +632,10 @@ int tune(const ResolvedTune& run, spdlog::logger& log) {
   for (const double v : best.values) tuned_json.emplace_back(v);
   const SweepPoint tuned = sweepPointOf(s, tuned_json);
   log.info("tune: best of {} evaluations: objective {:.4g} (evaluation {}); judging start and tuned weights on the "
-           "held-out task sets",
+           "held-out tasks or throws",
            search.history.size(), best.stats.objective, search.best + 1);
-  figures.start_held = statsOf(runPoint(run, run.held_out_search, start), run.config.objective);
-  figures.tuned_held = statsOf(runPoint(run, run.held_out_search, tuned), run.config.objective);
+  figures.start_held = measure(run, start, true);
+  figures.tuned_held = measure(run, tuned, true);
 
   OutputDirectory out = OutputDirectory::create(run.out_dir, tuneOutputs());
   out.writeFile("weights.yaml", problems::formatBattingConfig(tuned.config));
@@ -505,7 +654,7 @@ int tune(const ResolvedTune& run, spdlog::logger& log) {
 }
 
 int runTune(const TuneOptions& options, const CommandStreams& streams) {
-  return runCommand<robot::ParameterError, TuneConfigError, SweepConfigError, UsageError, PlotError>(
+  return runCommand<robot::ParameterError, TuneConfigError, SweepConfigError, ball::BallFileError, UsageError, PlotError>(
       "tune", streams, [&options] { return resolveTune(options); },
       [&](const ResolvedTune& run) {
         const std::shared_ptr<spdlog::logger> log = makeCommandLogger("tune", streams.err);
@@ -520,8 +669,8 @@ Subcommand addTuneCommand(CLI::App& parent) {
       "tune",
       "Tune cost weights and barrier parameters with NLopt (BOBYQA, COBYLA, Nelder-Mead or a global search; "
       "docs/tuning.md): minimise the closed-loop hit error plus penalties on torque and joint-limit violations over "
-      "the tune file's training task sets, then judge the tuned weights against the start on its held-out task "
-      "sets; writes weights.yaml (a batting config for every --config), history.csv, summary.json, report.md and "
+      "the tune file's training task sets (or with evaluation: game the game's misses and landing error over its "
+      "throws), then judge the tuned weights against the start on its held-out task sets (or throws); writes weights.yaml (a batting config for every --config), history.csv, summary.json, report.md and "
       "tune.png into --out.");
   auto options = std::make_shared<TuneOptions>();
   addCommonOptions(*command, options->common, "doggy-out/tune");

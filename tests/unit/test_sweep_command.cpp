@@ -40,6 +40,7 @@ using doggy::experiments::SweepStore;
 using doggy::experiments::SweepStoreAccess;
 
 const fs::path kTinyConfig = fs::path(DOGGY_SOURCE_DIR) / "experiments" / "sweeps" / "tiny.yaml";
+const fs::path kTinyGameConfig = fs::path(DOGGY_SOURCE_DIR) / "experiments" / "sweeps" / "tiny-game.yaml";
 
 /// The names in `folder`, sorted.
 std::vector<std::string> filesIn(const fs::path& folder) {
@@ -241,6 +242,64 @@ TEST_F(DoggySweep, TheReportWritesTheCsvPlotsAndTheParetoSet) {
   EXPECT_TRUE(summary["sensitivity"].contains("w_p"));
   EXPECT_EQ(summary["sensitivity"]["w_p"]["bins"].size(), 2U);
   EXPECT_NE(readFile(out / "report.md").find("Pareto set"), std::string::npos);
+}
+
+// evaluation: game. Each row is a game of the sweep's throws; the row at the shipped weights must
+// be what `doggy play` reports for the same throws (an independent path through the command
+// line), a rerun with another job count gives the same rows (but the solve times), and the
+// report ranks the games by hit rate and landing error.
+TEST_F(DoggySweep, AGameSweepStoresWhatDoggyPlayMeasuresOnTheSameThrows) {
+  const fs::path db = path("game.sqlite");
+  const CliResult result = sweep(db, {"--jobs", "2"}, kTinyGameConfig);
+  ASSERT_EQ(result.status, 0) << result.err;
+  EXPECT_NE(result.err.find("a game of 3 throws"), std::string::npos) << result.err;
+  const SweepStore store(db, SweepStoreAccess::kReadOnly);
+  ASSERT_EQ(store.size(), 2U);
+  nlohmann::json shipped;  // the row at the shipped w_p = 1e7
+  for (const SweepRow& row : store.rows()) {
+    const nlohmann::json settings = nlohmann::json::parse(row.settings_json);
+    const nlohmann::json metrics = nlohmann::json::parse(row.metrics_json);
+    EXPECT_EQ(settings["game"]["throws"], 3);
+    EXPECT_EQ(row.status, "ok");
+    for (const char* name : {"throws", "reachable_throws", "hit_rate", "landing_within_0_5m_rate",
+                             "median_landing_error_m", "divergences", "solve_time_p99_s", "camera_period_misses"}) {
+      EXPECT_TRUE(metrics.contains(name)) << name;
+    }
+    EXPECT_EQ(metrics["throws"], 3);
+    if (settings["parameters"]["w_p"].get<double>() == 1e7) shipped = metrics;
+  }
+  ASSERT_FALSE(shipped.is_null());
+  const CliResult play = runCli({"play", "--throws", "3", "--seed", "3", "--out", path("play").string()});
+  ASSERT_EQ(play.status, 0) << play.err;
+  const nlohmann::json summary = nlohmann::json::parse(readFile(path("play") / "summary.json"));
+  EXPECT_GT(summary["reachable_throws"].get<int>(), 0);  // the test means something
+  for (const char* name : {"reachable_throws", "hits", "hit_rate", "landing_within_0_5m_rate", "median_landing_error_m",
+                           "median_contact_offset_m", "divergences", "solves", "refused_policies"}) {
+    EXPECT_EQ(shipped[name], summary[name]) << name;
+  }
+
+  const fs::path again = path("again.sqlite");
+  ASSERT_EQ(sweep(again, {"--jobs", "1"}, kTinyGameConfig).status, 0);
+  const CliResult compare = runCli({"sweep", "compare", db.string(), again.string()});
+  EXPECT_EQ(compare.status, 0) << compare.out << compare.err;
+
+  const fs::path out = path("report");
+  const CliResult report = runCli({"sweep", "report", "--db", db.string(), "--out", out.string()});
+  ASSERT_EQ(report.status, 0) << report.err;
+  for (const char* file : {"evaluations.csv", "tradeoffs.png", "sensitivity.png", "summary.json", "report.md"}) {
+    EXPECT_TRUE(fs::is_regular_file(out / file)) << file;
+  }
+  const nlohmann::json report_summary = nlohmann::json::parse(readFile(out / "summary.json"));
+  EXPECT_EQ(report_summary["evaluation"], "game");
+  EXPECT_EQ(report_summary["configurations"], 2);
+  const nlohmann::json& front = report_summary["pareto"]["hit_rate_landing_error"];
+  ASSERT_FALSE(front.empty());
+  for (std::size_t i = 1; i < front.size(); ++i) {  // by increasing landing error, each with a higher hit rate
+    EXPECT_GT(front[i]["median_landing_error_m"].get<double>(), front[i - 1]["median_landing_error_m"].get<double>());
+    EXPECT_GT(front[i]["hit_rate"].get<double>(), front[i - 1]["hit_rate"].get<double>());
+  }
+  EXPECT_EQ(report_summary["best"]["hit_rate"], front.back()["hit_rate"]);
+  EXPECT_NE(readFile(out / "report.md").find("hit rate against landing error"), std::string::npos);
 }
 
 // SIGKILL at random points, a few times, then a restart to the end: the database must hold

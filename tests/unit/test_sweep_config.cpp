@@ -149,12 +149,63 @@ TEST_F(SweepConfigTest, KeysDependOnTheSettingsOnly) {
 }
 
 TEST_F(SweepConfigTest, TheShippedConfigsAreValid) {
-  for (const char* name : {"tiny.yaml", "example.yaml", "thousand.yaml"}) {
+  for (const char* name : {"tiny.yaml", "example.yaml", "thousand.yaml", "game.yaml", "tiny-game.yaml"}) {
     const SweepConfig config = doggy::experiments::loadSweepConfig(kSweeps / name, parameters_);
     EXPECT_FALSE(sweepEvaluations(config, designPoints(config, parameters_), parameters_).empty()) << name;
   }
   const SweepConfig thousand = doggy::experiments::loadSweepConfig(kSweeps / "thousand.yaml", parameters_);
   EXPECT_EQ(sweepEvaluations(thousand, designPoints(thousand, parameters_), parameters_).size(), 1000U);
+}
+
+TEST_F(SweepConfigTest, AGameSweepHasOneEvaluationPerPointPlantAndSolverWithTheGameInItsSettings) {
+  const SweepConfig config = parse(withDesign("  type: grid\n", "  - name: w_p\n    values: [1.0e6, 1.0e7]\n",
+                                              "evaluation: game\ngame:\n  throws: 7\n  seed: 4\n  scene: clutter\n"
+                                              "plants: [nominal, bearing]\nsolvers: [tloc, tloc-ls]\n"));
+  EXPECT_EQ(config.evaluation, doggy::experiments::EvaluationKind::kGame);
+  EXPECT_EQ(config.game.throws, 7);
+  EXPECT_EQ(config.game.seed, 4U);
+  EXPECT_EQ(config.game.scene, "clutter");
+  EXPECT_TRUE(config.task_sets.empty());
+  EXPECT_FALSE(config.game.ball_file_hash.empty());
+  const auto evaluations = sweepEvaluations(config, designPoints(config, parameters_), parameters_);
+  ASSERT_EQ(evaluations.size(), 2U * 2U * 2U);
+  std::set<std::string> keys;
+  for (const auto& e : evaluations) {
+    keys.insert(e.key);
+    const nlohmann::json settings = nlohmann::json::parse(e.settings_json);
+    EXPECT_EQ(settings["game"]["throws"], 7);
+    EXPECT_EQ(settings["game"]["scene"], "clutter");
+    EXPECT_EQ(settings["mode"], "mpc");
+    EXPECT_FALSE(settings.contains("task"));
+  }
+  EXPECT_EQ(keys.size(), evaluations.size());
+  // The game is part of the sweep's identity: other throws are another sweep.
+  const SweepConfig other = parse(withDesign("  type: grid\n", "  - name: w_p\n    values: [1.0e6, 1.0e7]\n",
+                                             "evaluation: game\ngame:\n  throws: 7\n  seed: 5\n  scene: clutter\n"
+                                             "plants: [nominal, bearing]\nsolvers: [tloc, tloc-ls]\n"));
+  EXPECT_NE(doggy::experiments::sweepDescription(config, parameters_), doggy::experiments::sweepDescription(other, parameters_));
+  EXPECT_NE(sweepEvaluations(other, designPoints(other, parameters_), parameters_).front().key, evaluations.front().key);
+}
+
+TEST_F(SweepConfigTest, AGameSweepRefusesBenchKeysAndBadGameKeys) {
+  const std::string game = "evaluation: game\ngame:\n  throws: 3\n  seed: 1\n";
+  const std::string tail = "plants: [nominal]\nsolvers: [tloc]\n";
+  const std::string design = "design:\n  type: grid\nparameters: []\n";
+  expectError(design + game + "tasks: [default]\n" + tail, {"tasks", "not with evaluation: game"});
+  expectError(design + game + "mode: open-loop\n" + tail, {"mode", "not with evaluation: game"});
+  expectError(design + game + "repeats: 2\n" + tail, {"repeats", "not with evaluation: game"});
+  expectError(design + "evaluation: game\n" + tail, {"game", "missing key"});
+  expectError(design + "evaluation: play\n" + tail, {"evaluation", "bench or game"});
+  expectError(design + "tasks: [default]\ngame:\n  throws: 3\n  seed: 1\n" + tail, {"game", "only with evaluation: game"});
+  expectError(design + "evaluation: game\ngame:\n  throws: 0\n  seed: 1\n" + tail, {"game.throws"});
+  expectError(design + "evaluation: game\ngame:\n  throws: 2.5\n  seed: 1\n" + tail, {"game.throws", "integer"});
+  expectError(design + "evaluation: game\ngame:\n  throws: 3\n  seed: -1\n" + tail, {"game.seed"});
+  expectError(design + "evaluation: game\ngame:\n  throws: 3\n  seed: 1\n  scene: beach\n" + tail,
+              {"game.scene", "plain or clutter"});
+  expectError(design + "evaluation: game\ngame:\n  throws: 3\n  seed: 1\n  ball: no-such-ball.yaml\n" + tail,
+              {"game.ball", "no-such-ball.yaml"});
+  expectError(design + "evaluation: game\ngame:\n  throws: 3\n  seed: 1\n  held_out_seed: 2\n" + tail,
+              {"game.held_out_seed", "unknown key"});
 }
 
 TEST_F(SweepConfigTest, BadInputNamesTheKey) {

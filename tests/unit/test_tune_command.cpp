@@ -111,6 +111,38 @@ TEST_F(DoggyTune, TheTinyTuningWritesTheBestOfItsHistoryAndJudgesItOnTheHeldOutT
   }
 }
 
+// evaluation: game: the start's training objective is the documented formula over what `doggy
+// play` measures on the same throws (an independent path), and the figures are the game's.
+TEST_F(DoggyTune, AGameTuningScoresTheGameDoggyPlayMeasures) {
+  const CliResult result = tune(path("out"), {}, kTuneFolder / "tiny-game.yaml");
+  ASSERT_EQ(result.status, doggy::experiments::kExitOk) << result.err;
+  const nlohmann::json summary = nlohmann::json::parse(readFile(path("out") / "summary.json"));
+  EXPECT_EQ(summary["evaluation"], "game");
+  EXPECT_EQ(summary["evaluations"], 2);
+  EXPECT_EQ(summary["game"]["held_out_seed"], 4);
+  const nlohmann::json& start = summary["training"]["start"];
+  for (const char* name : {"objective", "throws", "reachable_throws", "hit_rate", "landing_within_0_5m_rate",
+                           "median_landing_error_m", "divergences"}) {
+    EXPECT_TRUE(start.contains(name)) << name;
+  }
+  const CliResult play = runCli({"play", "--throws", "3", "--seed", "3", "--out", path("play").string()});
+  ASSERT_EQ(play.status, 0) << play.err;
+  const nlohmann::json game = nlohmann::json::parse(readFile(path("play") / "summary.json"));
+  ASSERT_GT(game["reachable_throws"].get<int>(), 0);
+  EXPECT_EQ(start["hit_rate"], game["hit_rate"]);
+  EXPECT_EQ(start["median_landing_error_m"], game["median_landing_error_m"]);
+  // j = (1 − hit rate)/0.01 + median landing error/0.01 m + 1000 · divergences/throws
+  const double expected = (1.0 - game["hit_rate"].get<double>()) / 0.01 +
+                          game["median_landing_error_m"].get<double>() / 0.01 +
+                          1000.0 * game["divergences"].get<double>() / 3.0;
+  EXPECT_NEAR(start["objective"].get<double>(), expected, 1e-9 * expected);
+  const std::string history = readFile(path("out") / "history.csv");
+  EXPECT_NEAR(column(history, "objective")[0], expected, 1e-8 * expected);
+  EXPECT_EQ(column(history, "hit_rate").size(), 2U);
+  EXPECT_EQ(summary["held_out"]["start"]["throws"], 3);
+  EXPECT_NE(readFile(path("out") / "report.md").find("held-out throws"), std::string::npos);
+}
+
 TEST_F(DoggyTune, TheSearchDoesNotDependOnTheJobCount) {
   ASSERT_EQ(tune(path("one"), {"--jobs", "1"}).status, doggy::experiments::kExitOk);
   ASSERT_EQ(tune(path("two"), {"--jobs", "2"}).status, doggy::experiments::kExitOk);

@@ -95,6 +95,53 @@ TEST(TuneConfig, RefusesWhatItCannotSearchOrJudge) {
   expectRefused(replaced(kValid, "tiny-held-out.csv", "no-such-file.csv"), "held_out[0]");
 }
 
+const std::string kValidGame = R"(parameters:
+  - {name: w_p, range: [1.0e5, 1.0e8], scale: log}
+evaluation: game
+game: {throws: 5, seed: 1, held_out_seed: 2}
+plants: [nominal]
+solvers: [tloc]
+tuning: {algorithm: cobyla, max_evaluations: 3}
+)";
+
+TEST(TuneConfig, AGameTuningTakesTheHeldOutSeedAndTheGameObjectiveKeys) {
+  for (const char* name : {"game.yaml", "tiny-game.yaml"}) {
+    const auto config = doggy::experiments::loadTuneConfig(kTuneFolder / name, parameters());
+    EXPECT_EQ(config.search.evaluation, doggy::experiments::EvaluationKind::kGame) << name;
+    EXPECT_TRUE(config.held_out.empty()) << name;
+    ASSERT_TRUE(config.search.game.held_out_seed.has_value()) << name;
+    EXPECT_NE(*config.search.game.held_out_seed, config.search.game.seed) << name;
+  }
+  const auto config = parse(kValidGame);
+  EXPECT_EQ(config.search.game.throws, 5);
+  EXPECT_DOUBLE_EQ(config.game_objective.miss_rate_scale, 0.01);
+  EXPECT_DOUBLE_EQ(config.game_objective.landing_scale_m, 0.01);
+  const auto weighted = parse(kValidGame + "objective: {landing_scale_m: 0.05, divergence_penalty: 0}\n");
+  EXPECT_DOUBLE_EQ(weighted.game_objective.landing_scale_m, 0.05);
+  EXPECT_DOUBLE_EQ(weighted.game_objective.divergence_penalty, 0.0);
+}
+
+TEST(TuneConfig, AGameTuningRefusesTheBenchKeys) {
+  expectRefused(replaced(kValidGame, "held_out_seed: 2", "held_out_seed: 1"), "must differ from seed");
+  expectRefused(replaced(kValidGame, ", held_out_seed: 2", ""), "held_out_seed");
+  expectRefused(kValidGame + "held_out: [tiny-held-out.csv]\n", "not with evaluation: game");
+  expectRefused(kValidGame + "objective: {position_scale_m: 0.002}\n", "position_scale_m");
+  expectRefused(kValid + "objective: {landing_scale_m: 0.05}\n", "landing_scale_m");
+  expectRefused(kValidGame + "objective: {miss_rate_scale: 0}\n", "miss_rate_scale");
+}
+
+TEST(TuneObjective, OnAGameIsTheDocumentedSumOfMissesLandingAndDivergences) {
+  doggy::experiments::TuneGameObjectiveWeights w;  // s_h 0.01, s_l 0.01 m, c_d 1000, no landing 4 m
+  const nlohmann::json game = {{"throws", 100}, {"hit_rate", 0.97}, {"median_landing_error_m", 0.08}, {"divergences", 1}};
+  EXPECT_NEAR(doggy::experiments::gameObjective(game, w), 3.0 + 8.0 + 10.0, 1e-9);
+  // No reachable throw, no landing (null figures): hit rate 0, the landing error no_landing_error_m.
+  const nlohmann::json empty = {{"throws", 10}, {"hit_rate", nullptr}, {"median_landing_error_m", nullptr}, {"divergences", 0}};
+  EXPECT_NEAR(doggy::experiments::gameObjective(empty, w), 100.0 + 400.0, 1e-9);
+  w.divergence_penalty = 0.0;
+  w.landing_scale_m = 0.04;
+  EXPECT_NEAR(doggy::experiments::gameObjective(game, w), 3.0 + 2.0, 1e-9);
+}
+
 TEST(TuneObjective, IsTheDocumentedSumAndScoresAMissAsConfigured) {
   TuneObjectiveWeights w;  // s_p 1 mm, s_v 1 cm/s, c_u 1 per N m, c_q 1000 per rad, miss 0.1 m, 1 m/s
   BenchRow hit;
