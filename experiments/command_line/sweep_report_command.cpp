@@ -619,6 +619,9 @@ struct GameConfiguration {
 
   double hitRate() const { return metric(figures, "hit_rate"); }
   double landing() const { return metric(figures, "median_landing_error_m"); }
+  /// No throw diverged: only such a game can be the best or on the front (a controller is
+  /// safe before it hits well).
+  bool safe() const { return figures.value("divergences", 0) == 0; }
 
   nlohmann::ordered_json json() const {
     nlohmann::ordered_json j = {{"parameters", settings.value("parameters", nlohmann::json::object())},
@@ -638,12 +641,13 @@ std::vector<GameConfiguration> gameConfigurations(const std::vector<Evaluation>&
   return list;
 }
 
-/// The configurations no other beats in both hit rate (higher) and median landing error (lower),
-/// by increasing landing error; those without both figures are left out.
+/// The games without a divergence that no other such game beats in both hit rate (higher) and
+/// median landing error (lower), by increasing landing error; those without both figures are left
+/// out.
 std::vector<std::size_t> gameParetoFront(const std::vector<GameConfiguration>& list) {
   std::vector<std::size_t> candidates;
   for (std::size_t i = 0; i < list.size(); ++i) {
-    if (std::isfinite(list[i].hitRate()) && std::isfinite(list[i].landing())) candidates.push_back(i);
+    if (list[i].safe() && std::isfinite(list[i].hitRate()) && std::isfinite(list[i].landing())) candidates.push_back(i);
   }
   std::sort(candidates.begin(), candidates.end(), [&](std::size_t a, std::size_t b) {
     return list[a].landing() != list[b].landing() ? list[a].landing() < list[b].landing()
@@ -660,11 +664,12 @@ std::vector<std::size_t> gameParetoFront(const std::vector<GameConfiguration>& l
   return front;
 }
 
-/// The highest hit rate, ties broken by the lower landing error; list.size() for none.
+/// Of the games without a divergence, the highest hit rate, ties broken by the lower landing
+/// error; list.size() for none.
 std::size_t bestGame(const std::vector<GameConfiguration>& list) {
   std::size_t best = list.size();
   for (std::size_t i = 0; i < list.size(); ++i) {
-    if (!std::isfinite(list[i].hitRate())) continue;
+    if (!list[i].safe() || !std::isfinite(list[i].hitRate())) continue;
     if (best == list.size() || list[i].hitRate() > list[best].hitRate() ||
         (list[i].hitRate() == list[best].hitRate() && list[i].landing() < list[best].landing())) {
       best = i;
@@ -693,11 +698,15 @@ GameReportFigures gameReportFigures(const ResolvedReport& run) {
 }
 
 void writeGameTradeoffPlot(const OutputDirectory& out, const GameReportFigures& f, spdlog::logger& log) {
-  PlotData data({"median_landing_error_m", "hit_rate", "on_front"});
+  PlotData data({"median_landing_error_m", "hit_rate", "on_front", "diverged"});
+  double lowest_hit_rate = 1.0;
+  for (std::size_t i = 0; i < f.list.size(); ++i) {
+    if (std::isfinite(f.list[i].hitRate())) lowest_hit_rate = std::min(lowest_hit_rate, f.list[i].hitRate());
+  }
   for (std::size_t i = 0; i < f.list.size(); ++i) {
     if (!std::isfinite(f.list[i].hitRate()) || !std::isfinite(f.list[i].landing())) continue;
     const bool on = std::find(f.front.begin(), f.front.end(), i) != f.front.end();
-    data.addRow({f.list[i].landing(), f.list[i].hitRate(), on ? 1.0 : 0.0});
+    data.addRow({f.list[i].landing(), f.list[i].hitRate(), on ? 1.0 : 0.0, f.list[i].safe() ? 0.0 : 1.0});
   }
   if (data.rows() == 0) {
     log.warn("sweep report: no game has both a hit rate and a landing, so tradeoffs.png is not drawn");
@@ -707,15 +716,20 @@ void writeGameTradeoffPlot(const OutputDirectory& out, const GameReportFigures& 
   plot.name = "tradeoffs";
   plot.width_px = 900;
   plot.height_px = 650;
+  // The hit rates often crowd below 1: the axis spans them with a margin (not gnuplot's
+  // autoscale, which collapses when every game hits everything).
+  const std::string y_range = fmt::format("set yrange [{:.3f}:1.01]\n", std::max(0.0, lowest_hit_rate - 0.05));
   plot.commands = R"gp(# Per game (design point x plant x solver, over the sweep's throws): columns of tradeoffs.dat:
 # 1 median landing error of the rebounds (m), 2 hit rate of the reachable throws, 3 on the
-# Pareto front (no other game has a higher hit rate and a lower landing error: 1/0).
+# Pareto front (of the games without a divergence, no other has a higher hit rate and a lower
+# landing error: 1/0), 4 a throw of the game diverged (1/0).
 set title "doggy sweep report: hit rate against landing error, per game"
 set grid
 set xlabel "median landing error to the target (m)"
 set ylabel "hit rate of the reachable throws"
 set key bottom right
-plot data_file using 1:2 with points pt 7 ps 0.8 lc rgb "gray40" title "games", \
+)gp" + y_range + R"gp(plot data_file using 1:($4 > 0 ? NaN : $2) with points pt 7 ps 0.8 lc rgb "gray40" title "games", \
+     '' using 1:($4 > 0 ? $2 : NaN) with points pt 2 ps 1.5 lw 2 lc rgb "black" title "a throw diverged", \
      '' using 1:($3 > 0 ? $2 : NaN) with points pt 6 ps 2 lw 2 lc rgb "red" title "Pareto front"
 )gp";
   renderLogged(out, plot, data, log);
@@ -764,14 +778,18 @@ std::string gameReportMarkdown(const ReportOptions& options, const ResolvedRepor
       "| hit rate | within 0.5 m | median landing error (m) | divergences | solve p99 (ms) | plant | solver | "
       "parameters |\n|---|---|---|---|---|---|---|---|\n";
   md += "\n\n";
-  if (f.best < f.list.size()) md += "## The best game (highest hit rate, then lowest landing error)\n\n" + header + gameRow(f.list[f.best]);
-  md += "\n## Pareto set: hit rate against landing error\n\nNo other game has both a higher hit rate and a lower median "
-        "landing error (tradeoffs.png).\n\n" + header;
+  if (f.best < f.list.size()) {
+    md += "## The best game (no divergence, the highest hit rate, then the lowest landing error)\n\n" + header +
+          gameRow(f.list[f.best]);
+  }
+  md += "\n## Pareto set: hit rate against landing error\n\nOf the games without a divergence, no other has both a "
+        "higher hit rate and a lower median landing error (tradeoffs.png; a game with a diverged throw is never on "
+        "it).\n\n" + header;
   for (const std::size_t i : f.front) md += gameRow(f.list[i]);
   md += "\n## Sensitivities\n\nSpearman's rank correlation of each swept parameter with the hit rate and with the "
-        "median landing error over the games (positive: larger values, larger figures), and the median hit rate per "
-        "bin (sensitivity.png).\n\n| parameter | with hit rate | with landing error | median hit rate per bin: value → "
-        "rate |\n|---|---|---|---|\n";
+        "median landing error over the games (positive: larger values, larger figures; – where a figure does not "
+        "vary), and the median hit rate per bin (sensitivity.png: the landing error per game and bin).\n\n"
+        "| parameter | with hit rate | with landing error | median hit rate per bin: value → rate |\n|---|---|---|---|\n";
   for (std::size_t j = 0; j < f.hit_rate.size(); ++j) {
     const Sensitivity& s = f.hit_rate[j];
     std::string bins;
@@ -792,7 +810,8 @@ int gameReport(const ReportOptions& options, const ResolvedReport& run, spdlog::
   OutputDirectory out = OutputDirectory::create(options.out_dir, sweepReportOutputs());
   writeEvaluationsCsv(out, run.evaluations);
   writeGameTradeoffPlot(out, figures, log);
-  writeSensitivityPlot(out, figures.hit_rate, kGameSensitivity, log);
+  // The hit rate saturates near 1 over most weights; the landing error is what tells them apart.
+  writeSensitivityPlot(out, figures.landing, kGameLandingSensitivity, log);
   writeSummary(out, gameReportSummary(options, run, figures));
   out.writeFile("report.md", gameReportMarkdown(options, run, figures));
   out.commit();

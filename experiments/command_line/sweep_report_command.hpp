@@ -34,10 +34,11 @@
 //
 // A game sweep (evaluation: game, docs/sweeps.md) is reported per game (design point × plant ×
 // solver, over the sweep's throws): tradeoffs.png is the hit rate against the median landing
-// error, the Pareto front (no other game has a higher hit rate and a lower landing error)
-// circled; sensitivity.png the hit rate against each swept parameter; summary.json has
-// evaluation ("game"), game (its settings), evaluations, statuses, configurations,
-// swept_parameters, best (the highest hit rate, then the lowest landing error), pareto
+// error, the Pareto front (of the games without a divergence, no other has a higher hit rate and
+// a lower landing error) circled, diverged games crossed; sensitivity.png the landing error
+// against each swept parameter; summary.json has evaluation ("game"), game (its settings),
+// evaluations, statuses, configurations, swept_parameters, best (of the games without a
+// divergence, the highest hit rate, then the lowest landing error), pareto
 // {hit_rate_landing_error: [games by increasing landing error]}, sensitivity {name:
 // {spearman_rank_correlation (with the hit rate), bins [{value, evaluations, median_hit_rate}]}},
 // landing_sensitivity (the same with median_landing_error_m); a game: parameters, plant,
