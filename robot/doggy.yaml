@@ -101,3 +101,15 @@ cameras:
     distortion_k1_k2_p1_p2_k3: [-0.112, 0.074, -0.0005, 0.0003, -0.010]
     position_m: [0.12, -0.125, 0.18]
     pan_tilt_roll_rad: [-0.0035, 0.439, 0.0025]      # estimate: mounted within 0.3° of the left
+
+# The microphones on the yaw body (thesis §6.2: a stereo microphone, the direction from the time
+# difference by eq. (6.1); docs/sound.md). Optional like the cameras: a file without it loads, but
+# the sound commands refuse it. positions_m in the yaw body frame J1' as the cameras' (x forward,
+# y left, z up), so the microphones turn with the yaw joint q1: [left, right], optionally a third
+# one. Exactly one of speed_of_sound_mps and air_temperature_C (c = 331.3 sqrt(1 + T/273.15) m/s).
+microphones:
+  sample_rate_Hz: 48000.0             # estimate: a common USB audio interface rate
+  air_temperature_C: 20.0             # estimate: indoors; c = 343.2 m/s
+  positions_m:
+    - [0.05, 0.15, 0.25]              # left (estimate: 0.30 m apart, beside the cameras, 1.03 m up)
+    - [0.05, -0.15, 0.25]             # right

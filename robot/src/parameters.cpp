@@ -78,6 +78,14 @@ constexpr Interval kCameraPosition_m{-5.0, 5.0};
 constexpr Interval kPanRoll_rad{-std::numbers::pi, std::numbers::pi};
 constexpr double kMaxTilt_rad = 0.5 * std::numbers::pi;  // exclusive: the angles are singular there
 constexpr Interval kFrameRate_Hz{0.0, 10000.0, true};
+// The microphones: audio rates from telephone quality to studio converters, the speed of sound
+// and air temperatures of any room or open air a robot is shown in (a unit slip, K for °C or
+// km/h for m/s, falls outside).
+constexpr Interval kSampleRate_Hz{8000.0, 384000.0};
+constexpr Interval kSpeedOfSound_mps{300.0, 400.0};
+constexpr Interval kAirTemperature_C{-40.0, 60.0};
+constexpr Interval kMicrophonePosition_m{-5.0, 5.0};
+constexpr double kMinMicrophoneSpacing_m = 0.01;  // closer than 1 cm: a delay below a sample
 
 constexpr yaml::NameTable<BodyFrame, 3> kFrameNames{{
     {BodyFrame::kYaw, "yaw"},
@@ -337,6 +345,46 @@ CameraRigParameters readCameras(const Field& field) {
   });
 }
 
+std::vector<Vec3> readMicrophonePositions(const Field& field) {
+  const std::vector<Field> items = field.elements("a sequence of 2 or 3 positions [x, y, z]");
+  if (items.size() != 2 && items.size() != 3) {
+    field.fail(fmt::format("expected 2 or 3 microphones (left, right, optional third), got {}", items.size()));
+  }
+  std::vector<Vec3> positions_m;
+  for (const Field& item : items) positions_m.push_back(item.vector<3>(kMicrophonePosition_m));
+  // Eq. (6.1) divides by the spacing; two microphones at one point measure no delay.
+  for (std::size_t first = 0; first < positions_m.size(); ++first) {
+    for (std::size_t second = first + 1; second < positions_m.size(); ++second) {
+      const double spacing_m = (positions_m[first] - positions_m[second]).norm();
+      if (!(spacing_m >= kMinMicrophoneSpacing_m)) {
+        items[second].fail(fmt::format("must be at least {} m from microphone {}, got {} m",
+                                       kMinMicrophoneSpacing_m, first, spacing_m));
+      }
+    }
+  }
+  return positions_m;
+}
+
+MicrophoneArrayParameters readMicrophones(const Field& field) {
+  return field.mapping([&field](Keys& keys) {
+    MicrophoneArrayParameters microphones;
+    microphones.positions_m = readMicrophonePositions(keys["positions_m"]);
+    microphones.sample_rate_Hz = keys["sample_rate_Hz"].number(kSampleRate_Hz);
+    const std::optional<Field> speed = keys.optional("speed_of_sound_mps");
+    const std::optional<Field> temperature = keys.optional("air_temperature_C");
+    if (speed.has_value() == temperature.has_value()) {
+      field.fail("give exactly one of speed_of_sound_mps and air_temperature_C");
+    }
+    if (speed) {
+      microphones.speed_of_sound_mps = speed->number(kSpeedOfSound_mps);
+    } else {
+      microphones.air_temperature_C = temperature->number(kAirTemperature_C);
+      microphones.speed_of_sound_mps = speedOfSound_mps(*microphones.air_temperature_C);
+    }
+    return microphones;
+  });
+}
+
 RobotParameters readRobotParameters(const Field& root) {
   return root.mapping([](Keys& keys) {
     RobotParameters parameters;
@@ -350,6 +398,9 @@ RobotParameters readRobotParameters(const Field& root) {
         readPlantEffects(keys["plant_effects"], parameters.joints.coulomb_friction_Nm);
     parameters.sensors = readSensors(keys["sensors"]);
     if (const std::optional<Field> cameras = keys.optional("cameras")) parameters.cameras = readCameras(*cameras);
+    if (const std::optional<Field> microphones = keys.optional("microphones")) {
+      parameters.microphones = readMicrophones(*microphones);
+    }
     return parameters;
   });
 }
@@ -498,7 +549,37 @@ void appendCameras(std::string& out, const std::optional<CameraRigParameters>& c
   appendCamera(out, "right", cameras->right);
 }
 
+/// The optional microphones section, after the cameras (nothing when the parameters have none).
+void appendMicrophones(std::string& out, const std::optional<MicrophoneArrayParameters>& microphones) {
+  if (!microphones) return;
+  auto to = std::back_inserter(out);
+  fmt::format_to(to,
+                 "\n"
+                 "microphones:                          # on the yaw body: left, right[, third]\n"
+                 "  sample_rate_Hz: {}\n",
+                 formatNumber(microphones->sample_rate_Hz));
+  if (microphones->air_temperature_C) {
+    fmt::format_to(to, "  air_temperature_C: {}\n", formatNumber(*microphones->air_temperature_C));
+  } else {
+    fmt::format_to(to, "  speed_of_sound_mps: {}\n", formatNumber(microphones->speed_of_sound_mps));
+  }
+  fmt::format_to(to, "  positions_m:\n");
+  for (const Vec3& position_m : microphones->positions_m) fmt::format_to(to, "    - {}\n", formatVector(position_m));
+}
+
 }  // namespace
+
+double speedOfSound_mps(double air_temperature_C) {
+  constexpr double kSpeedAtZeroCelsius_mps = 331.3;
+  constexpr double kZeroCelsius_K = 273.15;
+  return kSpeedAtZeroCelsius_mps * std::sqrt(1.0 + air_temperature_C / kZeroCelsius_K);
+}
+
+const MicrophoneArrayParameters& RobotParameters::requireMicrophones(const std::string& source,
+                                                                     const std::string& why) const {
+  if (!microphones) throw ParameterError(fmt::format("{}: microphones: missing key ({})", source, why));
+  return *microphones;
+}
 
 const CameraRigParameters& RobotParameters::requireCameras(const std::string& source, const std::string& why) const {
   if (!cameras) throw ParameterError(fmt::format("{}: cameras: missing key ({})", source, why));
@@ -540,6 +621,7 @@ std::string formatParameters(const RobotParameters& parameters) {
   appendParts(out, parameters.parts);
   appendPlantEffectsAndSensors(out, parameters.plant_effects, parameters.sensors);
   appendCameras(out, parameters.cameras);
+  appendMicrophones(out, parameters.microphones);
   return out;
 }
 

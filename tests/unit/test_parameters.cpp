@@ -154,6 +154,14 @@ void expectIdentical(const RobotParameters& expected, const RobotParameters& act
     EXPECT_EQ(expected_gyro->noise_std_rad_per_s, actual_gyro->noise_std_rad_per_s);
   }
 
+  ASSERT_EQ(expected.microphones.has_value(), actual.microphones.has_value());
+  if (expected.microphones) {
+    EXPECT_EQ(expected.microphones->positions_m, actual.microphones->positions_m);
+    EXPECT_EQ(expected.microphones->sample_rate_Hz, actual.microphones->sample_rate_Hz);
+    EXPECT_EQ(expected.microphones->speed_of_sound_mps, actual.microphones->speed_of_sound_mps);
+    EXPECT_EQ(expected.microphones->air_temperature_C, actual.microphones->air_temperature_C);
+  }
+
   ASSERT_EQ(expected.cameras.has_value(), actual.cameras.has_value());
   if (!expected.cameras) return;
   EXPECT_EQ(expected.cameras->frame_rate_Hz, actual.cameras->frame_rate_Hz);
@@ -610,6 +618,88 @@ TEST(ParameterErrors, EveryTruncationAndLineDeletionIsHandled) {
     }
     EXPECT_TRUE(isRejectedOnOneLine(without_line)) << "accepted without line: " << line;
   }
+}
+
+}  // namespace
+}  // namespace doggy::robot
+
+// --- the optional microphones section ---------------------------------------------------------
+
+namespace doggy::robot {
+namespace {
+
+TEST(MicrophoneParameters, ShippedPairLoadsWithTheDocumentedValues) {
+  const RobotParameters parameters = loadParameters(defaultParameterFile());
+  const MicrophoneArrayParameters& microphones = parameters.requireMicrophones("x.yaml", "needed");
+  ASSERT_EQ(microphones.positions_m.size(), 2u);
+  EXPECT_NEAR(microphones.pairDistance_m(), 0.30, 1e-12);
+  EXPECT_EQ(microphones.sample_rate_Hz, 48000.0);
+  ASSERT_TRUE(microphones.air_temperature_C.has_value());
+  EXPECT_EQ(*microphones.air_temperature_C, 20.0);
+  // c = 331.3 sqrt(1 + 20/273.15) = 343.21 m/s, the textbook value at 20 °C.
+  EXPECT_NEAR(microphones.speed_of_sound_mps, 343.21, 0.01);
+  EXPECT_EQ(microphones.speed_of_sound_mps, speedOfSound_mps(20.0));
+  EXPECT_EQ(speedOfSound_mps(0.0), 331.3);
+}
+
+TEST(MicrophoneParameters, SectionIsOptionalAndRequireNamesTheKey) {
+  const RobotParameters parameters =
+      parseParameters(editedText([](YAML::Node& root) { root.remove("microphones"); }), kSourceName);
+  EXPECT_FALSE(parameters.microphones.has_value());
+  EXPECT_EQ(formatParameters(parameters).find("microphones"), std::string::npos);
+  try {
+    parameters.requireMicrophones("old.yaml", "doggy listen needs the microphones");
+    ADD_FAILURE() << "requireMicrophones accepted parameters without microphones";
+  } catch (const ParameterError& error) {
+    EXPECT_STREQ(error.what(), "old.yaml: microphones: missing key (doggy listen needs the microphones)");
+  }
+}
+
+TEST(MicrophoneParameters, SpeedOfSoundOrTemperatureAndAThirdMicrophoneRoundTrip) {
+  RobotParameters parameters = loadParameters(defaultParameterFile());
+  expectIdentical(parameters, parseParameters(formatParameters(parameters), "formatted.yaml"));
+  parameters.microphones->air_temperature_C.reset();
+  parameters.microphones->speed_of_sound_mps = 340.0 + 1.0 / 3.0;
+  parameters.microphones->positions_m.push_back(Vec3(-0.1, 0.0, 0.3));
+  const RobotParameters read_back = parseParameters(formatParameters(parameters), "formatted.yaml");
+  expectIdentical(parameters, read_back);
+  EXPECT_EQ(read_back.microphones->positions_m.size(), 3u);
+  const RobotParameters with_speed = parseParameters(editedText([](YAML::Node& root) {
+                                                       root["microphones"].remove("air_temperature_C");
+                                                       root["microphones"]["speed_of_sound_mps"] = 336.0;
+                                                     }),
+                                                     kSourceName);
+  EXPECT_EQ(with_speed.microphones->speed_of_sound_mps, 336.0);
+  EXPECT_FALSE(with_speed.microphones->air_temperature_C.has_value());
+}
+
+TEST(MicrophoneParameters, BadValuesAreRefusedNamingTheKey) {
+  expectRejected([](YAML::Node& root) { root["microphones"].remove("sample_rate_Hz"); }, "microphones.sample_rate_Hz",
+                 "missing key");
+  expectRejected([](YAML::Node& root) { root["microphones"]["sample_rate_Hz"] = 48; }, "microphones.sample_rate_Hz",
+                 "must be in [8000, 384000]");
+  expectRejected([](YAML::Node& root) { root["microphones"]["gain_dB"] = 3; }, "microphones.gain_dB", "unknown key");
+  expectRejected([](YAML::Node& root) { root["microphones"].remove("air_temperature_C"); }, "microphones",
+                 "give exactly one of speed_of_sound_mps and air_temperature_C");
+  expectRejected([](YAML::Node& root) { root["microphones"]["speed_of_sound_mps"] = 343.0; }, "microphones",
+                 "give exactly one of");
+  expectRejected([](YAML::Node& root) { root["microphones"]["air_temperature_C"] = 293.15; },  // K for °C
+                 "microphones.air_temperature_C", "must be in [-40, 60]");
+  expectRejected(
+      [](YAML::Node& root) {
+        root["microphones"].remove("air_temperature_C");
+        root["microphones"]["speed_of_sound_mps"] = 1235.0;  // km/h for m/s
+      },
+      "microphones.speed_of_sound_mps", "must be in [300, 400]");
+  expectRejected([](YAML::Node& root) { root["microphones"]["positions_m"].remove(1); }, "microphones.positions_m",
+                 "expected 2 or 3 microphones");
+  expectRejected([](YAML::Node& root) { root["microphones"]["positions_m"][1][2] = 250; },  // mm for m
+                 "microphones.positions_m[1][2]", "must be in [-5, 5]");
+  expectRejected([](YAML::Node& root) { root["microphones"]["positions_m"][1][1] = 0.15; },
+                 "microphones.positions_m[1]", "must be at least 0.01 m from microphone 0");
+  expectRejected([](YAML::Node& root) { root["microphones"]["positions_m"][0].push_back(1.0); },
+                 "microphones.positions_m[0]", "4");
+  expectRejected([](YAML::Node& root) { root["microphones"] = 3; }, "microphones", "");
 }
 
 }  // namespace

@@ -125,6 +125,26 @@ struct CameraRigParameters {
   CameraParameters right;
 };
 
+/// The microphones on the yaw body (thesis §6.2: a stereo microphone; docs/sound.md). They turn
+/// with the yaw joint q1, like the cameras.
+struct MicrophoneArrayParameters {
+  /// Each microphone's position in the yaw body frame J1' (x forward, y left, z up along the yaw
+  /// axis): [0] left, [1] right, optionally [2] a third one (front/back without turning).
+  std::vector<Vec3> positions_m;
+  double sample_rate_Hz = 0.0;
+  /// The speed of sound used by eq. (6.1): as written, or from air_temperature_C.
+  double speed_of_sound_mps = 0.0;
+  /// Set when the file gives the air temperature instead of the speed of sound;
+  /// speed_of_sound_mps is then 331.3 sqrt(1 + T/273.15) m/s (dry air).
+  std::optional<double> air_temperature_C;
+
+  /// The distance between the left and the right microphone, d of eq. (6.1).
+  double pairDistance_m() const { return (positions_m.at(0) - positions_m.at(1)).norm(); }
+};
+
+/// The speed of sound in dry air at `air_temperature_C`: c = 331.3 sqrt(1 + T/273.15) m/s.
+double speedOfSound_mps(double air_temperature_C);
+
 /// All parameters. The numbers live only in the YAML file; the members start at zero.
 struct RobotParameters {
   Geometry geometry;
@@ -138,9 +158,14 @@ struct RobotParameters {
   /// The stereo camera; optional in the file (parameter files without it, e.g. of older
   /// calibrations, still load). A command that needs it calls requireCameras().
   std::optional<CameraRigParameters> cameras;
+  /// The microphones; optional in the file like the cameras. requireMicrophones() for a command.
+  std::optional<MicrophoneArrayParameters> microphones;
 
   /// The camera rig; throws ParameterError "<source>: cameras: missing key (<why>)" without it.
   const CameraRigParameters& requireCameras(const std::string& source, const std::string& why) const;
+
+  /// The microphones; throws ParameterError "<source>: microphones: missing key (<why>)" without.
+  const MicrophoneArrayParameters& requireMicrophones(const std::string& source, const std::string& why) const;
 
   /// The driver constants (k_pwm, k_mi, Δp_max, P_max, τ_lim) derived from `motor`.
   template <typename T = double>
