@@ -50,6 +50,13 @@ doggy_require_found(nlohmann_json_FOUND "nlohmann-json" "nlohmann-json3-dev")
 find_package(SQLite3 QUIET)
 doggy_require_found(SQLite3_FOUND "SQLite 3" "libsqlite3-dev")
 
+# --- sound (robot/sound) ------------------------------------------------------
+pkg_check_modules(FFTW3 QUIET IMPORTED_TARGET fftw3)
+doggy_require_found(FFTW3_FOUND "FFTW3 (double precision)" "libfftw3-dev")
+
+pkg_check_modules(SNDFILE QUIET IMPORTED_TARGET sndfile)
+doggy_require_found(SNDFILE_FOUND "libsndfile" "libsndfile1-dev")
+
 find_program(DOGGY_GNUPLOT gnuplot)
 if(NOT DOGGY_GNUPLOT)
   message(FATAL_ERROR "doggy: gnuplot was not found (plots are drawn with it). "

@@ -85,3 +85,22 @@ target_include_directories(doggy_perception PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/p
 target_link_libraries(doggy_perception
   PUBLIC doggy::robot doggy::ball opencv_core
   PRIVATE opencv_imgproc opencv_calib3d fmt::fmt doggy::warnings)
+
+# doggy_sound: sound localisation with the microphones on the yaw body (thesis §6.2,
+# docs/sound.md): GCC-PHAT on FFTW3 and eq. (6.1), the frequency-learning filter and the onset
+# detector, the localiser; synthetic scenes (shoebox room by image sources, diffuse noise) and
+# WAV files on libsndfile. Both libraries stay PRIVATE: no FFTW or libsndfile type is in a header.
+add_library(doggy_sound
+  sound/src/real_fft.cpp
+  sound/src/microphone_geometry.cpp
+  sound/src/gcc_phat.cpp
+  sound/src/frequency_learning.cpp
+  sound/src/localiser.cpp
+  sound/src/room.cpp
+  sound/src/scene.cpp
+  sound/src/wav_file.cpp)
+add_library(doggy::sound ALIAS doggy_sound)
+target_include_directories(doggy_sound PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/sound/include)
+target_link_libraries(doggy_sound
+  PUBLIC doggy::robot
+  PRIVATE PkgConfig::FFTW3 PkgConfig::SNDFILE fmt::fmt doggy::warnings)

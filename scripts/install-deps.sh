@@ -19,6 +19,12 @@ packages=(
   libspdlog-dev libfmt-dev # logging
   nlohmann-json3-dev       # summary.json
   libsqlite3-dev           # the sweep results database
+  # sound localisation (robot/sound, docs/sound.md)
+  libfftw3-dev             # FFTW3: the GCC-PHAT correlation, the filter's spectra, convolution
+  libsndfile1-dev          # libsndfile: two-channel WAV recordings in and out
+  libasound2-dev           # ALSA: live capture from a sound card (the listen command's --device)
+  espeak-ng                # speech for the synthetic scenes (espeak-ng --stdout writes WAV)
+  sox                      # converting and inspecting recordings by hand
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
   # plots (PNG via the pngcairo terminal)
