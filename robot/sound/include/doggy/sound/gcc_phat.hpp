@@ -3,7 +3,9 @@
 // transform (GCC-PHAT, Knapp & Carter 1976): the cross-spectrum R(f) L*(f) divided by its
 // magnitude keeps only the phase, so the correlation of a delayed copy is a sharp peak at the
 // delay whatever the sound's spectrum. The thesis correlates the two channels (§6.2); PHAT is
-// the standard whitening that makes the peak sharp in a reverberant room. docs/sound.md.
+// the standard whitening that makes the peak sharp in a reverberant room. Regularised,
+// C / (|C| + ε) with ε 1 % of the mean |C|, so bins without sound fade out instead of adding
+// leakage's random phases; the channels are tapered over 5 % at each end. docs/sound.md.
 
 #include <complex>
 #include <cstddef>
