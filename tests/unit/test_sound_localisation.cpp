@@ -150,7 +150,7 @@ TEST(SoundGeometry, FrontBackResolvedByTurningAndMeasuringAgain) {
 
 // --- GCC-PHAT -------------------------------------------------------------------------------------
 
-TEST(GccPhat, RecoversIntegerAndFractionalDelays) {
+TEST(SoundGccPhat, RecoversIntegerAndFractionalDelays) {
   const Sinusoids signal(11);
   const std::size_t frame = 2048;
   const double max_delay_s = 0.30 / kSpeed_mps;  // 42 samples
@@ -176,7 +176,7 @@ TEST(GccPhat, RecoversIntegerAndFractionalDelays) {
   EXPECT_LT(worst_band_limited, worst_parabolic);
 }
 
-TEST(GccPhat, PureIntegerDelayPeaksAtOneAndLagsStayPhysical) {
+TEST(SoundGccPhat, PureIntegerDelayPeaksAtOneAndLagsStayPhysical) {
   const Sinusoids signal(12);
   const std::size_t frame = 1024;
   const double max_delay_s = 20.0 / kSampleRate_Hz;
@@ -197,7 +197,7 @@ TEST(GccPhat, PureIntegerDelayPeaksAtOneAndLagsStayPhysical) {
   EXPECT_LT(beyond.peak_height, five.peak_height);
 }
 
-TEST(GccPhat, ConfidenceSeparatesAPeakFromUnrelatedChannels) {
+TEST(SoundGccPhat, ConfidenceSeparatesAPeakFromUnrelatedChannels) {
   RandomStream random(5);
   const std::size_t frame = 1440;
   std::vector<double> left(frame), right(frame);
@@ -217,7 +217,7 @@ TEST(GccPhat, ConfidenceSeparatesAPeakFromUnrelatedChannels) {
   EXPECT_LT(unrelated.peak_height, 0.2);
 }
 
-TEST(GccPhat, BadInputIsRefusedAndSilenceHasNoConfidence) {
+TEST(SoundGccPhat, BadInputIsRefusedAndSilenceHasNoConfidence) {
   GccPhat gcc(256, kSampleRate_Hz, 0.001);
   const std::vector<double> silent(256, 0.0), shorter(100, 0.0), longer(300, 0.0);
   EXPECT_THROW(gcc.estimate(silent, shorter), std::invalid_argument);
@@ -239,7 +239,7 @@ double burstAt(const Sinusoids& sum, double time_s, double start_s, double peak)
   return peak * envelope * sum.at(time_s) / std::sqrt(0.5 * 0.36 * static_cast<double>(sum.frequency_Hz.size()));
 }
 
-TEST(FrequencyLearning, SuppressesAConstantToneButNotAClap) {
+TEST(SoundFrequencyLearning, SuppressesAConstantToneButNotAClap) {
   FrequencyLearningFilter filter(kSampleRate_Hz);
   RandomStream random(21);
   const Sinusoids clap(22);
@@ -305,7 +305,7 @@ std::vector<double> onsetTimes(const std::vector<double>& clap_times_s, double c
   return onsets;
 }
 
-TEST(OnsetDetection, FindsClapsInNoiseAndIgnoresStationaryNoise) {
+TEST(SoundOnsetDetection, FindsClapsInNoiseAndIgnoresStationaryNoise) {
   EXPECT_TRUE(onsetTimes({}, 0.0, 6.0, 31).empty()) << "stationary noise gave an onset";
   // Claps whose peak is 10 times the noise's standard deviation (about 10 dB over their length).
   const std::vector<double> claps_s{1.0, 1.8, 3.05, 4.4};
@@ -317,7 +317,7 @@ TEST(OnsetDetection, FindsClapsInNoiseAndIgnoresStationaryNoise) {
   }
 }
 
-TEST(OnsetDetection, FloorFollowsALouderSceneWithoutEndlessOnsets) {
+TEST(SoundOnsetDetection, FloorFollowsALouderSceneWithoutEndlessOnsets) {
   OnsetDetector detector(0.01);
   int onsets = 0;
   for (int frame = 0; frame < 1000; ++frame) {  // 10 s; 20 dB louder from 3 s on
@@ -329,7 +329,7 @@ TEST(OnsetDetection, FloorFollowsALouderSceneWithoutEndlessOnsets) {
 
 // --- the localiser on a free-field pair ----------------------------------------------------------
 
-TEST(Localiser, FreeFieldClapsAtKnownAngles) {
+TEST(SoundLocaliser, FreeFieldClapsAtKnownAngles) {
   const MicrophonePair pair = thesisPair();
   const std::vector<double> angles_deg{-60.0, -20.0, 5.0, 35.0, 70.0};
   const Sinusoids clap(41);
@@ -369,6 +369,12 @@ TEST(Localiser, FreeFieldClapsAtKnownAngles) {
   ASSERT_EQ(at_once.size(), estimates.size());
   for (std::size_t k = 0; k < at_once.size(); ++k) EXPECT_NEAR(at_once[k].delay_s, estimates[k].delay_s, 1e-12);
   EXPECT_THROW(localiser.push(left, std::span(right).first(10)), std::invalid_argument);
+  MicrophonePair coincident = pair;
+  coincident.right_m = coincident.left_m;
+  EXPECT_THROW(Localiser{coincident}, std::invalid_argument);
+  MicrophonePair no_air = pair;
+  no_air.speed_of_sound_mps = 0.0;
+  EXPECT_THROW(Localiser{no_air}, std::invalid_argument);
 }
 
 }  // namespace

@@ -43,6 +43,18 @@ MicrophonePair shippedPair() {
   return microphonePair(parameters.requireMicrophones("doggy.yaml", "the sound tests"));
 }
 
+SceneSettings sceneSettings() {
+  SceneSettings settings;
+  settings.room = {Eigen::Vector3d(10.0, 8.0, 3.0), 0.3};
+  settings.robot_base_m = Eigen::Vector3d(5.0, 4.0, 0.0);
+  settings.duration_s = 1.0;
+  return settings;
+}
+
+// Built twice: the default suite, and with DOGGY_SOUND_SLOW_TESTS only the 300-scene statistics
+// (test_sound_scene_slow, label slow).
+#ifndef DOGGY_SOUND_SLOW_TESTS
+
 ImageSourceSettings imageSettings() {
   ImageSourceSettings settings;
   settings.speed_of_sound_mps = kSpeed_mps;
@@ -58,7 +70,7 @@ std::filesystem::path temporaryFile(const std::string& name) {
 
 // --- the room ------------------------------------------------------------------------------------
 
-TEST(Room, AbsorptionFromRt60BySabineAndEyring) {
+TEST(SoundRoom, AbsorptionFromRt60BySabineAndEyring) {
   const ShoeboxRoom room{Eigen::Vector3d(8.0, 6.0, 3.0), 0.3};
   const double volume_m3 = 144.0, surface_m2 = 2.0 * (48.0 + 24.0 + 18.0);
   const double sabine = sabineAbsorption(room);
@@ -74,7 +86,7 @@ TEST(Room, AbsorptionFromRt60BySabineAndEyring) {
   EXPECT_THROW(eyringAbsorption({room.size_m, -1.0}), std::invalid_argument);
 }
 
-TEST(ImageSources, DirectPathDelayAndInverseDistanceAttenuation) {
+TEST(SoundImageSources, DirectPathDelayAndInverseDistanceAttenuation) {
   const ShoeboxRoom room{Eigen::Vector3d(8.0, 6.0, 3.0), 0.3};
   ImageSourceSettings settings = imageSettings();
   settings.max_order = 0;  // the direct path alone, the pure image sum (no high-pass)
@@ -93,7 +105,7 @@ TEST(ImageSources, DirectPathDelayAndInverseDistanceAttenuation) {
   EXPECT_NEAR(moment / sum, distance_m / kSpeed_mps * kSampleRate_Hz, 0.05);
 }
 
-TEST(ImageSources, FirstOrderFloorImage) {
+TEST(SoundImageSources, FirstOrderFloorImage) {
   const ShoeboxRoom room{Eigen::Vector3d(20.0, 20.0, 3.0), 0.5};
   ImageSourceSettings settings = imageSettings();
   settings.max_order = 1;
@@ -113,7 +125,7 @@ TEST(ImageSources, FirstOrderFloorImage) {
   EXPECT_NEAR(sum / (beta / (4.0 * kPi * floor_path_m)), 1.0, 0.03);
 }
 
-TEST(ImageSources, EnergyDecayMatchesTheRequestedRt60) {
+TEST(SoundImageSources, EnergyDecayMatchesTheRequestedRt60) {
   for (const double rt60_s : {0.3, 0.5}) {
     const ShoeboxRoom room{Eigen::Vector3d(8.0, 6.0, 3.0), rt60_s};
     const Eigen::Vector3d source_m(2.0, 4.5, 1.5), receiver_m(5.5, 2.0, 1.2);
@@ -136,7 +148,7 @@ TEST(ImageSources, EnergyDecayMatchesTheRequestedRt60) {
   EXPECT_LT(imageSourceReflectionCoefficient(cube, kSpeed_mps), reflectionCoefficient(eyringAbsorption(cube)));
 }
 
-TEST(Schroeder, ExponentialDecayGivesItsRt60) {
+TEST(SoundSchroeder, ExponentialDecayGivesItsRt60) {
   // h(t) = e^{−t/τ}·noise decays at 20 log10(e)/τ dB/s: RT60 = 3 ln(10) τ.
   RandomStream random(3);
   const double tau_s = 0.05;
@@ -149,15 +161,7 @@ TEST(Schroeder, ExponentialDecayGivesItsRt60) {
 
 // --- the scene ------------------------------------------------------------------------------------
 
-SceneSettings sceneSettings() {
-  SceneSettings settings;
-  settings.room = {Eigen::Vector3d(10.0, 8.0, 3.0), 0.3};
-  settings.robot_base_m = Eigen::Vector3d(5.0, 4.0, 0.0);
-  settings.duration_s = 1.0;
-  return settings;
-}
-
-TEST(Scene, SourcesAreConvolvedWithTheRoomResponse) {
+TEST(SoundScene, SourcesAreConvolvedWithTheRoomResponse) {
   const MicrophonePair pair = shippedPair();
   SceneSettings settings = sceneSettings();
   settings.yaw_rad = 0.4;
@@ -183,7 +187,7 @@ TEST(Scene, SourcesAreConvolvedWithTheRoomResponse) {
   EXPECT_EQ(scene.left[start - 1], 0.0);  // nothing before the source starts (no noise asked for)
 }
 
-TEST(Scene, SnrIsTheRequestedOneAndSeedsRepeat) {
+TEST(SoundScene, SnrIsTheRequestedOneAndSeedsRepeat) {
   const MicrophonePair pair = shippedPair();
   SceneSettings settings = sceneSettings();
   const SceneSource sources[] = {{synthesiseSound(SoundKind::kClap, kSampleRate_Hz, 5), {7.0, 5.0, 1.3}, 0.3}};
@@ -208,7 +212,7 @@ TEST(Scene, SnrIsTheRequestedOneAndSeedsRepeat) {
   EXPECT_NEAR(10.0 * std::log10(signal_power / noise_power), 10.0, 0.2);
 }
 
-TEST(Scene, DiffuseNoiseHasTheSphericalCoherence) {
+TEST(SoundScene, DiffuseNoiseHasTheSphericalCoherence) {
   const double distance_m = 0.30;
   const std::size_t segment = 1024, segments = 300;
   const StereoSignal noise = diffuseNoise(segment * segments, distance_m, kSpeed_mps, kSampleRate_Hz, 4);
@@ -231,7 +235,7 @@ TEST(Scene, DiffuseNoiseHasTheSphericalCoherence) {
   }
 }
 
-TEST(Scene, SynthesisedSoundsAreDeterministicAndShaped) {
+TEST(SoundScene, SynthesisedSoundsAreDeterministicAndShaped) {
   for (const SoundKind kind : {SoundKind::kClap, SoundKind::kSnap, SoundKind::kWhistle}) {
     const std::vector<double> first = synthesiseSound(kind, kSampleRate_Hz, 3);
     EXPECT_EQ(first, synthesiseSound(kind, kSampleRate_Hz, 3));
@@ -244,7 +248,7 @@ TEST(Scene, SynthesisedSoundsAreDeterministicAndShaped) {
   EXPECT_THROW(synthesiseSound(SoundKind::kClap, 100.0, 1), std::invalid_argument);
 }
 
-TEST(Resample, AnalyticSineAtTheNewRate) {
+TEST(SoundResample, AnalyticSineAtTheNewRate) {
   for (const auto& [from_Hz, to_Hz] : {std::pair{44100.0, 48000.0}, std::pair{22050.0, 48000.0}, std::pair{48000.0, 16000.0}}) {
     const double tone_Hz = 1000.0;
     std::vector<double> input(static_cast<std::size_t>(0.2 * from_Hz));
@@ -289,7 +293,7 @@ void expectRefusal(const std::filesystem::path& file, const std::string& problem
   EXPECT_EQ(message.find('\n'), std::string::npos) << message;
 }
 
-TEST(WavFile, RoundTripAndResamplingOfOtherRates) {
+TEST(SoundWavFile, RoundTripAndResamplingOfOtherRates) {
   StereoSignal signal{{0.125, -0.25, 0.375, 0.0, 0.5}, {0.0, 0.25, -0.125, 0.5, -0.5}, kSampleRate_Hz};
   const std::filesystem::path file = temporaryFile("pair.wav");
   writeStereoWav(file, signal);
@@ -308,7 +312,7 @@ TEST(WavFile, RoundTripAndResamplingOfOtherRates) {
   std::filesystem::remove(file);
 }
 
-TEST(WavFile, BadRecordingsAreRefusedWithOneLine) {
+TEST(SoundWavFile, BadRecordingsAreRefusedWithOneLine) {
   const std::filesystem::path file = temporaryFile("bad.wav");
   expectRefusal(temporaryFile("missing.wav"), "cannot read sound file");
   writeRaw(file, 1, 48000, std::vector<double>(480, 0.1));
@@ -334,7 +338,7 @@ TEST(WavFile, BadRecordingsAreRefusedWithOneLine) {
 
 // --- speech and the statistics over claps --------------------------------------------------------
 
-TEST(Scene, SpeechFromEspeakIsPlacedAndLocalised) {
+TEST(SoundScene, SpeechFromEspeakIsPlacedAndLocalised) {
   const std::filesystem::path file = temporaryFile("speech.wav");
   const std::string command = "espeak-ng --stdout 'Doggy, turn around and look at me!' > '" + file.string() + "' 2>/dev/null";
   if (std::system(command.c_str()) != 0) GTEST_SKIP() << "espeak-ng is not installed";
@@ -359,6 +363,8 @@ TEST(Scene, SpeechFromEspeakIsPlacedAndLocalised) {
               degrees(best->body_bearing_rad));
   EXPECT_NEAR(degrees(best->body_bearing_rad), 35.0, 5.0);
 }
+
+#endif  // DOGGY_SOUND_SLOW_TESTS
 
 struct ClapStatistics {
   double median_error_deg = 0.0;
@@ -416,7 +422,7 @@ void reportStatistics(const char* name, int trials, double snr_dB, double rt60_s
 }
 
 #ifndef DOGGY_SOUND_SLOW_TESTS
-TEST(ClapStatistics, MedianErrorAtSnr10dBAndRt60Of0p3s) {
+TEST(SoundClapStatistics, MedianErrorAtSnr10dBAndRt60Of0p3s) {
   const int trials = 40;
   const ClapStatistics statistics = clapStatistics(trials, 10.0, 0.3, 1);
   reportStatistics("clap statistics", trials, 10.0, 0.3, statistics);
@@ -424,7 +430,7 @@ TEST(ClapStatistics, MedianErrorAtSnr10dBAndRt60Of0p3s) {
   EXPECT_LE(statistics.median_error_deg, 2.0);
 }
 #else
-TEST(ClapStatisticsSlow, TargetsOfTheIssueOver300Scenes) {
+TEST(SoundClapStatisticsSlow, TargetsOfTheIssueOver300Scenes) {
   const int trials = 300;
   const ClapStatistics statistics = clapStatistics(trials, 10.0, 0.3, 2);
   reportStatistics("clap statistics", trials, 10.0, 0.3, statistics);

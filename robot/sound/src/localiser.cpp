@@ -12,6 +12,17 @@ namespace {
 // ±1 dB for blocks of 120 samples), well below a clap's rise.
 constexpr double kStartRatio = 4.0;
 
+/// The pair as the localiser needs it, or std::invalid_argument naming what is wrong.
+const MicrophonePair& checkedPair(const MicrophonePair& pair) {
+  if (!(pair.distance_m() > 0.0) || !std::isfinite(pair.distance_m())) {
+    throw std::invalid_argument("Localiser: the two microphones must be at different, finite positions");
+  }
+  if (!(pair.speed_of_sound_mps > 0.0) || !(pair.sample_rate_Hz > 0.0)) {
+    throw std::invalid_argument("Localiser: the speed of sound and the sample rate must be positive");
+  }
+  return pair;
+}
+
 std::size_t samplesOf(double duration_s, double sample_rate_Hz) {
   return static_cast<std::size_t>(std::lround(duration_s * sample_rate_Hz));
 }
@@ -19,7 +30,7 @@ std::size_t samplesOf(double duration_s, double sample_rate_Hz) {
 }  // namespace
 
 Localiser::Localiser(const MicrophonePair& pair, const LocaliserSettings& settings)
-    : pair_(pair),
+    : pair_(checkedPair(pair)),
       settings_(settings),
       filter_(pair.sample_rate_Hz, settings.filter),
       onsets_(static_cast<double>(settings.filter.frame_samples / 2) / pair.sample_rate_Hz, settings.onset),
