@@ -8,6 +8,7 @@
 // DOGGY_MOVING_CAMERA_SLOW_TESTS (test_moving_camera_slow, label slow), the rest without.
 
 #include <cmath>
+#include <limits>
 #include <cstdio>
 #include <numbers>
 #include <stdexcept>
@@ -136,6 +137,88 @@ TEST(BackgroundWarp, ParallaxOfTheScenesDepthsOverOneFrameAtThreeRadPerSecond) {
     EXPECT_GE(versus_far, centre_shift_px.norm());
   }
   std::printf("\n");
+}
+
+/// The interpolated maps against the exact ones: the largest distance over the pixels the exact
+/// maps put inside, and whether both put the same pixels outside (−1e6).
+struct InterpolationError {
+  double worst_px = 0.0;           ///< over the pixels the exact maps do not put outside
+  double worst_in_image_px = 0.0;  ///< over those the exact maps put inside the old image
+  bool same_outside = true;
+  int inside = 0;
+};
+
+InterpolationError interpolationError(const PosedCamera& from, const PosedCamera& to, double distance_m,
+                                      int spacing_px) {
+  const cv::Mat grid = normalisedPixelGrid(to.parameters);
+  cv::Mat exact_x, exact_y, fast_x, fast_y;
+  viewWarpMaps(from, to, grid, exact_x, exact_y, distance_m);
+  interpolatedViewWarpMaps(from, to, grid, fast_x, fast_y, distance_m, spacing_px);
+  InterpolationError error;
+  for (int row = 0; row < grid.rows; ++row) {
+    for (int column = 0; column < grid.cols; ++column) {
+      const Eigen::Vector2d exact(exact_x.at<float>(row, column), exact_y.at<float>(row, column));
+      const Eigen::Vector2d fast(fast_x.at<float>(row, column), fast_y.at<float>(row, column));
+      const bool exact_outside = exact.x() == -1e6, fast_outside = fast.x() == -1e6;
+      error.same_outside = error.same_outside && exact_outside == fast_outside;
+      if (exact_outside) continue;
+      ++error.inside;
+      error.worst_px = std::max(error.worst_px, (exact - fast).norm());
+      if (isInImage(from.parameters, exact)) error.worst_in_image_px = std::max(error.worst_in_image_px, (exact - fast).norm());
+    }
+  }
+  return error;
+}
+
+TEST(BackgroundWarp, InterpolatedMapsAreWithinTwoThousandthsOfAPixelOfTheExactMaps) {
+  const RigKinematics rig(test::shippedParameters());
+  const double frame_s = 1.0 / test::shippedParameters().cameras->frame_rate_Hz;
+  const double exposure_s = test::shippedParameters().cameras->exposure_s;
+  const StereoPose start = rig.cameraPoses(0.3, Eigen::Vector2d(0.1, -0.05));
+  // What the game warps: the detector's frame at 3 rad/s (and the bearing at 0.5 rad/s), and the
+  // renderer's sub-exposure (half the exposure at 3 rad/s); and a turn of five such frames.
+  const StereoPose frame = rig.cameraPoses(0.3 + 3.0 * frame_s, Eigen::Vector2d(0.1 + 0.5 * frame_s, -0.05));
+  const StereoPose sub_exposure = rig.cameraPoses(0.3 + 1.5 * exposure_s, Eigen::Vector2d(0.1, -0.05));
+  const StereoPose five_frames = rig.cameraPoses(0.3 + 15.0 * frame_s, Eigen::Vector2d(0.1, -0.05 - 2.5 * frame_s));
+  const auto worstOver = [&](const StereoPose& to) {
+    InterpolationError worst;
+    for (double distance_m : {DetectorSettings{}.background_distance_m, std::numeric_limits<double>::infinity()}) {
+      for (int camera = 0; camera < 2; ++camera) {
+        const InterpolationError error = interpolationError(camera == 0 ? start.left : start.right,
+                                                            camera == 0 ? to.left : to.right, distance_m,
+                                                            kWarpNodeSpacing_px);
+        EXPECT_TRUE(error.same_outside);
+        EXPECT_EQ(error.inside, to.left.parameters.image_size_px.prod());
+        worst.worst_px = std::max(worst.worst_px, error.worst_px);
+        worst.worst_in_image_px = std::max(worst.worst_in_image_px, error.worst_in_image_px);
+      }
+    }
+    return worst;
+  };
+  const InterpolationError one = worstOver(frame), sub = worstOver(sub_exposure), five = worstOver(five_frames);
+  std::printf("interpolated warp maps (nodes every %d px) vs exact: a frame at 3 rad/s within %.6f px, a "
+              "sub-exposure %.6f px, five frames %.6f px (%.6f px in the old image)\n",
+              kWarpNodeSpacing_px, one.worst_px, sub.worst_px, five.worst_px, five.worst_in_image_px);
+  EXPECT_LT(one.worst_px, 2e-3);  // as the float maps' own error against project() above
+  EXPECT_LT(sub.worst_px, 2e-3);
+  EXPECT_LT(five.worst_in_image_px, 1e-2);
+  // A coarser lattice is worse: the test sees the interpolation (not only the float rounding).
+  EXPECT_GT(interpolationError(start.left, frame.left, 12.0, 4 * kWarpNodeSpacing_px).worst_px, 4.0 * one.worst_px);
+}
+
+TEST(BackgroundWarp, InterpolatedMapsKeepTheEdgeOfWhereTheWarpHasMeaning) {
+  // A turn of 1.2 rad sends part of the new view beyond 63° off the old camera's axis.
+  const RigKinematics rig(test::shippedParameters());
+  const PosedCamera from = rig.cameraPoses(0.0, Eigen::Vector2d::Zero()).left;
+  const PosedCamera to = rig.cameraPoses(1.2, Eigen::Vector2d::Zero()).left;
+  const InterpolationError error = interpolationError(from, to, std::numeric_limits<double>::infinity(),
+                                                      kWarpNodeSpacing_px);
+  EXPECT_TRUE(error.same_outside);
+  EXPECT_GT(error.inside, 1000);
+  EXPECT_LT(error.inside, 640 * 480 - 1000);
+  std::printf("interpolated warp maps after a turn of 1.2 rad: within %.6f px in the old image, %.3f px beyond it\n",
+              error.worst_in_image_px, error.worst_px);
+  EXPECT_LT(error.worst_in_image_px, 0.05);  // the error grows with the turn: this is 20 frames' at 3 rad/s
 }
 
 TEST(SceneRenderer, CameraMotionBlurIsTheMeanOfStillRendersOverTheExposure) {

@@ -342,10 +342,10 @@ void Detector::warpBackgrounds(const StereoPose& poses) {
     if (grid.size() != size) grid = normalisedPixelGrid(camera.parameters);
     return grid;
   };
-  viewWarpMaps(last_pose_.left, poses.left, gridFor(left_grid_, poses.left), map_x_px_, map_y_px_,
+  interpolatedViewWarpMaps(last_pose_.left, poses.left, gridFor(left_grid_, poses.left), map_x_px_, map_y_px_,
                settings_.background_distance_m);
   left_.warpBackground(map_x_px_, map_y_px_, cameraSweep_px());
-  viewWarpMaps(last_pose_.right, poses.right, gridFor(right_grid_, poses.right), map_x_px_, map_y_px_,
+  interpolatedViewWarpMaps(last_pose_.right, poses.right, gridFor(right_grid_, poses.right), map_x_px_, map_y_px_,
                settings_.background_distance_m);
   right_.warpBackground(map_x_px_, map_y_px_, cameraSweep_px());
 }

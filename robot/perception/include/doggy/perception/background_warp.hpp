@@ -33,4 +33,19 @@ cv::Mat normalisedPixelGrid(const robot::CameraParameters& camera);
 void viewWarpMaps(const PosedCamera& from, const PosedCamera& to, const cv::Mat& to_grid, cv::Mat& map_x_px,
                   cv::Mat& map_y_px, double scene_distance_m = std::numeric_limits<double>::infinity());
 
+/// The default lattice spacing of interpolatedViewWarpMaps: within 2e-3 px of the exact maps
+/// for a frame's turn at 3 rad/s (test_moving_camera; 6e-3 px at 8 px), with a 16th of the
+/// exact maps' projections.
+constexpr int kWarpNodeSpacing_px = 4;
+
+/// viewWarpMaps computed exactly only on a lattice of pixels every `node_spacing_px` (and the
+/// last row and column), bilinear in between: the maps are smooth (a rotation and a mild
+/// distortion), so a cell's interior is within a small fraction of a pixel of the exact maps
+/// at a fraction of the cost. A cell with a corner outside (behind `from`, or too far off its
+/// axis) is computed exactly pixel by pixel, so that the maps' edge stays where it was.
+void interpolatedViewWarpMaps(const PosedCamera& from, const PosedCamera& to, const cv::Mat& to_grid,
+                              cv::Mat& map_x_px, cv::Mat& map_y_px,
+                              double scene_distance_m = std::numeric_limits<double>::infinity(),
+                              int node_spacing_px = kWarpNodeSpacing_px);
+
 }  // namespace doggy::perception
