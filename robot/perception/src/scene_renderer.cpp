@@ -133,31 +133,52 @@ Colour boxColour(const Box& box, const Eigen::Vector3d& point, const Eigen::Vect
   return colour * (0.55 + 0.45 * std::max(0.0, normal.dot(sun_W)));
 }
 
-Colour backgroundAlong(const Background& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction) {
-  double nearest = std::numeric_limits<double>::infinity();
-  Colour colour = skyColour(direction, scene.salt);
+/// What a ray of the static background meets first; the box's face normal when it is a box.
+struct BackgroundHit {
+  enum class Kind { kSky, kGround, kBox, kLamp } kind = Kind::kSky;
+  double distance_m = std::numeric_limits<double>::infinity();
+  const Box* box = nullptr;
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+};
+
+BackgroundHit nearestBackground(const Background& scene, const Eigen::Vector3d& origin,
+                                const Eigen::Vector3d& direction) {
+  BackgroundHit hit;
   if (direction.z() < -1e-9) {
-    nearest = -origin.z() / direction.z();
-    const Eigen::Vector3d point = origin + nearest * direction;
-    colour = groundColour(point, nearest, scene.salt);
+    hit.kind = BackgroundHit::Kind::kGround;
+    hit.distance_m = -origin.z() / direction.z();
   }
   for (const Box& box : scene.boxes) {
     Eigen::Vector3d normal;
     const std::optional<double> t = hitBox(box, origin, direction, normal);
-    if (t && *t < nearest) {
-      nearest = *t;
-      colour = boxColour(box, origin + *t * direction, normal, scene.sun_W);
-    }
+    if (t && *t < hit.distance_m) hit = {BackgroundHit::Kind::kBox, *t, &box, normal};
   }
   if (scene.lamp) {
     const Eigen::Vector3d to_centre = scene.lamp_centre_m - origin;
     const double along = to_centre.dot(direction);
     const double miss2 = to_centre.squaredNorm() - along * along;
-    if (along > 0.0 && miss2 < scene.lamp_radius_m * scene.lamp_radius_m && along < nearest) {
-      colour = Colour(0.80, 0.95, 1.0);  // a glowing globe: warm white, no shading
+    if (along > 0.0 && miss2 < scene.lamp_radius_m * scene.lamp_radius_m && along < hit.distance_m) {
+      hit.kind = BackgroundHit::Kind::kLamp;
     }
   }
-  return colour;
+  return hit;
+}
+
+/// The colour of the static background along a ray: only what it meets first is shaded (the
+/// sky's and the ground's noise are most of a ray's cost).
+Colour backgroundAlong(const Background& scene, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction) {
+  const BackgroundHit hit = nearestBackground(scene, origin, direction);
+  switch (hit.kind) {
+    case BackgroundHit::Kind::kGround:
+      return groundColour(origin + hit.distance_m * direction, hit.distance_m, scene.salt);
+    case BackgroundHit::Kind::kBox:
+      return boxColour(*hit.box, origin + hit.distance_m * direction, hit.normal, scene.sun_W);
+    case BackgroundHit::Kind::kLamp:
+      return Colour(0.80, 0.95, 1.0);  // a glowing globe: warm white, no shading
+    case BackgroundHit::Kind::kSky:
+      break;
+  }
+  return skyColour(direction, scene.salt);
 }
 
 // --- the bodies that move ------------------------------------------------------------------------
@@ -404,6 +425,11 @@ struct SceneRenderer::State {
   // The background traced for the last pose of each camera.
   std::array<Eigen::Isometry3d, 2> cached_pose;
   std::array<cv::Mat, 2> cached_background;
+  // A frame's working images, kept from frame to frame: allocating them afresh cost more than
+  // filling them (page faults on every new megabyte).
+  struct Buffers {
+    cv::Mat image, noise, warped, map_x_px, map_y_px;
+  } buffers;
 
   State(const robot::RobotParameters& parameters, const ball::BallParameters& ball_parameters)
       : rig(parameters.requireCameras("SceneRenderer", "the scene renderer needs the camera rig")),
@@ -417,7 +443,8 @@ struct SceneRenderer::State {
   std::vector<Smear> smears(double time_s, const CameraPath& path) const;
   void addThrower(std::vector<Smear>& out, double time_s, const CameraPath& path) const;
   const cv::Mat& backgroundFor(int camera, const PosedCamera& pose);
-  cv::Mat smearedBackground(int camera, const PosedCamera& pose, const CameraPath& path);
+  /// The background over the exposure into `image` (CV_32FC3).
+  void smearedBackground(int camera, const PosedCamera& pose, const CameraPath& path, cv::Mat& image);
   /// `noise_key`: which noise stream the frame draws (frameNoiseKey / timedNoiseKey).
   cv::Mat render(int camera, const PosedCamera& pose, const CameraPath& path, std::uint64_t noise_key);
   RenderedFrame renderAt(FrameTruth truth, const RigMotion& motion, std::uint64_t noise_key);
@@ -600,31 +627,37 @@ const cv::Mat& SceneRenderer::State::backgroundFor(int camera, const PosedCamera
   return cached;
 }
 
-cv::Mat SceneRenderer::State::smearedBackground(int camera, const PosedCamera& pose, const CameraPath& path) {
+void SceneRenderer::State::smearedBackground(int camera, const PosedCamera& pose, const CameraPath& path,
+                                             cv::Mat& image) {
   const cv::Mat& sharp = backgroundFor(camera, pose);
-  if (!path.moving()) return sharp.clone();
+  if (!path.moving()) {
+    sharp.copyTo(image);
+    return;
+  }
   // The camera turns during the exposure: average the mid-exposure background as each
   // sub-exposure's camera sees it. Directions only (the infinite homography): the camera centre
   // moves about a millimetre within the exposure, 0.06 px of parallax at the nearest
   // background (the pole at 8 m).
   const cv::Mat& map = maps[static_cast<std::size_t>(camera)];
   const cv::Mat grid = map(cv::Rect(1, 1, sharp.cols, sharp.rows));  // the pixel centres
-  cv::Mat sum(sharp.size(), CV_32FC3, cv::Scalar::all(0.0)), warped, map_x, map_y;
+  image.create(sharp.size(), CV_32FC3);
+  image.setTo(cv::Scalar::all(0.0));
   const int instants = settings.sub_exposures;
   for (int e = 0; e < instants; ++e) {
     const double t = path.mid_time_s + rig.exposure_s * ((e + 0.5) / instants - 0.5);
     const PosedCamera instant{pose.parameters, path.worldFromCamera(t)};
-    viewWarpMaps(pose, instant, grid, map_x, map_y);
-    cv::remap(sharp, warped, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
-    sum += warped;
+    interpolatedViewWarpMaps(pose, instant, grid, buffers.map_x_px, buffers.map_y_px);
+    cv::remap(sharp, buffers.warped, buffers.map_x_px, buffers.map_y_px, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    image += buffers.warped;
   }
-  return sum / static_cast<double>(instants);
+  image.convertTo(image, -1, 1.0 / instants);
 }
 
 cv::Mat SceneRenderer::State::render(int camera, const PosedCamera& pose, const CameraPath& path,
                                      std::uint64_t noise_key) {
   const double time_s = path.mid_time_s;
-  cv::Mat image = smearedBackground(camera, pose, path);
+  cv::Mat& image = buffers.image;
+  smearedBackground(camera, pose, path, image);
   const Eigen::Vector3d light_C = pose.world_from_camera.linear().transpose() * lighting.sun_direction_W;
   for (const Smear& smear : smears(time_s, path)) {
     composite(image, maps[static_cast<std::size_t>(camera)], pose.parameters, smear, light_C);
@@ -636,9 +669,9 @@ cv::Mat SceneRenderer::State::render(int camera, const PosedCamera& pose, const 
   const std::uint64_t stream = seed * std::uint64_t{0x9e3779b97f4a7c15} + noise_key * 2u +
                                static_cast<std::uint64_t>(camera) + 1u;
   cv::RNG rng(static_cast<uint64>(stream));
-  cv::Mat noise(image.size(), CV_32FC3);
-  rng.fill(noise, cv::RNG::NORMAL, cv::Scalar::all(0.0), cv::Scalar::all(settings.noise_std_grey));
-  image += noise;
+  buffers.noise.create(image.size(), CV_32FC3);
+  rng.fill(buffers.noise, cv::RNG::NORMAL, cv::Scalar::all(0.0), cv::Scalar::all(settings.noise_std_grey));
+  image += buffers.noise;
   cv::Mat out;
   image.convertTo(out, CV_8UC3);
   return out;
