@@ -57,6 +57,7 @@ GameSettings gameEvaluationSettings(const ClosedLoopSettings& loop, const std::s
   GameSettings settings;
   settings.loop = loop;
   settings.loop.mode = ClosedLoopMode::kMpc;
+  settings.perception = GamePerception::kModel;  // campaigns of many games: the measured model
   settings.model = measuredCandidateModel(scene == "clutter" ? perception::SyntheticScene::kClutter
                                                              : perception::SyntheticScene::kPlain);
   const double camera_period_s = robot.cameras ? 1.0 / robot.cameras->frame_rate_Hz : 0.02;

@@ -323,10 +323,11 @@ Subcommand addPlayCommand(CLI::App& parent) {
   addChoiceOption(*command, "--scene", options->scene, {"plain", "clutter"},
                   "plain: the ball alone; clutter: leaves, the thrower's head and static round objects (default: "
                   "plain)");
-  addChoiceOption(*command, "--perception", options->perception, {"model", "images"},
-                  "model: the candidate model of robot/perception (the true ball and clutter projected into the "
-                  "moving cameras with centroid noise and misses, then triangulated); images: every frame rendered "
-                  "with the moving cameras (--scene) and the image detector, 10-20 times slower (default: model)");
+  addChoiceOption(*command, "--perception", options->perception, {"images", "model"},
+                  "images: every frame rendered with the moving cameras (--scene) and processed by the image "
+                  "detector; model: the candidate model measured on those images (the true ball and clutter projected "
+                  "into the moving cameras with centroid noise and misses, then triangulated), for campaigns of "
+                  "thousands of throws, several times faster (default: images)");
   addChoiceOption(*command, "--plant", options->plant, plantVariantNames(),
                   "simulated plant: nominal, bearing, coriolis, bearing+coriolis (as doggy bat); default: nominal");
   addChoiceOption(*command, "--firmware", options->firmware, {"ideal", "sil"},

@@ -29,7 +29,7 @@ struct PlayOptions {
   /// --solvers: play the same throws with each (comma-separated names); empty: --solver alone.
   std::string solvers;
   std::string scene = "plain";
-  std::string perception = "model";
+  std::string perception = "images";
   std::string plant = "nominal";
   std::string firmware = "ideal";
   double camera_latency_s = 0.02;

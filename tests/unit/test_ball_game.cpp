@@ -1,7 +1,7 @@
 // The ball game (experiments/ball_game): whole throws end to end with a known outcome, one of them
 // seen in rendered images (--perception images), and the loop whose task changes while it runs
 // (runClosedLoopWithTasks). Built twice: the hit rates of the images and of the candidate model on
-// the same 30 throws only with DOGGY_BALL_GAME_SLOW_TESTS (test_ball_game_slow, label slow, about
+// the same 80 throws only with DOGGY_BALL_GAME_SLOW_TESTS (test_ball_game_slow, label slow, about
 // 10 minutes), the rest without.
 
 #include <atomic>
@@ -204,11 +204,11 @@ std::vector<ThrowOutcome> playGame(const GameModels& models, const GameSettings&
   return outcomes;
 }
 
-// The candidate model stands in for the images: on the same 30 throws of seed 2 (not the throws
+// The candidate model stands in for the images: on the same 80 throws of seed 2 (not the throws
 // its defaults were measured on, seed 1), the hit rate of reachable throws with rendered images
 // equals the model's within two standard errors of their difference (pooled binomial).
 TEST(BallGame, TheCandidateModelHitsAsOftenAsTheImages) {
-  constexpr int kThrows = 30;
+  constexpr int kThrows = 80;
   constexpr std::uint64_t kSeed = 2;
   const GameModels models = shippedModels();
   GameSettings images;

@@ -129,8 +129,8 @@ TEST_F(GameVideoTest, ThrowsAreAppendedInThrowOrderWithOneFramePerCameraPeriod) 
 // A 2-throw game on two threads: the video is in the output set, OpenCV reads back as many frames
 // as summary.json counts, of 1280 × 480 px.
 TEST_F(GameVideoTest, PlayWritesTheVideoIntoItsOutputSet) {
-  const auto result = runCli({"play", "--throws", "2", "--seed", "1", "--threads", "2", "--video", "game.mp4", "--out",
-                              path("out").string()});
+  const auto result = runCli({"play", "--throws", "2", "--seed", "1", "--threads", "2", "--perception", "model", "--video",
+                              "game.mp4", "--out", path("out").string()});
   ASSERT_EQ(result.status, 0) << result.err;
   const nlohmann::json summary = nlohmann::json::parse(readFile(path("out") / "summary.json"));
   EXPECT_EQ(summary["video"], "game.mp4");

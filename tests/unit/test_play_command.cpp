@@ -29,7 +29,8 @@ std::size_t column(const std::vector<std::string>& header, const std::string& na
 }
 
 TEST_F(PlayCommand, AShortGameIsConsistentWithItsThrowsTable) {
-  const auto result = runCli({"play", "--throws", "6", "--seed", "1", "--out", path("out").string()});
+  const auto result =
+      runCli({"play", "--throws", "6", "--seed", "1", "--perception", "model", "--out", path("out").string()});
   ASSERT_EQ(result.status, 0) << result.err;
   for (const char* name : {"throws.csv", "summary.json", "hit_map.png", "landing.png", "prediction_error.png"}) {
     EXPECT_TRUE(std::filesystem::exists(path("out") / name)) << name;
@@ -77,6 +78,19 @@ TEST_F(PlayCommand, AShortGameIsConsistentWithItsThrowsTable) {
   EXPECT_TRUE(measured["centroid_rms_x_px"].is_null());
 }
 
+// The default perception is the whole image pipeline: every frame rendered and detected, and the
+// image figures of perception_measured filled in (throw 1 of seed 1 is reachable).
+TEST_F(PlayCommand, TheDefaultPerceptionIsTheRenderedImages) {
+  const auto result = runCli({"play", "--throws", "1", "--seed", "1", "--out", path("out").string()});
+  ASSERT_EQ(result.status, 0) << result.err;
+  const nlohmann::json summary = nlohmann::json::parse(readFile(path("out") / "summary.json"));
+  EXPECT_EQ(summary["perception"], "images");
+  const nlohmann::json& measured = summary["perception_measured"];
+  EXPECT_GT(measured["whole_ball_images"].get<int>(), 20);
+  EXPECT_LT(measured["ball_miss_rate"].get<double>(), 0.1);
+  EXPECT_LT(measured["centroid_rms_x_px"].get<double>(), 0.5);
+}
+
 TEST_F(PlayCommand, BadInputIsOneLineExitTwoAndNothingWritten) {
   const std::filesystem::path bad_ball = writeFile("ball.yaml", "ball: 3\n");
   // The shipped parameters without their cameras section (the last one of the file).
@@ -108,7 +122,8 @@ TEST_F(PlayCommand, BadInputIsOneLineExitTwoAndNothingWritten) {
 // throws.csv (by solver), summary.json's solvers list; ipopt gets the camera period as deadline.
 TEST_F(PlayCommand, SolversPlayTheSameThrowsAndAreComparedInOneTable) {
   const auto result =
-      runCli({"play", "--throws", "2", "--seed", "3", "--solvers", "tloc,ipopt", "--out", path("out").string()});
+      runCli({"play", "--throws", "2", "--seed", "3", "--perception", "model", "--solvers", "tloc,ipopt", "--out",
+              path("out").string()});
   ASSERT_EQ(result.status, 0) << result.err;
   const std::vector<std::string> table = splitLines(readFile(path("out") / "solvers.csv"));
   ASSERT_EQ(table.size(), 3U);

@@ -269,7 +269,7 @@ TEST_F(DoggySweep, AGameSweepStoresWhatDoggyPlayMeasuresOnTheSameThrows) {
     if (settings["parameters"]["w_p"].get<double>() == 1e7) shipped = metrics;
   }
   ASSERT_FALSE(shipped.is_null());
-  const CliResult play = runCli({"play", "--throws", "3", "--seed", "3", "--out", path("play").string()});
+  const CliResult play = runCli({"play", "--throws", "3", "--seed", "3", "--perception", "model", "--out", path("play").string()});
   ASSERT_EQ(play.status, 0) << play.err;
   const nlohmann::json summary = nlohmann::json::parse(readFile(path("play") / "summary.json"));
   EXPECT_GT(summary["reachable_throws"].get<int>(), 0);  // the test means something

@@ -125,7 +125,7 @@ TEST_F(DoggyTune, AGameTuningScoresTheGameDoggyPlayMeasures) {
                            "median_landing_error_m", "divergences"}) {
     EXPECT_TRUE(start.contains(name)) << name;
   }
-  const CliResult play = runCli({"play", "--throws", "3", "--seed", "3", "--out", path("play").string()});
+  const CliResult play = runCli({"play", "--throws", "3", "--seed", "3", "--perception", "model", "--out", path("play").string()});
   ASSERT_EQ(play.status, 0) << play.err;
   const nlohmann::json game = nlohmann::json::parse(readFile(path("play") / "summary.json"));
   ASSERT_GT(game["reachable_throws"].get<int>(), 0);
