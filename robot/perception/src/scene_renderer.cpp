@@ -141,6 +141,26 @@ struct BackgroundHit {
   Eigen::Vector3d normal = Eigen::Vector3d::Zero();
 };
 
+/// Whether a ray certainly misses `box` or meets it no nearer than `nearest_m`: the slab test by
+/// multiplications with the direction's reciprocals (hitBox's six divisions per box were most of
+/// a background ray's cost), with a margin far above their rounding (1 ulp), so that a box it
+/// does not rule out goes to hitBox and the result is hitBox's to the bit.
+bool certainlyMisses(const Box& box, const Eigen::Vector3d& origin, const Eigen::Vector3d& direction,
+                     const Eigen::Vector3d& inverse_direction, double nearest_m) {
+  constexpr double kRelativeMargin = 1e-9;
+  double near = 0.0, far = std::numeric_limits<double>::infinity();
+  for (int axis = 0; axis < 3; ++axis) {
+    if (std::abs(direction[axis]) < 1e-12) continue;  // hitBox's own case: left to it
+    double t0 = (box.low[axis] - origin[axis]) * inverse_direction[axis];
+    double t1 = (box.high[axis] - origin[axis]) * inverse_direction[axis];
+    if (t0 > t1) std::swap(t0, t1);
+    near = std::max(near, t0);
+    far = std::min(far, t1);
+  }
+  const double margin = kRelativeMargin * (near + (std::isfinite(far) ? std::abs(far) : 0.0)) + 1e-12;
+  return near > far + margin || near > nearest_m + margin;
+}
+
 BackgroundHit nearestBackground(const Background& scene, const Eigen::Vector3d& origin,
                                 const Eigen::Vector3d& direction) {
   BackgroundHit hit;
@@ -148,7 +168,9 @@ BackgroundHit nearestBackground(const Background& scene, const Eigen::Vector3d& 
     hit.kind = BackgroundHit::Kind::kGround;
     hit.distance_m = -origin.z() / direction.z();
   }
+  const Eigen::Vector3d inverse_direction = direction.cwiseInverse();
   for (const Box& box : scene.boxes) {
+    if (certainlyMisses(box, origin, direction, inverse_direction, hit.distance_m)) continue;
     Eigen::Vector3d normal;
     const std::optional<double> t = hitBox(box, origin, direction, normal);
     if (t && *t < hit.distance_m) hit = {BackgroundHit::Kind::kBox, *t, &box, normal};
