@@ -10,6 +10,7 @@
 #include <cmath>
 #include <limits>
 #include <cstdio>
+#include <utility>
 #include <numbers>
 #include <stdexcept>
 #include <vector>
@@ -262,6 +263,44 @@ TEST(SceneRenderer, CameraMotionBlurIsTheMeanOfStillRendersOverTheExposure) {
   // renders sample the sharp edges (windows, the fence's top) afresh at each pose.
   EXPECT_GT(cv::countNonZero(edges), 1000);
   EXPECT_LT(versus_mean, 0.25 * versus_still);
+}
+
+/// The largest and mean absolute difference (grey) between two 8-bit images.
+std::pair<double, double> imageDifference(const cv::Mat& a, const cv::Mat& b) {
+  cv::Mat difference;
+  cv::absdiff(a, b, difference);
+  double largest = 0.0;
+  cv::minMaxLoc(difference.reshape(1), nullptr, &largest);
+  return {largest, cv::mean(difference.reshape(1))[0]};
+}
+
+TEST(SceneRenderer, TwoSubExposuresSmearASlowPanAsAllOfThem) {
+  SceneSettings settings;
+  settings.noise_std_grey = 0.0;
+  settings.draw_ball = false;
+  SceneSettings exact = settings;
+  exact.fewer_slow_sub_exposures = false;
+  SceneRenderer fast = makeRenderer(3, SceneKind::kClutter, settings);
+  SceneRenderer reference = makeRenderer(3, SceneKind::kClutter, exact);
+  const int index = 20;
+  // 0.3 rad/s sweeps the background by 0.6 px over the exposure (two sub-exposures), 3 rad/s by
+  // 6 px (all of them, so nothing changes).
+  for (double rate_rad_per_s : {0.05, 0.3, 0.4, 3.0}) {
+    const RigMotion motion{0.2, Eigen::Vector2d(0.002, 0.001), rate_rad_per_s, Eigen::Vector2d(0.02, -0.01)};
+    const RenderedFrame a = fast.renderFrame(index, motion), b = reference.renderFrame(index, motion);
+    const auto [largest_left, mean_left] = imageDifference(a.left, b.left);
+    const auto [largest_right, mean_right] = imageDifference(a.right, b.right);
+    std::printf("background smear at %.2f rad/s, two sub-exposures vs %d: largest |difference| %.0f grey, mean %.4f "
+                "grey\n", rate_rad_per_s, settings.sub_exposures, std::max(largest_left, largest_right),
+                std::max(mean_left, mean_right));
+    // Not zero at a few pixels: cv::remap rounds sample positions to 1/32 px, which breaks the
+    // symmetry at sharp edges (up to 100 grey/px: 3 grey) for the reference as much.
+    EXPECT_LE(std::max(largest_left, largest_right), 4.0);
+    EXPECT_LT(std::max(mean_left, mean_right), 0.02);
+    if (rate_rad_per_s > 1.0) {
+      EXPECT_EQ(std::max(largest_left, largest_right), 0.0);
+    }
+  }
 }
 
 /// A grey image with a smooth ramp and, optionally, a bright disc at `centre`.

@@ -467,6 +467,11 @@ struct SceneRenderer::State {
   const cv::Mat& backgroundFor(int camera, const PosedCamera& pose);
   /// The background over the exposure into `image` (CV_32FC3).
   void smearedBackground(int camera, const PosedCamera& pose, const CameraPath& path, cv::Mat& image);
+  /// How many sub-exposures the background smear averages (SceneSettings::fewer_slow_sub_exposures).
+  int backgroundSubExposures(int camera, const PosedCamera& pose, const CameraPath& path) const;
+  /// The largest displacement (px) of the background seen at mid-exposure in the camera at
+  /// `world_from_instant` (directions only, as the smear).
+  double backgroundDisplacement_px(int camera, const PosedCamera& pose, const Eigen::Isometry3d& world_from_instant) const;
   /// `noise_key`: which noise stream the frame draws (frameNoiseKey / timedNoiseKey).
   cv::Mat render(int camera, const PosedCamera& pose, const CameraPath& path, std::uint64_t noise_key);
   RenderedFrame renderAt(FrameTruth truth, const RigMotion& motion, std::uint64_t noise_key);
@@ -664,7 +669,7 @@ void SceneRenderer::State::smearedBackground(int camera, const PosedCamera& pose
   const cv::Mat grid = map(cv::Rect(1, 1, sharp.cols, sharp.rows));  // the pixel centres
   image.create(sharp.size(), CV_32FC3);
   image.setTo(cv::Scalar::all(0.0));
-  const int instants = settings.sub_exposures;
+  const int instants = backgroundSubExposures(camera, pose, path);
   for (int e = 0; e < instants; ++e) {
     const double t = path.mid_time_s + rig.exposure_s * ((e + 0.5) / instants - 0.5);
     const PosedCamera instant{pose.parameters, path.worldFromCamera(t)};
@@ -673,6 +678,41 @@ void SceneRenderer::State::smearedBackground(int camera, const PosedCamera& pose
     image += buffers.warped;
   }
   image.convertTo(image, -1, 1.0 / instants);
+}
+
+int SceneRenderer::State::backgroundSubExposures(int camera, const PosedCamera& pose, const CameraPath& path) const {
+  const int all = settings.sub_exposures;
+  if (!settings.fewer_slow_sub_exposures || all % 2 != 0) return all;
+  // Bilinear interpolation bends only at pixel centres, where the sharp background was traced:
+  // while every sample stays within a pixel of its pixel's centre, the samples at ±(2k − 1)/(2n)
+  // of the sweep average to the same as those at ±1/4 of it, for any even n (the mean distance
+  // from the centre is a quarter of the sweep either way). A margin below a pixel covers the
+  // displacement between the points measured.
+  constexpr double kWithinAPixel_px = 0.9;
+  const double extreme_s = rig.exposure_s * (0.5 - 0.5 / all);
+  const double moved_px = std::max(backgroundDisplacement_px(camera, pose, path.worldFromCamera(path.mid_time_s - extreme_s)),
+                                   backgroundDisplacement_px(camera, pose, path.worldFromCamera(path.mid_time_s + extreme_s)));
+  return moved_px < kWithinAPixel_px ? 2 : all;
+}
+
+double SceneRenderer::State::backgroundDisplacement_px(int camera, const PosedCamera& pose,
+                                                       const Eigen::Isometry3d& world_from_instant) const {
+  // At the image's corners, edge midpoints and centre: the displacement of a small turn is
+  // smooth and largest at the border.
+  const cv::Mat& map = maps[static_cast<std::size_t>(camera)];
+  const int last_column = pose.parameters.image_size_px.x() - 1, last_row = pose.parameters.image_size_px.y() - 1;
+  const Eigen::Matrix3d instant_from_mid = world_from_instant.linear().transpose() * pose.world_from_camera.linear();
+  double largest_px = 0.0;
+  for (int row : {0, last_row / 2, last_row}) {
+    for (int column : {0, last_column / 2, last_column}) {
+      const cv::Vec2d x = map.at<cv::Vec2d>(row + 1, column + 1);
+      const Eigen::Vector3d ray = instant_from_mid * Eigen::Vector3d(x[0], x[1], 1.0);
+      if (!(ray.z() > 0.0)) return std::numeric_limits<double>::infinity();
+      const Eigen::Vector2d seen = distortToPixel(pose.parameters, ray.hnormalized());
+      largest_px = std::max(largest_px, (seen - Eigen::Vector2d(column, row)).norm());
+    }
+  }
+  return largest_px;
 }
 
 cv::Mat SceneRenderer::State::render(int camera, const PosedCamera& pose, const CameraPath& path,

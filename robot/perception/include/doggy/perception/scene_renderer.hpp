@@ -49,6 +49,11 @@ struct SceneSettings {
   /// Frames after the flight time to the aim point (the ball is then above the cameras' view).
   double after_aim_s = 0.1;
   bool draw_ball = true;  ///< false: the scene alone (false-detection studies)
+  /// A moving camera's background smear from two sub-exposures instead of sub_exposures (when
+  /// that is even) where the background moves less than a pixel over the exposure: the mean of
+  /// bilinear samples symmetric about a pixel centre, within a pixel of it, is then the same
+  /// (to the samples' spread across the motion; test_moving_camera). false: always all of them.
+  bool fewer_slow_sub_exposures = true;
 };
 
 /// The ball as one camera sees it at a frame's mid-exposure.
