@@ -85,6 +85,14 @@ doggy_add_stage(ball_game
   PUBLIC doggy::closed_loop doggy::outputs doggy::ball_task doggy::perception doggy::ball_tracking
   PRIVATE fmt::fmt opencv_imgcodecs opencv_imgproc)
 
+# The sound reaction of thesis §6.2: listening to a stream in audio blocks, the synthetic scenes
+# statistics, and the robot turning toward a clap (its yaw goal through closed_loop's MPC), front
+# or back decided by turning and listening again.
+doggy_add_stage(sound_reaction
+  SOURCES sound_reaction/sound_listening.cpp sound_reaction/sound_reaction.cpp
+  PUBLIC doggy::closed_loop doggy::outputs doggy::sound
+  PRIVATE fmt::fmt)
+
 # The `doggy` command line: options, one file per subcommand, logging. Everything but main.cpp,
 # so tests can run the command line in-process.
 doggy_add_stage(command_line
@@ -97,8 +105,9 @@ doggy_add_stage(command_line
           command_line/camera_calibration_options.cpp command_line/render_boards_command.cpp
           command_line/calibrate_cameras_command.cpp command_line/track_command.cpp command_line/throw_command.cpp
           command_line/play_command.cpp command_line/reproduce_open_campus.cpp
+          command_line/listen_command.cpp command_line/react_command.cpp
   PUBLIC doggy::campaigns doggy::outputs doggy::closed_loop doggy::firmware_link doggy::inputs doggy::ball_task
-         doggy::ball_tracking doggy::ball_game
+         doggy::ball_tracking doggy::ball_game doggy::sound_reaction
          CLI11::CLI11 spdlog::spdlog fmt::fmt
   PRIVATE NLopt::nlopt doggy::perception opencv_imgcodecs opencv_videoio)
 

@@ -164,6 +164,8 @@ doggy_add_test(test_ball_game SOURCES unit/test_ball_game.cpp LIBS doggy::ball_g
 doggy_add_test(test_ball_game_slow SOURCES unit/test_ball_game.cpp LIBS doggy::ball_game LABELS slow)
 target_compile_definitions(test_ball_game_slow PRIVATE DOGGY_BALL_GAME_SLOW_TESTS=1)
 doggy_add_test(test_play_command SOURCES unit/test_play_command.cpp LIBS doggy::experiments)
+# doggy listen and doggy react (experiments/sound_reaction).
+doggy_add_test(test_sound_commands SOURCES unit/test_sound_commands.cpp LIBS doggy::experiments)
 # doggy play --video: one frame per camera period of every throw, in throw order; bad names refused.
 doggy_add_test(test_game_video SOURCES unit/test_game_video.cpp LIBS doggy::experiments opencv_videoio)
 doggy_add_test(test_track_command SOURCES unit/test_track_command.cpp LIBS doggy::experiments opencv_imgcodecs opencv_videoio)

@@ -22,6 +22,8 @@
 #include "throw_task_command.hpp"
 #include "track_command.hpp"
 #include "play_command.hpp"
+#include "listen_command.hpp"
+#include "react_command.hpp"
 #include "tune_command.hpp"
 #include "version.hpp"
 
@@ -86,6 +88,8 @@ int runDoggy(int argc, const char* const* argv, std::ostream& out, std::ostream&
   subcommands.push_back(addTrackCommand(app));
   subcommands.push_back(addPlayCommand(app));
   subcommands.push_back(addThrowCommand(app));
+  subcommands.push_back(addListenCommand(app));
+  subcommands.push_back(addReactCommand(app));
   subcommands.push_back(addBenchCommand(app));
   subcommands.push_back(addTuneCommand(app));
   subcommands.push_back(addSweepCommand(app));
