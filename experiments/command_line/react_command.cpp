@@ -65,6 +65,7 @@ ResolvedReact resolveReact(const ReactOptions& options) {
   run.settings.scene.base_to_yaw_m = run.models.robot.geometry.base_to_yaw_m;
   run.settings.loop.solver = options.solver;
   run.settings.loop.firmware = options.firmware == "sil" ? FirmwareLoop::kSil : FirmwareLoop::kIdeal;
+  run.settings.facing_limit_rad = facingLimit_rad(run.models);
   requireGnuplot();
   try {
     run.settings.sound = sceneSound(options.sound, run.models.robot.microphones->sample_rate_Hz);
@@ -75,14 +76,15 @@ ResolvedReact resolveReact(const ReactOptions& options) {
 }
 
 std::vector<std::string> trialColumns() {
-  return {"trial", "person_bearing_deg", "person_range_m", "start_yaw_deg", "behind_at_start", "first_angle_deg",
+  return {"trial", "person_bearing_deg", "person_range_m", "reachable", "start_yaw_deg", "behind_at_start", "first_angle_deg",
           "first_goal_yaw_deg", "second_yaw_deg", "second_angle_deg", "resolved", "front_at_first", "decision",
           "decision_correct", "turns", "final_goal_yaw_deg", "final_yaw_deg", "error_deg", "detection_delay_s",
           "solve_wait_s", "solve_s", "latency_s", "run_status", "refused_policies"};
 }
 
 void writeTrial(CsvWriter& csv, const ReactionTrial& t) {
-  csv.add(std::int64_t{t.index}).add(degrees(t.person_bearing_rad)).add(t.person_range_m).add(degrees(t.start_yaw_rad));
+  csv.add(std::int64_t{t.index}).add(degrees(t.person_bearing_rad)).add(t.person_range_m);
+  csv.add(std::int64_t{t.reachable ? 1 : 0}).add(degrees(t.start_yaw_rad));
   csv.add(std::int64_t{t.behind_at_start ? 1 : 0}).add(degrees(t.first_angle_rad)).add(degrees(t.first_goal_yaw_rad));
   csv.add(degrees(t.second_yaw_rad)).add(degrees(t.second_angle_rad)).add(std::int64_t{t.decision.resolved ? 1 : 0});
   csv.add(std::int64_t{t.decision.front_at_first ? 1 : 0}).addText(toString(t.action));
@@ -96,10 +98,10 @@ void writeTrial(CsvWriter& csv, const ReactionTrial& t) {
 
 Summary reactSummary(const ReactOptions& options, const ResolvedReact& run, const std::vector<ReactionTrial>& trials) {
   std::vector<double> errors_deg, latencies_s, detection_s;
+  int reachable = 0, within_all = 0;
   int within = 0, resolved = 0, correct = 0, behind = 0, turned_again = 0, unheard = 0, not_ok = 0, refused = 0;
   for (const ReactionTrial& t : trials) {
-    errors_deg.push_back(std::abs(degrees(t.error_rad)));
-    within += std::abs(t.error_rad) <= kWithin_rad ? 1 : 0;
+    within_all += std::abs(t.error_rad) <= kWithin_rad ? 1 : 0;
     resolved += t.decision.resolved ? 1 : 0;
     correct += t.decision_correct ? 1 : 0;
     behind += t.behind_at_start ? 1 : 0;
@@ -111,8 +113,14 @@ Summary reactSummary(const ReactOptions& options, const ResolvedReact& run, cons
       latencies_s.push_back(t.latency_s);
       detection_s.push_back(t.detection_delay_s);
     }
+    // The figures of the turns: over the people the controller can face.
+    if (!t.reachable) continue;
+    ++reachable;
+    errors_deg.push_back(std::abs(degrees(t.error_rad)));
+    within += std::abs(t.error_rad) <= kWithin_rad ? 1 : 0;
   }
-  const double n = static_cast<double>(trials.size());
+  const double n = static_cast<double>(std::max(reachable, 1));
+  const double all = static_cast<double>(trials.size());
   Summary summary;
   summary["command"] = "react";
   summary["version"] = doggyVersion();
@@ -125,9 +133,12 @@ Summary reactSummary(const ReactOptions& options, const ResolvedReact& run, cons
   summary["solver"] = options.solver;
   summary["firmware"] = options.firmware;
   summary["trials"] = trials.size();
+  summary["facing_limit_deg"] = degrees(run.settings.facing_limit_rad);
+  summary["reachable_trials"] = reachable;
   summary["turn_within_10deg_rate"] = within / n;
-  summary["front_back_resolved_rate"] = resolved / n;
-  summary["front_back_correct_rate"] = correct / n;
+  summary["turn_within_10deg_rate_all"] = static_cast<double>(within_all) / static_cast<double>(trials.size());
+  summary["front_back_resolved_rate"] = resolved / all;
+  summary["front_back_correct_rate"] = correct / all;
   summary["behind_at_start"] = behind;
   summary["turned_again"] = turned_again;
   summary["not_heard"] = unheard;

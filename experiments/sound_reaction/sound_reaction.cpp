@@ -101,7 +101,30 @@ void firstTurnLatency(const ReactionSettings& settings, double arrival_s, double
   trial.latency_s = trial.detection_delay_s + trial.solve_wait_s + trial.solve_s;
 }
 
+/// The equilibrium's offset from q_rest = (yaw, 0, 0) at rest: −l_x / l_xx of the yaw by the
+/// stage cost of the wait problem (the return cost's gradient is zero there, the barrier's not).
+double restOffset_rad(const ReactionModels& models, double yaw_rad) {
+  problems::BattingConfig batting = models.batting;
+  batting.rest_pose_rad = Eigen::Vector3d(yaw_rad, 0.0, 0.0);
+  const problems::BattingProblem problem(models.robot, batting, std::nullopt);
+  const problems::State x = robot::RigidModel::restState(batting.rest_pose_rad, batting.rest_pose_rad);
+  problems::CostExpansion expansion;
+  problem.stageExpansion(0, x, problems::Input::Zero(), expansion);
+  return -expansion.lx[0] / expansion.lxx(0, 0);
+}
+
 }  // namespace
+
+double facingLimit_rad(const ReactionModels& models, double offset_rad) {
+  constexpr double kStep_rad = kPi / 360.0;
+  const double upper = models.robot.joints.upper_limit_rad[0], lower = models.robot.joints.lower_limit_rad[0];
+  double limit = 0.0;
+  for (double yaw = kStep_rad; yaw < std::min(upper, -lower); yaw += kStep_rad) {
+    if (std::abs(restOffset_rad(models, yaw)) > offset_rad || std::abs(restOffset_rad(models, -yaw)) > offset_rad) break;
+    limit = yaw;
+  }
+  return limit;
+}
 
 const char* toString(FrontBackAction action) {
   switch (action) {
@@ -121,9 +144,9 @@ ReactionTrial runReactionTrial(const ReactionModels& models, const ReactionSetti
   sound::RandomStream random(trial_seed);
   ReactionTrial trial;
   trial.index = index;
-  // People all round within the yaw joint's reach (the goals' range), 3–6 m away.
-  const double reach_rad = models.robot.joints.upper_limit_rad[0] - settings.yaw_margin_rad;
-  trial.person_bearing_rad = random.uniform(-reach_rad, reach_rad);
+  // People all round, 3–6 m away.
+  trial.person_bearing_rad = random.uniform(-kPi, kPi);
+  trial.reachable = std::abs(trial.person_bearing_rad) <= settings.facing_limit_rad;
   trial.person_range_m = random.uniform(settings.scene.min_range_m, settings.scene.max_range_m);
   const Eigen::Vector3d person_m(trial.person_range_m * std::cos(trial.person_bearing_rad),
                                  trial.person_range_m * std::sin(trial.person_bearing_rad),

@@ -22,7 +22,7 @@ struct ReactionSettings {
   SceneTrialSettings scene{20.0, 0.3};
   SceneSound sound;
   ClosedLoopSettings loop;  ///< mode kMpc; the solver and the firmware loop of the turns
-  double turn_duration_s = 1.5;  ///< each turn's closed-loop run, s (the robot is at rest after it)
+  double turn_duration_s = 2.0;  ///< each turn's closed-loop run, s (the robot is at rest after it)
   /// A first estimate this close to straight ahead (or straight behind) would turn too little to
   /// tell front from back: the robot turns at least this far (toward the front candidate's side).
   double min_probe_turn_rad = 0.5236;
@@ -30,7 +30,9 @@ struct ReactionSettings {
   double yaw_margin_rad = 0.1745;
   /// A second turn only when the refined goal is this far from where the robot is.
   double refine_threshold_rad = 0.035;
-  double front_back_margin_rad = 0.35;  ///< resolveFrontBack's: the rival pairing must disagree more
+  double front_back_margin_rad = 0.17;
+  /// ±facingLimit_rad(models): the people within it count as reachable.
+  double facing_limit_rad = 1.8;  ///< resolveFrontBack's: the rival pairing must disagree more
 };
 
 /// How the robot decided front or back in one trial.
@@ -46,6 +48,7 @@ struct ReactionTrial {
   int index = 0;
   double person_bearing_rad = 0.0;  ///< in the base frame, from the yaw axis
   double person_range_m = 0.0;
+  bool reachable = true;            ///< within ±facingLimit_rad: the robot can face the person
   double start_yaw_rad = 0.0;
   bool behind_at_start = false;     ///< the truth: behind the broadside at the first clap
   double first_angle_rad = 0.0;     ///< eq. (6.1) of the first clap
@@ -76,7 +79,13 @@ struct ReactionModels {
   problems::BattingConfig batting;
 };
 
-/// Trial `index` of `seed`: the same numbers on every platform but the solve times.
+/// The largest yaw the controller can face: where the wait problem's joint-limit barrier, pulling
+/// against the return cost toward q_rest, moves the equilibrium less than `offset_rad` (by one
+/// Newton step on the problem's own stage cost at rest). The barrier of batting.yaml holds the yaw
+/// back near its ±150° ends, so beyond this the robot stops short of a goal.
+double facingLimit_rad(const ReactionModels& models, double offset_rad = 0.035);
+
+/// Trial `index` of `seed`, a person anywhere all round: the same numbers on every platform but the solve times.
 ReactionTrial runReactionTrial(const ReactionModels& models, const ReactionSettings& settings, std::uint64_t seed,
                                int index);
 

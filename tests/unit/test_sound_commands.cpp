@@ -122,18 +122,23 @@ TEST_F(SoundCommands, ReactTurnsTowardThePeople) {
   const std::vector<std::string> lines = splitLines(readFile(path("out") / "trials.csv"));
   ASSERT_EQ(lines.size(), 3U);
   const std::vector<std::string> header = splitFields(lines[0]);
-  int within = 0;
+  int within = 0, reachable = 0;
   for (std::size_t row = 1; row < lines.size(); ++row) {
     const std::vector<std::string> f = splitFields(lines[row]);
     ASSERT_EQ(f.size(), header.size());
     const double error = std::stod(f[column(header, "final_yaw_deg")]) - std::stod(f[column(header, "person_bearing_deg")]);
     EXPECT_NEAR(std::abs(error), std::abs(std::stod(f[column(header, "error_deg")])), 1e-6);
-    within += std::abs(error) <= 10.0 ? 1 : 0;
+    if (f[column(header, "reachable")] == "1") {
+      ++reachable;
+      within += std::abs(error) <= 10.0 ? 1 : 0;
+    }
     EXPECT_EQ(f[column(header, "run_status")], "ok");
     EXPECT_GT(std::stod(f[column(header, "latency_s")]), std::stod(f[column(header, "detection_delay_s")]));
   }
-  EXPECT_DOUBLE_EQ(summary["turn_within_10deg_rate"].get<double>(), within / 2.0);
-  EXPECT_EQ(within, 2);
+  ASSERT_GT(reachable, 0);
+  EXPECT_EQ(summary["reachable_trials"].get<int>(), reachable);
+  EXPECT_DOUBLE_EQ(summary["turn_within_10deg_rate"].get<double>(), static_cast<double>(within) / reachable);
+  EXPECT_EQ(within, reachable);
   EXPECT_LT(summary["latency_s"].get<double>(), 0.1);
 }
 
