@@ -20,7 +20,7 @@ if [[ ! -x "$DOGGY" ]]; then
 fi
 
 if [[ "${1:-}" == "--help-text" ]]; then
-  for subcommand in simulate calibrate render-boards calibrate-cameras bat pil reproduce "tasks generate" throw-task throw track play \
+  for subcommand in simulate calibrate render-boards calibrate-cameras bat pil reproduce "tasks generate" throw-task throw track play listen react \
       bench tune sweep "sweep merge" "sweep compare" "sweep report" export deploy; do
     echo "### \`doggy $subcommand\`"
     echo
