@@ -138,19 +138,26 @@ const char* toString(FrontBackAction action) {
 
 ReactionTrial runReactionTrial(const ReactionModels& models, const ReactionSettings& settings, std::uint64_t seed,
                                int index) {
-  const sound::MicrophonePair pair = sound::microphonePair(*models.robot.microphones);
-  const double broadside_rad = pair.broadsideBearing_rad();
   const auto trial_seed = seed * std::uint64_t{1000003} + static_cast<std::uint64_t>(index);
   sound::RandomStream random(trial_seed);
-  ReactionTrial trial;
-  trial.index = index;
   // People all round, 3–6 m away.
-  trial.person_bearing_rad = random.uniform(-kPi, kPi);
-  trial.reachable = std::abs(trial.person_bearing_rad) <= settings.facing_limit_rad;
-  trial.person_range_m = random.uniform(settings.scene.min_range_m, settings.scene.max_range_m);
-  const Eigen::Vector3d person_m(trial.person_range_m * std::cos(trial.person_bearing_rad),
-                                 trial.person_range_m * std::sin(trial.person_bearing_rad),
+  const double bearing_rad = random.uniform(-kPi, kPi);
+  const double range_m = random.uniform(settings.scene.min_range_m, settings.scene.max_range_m);
+  const Eigen::Vector3d person_m(range_m * std::cos(bearing_rad), range_m * std::sin(bearing_rad),
                                  random.uniform(kHandHeightMin_m, kHandHeightMax_m));
+  ReactionTrial trial = reactToPerson(models, settings, person_m, trial_seed);
+  trial.index = index;
+  return trial;
+}
+
+ReactionTrial reactToPerson(const ReactionModels& models, const ReactionSettings& settings,
+                            const Eigen::Vector3d& person_m, std::uint64_t trial_seed) {
+  const sound::MicrophonePair pair = sound::microphonePair(*models.robot.microphones);
+  const double broadside_rad = pair.broadsideBearing_rad();
+  ReactionTrial trial;
+  trial.person_bearing_rad = sound::bearingInBase_rad(person_m);
+  trial.person_range_m = person_m.head<2>().norm();
+  trial.reachable = std::abs(trial.person_bearing_rad) <= settings.facing_limit_rad;
   trial.start_yaw_rad = models.batting.rest_pose_rad[0];
   trial.behind_at_start =
       std::abs(sound::wrapAngle_rad(trial.person_bearing_rad - trial.start_yaw_rad - broadside_rad)) > kPi / 2.0;

@@ -85,6 +85,11 @@ struct ReactionModels {
 /// back near its ±150° ends, so beyond this the robot stops short of a goal.
 double facingLimit_rad(const ReactionModels& models, double offset_rad = 0.035);
 
+/// One person at `person_m` (base frame W) clapping twice, the robot starting at rest in the
+/// batting config's rest pose; `seed` names the claps and the noise.
+ReactionTrial reactToPerson(const ReactionModels& models, const ReactionSettings& settings,
+                            const Eigen::Vector3d& person_m, std::uint64_t seed);
+
 /// Trial `index` of `seed`, a person anywhere all round: the same numbers on every platform but the solve times.
 ReactionTrial runReactionTrial(const ReactionModels& models, const ReactionSettings& settings, std::uint64_t seed,
                                int index);

@@ -14,6 +14,8 @@
 #include "doggy/robot/parameters.hpp"
 #include "doggy/sound/wav_file.hpp"
 #include "sound_listening.hpp"
+#include "sound_reaction.hpp"
+#include "doggy/problems/batting_problem.hpp"
 #include "support/cli_fixture.hpp"
 
 namespace {
@@ -140,6 +142,36 @@ TEST_F(SoundCommands, ReactTurnsTowardThePeople) {
   EXPECT_DOUBLE_EQ(summary["turn_within_10deg_rate"].get<double>(), static_cast<double>(within) / reachable);
   EXPECT_EQ(within, reachable);
   EXPECT_LT(summary["latency_s"].get<double>(), 0.1);
+}
+
+// Two microphones fold a person behind onto the front: the robot turns toward the front
+// candidate, hears the second clap, finds the person behind and turns again; a person in front
+// needs no second turn beyond a refinement. Both end facing the person.
+TEST(SoundReaction, APersonBehindIsFoundByTurningAndListeningAgain) {
+  ex::ReactionModels models{doggy::robot::loadParameters(doggy::robot::defaultParameterFile()),
+                            doggy::problems::loadBattingConfig(doggy::problems::defaultBattingConfigFile())};
+  ex::ReactionSettings settings;
+  settings.facing_limit_rad = ex::facingLimit_rad(models);
+  EXPECT_GT(settings.facing_limit_rad, 90.0 * kPi / 180.0);
+  EXPECT_LT(settings.facing_limit_rad, models.robot.joints.upper_limit_rad[0]);
+  const auto at = [](double bearing_deg) {
+    const double b = bearing_deg * kPi / 180.0;
+    return Eigen::Vector3d(4.0 * std::cos(b), 4.0 * std::sin(b), 1.4);
+  };
+  const ex::ReactionTrial behind = ex::reactToPerson(models, settings, at(-125.0), 3);
+  EXPECT_TRUE(behind.behind_at_start);
+  EXPECT_NEAR(behind.first_goal_yaw_rad * 180.0 / kPi, -55.0, 3.0);  // the front candidate
+  EXPECT_EQ(behind.action, ex::FrontBackAction::kBehindTurned);
+  EXPECT_TRUE(behind.decision_correct);
+  EXPECT_EQ(behind.turns, 2);
+  EXPECT_NEAR(behind.final_goal_yaw_rad * 180.0 / kPi, -125.0, 3.0);
+  const ex::ReactionTrial front = ex::reactToPerson(models, settings, at(60.0), 4);
+  EXPECT_FALSE(front.behind_at_start);
+  EXPECT_EQ(front.action, ex::FrontBackAction::kFront);
+  EXPECT_TRUE(front.decision_correct);
+  EXPECT_LT(std::abs(front.error_rad) * 180.0 / kPi, 3.0);
+  EXPECT_GT(front.latency_s, front.detection_delay_s);
+  EXPECT_EQ(front.run_status, "ok");
 }
 
 TEST_F(SoundCommands, BadInputIsOneLineExitTwoAndNothingWritten) {
