@@ -65,7 +65,7 @@ ResolvedReact resolveReact(const ReactOptions& options) {
   run.settings.scene.base_to_yaw_m = run.models.robot.geometry.base_to_yaw_m;
   run.settings.loop.solver = options.solver;
   run.settings.loop.firmware = options.firmware == "sil" ? FirmwareLoop::kSil : FirmwareLoop::kIdeal;
-  run.settings.facing_limit_rad = facingLimit_rad(run.models);
+  run.settings.facing_limit_rad = facingLimit_rad(run.models, run.settings);
   requireGnuplot();
   try {
     run.settings.sound = sceneSound(options.sound, run.models.robot.microphones->sample_rate_Hz);

@@ -20,13 +20,21 @@ struct Turn {
   double end_yaw_rad = 0.0;
 };
 
+/// The wait problem of a turn to `goal_yaw_rad`: the batting config with q_rest = (goal, 0, 0) and
+/// the turn's return weight.
+problems::BattingConfig turnConfig(const ReactionModels& models, const ReactionSettings& settings, double goal_yaw_rad) {
+  problems::BattingConfig batting = models.batting;
+  batting.rest_pose_rad = Eigen::Vector3d(goal_yaw_rad, 0.0, 0.0);
+  batting.weights.return_position_per_rad2 = settings.turn_return_position_per_rad2;
+  return batting;
+}
+
 /// One turn: the "wait" problem (no hit task) with the goal as its rest pose q_rest, from the
 /// state the robot is in, by the MPC on the plant — the solver, the guard and the firmware loop
 /// of a batting run.
 Turn turnTo(const ReactionModels& models, const ReactionSettings& settings, const robot::RigidModel::State& start,
             double goal_yaw_rad) {
-  problems::BattingConfig batting = models.batting;
-  batting.rest_pose_rad = Eigen::Vector3d(goal_yaw_rad, 0.0, 0.0);
+  const problems::BattingConfig batting = turnConfig(models, settings, goal_yaw_rad);
   ClosedLoopSettings loop = settings.loop;
   loop.mode = ClosedLoopMode::kMpc;
   loop.duration_s = settings.turn_duration_s;
@@ -103,9 +111,8 @@ void firstTurnLatency(const ReactionSettings& settings, double arrival_s, double
 
 /// The equilibrium's offset from q_rest = (yaw, 0, 0) at rest: −l_x / l_xx of the yaw by the
 /// stage cost of the wait problem (the return cost's gradient is zero there, the barrier's not).
-double restOffset_rad(const ReactionModels& models, double yaw_rad) {
-  problems::BattingConfig batting = models.batting;
-  batting.rest_pose_rad = Eigen::Vector3d(yaw_rad, 0.0, 0.0);
+double restOffset_rad(const ReactionModels& models, const ReactionSettings& settings, double yaw_rad) {
+  const problems::BattingConfig batting = turnConfig(models, settings, yaw_rad);
   const problems::BattingProblem problem(models.robot, batting, std::nullopt);
   const problems::State x = robot::RigidModel::restState(batting.rest_pose_rad, batting.rest_pose_rad);
   problems::CostExpansion expansion;
@@ -115,12 +122,15 @@ double restOffset_rad(const ReactionModels& models, double yaw_rad) {
 
 }  // namespace
 
-double facingLimit_rad(const ReactionModels& models, double offset_rad) {
+double facingLimit_rad(const ReactionModels& models, const ReactionSettings& settings, double offset_rad) {
   constexpr double kStep_rad = kPi / 360.0;
   const double upper = models.robot.joints.upper_limit_rad[0], lower = models.robot.joints.lower_limit_rad[0];
   double limit = 0.0;
   for (double yaw = kStep_rad; yaw < std::min(upper, -lower); yaw += kStep_rad) {
-    if (std::abs(restOffset_rad(models, yaw)) > offset_rad || std::abs(restOffset_rad(models, -yaw)) > offset_rad) break;
+    if (std::abs(restOffset_rad(models, settings, yaw)) > offset_rad ||
+        std::abs(restOffset_rad(models, settings, -yaw)) > offset_rad) {
+      break;
+    }
     limit = yaw;
   }
   return limit;

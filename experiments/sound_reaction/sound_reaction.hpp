@@ -23,6 +23,11 @@ struct ReactionSettings {
   SceneSound sound;
   ClosedLoopSettings loop;  ///< mode kMpc; the solver and the firmware loop of the turns
   double turn_duration_s = 2.0;  ///< each turn's closed-loop run, s (the robot is at rest after it)
+  /// A turn's return weight w_pr on ‖q − q_goal‖², 1/rad² (the batting config's is 100): stiff
+  /// enough that the joint-limit barrier, which pulls the resting robot back from the ends of the
+  /// yaw range, moves the rest only a little (with the batting config's it rests well short of
+  /// goals near the ends: docs/sound.md, "The facing limit").
+  double turn_return_position_per_rad2 = 1.0e4;
   /// A first estimate this close to straight ahead (or straight behind) would turn too little to
   /// tell front from back: the robot turns at least this far (toward the front candidate's side).
   double min_probe_turn_rad = 0.5236;
@@ -83,7 +88,7 @@ struct ReactionModels {
 /// against the return cost toward q_rest, moves the equilibrium less than `offset_rad` (by one
 /// Newton step on the problem's own stage cost at rest). The barrier of batting.yaml holds the yaw
 /// back near its ±150° ends, so beyond this the robot stops short of a goal.
-double facingLimit_rad(const ReactionModels& models, double offset_rad = 0.035);
+double facingLimit_rad(const ReactionModels& models, const ReactionSettings& settings, double offset_rad = 0.035);
 
 /// One person at `person_m` (base frame W) clapping twice, the robot starting at rest in the
 /// batting config's rest pose; `seed` names the claps and the noise.

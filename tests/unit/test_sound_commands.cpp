@@ -151,7 +151,7 @@ TEST(SoundReaction, APersonBehindIsFoundByTurningAndListeningAgain) {
   ex::ReactionModels models{doggy::robot::loadParameters(doggy::robot::defaultParameterFile()),
                             doggy::problems::loadBattingConfig(doggy::problems::defaultBattingConfigFile())};
   ex::ReactionSettings settings;
-  settings.facing_limit_rad = ex::facingLimit_rad(models);
+  settings.facing_limit_rad = ex::facingLimit_rad(models, settings);
   EXPECT_GT(settings.facing_limit_rad, 90.0 * kPi / 180.0);
   EXPECT_LT(settings.facing_limit_rad, models.robot.joints.upper_limit_rad[0]);
   const auto at = [](double bearing_deg) {
