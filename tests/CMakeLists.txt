@@ -177,7 +177,7 @@ doggy_add_test(test_camera_commands SOURCES unit/test_camera_commands.cpp LIBS d
 # Sound localisation (robot/sound): eq. (6.1), GCC-PHAT, the frequency-learning filter, onsets,
 # front/back by turning; the room, the scenes, WAV files and the statistics over synthetic claps
 # (the 300-scene run built with DOGGY_SOUND_SLOW_TESTS, label slow).
-doggy_add_test(test_sound_localisation SOURCES unit/test_sound_localisation.cpp LIBS doggy::sound)
-doggy_add_test(test_sound_scene SOURCES unit/test_sound_scene.cpp LIBS doggy::sound)
+doggy_add_test(test_sound_localisation SOURCES unit/test_sound_localisation.cpp LIBS doggy::sound LABELS sanitize)
+doggy_add_test(test_sound_scene SOURCES unit/test_sound_scene.cpp LIBS doggy::sound LABELS sanitize)
 doggy_add_test(test_sound_scene_slow SOURCES unit/test_sound_scene.cpp LIBS doggy::sound LABELS slow)
 target_compile_definitions(test_sound_scene_slow PRIVATE DOGGY_SOUND_SLOW_TESTS=1)
