@@ -104,7 +104,7 @@ doggy_add_stage(command_line
           command_line/tasks_command.cpp command_line/throw_task_command.cpp command_line/tune_command.cpp
           command_line/camera_calibration_options.cpp command_line/render_boards_command.cpp
           command_line/calibrate_cameras_command.cpp command_line/track_command.cpp command_line/throw_command.cpp
-          command_line/play_command.cpp command_line/reproduce_open_campus.cpp
+          command_line/play_command.cpp command_line/sound_options.cpp command_line/reproduce_open_campus.cpp
           command_line/listen_command.cpp command_line/react_command.cpp
   PUBLIC doggy::campaigns doggy::outputs doggy::closed_loop doggy::firmware_link doggy::inputs doggy::ball_task
          doggy::ball_tracking doggy::ball_game doggy::sound_reaction

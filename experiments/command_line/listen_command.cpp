@@ -14,6 +14,7 @@
 #include <spdlog/spdlog.h>
 
 #include "command_support.hpp"
+#include "sound_options.hpp"
 #include "csv_writer.hpp"
 #include "doggy/sound/wav_file.hpp"
 #include "json_summary.hpp"
@@ -70,12 +71,7 @@ void checkOptions(const ListenOptions& options) {
   if (options.trials < 1 || options.trials > kMaxTrials) {
     throw UsageError(fmt::format("--trials: must be in [1, {}], got {}", kMaxTrials, options.trials));
   }
-  if (!(options.snr_dB >= -20.0 && options.snr_dB <= 100.0)) {
-    throw UsageError(fmt::format("--snr-db: must be in [-20, 100] dB, got {}", options.snr_dB));
-  }
-  if (!(options.rt60_s >= 0.05 && options.rt60_s <= 2.0)) {
-    throw UsageError(fmt::format("--rt60-s: must be in [0.05, 2] s, got {}", options.rt60_s));
-  }
+  checkSceneSoundOptions(options.snr_dB, options.rt60_s);
   if (std::string problem = OutputDirectory::problemWith(options.common.out_dir); !problem.empty()) {
     throw UsageError(problem);
   }
@@ -337,18 +333,10 @@ Subcommand addListenCommand(CLI::App& parent) {
                     "14 x 14 x 3.5 m room, the robot's yaw random, diffuse noise");
   command->add_option("--trials", options->trials, fmt::format("--scene: number of scenes, in [1, {}]; default: 100", kMaxTrials))
       ->type_name("N");
-  command->add_option("--snr-db", options->snr_dB, "--scene: signal-to-noise ratio at the microphones, dB, in [-20, 100]; default: 10")
-      ->type_name("DB")
-      ->check(finiteNumber());
-  command->add_option("--rt60-s", options->rt60_s, "--scene: the room's reverberation time, s, in [0.05, 2]; default: 0.3")
-      ->type_name("S")
-      ->check(finiteNumber());
   command->add_option("--seed", options->seed, "--scene: seed of the scenes; default: 1")
       ->type_name("N")
       ->check(nonNegativeInteger());
-  addChoiceOption(*command, "--sound", options->sound, {"clap", "snap", "whistle", "speech"},
-                  "--scene: the source: clap, snap, whistle (synthesised) or speech (espeak-ng's sentence, made at "
-                  "run time); default: clap");
+  addSceneSoundOptions(*command, options->sound, options->snr_dB, options->rt60_s, "--scene: ");
   command
       ->add_option("--snr-sweep", options->snr_sweep,
                    "--scene: also run the trials at each SNR from A to B dB in steps of STEP, and plot the error "

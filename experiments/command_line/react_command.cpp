@@ -13,6 +13,7 @@
 #include <spdlog/spdlog.h>
 
 #include "command_support.hpp"
+#include "sound_options.hpp"
 #include "csv_writer.hpp"
 #include "doggy/problems/batting_problem.hpp"
 #include "doggy/solvers/solver_registry.hpp"
@@ -42,12 +43,7 @@ void checkOptions(const ReactOptions& options) {
   if (options.trials < 1 || options.trials > kMaxTrials) {
     throw UsageError(fmt::format("--trials: must be in [1, {}], got {}", kMaxTrials, options.trials));
   }
-  if (!(options.snr_dB >= -20.0 && options.snr_dB <= 100.0)) {
-    throw UsageError(fmt::format("--snr-db: must be in [-20, 100] dB, got {}", options.snr_dB));
-  }
-  if (!(options.rt60_s >= 0.05 && options.rt60_s <= 2.0)) {
-    throw UsageError(fmt::format("--rt60-s: must be in [0.05, 2] s, got {}", options.rt60_s));
-  }
+  checkSceneSoundOptions(options.snr_dB, options.rt60_s);
   if (std::string problem = OutputDirectory::problemWith(options.common.out_dir); !problem.empty()) {
     throw UsageError(problem);
   }
@@ -244,14 +240,7 @@ Subcommand addReactCommand(CLI::App& parent) {
   command->add_option("--seed", options->seed, "seed of the people, their sounds and the noise; default: 1")
       ->type_name("N")
       ->check(nonNegativeInteger());
-  addChoiceOption(*command, "--sound", options->sound, {"clap", "snap", "whistle", "speech"},
-                  "what the people make: clap, snap, whistle or speech (espeak-ng, at run time); default: clap");
-  command->add_option("--snr-db", options->snr_dB, "signal-to-noise ratio at the microphones, dB, in [-20, 100]; default: 20")
-      ->type_name("DB")
-      ->check(finiteNumber());
-  command->add_option("--rt60-s", options->rt60_s, "the room's reverberation time, s, in [0.05, 2]; default: 0.3")
-      ->type_name("S")
-      ->check(finiteNumber());
+  addSceneSoundOptions(*command, options->sound, options->snr_dB, options->rt60_s, "");
   addChoiceOption(*command, "--solver", options->solver, solvers::registeredSolverNames(),
                   "solver of the MPC: " + solvers::solverHelpText() + "; default: tloc");
   addChoiceOption(*command, "--firmware", options->firmware, {"ideal", "sil"},

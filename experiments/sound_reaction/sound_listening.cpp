@@ -65,6 +65,11 @@ std::vector<HeardSound> listenInBlocks(const sound::StereoSignal& signal, const 
   return heard;
 }
 
+const std::vector<std::string>& sceneSoundNames() {
+  static const std::vector<std::string> names = {"clap", "snap", "whistle", "speech"};
+  return names;
+}
+
 SceneSound sceneSound(const std::string& name, double sample_rate_Hz) {
   if (name == "clap") return {sound::SoundKind::kClap, std::nullopt, name};
   if (name == "snap") return {sound::SoundKind::kSnap, std::nullopt, name};

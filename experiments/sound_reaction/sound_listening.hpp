@@ -38,6 +38,9 @@ struct SceneSound {
   std::string name = "clap";
 };
 
+/// The names sceneSound takes: clap, snap, whistle, speech.
+const std::vector<std::string>& sceneSoundNames();
+
 /// The sound named `name` ("clap", "snap", "whistle" or "speech"). Speech is espeak-ng's sentence
 /// made at run time; throws std::runtime_error with one line when espeak-ng is missing or fails.
 SceneSound sceneSound(const std::string& name, double sample_rate_Hz);
