@@ -142,9 +142,14 @@ TEST_F(DoggyBench, TlocAndNloptOnTwoTasksWriteEveryOutput) {
       EXPECT_NE(name.front(), '.') << "temporary file left: " << entry.path();
     }
   }
-  // Progress: one line per (task, solver) with done/total and the ETA.
-  EXPECT_NE(result.err.find("[1/4] task-001 tloc"), std::string::npos) << result.err;
-  EXPECT_NE(result.err.find("[4/4] task-002 nlopt"), std::string::npos) << result.err;
+  // Progress: one line per (task, solver) with done/total and the ETA. Two jobs finish in either
+  // order, so each count and each run is looked for on its own, not as a pair.
+  for (const char* count : {"[1/4] ", "[2/4] ", "[3/4] ", "[4/4] "}) {
+    EXPECT_NE(result.err.find(count), std::string::npos) << count << "\n" << result.err;
+  }
+  for (const char* run : {"] task-001 tloc:", "] task-001 nlopt:", "] task-002 tloc:", "] task-002 nlopt:"}) {
+    EXPECT_NE(result.err.find(run), std::string::npos) << run << "\n" << result.err;
+  }
   EXPECT_NE(result.err.find("ETA"), std::string::npos) << result.err;
 
   // results.csv: the documented header, one row per (task, solver), tasks outer, solvers inner.
