@@ -117,8 +117,10 @@ PngPlot anglesPlot(const std::string& title) {
 
 int listenToFile(const ListenOptions& options, const ResolvedListen& run, spdlog::logger& log) {
   const sound::StereoSignal& recording = *run.recording;
-  log.info("listen: {}: {:.2f} s of two channels at {} Hz", options.wav_file.string(), recording.duration_s(),
-           run.pair.sample_rate_Hz);
+  log.info("listen: {}: {:.2f} s of two channels at {} Hz; the first {:.2f} s learn the room's noise floor, a sound "
+           "within them is not localised",
+           options.wav_file.string(), recording.duration_s(), run.pair.sample_rate_Hz,
+           sound::LocaliserSettings{}.onset.warm_up_s);
   std::vector<std::string> names = {"angles.csv", "summary.json"};
   for (std::string& name : plotFileNames("angles")) names.push_back(std::move(name));
   OutputDirectory out = OutputDirectory::create(options.common.out_dir, names);

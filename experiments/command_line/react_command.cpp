@@ -44,6 +44,9 @@ void checkOptions(const ReactOptions& options) {
     throw UsageError(fmt::format("--trials: must be in [1, {}], got {}", kMaxTrials, options.trials));
   }
   checkSceneSoundOptions(options.snr_dB, options.rt60_s);
+  if (!(options.people_within_deg > 0.0 && options.people_within_deg <= 180.0)) {
+    throw UsageError(fmt::format("--people-within-deg: must be in (0, 180], got {}", options.people_within_deg));
+  }
   if (std::string problem = OutputDirectory::problemWith(options.common.out_dir); !problem.empty()) {
     throw UsageError(problem);
   }
@@ -59,6 +62,7 @@ ResolvedReact resolveReact(const ReactOptions& options) {
   run.settings.scene.snr_dB = options.snr_dB;
   run.settings.scene.rt60_s = options.rt60_s;
   run.settings.scene.base_to_yaw_m = run.models.robot.geometry.base_to_yaw_m;
+  run.settings.people_within_rad = options.people_within_deg * std::numbers::pi / 180.0;
   run.settings.loop.solver = options.solver;
   run.settings.loop.firmware = options.firmware == "sil" ? FirmwareLoop::kSil : FirmwareLoop::kIdeal;
   run.settings.facing_limit_rad = facingLimit_rad(run.models, run.settings);
@@ -126,6 +130,7 @@ Summary reactSummary(const ReactOptions& options, const ResolvedReact& run, cons
   summary["sound"] = options.sound;
   summary["snr_dB"] = options.snr_dB;
   summary["rt60_s"] = options.rt60_s;
+  summary["people_within_deg"] = options.people_within_deg;
   summary["solver"] = options.solver;
   summary["firmware"] = options.firmware;
   summary["trials"] = trials.size();
@@ -176,8 +181,9 @@ double actionCode(FrontBackAction action) {
 }
 
 int react(const ReactOptions& options, const ResolvedReact& run, spdlog::logger& log, Clock::time_point started) {
-  log.info("react: {} people clapping ({}), SNR {} dB, RT60 {} s, solver {}, firmware {}", options.trials, options.sound,
-           options.snr_dB, options.rt60_s, options.solver, options.firmware);
+  log.info("react: {} people clapping ({}) within ±{}°, SNR {} dB, RT60 {} s, solver {}, firmware {}; facing limit ±{:.0f}°",
+           options.trials, options.sound, options.people_within_deg, options.snr_dB, options.rt60_s, options.solver,
+           options.firmware, degrees(run.settings.facing_limit_rad));
   std::vector<std::string> names = {"trials.csv", "summary.json"};
   for (std::string& name : plotFileNames("reaction")) names.push_back(std::move(name));
   OutputDirectory out = OutputDirectory::create(options.common.out_dir, names);
@@ -241,6 +247,10 @@ Subcommand addReactCommand(CLI::App& parent) {
       ->type_name("N")
       ->check(nonNegativeInteger());
   addSceneSoundOptions(*command, options->sound, options->snr_dB, options->rt60_s, "");
+  command->add_option("--people-within-deg", options->people_within_deg,
+                      "the people stand at bearings uniform in +-this many degrees from the robot's rest heading, in "
+                      "(0, 180]; default: 180 (all round)")
+      ->type_name("DEG");
   addChoiceOption(*command, "--solver", options->solver, solvers::registeredSolverNames(),
                   "solver of the MPC: " + solvers::solverHelpText() + "; default: tloc");
   addChoiceOption(*command, "--firmware", options->firmware, {"ideal", "sil"},

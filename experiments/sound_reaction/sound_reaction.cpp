@@ -150,8 +150,8 @@ ReactionTrial runReactionTrial(const ReactionModels& models, const ReactionSetti
                                int index) {
   const auto trial_seed = seed * std::uint64_t{1000003} + static_cast<std::uint64_t>(index);
   sound::RandomStream random(trial_seed);
-  // People all round, 3–6 m away.
-  const double bearing_rad = random.uniform(-kPi, kPi);
+  // People all round (or within ±people_within_rad), 3–6 m away.
+  const double bearing_rad = random.uniform(-settings.people_within_rad, settings.people_within_rad);
   const double range_m = random.uniform(settings.scene.min_range_m, settings.scene.max_range_m);
   const Eigen::Vector3d person_m(range_m * std::cos(bearing_rad), range_m * std::sin(bearing_rad),
                                  random.uniform(kHandHeightMin_m, kHandHeightMax_m));

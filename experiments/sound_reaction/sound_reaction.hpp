@@ -35,9 +35,12 @@ struct ReactionSettings {
   double yaw_margin_rad = 0.1745;
   /// A second turn only when the refined goal is this far from where the robot is.
   double refine_threshold_rad = 0.035;
-  double front_back_margin_rad = 0.17;
+  double front_back_margin_rad = 0.17;  ///< resolveFrontBack's: the rival pairing must disagree more
   /// ±facingLimit_rad(models): the people within it count as reachable.
-  double facing_limit_rad = 1.8;  ///< resolveFrontBack's: the rival pairing must disagree more
+  double facing_limit_rad = 1.8;
+  /// The people's bearings are uniform in ±this in the base frame (π: all round, the default;
+  /// a stand in front of the robot, as on the Open Campus day, is a smaller one).
+  double people_within_rad = 3.141592653589793;
 };
 
 /// How the robot decided front or back in one trial.

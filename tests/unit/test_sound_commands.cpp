@@ -111,7 +111,8 @@ TEST_F(SoundCommands, ListenToScenesIsConsistentWithItsTable) {
 }
 
 TEST_F(SoundCommands, ReactTurnsTowardThePeople) {
-  const auto result = runCli({"react", "--trials", "2", "--seed", "1", "--out", path("out").string()});
+  const auto result =
+      runCli({"react", "--trials", "2", "--seed", "1", "--people-within-deg", "120", "--out", path("out").string()});
   ASSERT_EQ(result.status, 0) << result.err;
   for (const char* name : {"trials.csv", "summary.json", "reaction.png"}) {
     EXPECT_TRUE(std::filesystem::exists(path("out") / name)) << name;
@@ -134,10 +135,12 @@ TEST_F(SoundCommands, ReactTurnsTowardThePeople) {
       ++reachable;
       within += std::abs(error) <= 10.0 ? 1 : 0;
     }
+    EXPECT_LE(std::abs(std::stod(f[column(header, "person_bearing_deg")])), 120.0);
     EXPECT_EQ(f[column(header, "run_status")], "ok");
     EXPECT_GT(std::stod(f[column(header, "latency_s")]), std::stod(f[column(header, "detection_delay_s")]));
   }
   ASSERT_GT(reachable, 0);
+  EXPECT_EQ(summary["people_within_deg"].get<double>(), 120.0);
   EXPECT_EQ(summary["reachable_trials"].get<int>(), reachable);
   EXPECT_DOUBLE_EQ(summary["turn_within_10deg_rate"].get<double>(), static_cast<double>(within) / reachable);
   EXPECT_EQ(within, reachable);
@@ -209,6 +212,7 @@ TEST_F(SoundCommands, BadInputIsOneLineExitTwoAndNothingWritten) {
   const std::vector<std::vector<std::string>> react_cases = {
       {"--trials", "0"}, {"--seed", "-1"}, {"--solver", "magic"}, {"--firmware", "pil"},
       {"--params", no_microphones.string()}, {"--config", garbage.string()}, {"--snr-db", "200"},
+      {"--people-within-deg", "0"}, {"--people-within-deg", "181"}, {"--people-within-deg", "nan"},
   };
   for (const auto& extra : react_cases) {
     std::vector<std::string> arguments = {"react", "--out", path("out").string()};

@@ -377,5 +377,34 @@ TEST(SoundLocaliser, FreeFieldClapsAtKnownAngles) {
   EXPECT_THROW(Localiser{no_air}, std::invalid_argument);
 }
 
+// A sound whose energy lies near 1.25 kHz, from the side with Δt = 0.4 ms: the channels' mean
+// cancels it (|cos(π f Δt)| ≤ 0.43 in its band), each channel alone does not. The detector hears
+// the channels, not their mean, so it is found and localised.
+TEST(SoundLocaliser, ASoundTheChannelsMeanWouldCancelIsFound) {
+  const MicrophonePair pair = thesisPair();
+  const double delay_s = 0.0004, start_s = 1.0;
+  Sinusoids band(51, 60);
+  RandomStream pick(52);
+  for (double& frequency_Hz : band.frequency_Hz) frequency_Hz = pick.uniform(900.0, 1600.0);
+  RandomStream random(53);
+  std::vector<double> left(static_cast<std::size_t>(1.5 * kSampleRate_Hz)), right(left.size());
+  for (std::size_t index = 0; index < left.size(); ++index) {
+    const double time_s = static_cast<double>(index) / kSampleRate_Hz;
+    left[index] = 0.05 * random.normal() + burstAt(band, time_s, start_s, 0.13);
+    right[index] = 0.05 * random.normal() + burstAt(band, time_s - delay_s, start_s, 0.13);
+  }
+  std::vector<double> mean(left.size());
+  for (std::size_t index = 0; index < left.size(); ++index) mean[index] = 0.5 * (left[index] + right[index]);
+  // The premise: the mean alone (both channels equal to it) gives no onset.
+  EXPECT_TRUE(localiseRecording(mean, mean, pair).empty());
+  const std::vector<DirectionEstimate> estimates = localiseRecording(left, right, pair);
+  ASSERT_EQ(estimates.size(), 1u);
+  // A 700 Hz band 14 dB above the noise: PHAT whitens the noise outside the band too, so the
+  // delay is a few degrees off (66 µs), not the broadband claps' tenth of a degree.
+  EXPECT_NEAR(estimates[0].delay_s, delay_s, 1e-4);
+  EXPECT_GT(estimates[0].level_above_floor_dB, 10.0);
+  EXPECT_NEAR(estimates[0].onset_time_s, start_s, 0.005);
+}
+
 }  // namespace
 }  // namespace doggy::sound

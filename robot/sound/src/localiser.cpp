@@ -32,7 +32,8 @@ std::size_t samplesOf(double duration_s, double sample_rate_Hz) {
 Localiser::Localiser(const MicrophonePair& pair, const LocaliserSettings& settings)
     : pair_(checkedPair(pair)),
       settings_(settings),
-      filter_(pair.sample_rate_Hz, settings.filter),
+      left_filter_(pair.sample_rate_Hz, settings.filter),
+      right_filter_(pair.sample_rate_Hz, settings.filter),
       onsets_(static_cast<double>(settings.filter.frame_samples / 2) / pair.sample_rate_Hz, settings.onset),
       window_samples_(std::max<std::size_t>(samplesOf(settings.window_s, pair.sample_rate_Hz), 8)),
       gcc_(window_samples_, pair.sample_rate_Hz, pair.maxDelay_s(), settings.subsample) {}
@@ -49,38 +50,43 @@ std::vector<DirectionEstimate> Localiser::push(std::span<const double> left, std
 
 std::vector<DirectionEstimate> Localiser::finish() { return localiseReady(true); }
 
+// Each channel has its own filter and the detector hears the sum of their energies. The
+// channels' mean would be a comb filter: a sound from the side, delayed by Δt between the
+// microphones, loses the frequencies near odd multiples of 1/(2Δt) (1.25 kHz at 0.4 ms, where
+// vowels are loudest) and could pass unheard.
 void Localiser::detectOnsets() {
-  const std::size_t frame = filter_.frameSamples();
+  const std::size_t frame = left_filter_.frameSamples();
   const std::int64_t buffer_end = buffer_start_ + static_cast<std::int64_t>(left_.size());
   while (next_frame_ + static_cast<std::int64_t>(frame) <= buffer_end) {
-    std::vector<double> mean(frame);
     const auto offset = static_cast<std::size_t>(next_frame_ - buffer_start_);
-    for (std::size_t index = 0; index < frame; ++index) {
-      mean[index] = 0.5 * (left_[offset + index] + right_[offset + index]);
-    }
-    const double energy = filter_.process(mean);
+    const double energy = left_filter_.process(std::span<const double>(left_.data() + offset, frame)) +
+                          right_filter_.process(std::span<const double>(right_.data() + offset, frame));
     const double time_s = static_cast<double>(next_frame_) / pair_.sample_rate_Hz;
-    if (onsets_.update(energy, time_s)) {
-      PendingOnset onset;
-      const auto lead = static_cast<std::int64_t>(samplesOf(settings_.lead_s, pair_.sample_rate_Hz));
-      onset.window_start = std::max(buffer_start_, soundStart(next_frame_) - lead);
-      if (settings_.weight_by_learned_gains) {
-        onset.weights.resize(gcc_.bins());
-        for (std::size_t bin = 0; bin < gcc_.bins(); ++bin) onset.weights[bin] = filter_.gainAt(gcc_.binFrequency_Hz(bin));
-      }
-      onset.level_above_floor_dB = onsets_.lastLevel_dB() - onsets_.floorLevel_dB();
-      pending_.push_back(std::move(onset));
-    }
-    next_frame_ += static_cast<std::int64_t>(filter_.hopSamples());
+    if (onsets_.update(energy, time_s)) pending_.push_back(onsetAt(next_frame_));
+    next_frame_ += static_cast<std::int64_t>(left_filter_.hopSamples());
   }
+}
+
+Localiser::PendingOnset Localiser::onsetAt(std::int64_t frame_start) const {
+  PendingOnset onset;
+  const auto lead = static_cast<std::int64_t>(samplesOf(settings_.lead_s, pair_.sample_rate_Hz));
+  onset.window_start = std::max(buffer_start_, soundStart(frame_start) - lead);
+  if (settings_.weight_by_learned_gains) {  // a bin damped in either channel is damped in the pair
+    onset.weights.resize(gcc_.bins());
+    for (std::size_t bin = 0; bin < gcc_.bins(); ++bin) {
+      const double frequency_Hz = gcc_.binFrequency_Hz(bin);
+      onset.weights[bin] = 0.5 * (left_filter_.gainAt(frequency_Hz) + right_filter_.gainAt(frequency_Hz));
+    }
+  }
+  onset.level_above_floor_dB = onsets_.lastLevel_dB() - onsets_.floorLevel_dB();
+  return onset;
 }
 
 double Localiser::energyOf(std::int64_t start, std::size_t count) const {
   const auto offset = static_cast<std::size_t>(start - buffer_start_);
   double energy = 0.0;
   for (std::size_t index = offset; index < offset + count; ++index) {
-    const double mean = 0.5 * (left_[index] + right_[index]);
-    energy += mean * mean;
+    energy += left_[index] * left_[index] + right_[index] * right_[index];
   }
   return energy;
 }
@@ -90,7 +96,7 @@ double Localiser::energyOf(std::int64_t start, std::size_t count) const {
 // onset frame above kStartRatio times that (the frame's middle when none is).
 std::int64_t Localiser::soundStart(std::int64_t frame_start) const {
   const std::size_t block = std::max<std::size_t>(samplesOf(settings_.start_block_s, pair_.sample_rate_Hz), 1);
-  const std::size_t frame = filter_.frameSamples();
+  const std::size_t frame = left_filter_.frameSamples();
   const std::int64_t reference_start = std::max(buffer_start_, frame_start - static_cast<std::int64_t>(frame / 2));
   const std::size_t reference_blocks = static_cast<std::size_t>(frame_start - reference_start) / block;
   const std::int64_t fallback = frame_start + static_cast<std::int64_t>(frame / 2);
@@ -143,11 +149,11 @@ DirectionEstimate Localiser::localise(const PendingOnset& onset, std::size_t sam
 
 // Keeps what a future frame, a sound start's reference blocks or a pending window may still need.
 void Localiser::trim() {
-  std::int64_t keep_from = next_frame_ - static_cast<std::int64_t>(filter_.frameSamples());
+  std::int64_t keep_from = next_frame_ - static_cast<std::int64_t>(left_filter_.frameSamples());
   for (const PendingOnset& onset : pending_) keep_from = std::min(keep_from, onset.window_start);
   const std::int64_t removable = keep_from - buffer_start_;
   // Erase in large pieces only: moving the buffer every call would cost more than it saves.
-  if (removable <= static_cast<std::int64_t>(4 * (window_samples_ + filter_.frameSamples()))) return;
+  if (removable <= static_cast<std::int64_t>(4 * (window_samples_ + left_filter_.frameSamples()))) return;
   left_.erase(left_.begin(), left_.begin() + removable);
   right_.erase(right_.begin(), right_.begin() + removable);
   buffer_start_ = keep_from;

@@ -1,8 +1,9 @@
 #pragma once
-// The localisation chain of thesis §6.2 on a two-channel stream: the frequency-learning filter
-// and the onset detector on the channels' mean; at each onset a window of both channels from
-// just before the sound's start through GCC-PHAT (weighted by the filter's gains, so what is
-// always heard does not pull the peak); the delay through eq. (6.1). docs/sound.md.
+// The localisation chain of thesis §6.2 on a two-channel stream: a frequency-learning filter on
+// each channel and the onset detector on the sum of their energies; at each onset a window of
+// both channels from just before the sound's start through GCC-PHAT (weighted by the filters'
+// gains, so what is always heard does not pull the peak); the delay through eq. (6.1).
+// docs/sound.md.
 
 #include <cstddef>
 #include <cstdint>
@@ -55,6 +56,7 @@ class Localiser {
     double level_above_floor_dB = 0.0;
   };
   void detectOnsets();
+  PendingOnset onsetAt(std::int64_t frame_start) const;
   std::int64_t soundStart(std::int64_t frame_start) const;
   std::vector<DirectionEstimate> localiseReady(bool at_end);
   DirectionEstimate localise(const PendingOnset& onset, std::size_t samples);
@@ -63,7 +65,8 @@ class Localiser {
 
   MicrophonePair pair_;
   LocaliserSettings settings_;
-  FrequencyLearningFilter filter_;
+  FrequencyLearningFilter left_filter_;
+  FrequencyLearningFilter right_filter_;
   OnsetDetector onsets_;
   std::size_t window_samples_;
   GccPhat gcc_;
