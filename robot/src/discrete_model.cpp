@@ -52,9 +52,10 @@ typename DiscreteModel<NL>::State DiscreteModel<NL>::stepWithJacobians(const Sta
       // ∂torque/∂argument = −k_mi on θ̇ of the stage argument; ∂torque/∂x = +k_mi on θ̇ of x.
       fa.template middleCols<3>(Model::kThetad) -= k_mi * fb;
     }
-    k_dx.noalias() = fa * argument_dx;
+    // fa · S by fa's structure (it keeps it: fb is non-zero only on the motor rows' own θ̇).
+    k_dx = Model::jacobianProduct(fa, 1.0, argument_dx);
     if (k_mi != 0.0) k_dx.template middleCols<3>(Model::kThetad) += k_mi * fb;
-    k_du.noalias() = fa * argument_du;
+    k_du = Model::jacobianProduct(fa, 1.0, argument_du);
     k_du += fb;
   };
   a.setIdentity();  // the seeds ∂x/∂x = I and ∂x/∂u = 0, which rk4::step turns into ∂F/∂x, ∂F/∂u
@@ -88,26 +89,8 @@ void DiscreteModel<NL>::linearisedDiscretisation(const State& x, const Input& u,
   }
   const double h = sample_time_s_ / substeps_;
 
-  // hA_c · P, using the structure of the flexible-joint A_c: the q and θ rows only select q̇ and
-  // θ̇ (dq/dt = q̇, dθ/dt = θ̇), each motor row has one entry per block (a motor sees only its own
-  // belt and friction), and only the NL link-acceleration rows are dense. That is NL + 4·3 row
-  // operations instead of a full kStates³ product.
-  constexpr int kMotors = Model::kMotors;
-  constexpr int kBearing = Model::kBearingDof;
-  const auto times_ha = [&](const StateMatrix& p) {
-    StateMatrix out;
-    out.template middleRows<NL>(Model::kQ) = h * p.template middleRows<NL>(Model::kQd);
-    out.template middleRows<kMotors>(Model::kTheta) = h * p.template middleRows<kMotors>(Model::kThetad);
-    out.template middleRows<NL>(Model::kQd).noalias() = (h * ac.template middleRows<NL>(Model::kQd)).lazyProduct(p);
-    for (int i = 0; i < kMotors; ++i) {
-      const int row = Model::kThetad + i, link = kBearing + i;
-      out.row(row) = h * (ac(row, Model::kQ + link) * p.row(Model::kQ + link) +
-                          ac(row, Model::kQd + link) * p.row(Model::kQd + link) +
-                          ac(row, Model::kTheta + i) * p.row(Model::kTheta + i) +
-                          ac(row, Model::kThetad + i) * p.row(Model::kThetad + i));
-    }
-    return out;
-  };
+  // hA_c · P by the structure of the flexible-joint A_c (FlexibleJointModel::jacobianProduct).
+  const auto times_ha = [&](const StateMatrix& p) { return Model::jacobianProduct(ac, h, p); };
 
   // One substep by the 4th-order Taylor polynomial (which is what RK4 does to a linear system):
   // Horner, P3 = I + hA/4, P2 = I + hA P3/3, P1 = I + hA P2/2; Φ_h = I + hA P1, Γ_h = h P1 B_c.

@@ -85,6 +85,7 @@ void TlocSolver::doSolve(const State& x0, const WarmStart& warm_start, SolveResu
     return;
   }
 
+  linearisation_kept_ = false;
   Iteration state;
   state.regularisation = settings_.mode == TlocMode::kThesis ? 0.0 : settings_.initial_regularisation;
   result.status = SolveStatus::kMaxIterations;
@@ -105,16 +106,27 @@ TlocSolver::StepOutcome TlocSolver::step(const State& x0, Iteration& state, Solv
   // The damping term penalises the change against this iteration's prediction. The line search
   // compares against the current cost under that reference; the thesis' full steps never
   // compare, so they skip this extra pass over the horizon.
-  data_.setCommandReference(inputs_);
-  if (!thesis) state.cost = problem().totalCost(states_, inputs_, data_, costSelection());
-  bool riccati_ok = riccati_.run(problem(), data_, states_, inputs_, settings_.linearisation, state.regularisation,
-                                 costSelection());
+  //
+  // The improved mode retries a prediction it could not improve with a larger μ: the same
+  // trajectory, so the kept linearisation is re-solved (RiccatiRecursion::resolve) instead of
+  // recomputed — the same gains to the bit at a fraction of the cost.
+  bool riccati_ok = false;
+  if (!thesis && linearisation_kept_) {
+    riccati_ok = riccati_.resolve(state.regularisation);
+  } else {
+    data_.setCommandReference(inputs_);
+    if (!thesis) state.cost = problem().totalCost(states_, inputs_, data_, costSelection());
+    riccati_ok = riccati_.run(problem(), data_, states_, inputs_, settings_.linearisation, state.regularisation,
+                              costSelection(), thesis ? KeepLinearisation::kNo : KeepLinearisation::kYes);
+    linearisation_kept_ = !thesis;
+  }
   if (!riccati_ok && thesis && settings_.damp_divergence) {
     // Where the thesis' recursion fails (R + B̄ᵀP̄B̄ not positive definite about a wild
     // prediction), regularise it as kImproved does, for this iteration only.
-    for (double mu = settings_.initial_regularisation; !riccati_ok && mu <= 1e6; mu *= 10.0) {
-      riccati_ok = riccati_.run(problem(), data_, states_, inputs_, settings_.linearisation, mu, costSelection());
-    }
+    double mu = settings_.initial_regularisation;
+    riccati_ok = riccati_.run(problem(), data_, states_, inputs_, settings_.linearisation, mu, costSelection(),
+                              KeepLinearisation::kYes);
+    for (mu *= 10.0; !riccati_ok && mu <= 1e6; mu *= 10.0) riccati_ok = riccati_.resolve(mu);
   }
   if (!riccati_ok) {
     if (thesis || state.regularisation > 1e6) {
@@ -176,6 +188,7 @@ TlocSolver::StepOutcome TlocSolver::step(const State& x0, Iteration& state, Solv
   const double decrease = (state.cost - new_cost) / std::max(1.0, std::abs(state.cost));
   std::swap(states_, candidate_states_);
   std::swap(inputs_, candidate_inputs_);
+  linearisation_kept_ = false;  // a new prediction: linearise about it
   state.cost = new_cost;
   result.cost_per_iteration.push_back(state.cost);
   if (thesis) return StepOutcome::kContinue;

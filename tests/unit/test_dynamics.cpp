@@ -130,6 +130,40 @@ TEST(Dynamics, PlantEffectJacobiansMatchFiniteDifferences) {
   expectJacobiansMatchFiniteDifferences<BearingModel>({.coriolis = true, .static_friction = true}, 6, 1e-6);
 }
 
+/// jacobianProduct, the structured (scale · ∂f/∂x) · P of the discretisations, against the plain
+/// dense product: for the rigid and the bearing model, with and without the plant effects, with
+/// the held pwm's back EMF on the motor rows' θ̇ entries, for 12/16 and 3 columns.
+template <typename Model>
+void expectJacobianProductIsTheDenseProduct(const ModelEffects& effects, std::uint64_t seed) {
+  const Model model(shippedParameters(), effects);
+  std::mt19937_64 g(seed);
+  for (int i = 0; i < 10; ++i) {
+    const typename Model::State x = randomState<Model>(g);
+    const Eigen::Vector3d u = uniformVector<Eigen::Vector3d>(g, Eigen::Vector3d::Constant(-25), Eigen::Vector3d::Constant(25));
+    typename Model::State f;
+    typename Model::StateMatrix a;
+    typename Model::InputMatrix b;
+    model.derivativeAndJacobians(x, u, f, a, b);
+    a.template middleCols<3>(Model::kThetad) -= 0.7 * b;  // the held pwm's back EMF, as DiscreteModel does
+    const auto p = uniformVector<typename Model::StateMatrix>(g, Model::StateMatrix::Constant(-1.0),
+                                                              Model::StateMatrix::Constant(1.0));
+    const auto p_input = uniformVector<typename Model::InputMatrix>(g, Model::InputMatrix::Constant(-1.0),
+                                                                    Model::InputMatrix::Constant(1.0));
+    const double scale = 0.002;
+    const typename Model::StateMatrix dense = (scale * a) * p;
+    const typename Model::InputMatrix dense_input = (scale * a) * p_input;
+    EXPECT_LT((Model::jacobianProduct(a, scale, p) - dense).norm(), 1e-13 * dense.norm()) << i;
+    EXPECT_LT((Model::jacobianProduct(a, scale, p_input) - dense_input).norm(), 1e-13 * dense_input.norm()) << i;
+  }
+}
+
+TEST(Dynamics, JacobianProductIsTheDenseProduct) {
+  expectJacobianProductIsTheDenseProduct<RigidModel>({}, 11);
+  expectJacobianProductIsTheDenseProduct<RigidModel>({.coriolis = true, .static_friction = true}, 12);
+  expectJacobianProductIsTheDenseProduct<BearingModel>({}, 13);
+  expectJacobianProductIsTheDenseProduct<BearingModel>({.coriolis = true, .static_friction = true}, 14);
+}
+
 /// ∂f/∂τ_cfb against central differences over the stiffness of each link coordinate (models
 /// rebuilt from perturbed parameters): τ_c,L = k_L δ_L + …, so ∂f/∂k_L = δ_L ∂f/∂τ_c,L.
 template <typename Model>

@@ -86,6 +86,28 @@ TEST_P(RiccatiAgainstKkt, GainsReproduceTheLqOptimum) {
 INSTANTIATE_TEST_SUITE_P(BothLinearisations, RiccatiAgainstKkt,
                          ::testing::Values(Linearisation::kExact, Linearisation::kContinuous));
 
+// resolve(μ) re-solves a kept linearisation: the gains of run() with that μ, to the bit, for
+// both linearisations; and it needs a kept linearisation.
+TEST_P(RiccatiAgainstKkt, ResolveGivesTheGainsOfARunWithThatRegularisation) {
+  BattingProblem problem(shippedParameters(), configWithHorizon(0.8), thesisTask());
+  std::vector<Input> up(static_cast<std::size_t>(problem.horizonSteps()), Input(3.0, -2.0, 1.0));
+  const std::vector<State> xp = rollOut(problem, State::Zero(), up);
+  const doggy::problems::ProblemData data = problem.makeData();
+  RiccatiRecursion kept(problem.horizonSteps()), fresh(problem.horizonSteps());
+  EXPECT_THROW((void)kept.resolve(1e-3), std::logic_error);
+  ASSERT_TRUE(kept.run(problem, data, xp, up, GetParam(), 1e-6, {}, doggy::solvers::KeepLinearisation::kYes));
+  for (const double mu : {1e-3, 1e-1, 1e-6}) {
+    ASSERT_TRUE(kept.resolve(mu));
+    ASSERT_TRUE(fresh.run(problem, data, xp, up, GetParam(), mu));
+    bool identical = true;
+    for (std::size_t i = 0; i < kept.gains().size(); ++i) identical = identical && kept.gains()[i] == fresh.gains()[i];
+    EXPECT_TRUE(identical) << "mu " << mu;
+  }
+  // Another μ gives other gains (the comparison above can fail).
+  ASSERT_TRUE(fresh.run(problem, data, xp, up, GetParam(), 10.0));
+  EXPECT_GT((kept.gains()[0] - fresh.gains()[0]).norm(), 1e-9);
+}
+
 TEST(Tvlqr, PolicyReproducesTheTrajectoryAndRejectsDisturbances) {
   BattingProblem problem(shippedParameters(), configWithHorizon(0.8), thesisTask());
   const auto solver = doggy::solvers::makeSolver("tloc-ls");

@@ -83,6 +83,26 @@ class FlexibleJointModel {
   void derivativeAndJacobians(const State& x, const Input& u, State& f, StateMatrix& a,
                               InputMatrix& b, CouplingMatrix* coupling = nullptr) const;
 
+  /// (scale · a) · p for a Jacobian ∂f/∂x of this model (of derivativeAndJacobians, or one whose
+  /// motor rows' θ̇ entries carry the held pwm's back EMF), using its structure: the q and θ rows
+  /// only select q̇ and θ̇ (dq/dt = q̇, dθ/dt = θ̇), a motor row has one entry per block (a motor
+  /// sees only its own belt and friction), and only the NL link-acceleration rows are dense — NL
+  /// dense rows and 4·3 row operations instead of a full kStates-row product. Any column count.
+  template <int Columns>
+  static Eigen::Matrix<double, kStates, Columns> jacobianProduct(const StateMatrix& a, double scale,
+                                                                const Eigen::Matrix<double, kStates, Columns>& p) {
+    Eigen::Matrix<double, kStates, Columns> out;
+    out.template middleRows<NL>(kQ) = scale * p.template middleRows<NL>(kQd);
+    out.template middleRows<kMotors>(kTheta) = scale * p.template middleRows<kMotors>(kThetad);
+    out.template middleRows<NL>(kQd).noalias() = (scale * a.template middleRows<NL>(kQd)).lazyProduct(p);
+    for (int i = 0; i < kMotors; ++i) {
+      const int row = kThetad + i, link = kBearingDof + i;
+      out.row(row) = scale * (a(row, kQ + link) * p.row(kQ + link) + a(row, kQd + link) * p.row(kQd + link) +
+                              a(row, kTheta + i) * p.row(kTheta + i) + a(row, kThetad + i) * p.row(kThetad + i));
+    }
+    return out;
+  }
+
   /// Coupling torque τ_cfb = K (q − θ̄) + D (q̇ − θ̄̇) on the link coordinates, eq. (2.2)/(3.18),
   /// where θ̄ is θ padded with zeros for the bearing coordinates.
   LinkVector couplingTorque_Nm(const State& x) const;

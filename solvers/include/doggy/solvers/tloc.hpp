@@ -90,6 +90,7 @@ class TlocSolver final : public Solver {
   std::vector<State> states_, candidate_states_;
   std::vector<Input> inputs_, candidate_inputs_;
   RiccatiRecursion riccati_;  // steps 2–4, shared with TVLQR
+  bool linearisation_kept_ = false;  // riccati_ holds the linearisation about states_/inputs_
   problems::ProblemData data_;  // the command damping's reference: this iteration's prediction
 };
 

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "doggy/problems/cost_terms.hpp"
 #include "doggy/solvers/affine_policy.hpp"
 #include "doggy/solvers/solver.hpp"
 
@@ -25,6 +26,9 @@ enum class Linearisation {
   kContinuous,  ///< thesis: linearise f, then discretise over T_s (DiscreteModel::linearisedDiscretisation)
   kExact,       ///< the exact Jacobians of F (DiscreteModel::stepWithJacobians)
 };
+
+/// Whether RiccatiRecursion::run keeps the linearised stages for RiccatiRecursion::resolve.
+enum class KeepLinearisation { kNo, kYes };
 
 /// Working memory of the recursion, sized once for a horizon (no allocation per call).
 class RiccatiRecursion {
@@ -38,16 +42,42 @@ class RiccatiRecursion {
   /// u_ref). With kContinuous, x_{n+1} = F(x_n, u_n) is taken from `states` (a
   /// rollout); with kExact, F is evaluated. `regularisation` is added to the diagonal of
   /// R + B̄ᵀP̄B̄. Returns false if that matrix is not positive definite or a gain is not finite.
+  /// With `keep` = kYes the linearised stages are kept (also after a failure) for resolve().
   bool run(const problems::BattingProblem& problem, const problems::ProblemData& data, const std::vector<State>& states,
            const std::vector<Input>& inputs, Linearisation linearisation, double regularisation,
-           problems::CostSelection selection = {});
+           problems::CostSelection selection = {}, KeepLinearisation keep = KeepLinearisation::kNo);
 
-  /// K̄_n of the last successful run() (a failed run leaves them unchanged).
+  /// The backward pass of the last run() with `keep` = kYes again, with another regularisation:
+  /// the same trajectory's linearisation is not recomputed (it is the expensive part). Gives the
+  /// gains run() would give with this regularisation, to the bit. std::logic_error without a
+  /// kept linearisation.
+  bool resolve(double regularisation);
+
+  /// K̄_n of the last successful run() or resolve() (a failed one leaves them unchanged).
   const std::vector<HomogeneousGain>& gains() const { return gains_; }
 
  private:
+  /// One stage's linearised dynamics (A, B, c) and quadratised cost, in absolute coordinates.
+  struct LinearisedStage {
+    problems::StateMatrix a;
+    problems::Model::InputMatrix b;
+    State c;
+    problems::CostExpansion expansion;
+    State q_affine;  // q of Q̄ = [Q q; qᵀ ·]
+    Input s_affine;  // s of S̄ = [S s]
+  };
+  static void lineariseStage(const problems::BattingProblem& problem, const problems::ProblemData& data,
+                             const std::vector<State>& states, const std::vector<Input>& inputs, std::size_t i,
+                             Linearisation linearisation, problems::CostSelection selection, LinearisedStage& stage);
+  static bool backwardStep(const LinearisedStage& stage, double regularisation, problems::StateMatrix& p,
+                           State& p_affine, HomogeneousGain& k);
+
   std::vector<HomogeneousGain> gains_;
   std::vector<HomogeneousGain> scratch_;  // the run in progress
+  std::vector<LinearisedStage> kept_;     // run(…, kYes)'s stages for resolve()
+  bool kept_valid_ = false;
+  problems::StateMatrix terminal_p_ = problems::StateMatrix::Zero();
+  State terminal_p_affine_ = State::Zero();
 };
 
 /// TVLQR: the feedback policy about a (locally optimal) trajectory. Gains from the exact
