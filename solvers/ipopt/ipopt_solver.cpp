@@ -14,7 +14,9 @@
 #include <utility>
 
 #include <IpIpoptApplication.hpp>
+#include <IpIpoptData.hpp>
 #include <IpSolveStatistics.hpp>
+#include <IpTimingStatistics.hpp>
 #include <IpTNLP.hpp>
 
 #include "doggy/solvers/rollout.hpp"
@@ -36,6 +38,27 @@ using Clock = std::chrono::steady_clock;
 
 double secondsBetween(Clock::time_point from, Clock::time_point to) {
   return std::chrono::duration<double>(to - from).count();
+}
+
+// Adds the wall time of its scope to `total_s` (the profile of IpoptReport).
+class ScopedTimer {
+ public:
+  explicit ScopedTimer(double& total_s) : total_s_(total_s), start_(Clock::now()) {}
+  ~ScopedTimer() { total_s_ += secondsBetween(start_, Clock::now()); }
+  ScopedTimer(const ScopedTimer&) = delete;
+  ScopedTimer& operator=(const ScopedTimer&) = delete;
+
+ private:
+  double& total_s_;
+  Clock::time_point start_;
+};
+
+// The linear solver's share of Ipopt's own timing statistics (wall clock): the augmented
+// system's solves, which in Debian's Ipopt 3.11 hold MUMPS' analysis, factorisation and back
+// solves (its LinearSystemFactorization timer stays at zero for MUMPS).
+double linearSolverTime_s(const Ipopt::IpoptData* ip_data) {
+  if (ip_data == nullptr) return 0.0;
+  return const_cast<Ipopt::IpoptData*>(ip_data)->TimingStats().StdAugSystemSolverMultiSolve().TotalWallclockTime();
 }
 
 const char* returnStatusName(Ipopt::ApplicationReturnStatus status) {
@@ -82,7 +105,17 @@ class ShootingTnlp final : public Ipopt::TNLP {
     last_mode_ = ShootingHessian::kGaussNewton;
     have_solution_ = false;
     last_callback_ = Clock::now();
+    profile_ = Profile{};
+    nlp_.resetCurvatureTime();
   }
+  /// Where the time of the last solve went (IpoptReport's fields of the same names).
+  struct Profile {
+    double evaluation_time_s = 0.0;
+    double hessian_time_s = 0.0;  // all of eval_h, the curvature included
+    double linear_solver_time_s = 0.0;
+    int curvature_evaluations = 0;
+  };
+  const Profile& profile() const { return profile_; }
   const std::vector<double>& solution() const { return solution_; }
   bool haveSolution() const { return have_solution_; }
   const std::vector<double>& objectivePerIteration() const { return objective_per_iteration_; }
@@ -115,18 +148,21 @@ class ShootingTnlp final : public Ipopt::TNLP {
   }
 
   bool eval_f(Ipopt::Index /*n*/, const Ipopt::Number* x, bool new_x, Ipopt::Number& obj_value) override {
+    const ScopedTimer timer(profile_.evaluation_time_s);
     if (new_x) nlp_.setPoint(x);
     obj_value = nlp_.objective();
     return std::isfinite(obj_value);
   }
 
   bool eval_grad_f(Ipopt::Index /*n*/, const Ipopt::Number* x, bool new_x, Ipopt::Number* grad_f) override {
+    const ScopedTimer timer(profile_.evaluation_time_s);
     if (new_x) nlp_.setPoint(x);
     return nlp_.objectiveGradient(grad_f);
   }
 
   bool eval_g(Ipopt::Index /*n*/, const Ipopt::Number* x, bool new_x, Ipopt::Index /*m*/,
               Ipopt::Number* g) override {
+    const ScopedTimer timer(profile_.evaluation_time_s);
     if (new_x) nlp_.setPoint(x);
     return nlp_.constraints(g);
   }
@@ -138,6 +174,7 @@ class ShootingTnlp final : public Ipopt::TNLP {
       nlp_.jacobianStructure(i_row, j_col);
       return true;
     }
+    const ScopedTimer timer(profile_.evaluation_time_s);
     if (new_x) nlp_.setPoint(x);
     return nlp_.jacobianValues(values);
   }
@@ -150,16 +187,19 @@ class ShootingTnlp final : public Ipopt::TNLP {
       nlp_.hessianStructure(i_row, j_col);
       return true;
     }
+    const ScopedTimer timer(profile_.hessian_time_s);
     if (new_x) nlp_.setPoint(x);
     const ShootingHessian mode = nextHessian();
     last_mode_ = mode;
+    if (mode != ShootingHessian::kGaussNewton) ++profile_.curvature_evaluations;
     return nlp_.hessianValues(mode, obj_factor, lambda, values);
   }
 
   void finalize_solution(Ipopt::SolverReturn /*status*/, Ipopt::Index n, const Ipopt::Number* x,
                          const Ipopt::Number* /*z_L*/, const Ipopt::Number* /*z_U*/, Ipopt::Index /*m*/,
                          const Ipopt::Number* /*g*/, const Ipopt::Number* /*lambda*/, Ipopt::Number /*obj_value*/,
-                         const Ipopt::IpoptData* /*ip_data*/, Ipopt::IpoptCalculatedQuantities* /*ip_cq*/) override {
+                         const Ipopt::IpoptData* ip_data, Ipopt::IpoptCalculatedQuantities* /*ip_cq*/) override {
+    profile_.linear_solver_time_s = linearSolverTime_s(ip_data);
     solution_.assign(x, x + n);
     have_solution_ = true;
   }
@@ -220,6 +260,7 @@ class ShootingTnlp final : public Ipopt::TNLP {
   std::vector<double> solution_;
   bool have_solution_ = false;
   bool stopped_for_deadline_ = false;
+  Profile profile_;
 };
 
 }  // namespace
@@ -393,6 +434,12 @@ void IpoptSolver::runIpopt(std::optional<std::chrono::steady_clock::time_point> 
   result.cost_per_iteration = d.tnlp->objectivePerIteration();
   result.iterations = static_cast<int>(result.cost_per_iteration.size());
   result.status = solveStatusOf(status, d.tnlp->stoppedForDeadline(), result.message);
+  const ShootingTnlp::Profile& profile = d.tnlp->profile();
+  report_.evaluation_time_s = profile.evaluation_time_s;
+  report_.curvature_time_s = d.nlp->curvatureTime_s();
+  report_.cost_hessian_time_s = profile.hessian_time_s - report_.curvature_time_s;
+  report_.linear_solver_time_s = profile.linear_solver_time_s;
+  report_.curvature_evaluations = profile.curvature_evaluations;
 }
 
 void IpoptSolver::measureAnswer(SolveResult& result) {

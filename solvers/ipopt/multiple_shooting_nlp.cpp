@@ -1,6 +1,7 @@
 #include "doggy/solvers/multiple_shooting_nlp.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -313,6 +314,7 @@ bool MultipleShootingNlp::hessianValues(ShootingHessian mode, double objective_f
     throw std::invalid_argument("MultipleShootingNlp::hessianValues: the constraint curvature needs multipliers");
   }
   if (curvature) ensureJacobians();
+  const auto curvature_start = std::chrono::steady_clock::now();
   int k = 0;
   StageHessian h;
   for (int n = 0; n < steps_; ++n) {
@@ -356,6 +358,10 @@ bool MultipleShootingNlp::hessianValues(ShootingHessian mode, double objective_f
   }
   for (int r = 0; r < kX; ++r) {
     for (int c = 0; c <= r; ++c) values[k++] = terminal(r, c);
+  }
+  // The loop above is all curvature but for the cost blocks' copies (a few hundred ns per stage).
+  if (curvature) {
+    curvature_time_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - curvature_start).count();
   }
   return Eigen::Map<const Eigen::VectorXd>(values, hessianNonZeros()).allFinite();
 }

@@ -10,6 +10,7 @@
 // build/release/bin/doggy_benchmarks --benchmark_filter=IpoptHessian
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <string>
 
@@ -21,6 +22,27 @@
 namespace {
 
 using namespace doggy;
+
+// The profile of the last solve (docs/performance.md, "Ipopt, profiled"), in ms: Ipopt's time per
+// iteration and its split into our evaluations (F, its Jacobians, the costs), the constraint
+// curvature, the cost Hessian, MUMPS and Ipopt itself (the rest of Ipopt's time).
+void setProfileCounters(benchmark::State& state, const solvers::SolveResult& result,
+                        const solvers::IpoptReport& report) {
+  const double iterations = std::max(1, result.iterations);
+  const double ipopt_itself_s = report.ipopt_time_s - report.evaluation_time_s - report.cost_hessian_time_s -
+                                report.curvature_time_s - report.linear_solver_time_s;
+  state.counters["ipopt_iterations"] = result.iterations;
+  state.counters["curvature_evaluations"] = report.curvature_evaluations;
+  state.counters["warm_start_ms"] = 1e3 * report.warm_start_time_s;
+  state.counters["ipopt_ms"] = 1e3 * report.ipopt_time_s;
+  state.counters["ms_per_iteration"] = 1e3 * report.ipopt_time_s / iterations;
+  state.counters["evaluations_ms"] = 1e3 * report.evaluation_time_s;
+  state.counters["curvature_ms"] = 1e3 * report.curvature_time_s;
+  state.counters["cost_hessian_ms"] = 1e3 * report.cost_hessian_time_s;
+  state.counters["mumps_ms"] = 1e3 * report.linear_solver_time_s;
+  state.counters["ipopt_itself_ms"] = 1e3 * ipopt_itself_s;
+  state.counters["policy_ms"] = 1e3 * report.policy_time_s;
+}
 
 // "ipopt" (hit as cost) and "ipopt-hit" (hit as equalities), as registered.
 void BM_Ipopt(benchmark::State& state) {
@@ -34,6 +56,7 @@ void BM_Ipopt(benchmark::State& state) {
     benchmark::DoNotOptimize(result->cost);
   }
   const auto& report = dynamic_cast<const solvers::IpoptSolver&>(*solver).lastReport();
+  setProfileCounters(state, *result, report);
   char label[240];
   std::snprintf(label, sizeof label, "%s: %s, %d iterations, defect %.1e, hit error %.2e m / %.2e m/s, cost %.6g",
                 name, solvers::toString(result->status), result->iterations, report.max_dynamics_defect,
@@ -88,6 +111,57 @@ void BM_IpoptHessian(benchmark::State& state) {
 
 BENCHMARK(BM_IpoptHessian)
     ->ArgsProduct({{0, 1, 2, 3, 4, 5}, {0, 1}, {0, 1, 2}})
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
+
+// The Ipopt configurations measured in docs/performance.md ("Ipopt, profiled"): the registered
+// one before this study (ten Gauss–Newton iterations first), then one change at a time, all from
+// the registered tloc-ls warm start on Table 5.1. One solve per row; the counters give the
+// iterations and the profile, the label Ipopt's status and the answer's hit error.
+// Run: build/release/bin/doggy_benchmarks --benchmark_filter=IpoptConfiguration
+struct ConfigurationRow {
+  const char* name;
+  int gauss_newton_iterations;
+  const char* ipopt_options;
+};
+constexpr ConfigurationRow kConfigurationRows[] = {
+    {"10 Gauss-Newton first (before)", 10, ""},
+    {"no Gauss-Newton", 0, ""},
+    {"no Gauss-Newton, mu_init 1e-3", 0, "mu_init 1e-3"},
+    {"no Gauss-Newton, mu_init 1e-5", 0, "mu_init 1e-5"},
+    {"no Gauss-Newton, nlp_scaling_method none", 0, "nlp_scaling_method none"},
+    {"no Gauss-Newton, mumps_permuting_scaling 0, mumps_scaling 0", 0, "mumps_permuting_scaling 0\nmumps_scaling 0"},
+    {"no Gauss-Newton, mumps_pivtol 1e-8", 0, "mumps_pivtol 1e-8"},
+    {"no Gauss-Newton, mu_strategy monotone, mu_init 1e-4", 0, "mu_strategy monotone\nmu_init 1e-4"},
+};
+
+// Arguments: the row, ipopt (0) or ipopt-hit (1).
+void BM_IpoptConfiguration(benchmark::State& state) {
+  const ConfigurationRow& row = kConfigurationRows[state.range(0)];
+  problems::BattingProblem problem(test::shippedParameters(), test::configWithHorizon(1.0), test::thesisTask());
+  solvers::IpoptSettings settings;
+  settings.hit_as_equality = state.range(1) != 0;
+  settings.gauss_newton_iterations = row.gauss_newton_iterations;
+  settings.ipopt_options = row.ipopt_options;
+  solvers::IpoptSolver solver(settings);
+  solver.setup(problem);
+  const solvers::SolveResult* result = nullptr;
+  for (auto _ : state) {
+    result = &solver.solve(problems::State::Zero());
+    benchmark::DoNotOptimize(result->cost);
+  }
+  const solvers::IpoptReport& report = solver.lastReport();
+  setProfileCounters(state, *result, report);
+  char label[240];
+  std::snprintf(label, sizeof label, "%s, %s: %s, %d iterations, hit error %.2e m / %.2e m/s, objective %.6g", row.name,
+                settings.hit_as_equality ? "ipopt-hit" : "ipopt", report.ipopt_status_name.c_str(),
+                result->iterations, report.hit_position_error_m.norm(), report.hit_velocity_error_mps.norm(),
+                report.smooth_objective);
+  state.SetLabel(label);
+}
+
+BENCHMARK(BM_IpoptConfiguration)
+    ->ArgsProduct({{0, 1, 2, 3, 4, 5, 6, 7}, {0, 1}})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 

@@ -92,6 +92,13 @@ struct IpoptReport {
   double warm_start_time_s = 0.0;
   double ipopt_time_s = 0.0;
   double policy_time_s = 0.0;        ///< TVLQR and the rollout
+  // Where ipopt_time_s went (wall clock; docs/performance.md, "Ipopt, profiled"). The rest of
+  // ipopt_time_s is Ipopt itself (its linear algebra outside MUMPS, the filter line search).
+  double evaluation_time_s = 0.0;     ///< eval_f/grad_f/g/jac_g: F, its Jacobians, the costs
+  double cost_hessian_time_s = 0.0;   ///< eval_h without the curvature: the cost terms' Hessian
+  double curvature_time_s = 0.0;      ///< eval_h's constraint curvature (finite differences)
+  double linear_solver_time_s = 0.0;  ///< MUMPS: the augmented system's analysis, factorisations, solves
+  int curvature_evaluations = 0;      ///< eval_h calls that took the constraint curvature
 };
 
 class IpoptSolver final : public Solver {

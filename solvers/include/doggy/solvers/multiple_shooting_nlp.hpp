@@ -99,6 +99,11 @@ class MultipleShootingNlp {
   /// for kGaussNewton. False if non-finite.
   bool hessianValues(ShootingHessian mode, double objective_factor, const double* multipliers, double* values);
 
+  /// Wall time spent in hessianValues' constraint curvature (the finite differences and the
+  /// convexification) since the last resetCurvatureTime(): the profile of docs/performance.md.
+  double curvatureTime_s() const { return curvature_time_s_; }
+  void resetCurvatureTime() { curvature_time_s_ = 0.0; }
+
   /// max |x_{n+1} − F(x_n, u_n)| over the horizon at the point.
   double maxDynamicsDefect();
   /// f_kin(q_{n_d}) − p_d, m, and f_vel − v_d, m/s, at the point (zero for a waiting task).
@@ -134,6 +139,7 @@ class MultipleShootingNlp {
   std::vector<problems::Model::InputMatrix> b_;
   std::vector<problems::CostExpansion> expansions_;  // stages 0..N−1, then the terminal one
   bool have_steps_ = false, have_jacobians_ = false, have_expansions_ = false;
+  double curvature_time_s_ = 0.0;
 };
 
 }  // namespace doggy::solvers
