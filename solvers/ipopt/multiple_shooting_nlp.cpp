@@ -8,6 +8,8 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "doggy/robot/rk4.hpp"
+
 namespace doggy::solvers {
 namespace {
 
@@ -48,6 +50,7 @@ MultipleShootingNlp::MultipleShootingNlp(const problems::BattingProblem& problem
   a_.assign(n, problems::StateMatrix::Zero());
   b_.assign(n, problems::Model::InputMatrix::Zero());
   expansions_.assign(n + 1, problems::CostExpansion{});
+  tape_.resize(4 * static_cast<std::size_t>(problem.dynamics().substeps()));
 }
 
 int MultipleShootingNlp::jacobianNonZeros() const {
@@ -249,18 +252,57 @@ int MultipleShootingNlp::writeLowerTriangle(const StageHessian& h, int first, do
   return k;
 }
 
-MultipleShootingNlp::StageHessian MultipleShootingNlp::dynamicsCurvature(int n, const State& lambda, int first) const {
+MultipleShootingNlp::StageGradient MultipleShootingNlp::adjointGradient(const State& x, const Input& u,
+                                                                    const State& lambda) const {
+  namespace rk4 = robot::rk4;
   const auto& f = problem_->dynamics();
-  const State& x = states_[index(n)];
-  const Input& u = inputs_[index(n)];
+  const int substeps = f.substeps();
+  const double h = f.sampleTime_s() / substeps;
+  std::size_t stage = 0;
+  const auto record = [&](const State& argument, State& k) {
+    StageJacobians& jacobians = tape_[stage++];
+    f.model().derivativeAndJacobians(argument, u, k, jacobians.a, jacobians.b);
+  };
+  rk4::step(x, h, substeps, record);
+  // Backward through y ← y + h/6 Σ b_i k_i, k_i = f(y + c_i h k_{i−1}, u): the adjoint of the
+  // end state λ reaches each k_i with weight h b_i / 6, each stage argument through ∂f/∂x, and
+  // from there y directly and k_{i−1} with weight c_i h.
+  State y_bar = lambda;
+  Input u_bar = Input::Zero();
+  for (int s = substeps - 1; s >= 0; --s) {
+    State k_bar[4];
+    for (int i = 0; i < 4; ++i) k_bar[i] = (h * rk4::kStageWeight[i] / 6.0) * y_bar;
+    for (int i = 3; i >= 0; --i) {
+      const StageJacobians& jacobians = tape_[4 * static_cast<std::size_t>(s) + static_cast<std::size_t>(i)];
+      const State argument_bar = jacobians.a.transpose() * k_bar[i];
+      u_bar.noalias() += jacobians.b.transpose() * k_bar[i];
+      y_bar += argument_bar;
+      if (i > 0) k_bar[i - 1] += (rk4::kStageOffset[i] * h) * argument_bar;
+    }
+  }
+  StageGradient gradient;
+  gradient << y_bar, u_bar;
+  return gradient;
+}
+
+MultipleShootingNlp::StageGradient MultipleShootingNlp::dynamicsGradient(const State& x, const Input& u,
+                                                                     const State& lambda) const {
+  if (problem_->dynamics().hold() == robot::InputHold::kTorque) return adjointGradient(x, u, lambda);
   problems::StateMatrix a;
   problems::Model::InputMatrix b;
-  // Forward differences from the Jacobians already at hand (half the cost of central ones; the
-  // O(h) error, about h·s = 2e-4 relative for the friction sigmoid, is far below what a Hessian
-  // needs).
-  StageGradient base;
-  base.head<kX>() = a_[index(n)].transpose() * lambda;  // ∇_x (λᵀF)
-  base.tail<kU>() = b_[index(n)].transpose() * lambda;  // ∇_u (λᵀF)
+  problem_->dynamics().stepWithJacobians(x, u, a, b);
+  StageGradient gradient;
+  gradient << a.transpose() * lambda, b.transpose() * lambda;
+  return gradient;
+}
+
+MultipleShootingNlp::StageHessian MultipleShootingNlp::dynamicsCurvature(int n, const State& lambda, int first) const {
+  const State& x = states_[index(n)];
+  const Input& u = inputs_[index(n)];
+  // Forward differences (half the cost of central ones; the O(h) error, about h·s = 2e-4
+  // relative for the friction sigmoid, is far below what a Hessian needs), the base gradient by
+  // the same method as the perturbed ones so that their rounding errors do not differ.
+  const StageGradient base = dynamicsGradient(x, u, lambda);
   StageHessian h = StageHessian::Zero();
   for (int i = first; i < kStage; ++i) {
     State xs = x;
@@ -273,9 +315,7 @@ MultipleShootingNlp::StageHessian MultipleShootingNlp::dynamicsCurvature(int n, 
       step = curvatureStep(u(i - kX));
       us(i - kX) += step;
     }
-    f.stepWithJacobians(xs, us, a, b);
-    h.col(i).head<kX>() = (a.transpose() * lambda - base.head<kX>()) / step;
-    h.col(i).tail<kU>() = (b.transpose() * lambda - base.tail<kU>()) / step;
+    h.col(i) = (dynamicsGradient(xs, us, lambda) - base) / step;
   }
   // The exact Hessian is symmetric; the difference quotients are so only to O(h).
   const StageHessian symmetric = 0.5 * (h + h.transpose());
@@ -313,7 +353,6 @@ bool MultipleShootingNlp::hessianValues(ShootingHessian mode, double objective_f
   if (curvature && multipliers == nullptr) {
     throw std::invalid_argument("MultipleShootingNlp::hessianValues: the constraint curvature needs multipliers");
   }
-  if (curvature) ensureJacobians();
   const auto curvature_start = std::chrono::steady_clock::now();
   int k = 0;
   StageHessian h;

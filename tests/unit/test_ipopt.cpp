@@ -50,10 +50,15 @@ HitTask taskAt(double hit_time_s, const Eigen::Vector3d& q_rad, const Eigen::Vec
 
 // A short problem (50 steps, hit at step 25) at a point away from any optimum: link and motor
 // angles close together (as the belt keeps them), velocities of either sign, torques inside.
+BattingConfig smallConfig(doggy::robot::InputHold hold) {
+  BattingConfig config = configWithHorizon(0.2);
+  config.input_hold = hold;
+  return config;
+}
+
 struct SmallNlp {
-  explicit SmallNlp(bool hit_as_equality)
-      : problem(shippedParameters(), configWithHorizon(0.2),
-                taskAt(0.1, {0.2, -0.3, 0.15}, {0.5, 1.0, -0.8})),
+  explicit SmallNlp(bool hit_as_equality, doggy::robot::InputHold hold = doggy::robot::InputHold::kTorque)
+      : problem(shippedParameters(), smallConfig(hold), taskAt(0.1, {0.2, -0.3, 0.15}, {0.5, 1.0, -0.8})),
         nlp(problem, hit_as_equality) {
     std::mt19937_64 generator(7);
     std::uniform_real_distribution<double> uniform(-1.0, 1.0);
@@ -180,48 +185,88 @@ TEST(MultipleShootingNlp, ConstraintJacobianAndItsSparsityMatchFiniteDifferences
   }
 }
 
+TEST(MultipleShootingNlp, AdjointGradientOfTheDynamicsMatchesTheirJacobians) {
+  // The curvature differences the gradient ∇(λᵀF) = (Aᵀλ, Bᵀλ); with the torque held it comes
+  // from the adjoint sweep, which must agree with stepWithJacobians' forward sensitivities to
+  // rounding, for any number of substeps (the tape's stage order). (With the pwm held the
+  // gradient is stepWithJacobians' own; the Hessian test below covers that hold.)
+  std::mt19937_64 generator(11);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  for (const int substeps : {1, 2, 3, 4}) {
+    BattingConfig config = configWithHorizon(0.2);
+    config.model_substeps = substeps;
+    const BattingProblem problem(shippedParameters(), config, taskAt(0.1, {0.2, -0.3, 0.15}, {0.5, 1.0, -0.8}));
+    const MultipleShootingNlp nlp(problem, false);
+    double worst = 0.0;
+    for (int trial = 0; trial < 5; ++trial) {
+      State x, lambda;
+      Input u;
+      for (int i = 0; i < 3; ++i) {
+        x(i) = 0.3 * uniform(generator);
+        x(3 + i) = uniform(generator);
+        x(6 + i) = x(i) + 0.01 * uniform(generator);
+        x(9 + i) = 0.02 * uniform(generator);  // near the friction sigmoid's steep zero crossing
+        u(i) = 5.0 * uniform(generator);
+      }
+      for (int i = 0; i < 12; ++i) lambda(i) = uniform(generator);
+      doggy::problems::StateMatrix a;
+      doggy::problems::Model::InputMatrix b;
+      problem.dynamics().stepWithJacobians(x, u, a, b);
+      Eigen::Matrix<double, 15, 1> reference;
+      reference << a.transpose() * lambda, b.transpose() * lambda;
+      worst = std::max(worst, relativeError(nlp.dynamicsGradientAt(x, u, lambda), reference));
+    }
+    std::printf("[ figure ] gradient of lambda'F, %d substeps: relative error %.1e against stepWithJacobians\n",
+                substeps, worst);
+    EXPECT_LT(worst, 1e-12);
+  }
+}
+
 TEST(MultipleShootingNlp, HessianMatchesFiniteDifferencesOfTheLagrangianGradient) {
   // With the hit as equalities every cost term has its exact Hessian, so the whole Lagrangian
-  // Hessian can be checked against differences of its gradient σ∇f + Jᵀλ.
-  SmallNlp small(true);
-  std::mt19937_64 generator(3);
-  std::normal_distribution<double> normal;
-  Eigen::VectorXd multipliers(small.nlp.constraintCount());
-  for (Eigen::Index i = 0; i < multipliers.size(); ++i) multipliers(i) = normal(generator);
-  const double sigma = 0.7;
+  // Hessian can be checked against differences of its gradient σ∇f + Jᵀλ; with either hold (the
+  // curvature's gradients come from the adjoint sweep or from stepWithJacobians).
+  for (const auto hold : {doggy::robot::InputHold::kTorque, doggy::robot::InputHold::kPwm}) {
+    SmallNlp small(true, hold);
+    std::mt19937_64 generator(3);
+    std::normal_distribution<double> normal;
+    Eigen::VectorXd multipliers(small.nlp.constraintCount());
+    for (Eigen::Index i = 0; i < multipliers.size(); ++i) multipliers(i) = normal(generator);
+    const double sigma = 0.7;
 
-  const Eigen::MatrixXd hessian = small.denseHessian(ShootingHessian::kFiniteDifference, sigma, multipliers);
-  const Eigen::MatrixXd gauss_newton = small.denseHessian(ShootingHessian::kGaussNewton, sigma, multipliers);
-  const Eigen::MatrixXd convexified =
-      small.denseHessian(ShootingHessian::kConvexifiedFiniteDifference, sigma, multipliers);
-  const Eigen::VectorXd z = small.z;
-  const Eigen::MatrixXd reference = doggy::test::centralJacobian(
-      [&](const Eigen::VectorXd& at) { return small.lagrangianGradient(at, sigma, multipliers); }, z, 1e-6);
-  const Eigen::MatrixXd cost_reference = doggy::test::centralJacobian(
-      [&](const Eigen::VectorXd& at) { return small.lagrangianGradient(at, sigma, Eigen::VectorXd::Zero(multipliers.size())); },
-      z, 1e-6);
-  const double error = relativeError(hessian, reference);
-  const double cost_error = relativeError(gauss_newton, cost_reference);
-  const double neglected = relativeError(gauss_newton, reference);
-  std::printf("[ figure ] Lagrangian Hessian: relative error %.2e (finite-difference), %.2e (Gauss-Newton, curvature "
-              "neglected); cost Hessian %.2e (Gauss-Newton)\n",
-              error, neglected, cost_error);
-  EXPECT_LT(error, 1e-3);
-  EXPECT_LT(cost_error, 1e-6);
-  // The constraint curvature is not negligible here (otherwise the check above proves little).
-  EXPECT_GT(neglected, 100 * error);
+    const Eigen::MatrixXd hessian = small.denseHessian(ShootingHessian::kFiniteDifference, sigma, multipliers);
+    const Eigen::MatrixXd gauss_newton = small.denseHessian(ShootingHessian::kGaussNewton, sigma, multipliers);
+    const Eigen::MatrixXd convexified =
+        small.denseHessian(ShootingHessian::kConvexifiedFiniteDifference, sigma, multipliers);
+    const Eigen::VectorXd z = small.z;
+    const Eigen::MatrixXd reference = doggy::test::centralJacobian(
+        [&](const Eigen::VectorXd& at) { return small.lagrangianGradient(at, sigma, multipliers); }, z, 1e-6);
+    const Eigen::MatrixXd cost_reference = doggy::test::centralJacobian(
+        [&](const Eigen::VectorXd& at) { return small.lagrangianGradient(at, sigma, Eigen::VectorXd::Zero(multipliers.size())); },
+        z, 1e-6);
+    const double error = relativeError(hessian, reference);
+    const double cost_error = relativeError(gauss_newton, cost_reference);
+    const double neglected = relativeError(gauss_newton, reference);
+    std::printf("[ figure ] Lagrangian Hessian (%s held): relative error %.2e (finite-difference), %.2e (Gauss-Newton, curvature "
+                "neglected); cost Hessian %.2e (Gauss-Newton)\n",
+                hold == doggy::robot::InputHold::kTorque ? "torque" : "pwm", error, neglected, cost_error);
+    EXPECT_LT(error, 1e-3);
+    EXPECT_LT(cost_error, 1e-6);
+    // The constraint curvature is not negligible here (otherwise the check above proves little).
+    EXPECT_GT(neglected, 100 * error);
 
-  // Convexified: each stage block is the raw block with its negative eigenvalues clipped, so it
-  // is positive semidefinite and differs from the raw one by a positive semidefinite matrix.
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> convex(convexified);
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> lift(convexified - hessian);
-  const double scale = hessian.cwiseAbs().maxCoeff();
-  EXPECT_GT(convex.eigenvalues().minCoeff(), -1e-10 * scale);
-  EXPECT_GT(lift.eigenvalues().minCoeff(), -1e-10 * scale);
-  const double most_negative = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(hessian).eigenvalues().minCoeff();
-  std::printf("[ figure ] most negative eigenvalue of the raw Hessian: %.3g (largest entry %.3g)\n", most_negative, scale);
-  EXPECT_LT(most_negative, -1e-3 * scale)
-      << "the raw Hessian should be indefinite at this point (else the convexification is untested)";
+    // Convexified: each stage block is the raw block with its negative eigenvalues clipped, so it
+    // is positive semidefinite and differs from the raw one by a positive semidefinite matrix.
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> convex(convexified);
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> lift(convexified - hessian);
+    const double scale = hessian.cwiseAbs().maxCoeff();
+    EXPECT_GT(convex.eigenvalues().minCoeff(), -1e-10 * scale);
+    EXPECT_GT(lift.eigenvalues().minCoeff(), -1e-10 * scale);
+    const double most_negative = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(hessian).eigenvalues().minCoeff();
+    std::printf("[ figure ] most negative eigenvalue of the raw Hessian: %.3g (largest entry %.3g)\n", most_negative, scale);
+    EXPECT_LT(most_negative, -1e-3 * scale)
+        << "the raw Hessian should be indefinite at this point (else the convexification is untested)";
+  }
 }
 
 // --- The solver on the thesis' Table 5.1 task ----------------------------------------------------

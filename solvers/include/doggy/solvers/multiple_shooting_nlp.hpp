@@ -20,8 +20,13 @@
 //   kGaussNewton       the cost Hessian lxx, luu, lux (Gauss–Newton for the hit terms); the
 //                      constraint curvature is neglected, as acados' GAUSS_NEWTON does.
 //   kFiniteDifference  the cost Hessian plus the constraint curvature Σ λᵀ∂²F by forward
-//                      differences of the exact Jacobian-transpose products λᵀA, λᵀB (F has no
-//                      analytic second derivatives; 15 Jacobian evaluations of F per stage), and
+//                      differences of the exact gradient ∇(λᵀF) = (Aᵀλ, Bᵀλ) (F has no analytic
+//                      second derivatives; 16 gradients per stage). Each gradient is one reverse
+//                      (adjoint) sweep through F's RK4 stages — the stage Jacobians of f and
+//                      vector products, about a third of stepWithJacobians, which carries all 15
+//                      directions forward (docs/performance.md, "Ipopt, profiled"); with the pwm
+//                      held (the back EMF's stage torque is DiscreteModel's own) the gradients
+//                      come from stepWithJacobians instead. And
 //                      with the hit as equalities μᵀ∂²f_kin + μᵀ∂²f_vel by central differences
 //                      of the chain's Jacobians.
 //   kConvexifiedFiniteDifference
@@ -99,6 +104,12 @@ class MultipleShootingNlp {
   /// for kGaussNewton. False if non-finite.
   bool hessianValues(ShootingHessian mode, double objective_factor, const double* multipliers, double* values);
 
+  /// ∇_(x, u) (λᵀF) at (x, u) as the curvature takes it (exposed for its test against
+  /// stepWithJacobians).
+  Eigen::Matrix<double, kX + kU, 1> dynamicsGradientAt(const State& x, const Input& u, const State& lambda) const {
+    return dynamicsGradient(x, u, lambda);
+  }
+
   /// Wall time spent in hessianValues' constraint curvature (the finite differences and the
   /// convexification) since the last resetCurvatureTime(): the profile of docs/performance.md.
   double curvatureTime_s() const { return curvature_time_s_; }
@@ -117,9 +128,15 @@ class MultipleShootingNlp {
   void ensureSteps();
   void ensureJacobians();
   void ensureExpansions();
-  /// ∇²(λᵀF) at (x_n, u_n) by forward differences of (Aᵀλ, Bᵀλ) (needs the Jacobians at the
-  /// point); `first` = 0 for all 15 directions, 12 for the inputs only (n = 0, x_0 is fixed).
+  /// ∇²(λᵀF) at (x_n, u_n) by forward differences of (Aᵀλ, Bᵀλ); `first` = 0 for all 15
+  /// directions, 12 for the inputs only (n = 0, x_0 is fixed).
   StageHessian dynamicsCurvature(int n, const State& lambda, int first) const;
+  /// ∇_(x, u) (λᵀF(x, u)): by the adjoint sweep where the torque is held, else from
+  /// stepWithJacobians.
+  StageGradient dynamicsGradient(const State& x, const Input& u, const State& lambda) const;
+  /// The adjoint sweep: F's RK4 stages forward (rk4::step, recording the Jacobians of f at each
+  /// stage argument), then the transposed stage recursion backward.
+  StageGradient adjointGradient(const State& x, const Input& u, const State& lambda) const;
   /// ∇²_{(q, q̇)}(μ_pᵀ f_kin + μ_vᵀ f_vel) by central differences of the exact Jacobian products.
   Eigen::Matrix<double, 6, 6> hitCurvature(const State& x, const double* mu) const;
   /// Writes the lower triangle of the stage block from local index `first` on.
@@ -140,6 +157,12 @@ class MultipleShootingNlp {
   std::vector<problems::CostExpansion> expansions_;  // stages 0..N−1, then the terminal one
   bool have_steps_ = false, have_jacobians_ = false, have_expansions_ = false;
   double curvature_time_s_ = 0.0;
+  // The adjoint sweep's tape: ∂f/∂x, ∂f/∂u at each of the 4·substeps stage arguments.
+  struct StageJacobians {
+    problems::StateMatrix a;
+    problems::Model::InputMatrix b;
+  };
+  mutable std::vector<StageJacobians> tape_;
 };
 
 }  // namespace doggy::solvers
