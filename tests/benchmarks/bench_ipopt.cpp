@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <iterator>
 #include <string>
 
 #include "doggy/problems/batting_problem.hpp"
@@ -115,9 +116,11 @@ BENCHMARK(BM_IpoptHessian)
     ->Unit(benchmark::kMillisecond);
 
 // The Ipopt configurations measured in docs/performance.md ("Ipopt, profiled"): the registered
-// one before this study (ten Gauss–Newton iterations first), then one change at a time, all from
-// the registered tloc-ls warm start on Table 5.1. One solve per row; the counters give the
-// iterations and the profile, the label Ipopt's status and the answer's hit error.
+// one before that study (ten Gauss–Newton iterations first, mu_oracle quality-function), then one
+// change at a time up to the registered one (row 2), then single Ipopt options on top of it; all
+// from the registered tloc-ls warm start on Table 5.1. One solve per row (--benchmark_repetitions
+// for medians); the counters give the iterations and the profile, the label Ipopt's status, the
+// answer's hit error and objective.
 // Run: build/release/bin/doggy_benchmarks --benchmark_filter=IpoptConfiguration
 struct ConfigurationRow {
   const char* name;
@@ -125,14 +128,17 @@ struct ConfigurationRow {
   const char* ipopt_options;
 };
 constexpr ConfigurationRow kConfigurationRows[] = {
-    {"10 Gauss-Newton first (before)", 10, ""},
-    {"no Gauss-Newton", 0, ""},
-    {"no Gauss-Newton, mu_init 1e-3", 0, "mu_init 1e-3"},
-    {"no Gauss-Newton, mu_init 1e-5", 0, "mu_init 1e-5"},
-    {"no Gauss-Newton, nlp_scaling_method none", 0, "nlp_scaling_method none"},
-    {"no Gauss-Newton, mumps_permuting_scaling 0, mumps_scaling 0", 0, "mumps_permuting_scaling 0\nmumps_scaling 0"},
-    {"no Gauss-Newton, mumps_pivtol 1e-8", 0, "mumps_pivtol 1e-8"},
-    {"no Gauss-Newton, mu_strategy monotone, mu_init 1e-4", 0, "mu_strategy monotone\nmu_init 1e-4"},
+    {"10 Gauss-Newton first, mu_oracle quality-function (before)", 10, "mu_oracle quality-function"},
+    {"no Gauss-Newton, mu_oracle quality-function", 0, "mu_oracle quality-function"},
+    {"no Gauss-Newton, mu_oracle probing (registered)", 0, ""},
+    {"registered, mu_oracle loqo", 0, "mu_oracle loqo"},
+    {"registered, mu_strategy monotone, mu_init 1e-4", 0, "mu_strategy monotone\nmu_init 1e-4"},
+    {"registered, nlp_scaling_method none", 0, "nlp_scaling_method none"},
+    {"registered, mumps_permuting_scaling 0, mumps_scaling 0", 0, "mumps_permuting_scaling 0\nmumps_scaling 0"},
+    {"registered, mumps_pivot_order 0 (AMD)", 0, "mumps_pivot_order 0"},
+    {"registered, mumps_pivot_order 2 (AMF)", 0, "mumps_pivot_order 2"},
+    {"registered, mumps_pivot_order 6 (QAMD)", 0, "mumps_pivot_order 6"},
+    {"registered, mumps_pivtol 1e-8", 0, "mumps_pivtol 1e-8"},
 };
 
 // Arguments: the row, ipopt (0) or ipopt-hit (1).
@@ -161,7 +167,7 @@ void BM_IpoptConfiguration(benchmark::State& state) {
 }
 
 BENCHMARK(BM_IpoptConfiguration)
-    ->ArgsProduct({{0, 1, 2, 3, 4, 5, 6, 7}, {0, 1}})
+    ->ArgsProduct({benchmark::CreateDenseRange(0, std::size(kConfigurationRows) - 1, 1), {0, 1}})
     ->Iterations(1)
     ->Unit(benchmark::kMillisecond);
 
