@@ -1,7 +1,7 @@
 // Ipopt solve times on the thesis' Table 5.1 task, horizon 1 s = 250 steps, from rest, with the
-// registered settings (adaptive finite-difference Hessian, TLOC warm start). The time includes
+// registered settings (adaptive finite-difference Hessian, tloc-ls warm start). The time includes
 // the warm start and the TVLQR step; the label gives the status, the Ipopt iterations, the
-// dynamics defect and the hit error of Ipopt's answer.
+// dynamics defect and the hit error of Ipopt's answer, the counters the profile of the last solve.
 // Run: build/release/bin/doggy_benchmarks --benchmark_filter='BM_Ipopt/'
 //
 // BM_IpoptHessian measures docs/solvers.md's table "The Ipopt Hessian, measured": one solve of
@@ -116,8 +116,9 @@ BENCHMARK(BM_IpoptHessian)
     ->Unit(benchmark::kMillisecond);
 
 // The Ipopt configurations measured in docs/performance.md ("Ipopt, profiled"): the registered
-// one before that study (ten Gauss–Newton iterations first, mu_oracle quality-function), then one
-// change at a time up to the registered one (row 2), then single Ipopt options on top of it; all
+// one before that study (ten Gauss–Newton iterations first, mu_oracle quality-function), the
+// registered one (row 1), both without the Gauss–Newton iterations, then single Ipopt options on
+// top of the registered one; all
 // from the registered tloc-ls warm start on Table 5.1. One solve per row (--benchmark_repetitions
 // for medians); the counters give the iterations and the profile, the label Ipopt's status, the
 // answer's hit error and objective.
@@ -129,16 +130,15 @@ struct ConfigurationRow {
 };
 constexpr ConfigurationRow kConfigurationRows[] = {
     {"10 Gauss-Newton first, mu_oracle quality-function (before)", 10, "mu_oracle quality-function"},
+    {"10 Gauss-Newton first, mu_oracle probing (registered)", 10, ""},
     {"no Gauss-Newton, mu_oracle quality-function", 0, "mu_oracle quality-function"},
-    {"no Gauss-Newton, mu_oracle probing (registered)", 0, ""},
-    {"registered, mu_oracle loqo", 0, "mu_oracle loqo"},
-    {"registered, mu_strategy monotone, mu_init 1e-4", 0, "mu_strategy monotone\nmu_init 1e-4"},
-    {"registered, nlp_scaling_method none", 0, "nlp_scaling_method none"},
-    {"registered, mumps_permuting_scaling 0, mumps_scaling 0", 0, "mumps_permuting_scaling 0\nmumps_scaling 0"},
-    {"registered, mumps_pivot_order 0 (AMD)", 0, "mumps_pivot_order 0"},
-    {"registered, mumps_pivot_order 2 (AMF)", 0, "mumps_pivot_order 2"},
-    {"registered, mumps_pivot_order 6 (QAMD)", 0, "mumps_pivot_order 6"},
-    {"registered, mumps_pivtol 1e-8", 0, "mumps_pivtol 1e-8"},
+    {"no Gauss-Newton, mu_oracle probing", 0, ""},
+    {"registered, mu_oracle loqo", 10, "mu_oracle loqo"},
+    {"registered, nlp_scaling_method none", 10, "nlp_scaling_method none"},
+    {"registered, mumps_permuting_scaling 0, mumps_scaling 0", 10, "mumps_permuting_scaling 0\nmumps_scaling 0"},
+    {"registered, mumps_pivot_order 0 (AMD)", 10, "mumps_pivot_order 0"},
+    {"registered, mumps_pivot_order 6 (QAMD)", 10, "mumps_pivot_order 6"},
+    {"registered, mumps_pivtol 1e-8", 10, "mumps_pivtol 1e-8"},
 };
 
 // Arguments: the row, ipopt (0) or ipopt-hit (1).

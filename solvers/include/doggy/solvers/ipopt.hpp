@@ -56,11 +56,11 @@ const char* toString(IpoptHessian hessian);
 struct IpoptSettings {
   bool hit_as_equality = false;   ///< the hit as equalities instead of its cost
   IpoptHessian hessian = IpoptHessian::kAdaptiveFiniteDifference;
-  /// The first this many iterations take the Gauss–Newton Hessian whatever `hessian` says;
-  /// ignored for kLimitedMemory. None by default: from the tloc-ls warm start, which is nearly
-  /// optimal, ten of them took Table 5.1 from 6 to 16 iterations (docs/performance.md, "Ipopt,
-  /// profiled"); far from the answer (the thesis' tloc, zero torques) they save a few.
-  int gauss_newton_iterations = 0;
+  /// The first this many iterations take the Gauss–Newton Hessian whatever `hessian` says
+  /// (about half the cost of one with the curvature); ignored for kLimitedMemory. Ten: on the
+  /// `doggy bench` default tasks the median solve took 0.61 s with them and 0.83 s without; on
+  /// Table 5.1 alone none would be better (docs/performance.md, "Ipopt, profiled").
+  int gauss_newton_iterations = 10;
   /// kAdaptiveFiniteDifference: the largest constraint violation (max |g|, state units) at
   /// which the exact Hessian is taken.
   double exact_hessian_violation = 1e-2;
