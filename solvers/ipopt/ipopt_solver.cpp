@@ -333,10 +333,9 @@ Ipopt::SmartPtr<Ipopt::IpoptApplication> makeIpoptApplication(const IpoptSetting
   options.SetStringValue("hessian_approximation",
                          settings.hessian == IpoptHessian::kLimitedMemory ? "limited-memory" : "exact");
   // The adaptive barrier update: fewer iterations from a warm start (docs/solvers.md, "The Ipopt
-  // Hessian, measured"), with Mehrotra's probing for the next μ: one extra back solve per
-  // iteration instead of the quality function's search (docs/performance.md, "Ipopt, profiled").
+  // Hessian, measured"); its default quality-function oracle, not probing (docs/performance.md,
+  // "Ipopt, profiled").
   options.SetStringValue("mu_strategy", "adaptive");
-  options.SetStringValue("mu_oracle", "probing");
   // The starting point is a warm start: keep it close rather than 1 % of the range inside.
   options.SetNumericValue("bound_push", 1e-6);
   options.SetNumericValue("bound_frac", 1e-6);

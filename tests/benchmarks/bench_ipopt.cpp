@@ -116,12 +116,10 @@ BENCHMARK(BM_IpoptHessian)
     ->Unit(benchmark::kMillisecond);
 
 // The Ipopt configurations measured in docs/performance.md ("Ipopt, profiled"): the registered
-// one before that study (ten Gauss–Newton iterations first, mu_oracle quality-function), the
-// registered one (row 1), both without the Gauss–Newton iterations, then single Ipopt options on
-// top of the registered one; all
-// from the registered tloc-ls warm start on Table 5.1. One solve per row (--benchmark_repetitions
-// for medians); the counters give the iterations and the profile, the label Ipopt's status, the
-// answer's hit error and objective.
+// one (ten Gauss–Newton iterations first, mu_oracle quality-function), its alternatives, then
+// single Ipopt options on top of it; all from the registered tloc-ls warm start on Table 5.1.
+// One solve per row (--benchmark_repetitions for medians); the counters give the iterations and
+// the profile, the label Ipopt's status, the answer's hit error and objective.
 // Run: build/release/bin/doggy_benchmarks --benchmark_filter=IpoptConfiguration
 struct ConfigurationRow {
   const char* name;
@@ -129,10 +127,10 @@ struct ConfigurationRow {
   const char* ipopt_options;
 };
 constexpr ConfigurationRow kConfigurationRows[] = {
-    {"10 Gauss-Newton first, mu_oracle quality-function (before)", 10, "mu_oracle quality-function"},
-    {"10 Gauss-Newton first, mu_oracle probing (registered)", 10, ""},
-    {"no Gauss-Newton, mu_oracle quality-function", 0, "mu_oracle quality-function"},
-    {"no Gauss-Newton, mu_oracle probing", 0, ""},
+    {"registered: 10 Gauss-Newton first, mu_oracle quality-function", 10, ""},
+    {"10 Gauss-Newton first, mu_oracle probing", 10, "mu_oracle probing"},
+    {"no Gauss-Newton, mu_oracle quality-function", 0, ""},
+    {"no Gauss-Newton, mu_oracle probing", 0, "mu_oracle probing"},
     {"registered, mu_oracle loqo", 10, "mu_oracle loqo"},
     {"registered, nlp_scaling_method none", 10, "nlp_scaling_method none"},
     {"registered, mumps_permuting_scaling 0, mumps_scaling 0", 10, "mumps_permuting_scaling 0\nmumps_scaling 0"},

@@ -58,7 +58,7 @@ struct IpoptSettings {
   IpoptHessian hessian = IpoptHessian::kAdaptiveFiniteDifference;
   /// The first this many iterations take the Gauss–Newton Hessian whatever `hessian` says
   /// (about half the cost of one with the curvature); ignored for kLimitedMemory. Ten: on the
-  /// `doggy bench` default tasks the median solve took 0.61 s with them and 0.83 s without; on
+  /// `doggy bench` default tasks the median solve took 0.66 s with them and 0.83 s without; on
   /// Table 5.1 alone none would be better (docs/performance.md, "Ipopt, profiled").
   int gauss_newton_iterations = 10;
   /// kAdaptiveFiniteDifference: the largest constraint violation (max |g|, state units) at
