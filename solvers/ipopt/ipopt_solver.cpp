@@ -58,6 +58,7 @@ class ScopedTimer {
 // solves (its LinearSystemFactorization timer stays at zero for MUMPS).
 double linearSolverTime_s(const Ipopt::IpoptData* ip_data) {
   if (ip_data == nullptr) return 0.0;
+  // Ipopt 3.11 offers TimingStats() non-const only; it is only read here.
   return const_cast<Ipopt::IpoptData*>(ip_data)->TimingStats().StdAugSystemSolverMultiSolve().TotalWallclockTime();
 }
 
