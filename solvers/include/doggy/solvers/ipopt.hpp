@@ -57,7 +57,9 @@ struct IpoptSettings {
   bool hit_as_equality = false;   ///< the hit as equalities instead of its cost
   IpoptHessian hessian = IpoptHessian::kAdaptiveFiniteDifference;
   /// The first this many iterations take the Gauss–Newton Hessian whatever `hessian` says
-  /// (a fifth of the cost, and as good far from the answer); ignored for kLimitedMemory.
+  /// (about half the cost of one with the curvature); ignored for kLimitedMemory. Ten: on the
+  /// `doggy bench` default tasks the median solve took 0.66 s with them and 0.83 s without; on
+  /// Table 5.1 alone none would be better (docs/performance.md, "Ipopt, profiled").
   int gauss_newton_iterations = 10;
   /// kAdaptiveFiniteDifference: the largest constraint violation (max |g|, state units) at
   /// which the exact Hessian is taken.
@@ -92,6 +94,13 @@ struct IpoptReport {
   double warm_start_time_s = 0.0;
   double ipopt_time_s = 0.0;
   double policy_time_s = 0.0;        ///< TVLQR and the rollout
+  // Where ipopt_time_s went (wall clock; docs/performance.md, "Ipopt, profiled"). The rest of
+  // ipopt_time_s is Ipopt itself (its linear algebra outside MUMPS, the filter line search).
+  double evaluation_time_s = 0.0;     ///< eval_f/grad_f/g/jac_g: F, its Jacobians, the costs
+  double cost_hessian_time_s = 0.0;   ///< eval_h without the curvature: the cost terms' Hessian
+  double curvature_time_s = 0.0;      ///< eval_h's constraint curvature (finite differences)
+  double linear_solver_time_s = 0.0;  ///< MUMPS: the augmented system's analysis, factorisations, solves
+  int curvature_evaluations = 0;      ///< eval_h calls that took the constraint curvature
 };
 
 class IpoptSolver final : public Solver {
