@@ -41,7 +41,7 @@ set_property(SOURCE firmware_link/qemu_link.cpp APPEND PROPERTY COMPILE_DEFINITI
 # Solver, firmware and plant at 250 Hz (thesis Pseudo Code 1), the plant variants, the one
 # benchmark evaluation bench, sweep and tune share, and the pool that runs evaluations.
 doggy_add_stage(closed_loop
-  SOURCES closed_loop/closed_loop.cpp closed_loop/plant_variant.cpp closed_loop/bench_run.cpp
+  SOURCES closed_loop/closed_loop.cpp closed_loop/delay_prediction.cpp closed_loop/plant_variant.cpp closed_loop/bench_run.cpp
           closed_loop/evaluation_pool.cpp
   PUBLIC doggy::firmware_link doggy::solvers doggy::problems doggy::robot doggy::plant nlohmann_json::nlohmann_json
          Eigen3::Eigen
@@ -104,7 +104,7 @@ doggy_add_stage(command_line
           command_line/tasks_command.cpp command_line/throw_task_command.cpp command_line/tune_command.cpp
           command_line/camera_calibration_options.cpp command_line/render_boards_command.cpp
           command_line/calibrate_cameras_command.cpp command_line/track_command.cpp command_line/throw_command.cpp
-          command_line/play_command.cpp command_line/sound_options.cpp command_line/reproduce_open_campus.cpp
+          command_line/play_command.cpp command_line/sound_options.cpp command_line/reproduce_open_campus.cpp command_line/reproduce_delay.cpp
           command_line/listen_command.cpp command_line/react_command.cpp
   PUBLIC doggy::campaigns doggy::outputs doggy::closed_loop doggy::firmware_link doggy::inputs doggy::ball_task
          doggy::ball_tracking doggy::ball_game doggy::sound_reaction

@@ -299,7 +299,7 @@ void scoreRun(const ClosedLoopResult& run, double camera_period_s, double torque
   for (const ClosedLoopSolve& solve : run.solves) {
     outcome.solve_times_s.push_back(solve.solve_time_s);
     outcome.worst_solve_time_s = std::max(outcome.worst_solve_time_s, solve.solve_time_s);
-    outcome.camera_period_misses += solve.solve_time_s > camera_period_s ? 1 : 0;
+    outcome.camera_period_misses += missesCameraPeriod(solve.solve_time_s, camera_period_s) ? 1 : 0;
   }
   outcome.joint_limit_excess_rad = run.jointLimitExcess_rad();
   const double max_torque = run.maxAbsTorqueCommand_Nm();

@@ -103,6 +103,12 @@ void recordPlantRun(const ClosedLoopResult& loop, BenchRow& row) {
   row.closed_loop_failed_solves = loop.failed_solves;
   row.closed_loop_refused_policies = loop.refused_policies;
   row.closed_loop_hold_pose_entries = loop.hold_pose_entries;
+  for (const ClosedLoopSolve& solve : loop.solves) row.closed_loop_solve_times_s.push_back(solve.solve_time_s);
+  if (!loop.solves.empty()) {
+    row.closed_loop_solve_time_p50_s = loop.solve_time_p50_s;
+    row.closed_loop_solve_time_p99_s = loop.solve_time_p99_s;
+  }
+  row.closed_loop_missed_periods = loop.missed_periods;
   // The run's solve at t = 0 starts from the same state without warm start: it must be the
   // solution measured above, or the plant ran a policy other than the one benchmarked (unless
   // the guard refused it and the loop solved it again: kFirstPolicyIterationFactor).

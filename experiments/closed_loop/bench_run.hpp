@@ -52,6 +52,12 @@ struct BenchRow {
   int closed_loop_failed_solves = 0;
   int closed_loop_refused_policies = 0;   ///< by the policy guard (closed_loop.hpp)
   int closed_loop_hold_pose_entries = 0;
+  /// The plant run's solves: every wall time (s), their p50 and p99, and how many missed the
+  /// camera period (ClosedLoopResult::missed_periods; MPC only). Wall-clock figures.
+  std::vector<double> closed_loop_solve_times_s;
+  double closed_loop_solve_time_p50_s = std::numeric_limits<double>::quiet_NaN();
+  double closed_loop_solve_time_p99_s = std::numeric_limits<double>::quiet_NaN();
+  int closed_loop_missed_periods = 0;
   /// The run did not succeed only because the policy guard refused a policy and the robot held
   /// its pose: the safety layer at work, a result of the solver, not a failed run.
   bool heldByTheGuard() const {

@@ -16,6 +16,8 @@
 #include "doggy/robot/kinematics.hpp"
 #include "doggy/solvers/solver.hpp"
 #include "doggy/solvers/solver_registry.hpp"
+#include "bench_run.hpp"
+#include "delay_prediction.hpp"
 #include "firmware_session.hpp"
 
 namespace doggy::experiments {
@@ -241,6 +243,20 @@ void validateClosedLoop(const robot::RobotParameters& plant_parameters,
     throw std::invalid_argument(fmt::format("the computation delay must be 0 or more samples, got {}",
                                             settings.computation_delay_samples));
   }
+  const double camera_period_s = settings.update_period_samples * sample_time_s;
+  if (settings.solve_deadline_s &&
+      !(std::isfinite(*settings.solve_deadline_s) && *settings.solve_deadline_s > 0.0 &&
+        *settings.solve_deadline_s <= camera_period_s)) {
+    throw std::invalid_argument(fmt::format("the solve deadline must be in (0, {}] s (the camera period), got {}",
+                                            camera_period_s, *settings.solve_deadline_s));
+  }
+  if (settings.delay_compensation && settings.firmware != FirmwareLoop::kIdeal &&
+      settings.computation_delay_samples > settings.update_period_samples) {
+    throw std::invalid_argument(fmt::format(
+        "with the firmware in the loop a compensated delay must be at most the update period ({} samples), got {}: "
+        "the previous GAINS frame covers no further",
+        settings.update_period_samples, settings.computation_delay_samples));
+  }
   if (settings.compiled_in_policy) {
     if (settings.firmware == FirmwareLoop::kIdeal) {
       throw std::invalid_argument("a compiled-in policy needs the firmware in the loop (sil or pil)");
@@ -292,14 +308,17 @@ class ClosedLoopRun {
  private:
   void startFirmware();
   const ScheduledPolicy& policyAt(int s) const;
-  void solve(int k, double time_s, const robot::RigidModel::State& x_from, const ActiveTask& active);
+  void solve(int k, double time_s, const robot::RigidModel::State& x_read, const ActiveTask& active);
+  Eigen::Vector3d scheduledTorque_Nm(int s, const robot::RigidModel::State& x) const;
+  bool usable(const ClosedLoopSolve& record) const;
   solvers::PolicyAssessment guard(const problems::BattingProblem& problem, const solvers::SolveResult& solved) const;
   const solvers::SolveResult& resolveRefusedFirstPolicy(const problems::BattingProblem& problem,
                                                         const robot::RigidModel::State& x_from,
                                                         const solvers::SolveResult& solved,
                                                         ClosedLoopSolve& record);
-  void keepOrHold(int k, const robot::RigidModel::State& x_from, ClosedLoopSolve& record);
-  bool stillValid(const ScheduledPolicy& policy, int k, const robot::RigidModel::State& x_from) const;
+  void keepOrHold(int origin, int activation, const robot::RigidModel::State& x_from, ClosedLoopSolve& record);
+  bool stillValid(const ScheduledPolicy& policy, int origin, int activation,
+                  const robot::RigidModel::State& x_from) const;
   const solvers::Gain& fallbackGain();
   void compileInLatestPolicy();
   /// The firmware's exchange of sample k; writes its estimate (rigid view) into x_ctrl.
@@ -319,12 +338,15 @@ class ClosedLoopRun {
   const double sample_time_s_;
   const bool mpc_;
   const int delay_;
+  const bool compensate_;  // delay compensation: solve from x̂_{k+d}, index 0 active at k + d
+  const double camera_period_s_;
   const bool firmware_;
   const robot::RobotParameters model_parameters_;
   const fw::MotorDriverConstants<double> controller_driver_;
   const fw::MotorDriverConstants<double> plant_driver_;
   const HeadKinematics head_;
   const problems::HardConstraints limits_;  // the controller's joint range and τ_lim
+  const robot::RigidDiscreteModel prediction_model_;  // F with the pwm held: predictionModel
   const std::unique_ptr<solvers::Solver> solver_;
   std::unique_ptr<solvers::Solver> first_policy_solver_;  // resolveRefusedFirstPolicy's, more iterations
   robot::Plant plant_;
@@ -344,6 +366,28 @@ class ClosedLoopRun {
   Eigen::Vector4d squared_error_sum_ = Eigen::Vector4d::Zero();
 };
 
+/// The solver's overrides with the MPC solve deadline, for a solver that has one (and no deadline
+/// of its own from the caller).
+solvers::SolverOverrides overridesWithDeadline(const ClosedLoopSettings& settings) {
+  solvers::SolverOverrides overrides = settings.solver_overrides;
+  const solvers::SolverEntry* entry = solvers::findSolver(settings.solver);
+  if (settings.mode == ClosedLoopMode::kMpc && settings.solve_deadline_s && entry != nullptr &&
+      entry->traits.has_deadline && !overrides.deadline_s) {
+    overrides.deadline_s = settings.solve_deadline_s;
+  }
+  return overrides;
+}
+
+/// The delay prediction's model: the controller's F (its parameters, substeps) with the input
+/// held as the motors hold it, the pwm (the back EMF lowers the torque over the sample). A solver
+/// may hold the torque (the thesis' choice, problems/batting.yaml input_hold); over the d samples
+/// of a prediction that error is not corrected by feedback and grows with d (docs/reproduce.md,
+/// "Delay compensation").
+robot::RigidDiscreteModel predictionModel(const robot::RigidDiscreteModel& controller_model) {
+  return robot::RigidDiscreteModel(controller_model.model(), controller_model.sampleTime_s(),
+                                   controller_model.substeps(), robot::InputHold::kPwm);
+}
+
 /// The horizon length of every problem (the same N for every solve, a receding horizon).
 int horizonStepsOf(const robot::RobotParameters& model_parameters, const problems::BattingConfig& config) {
   const problems::BattingProblem probe(model_parameters, config, std::nullopt);
@@ -359,13 +403,16 @@ ClosedLoopRun::ClosedLoopRun(const robot::RobotParameters& plant_parameters, con
       sample_time_s_(plant_parameters.sample_time_s),
       mpc_(settings.mode == ClosedLoopMode::kMpc),
       delay_(mpc_ ? settings.computation_delay_samples : 0),
+      compensate_(settings.delay_compensation && delay_ > 0),
+      camera_period_s_(settings.update_period_samples * plant_parameters.sample_time_s),
       firmware_(settings.firmware != FirmwareLoop::kIdeal),
       model_parameters_(controllerParameters(plant_parameters, settings.model)),
       controller_driver_(model_parameters_.driver()),
       plant_driver_(plant_parameters.driver()),
       head_(plant_parameters, settings.plant.bearing),
       limits_(problems::BattingProblem(model_parameters_, config, std::nullopt).hardConstraints()),
-      solver_(solvers::makeSolver(settings.solver, settings.solver_overrides)),
+      prediction_model_(predictionModel(problems::BattingProblem(model_parameters_, config, std::nullopt).dynamics())),
+      solver_(solvers::makeSolver(settings.solver, overridesWithDeadline(settings))),
       plant_(plant_parameters, settings.plant) {
   result_.sample_time_s = sample_time_s_;
   result_.torque_limit_Nm = plant_parameters.torqueLimit_Nm();
@@ -463,11 +510,28 @@ const ScheduledPolicy& ClosedLoopRun::policyAt(int s) const {
   return *chosen;
 }
 
-// One solve at sample k from state x_from (the controller's view; PC1 lines 7-13).
-void ClosedLoopRun::solve(int k, double time_s, const robot::RigidModel::State& x_from, const ActiveTask& active) {
+// The torque the policy scheduled for sample s commands from x (what runs while a solve is under
+// way): the prediction's law.
+Eigen::Vector3d ClosedLoopRun::scheduledTorque_Nm(int s, const robot::RigidModel::State& x) const {
+  const ScheduledPolicy& p = policyAt(s);
+  if (p.policy.steps() == 0) return Eigen::Vector3d::Zero();
+  return p.policy.evaluate(std::min(s - p.origin_sample, p.policy.steps() - 1), x);
+}
+
+// One solve at sample k from the state read there, x_read (the controller's view; PC1 lines
+// 7-13). Its policy becomes active at k + d; with delay compensation the solve starts from the
+// predicted x̂_{k+d} (its `origin`, index 0 of the new policy), else from x_read at k.
+void ClosedLoopRun::solve(int k, double time_s, const robot::RigidModel::State& x_read, const ActiveTask& active) {
+  const int predicted_samples = compensate_ ? delay_ : 0;
+  const int origin = k + predicted_samples;
+  const int activation = k + delay_;
+  const robot::RigidModel::State x_from =
+      compensate_ ? predictDelayedState(prediction_model_, x_read, k, predicted_samples,
+                                        [this](int s, const robot::RigidModel::State& x) { return scheduledTorque_Nm(s, x); })
+                  : x_read;
   // PC1 line 7: the previous gains shifted by the samples run since they were computed.
-  const AffinePolicy warm = shiftPolicy(latest_.policy, k - latest_.origin_sample);
-  const problems::Task task_now = remainingTask(active.task, active.hit_sample, k, sample_time_s_);
+  const AffinePolicy warm = shiftPolicy(latest_.policy, origin - latest_.origin_sample);
+  const problems::Task task_now = remainingTask(active.task, active.hit_sample, origin, sample_time_s_);
   problems::BattingProblem problem(model_parameters_, config_, task_now);
   solver_->setup(problem);
   const solvers::WarmStart warm_start{latest_.solve >= 0 ? &warm : nullptr};
@@ -483,6 +547,10 @@ void ClosedLoopRun::solve(int k, double time_s, const robot::RigidModel::State& 
 
   record.time_s = time_s;
   record.sample = k;
+  record.predicted_samples = predicted_samples;
+  record.start_state = x_from;
+  record.missed_period = mpc_ && missesCameraPeriod(record.solve_time_s, camera_period_s_);
+  if (record.missed_period) ++result_.missed_periods;
   record.status = solvers::toString(solved.status);
   record.message = solved.message;
   record.applied = solvers::hasPolicy(solved.status);
@@ -500,22 +568,30 @@ void ClosedLoopRun::solve(int k, double time_s, const robot::RigidModel::State& 
   const int solve_index = static_cast<int>(result_.solves.size());
   solve_times_s_.push_back(record.solve_time_s);
 
-  if (record.applied) {
-    latest_ = ScheduledPolicy{solved.policy, k, solve_index, PolicySource::kSolver};
-    pending_.push_back(PendingPolicy{latest_, k + delay_});
+  if (record.applied && !usable(record)) {
+    record.applied = false;  // too late for its period: the previous shifted policy keeps running
+    keepOrHold(origin, activation, x_from, record);
+  } else if (record.applied) {
+    latest_ = ScheduledPolicy{solved.policy, origin, solve_index, PolicySource::kSolver};
+    pending_.push_back(PendingPolicy{latest_, activation});
   } else if (record.refused) {
     ++result_.refused_policies;
     if (result_.first_refusal.empty()) result_.first_refusal = fmt::format("t = {} s: {}", time_s, record.guard.detail);
-    keepOrHold(k, x_from, record);
+    keepOrHold(origin, activation, x_from, record);
   } else {
     ++result_.failed_solves;
     if (result_.first_solver_failure.empty()) {
       result_.first_solver_failure = fmt::format("t = {} s: {}{}{}", time_s, record.status,
                                                  record.message.empty() ? "" : ": ", record.message);
     }
-    keepOrHold(k, x_from, record);
+    keepOrHold(origin, activation, x_from, record);
   }
   result_.solves.push_back(std::move(record));
+}
+
+// With a solve deadline, a policy that missed the camera period arrives too late to be used.
+bool ClosedLoopRun::usable(const ClosedLoopSolve& record) const {
+  return !(mpc_ && settings_.solve_deadline_s && record.missed_period);
 }
 
 // The guard's played window: in MPC the steps a policy may run before it is replaced (it is kept
@@ -556,12 +632,14 @@ const solvers::SolveResult& ClosedLoopRun::resolveRefusedFirstPolicy(const probl
 }
 
 // A kept policy is valid inside its played window — it must still cover the samples until the
-// next solve can take over — and while the state read is near its reference.
-bool ClosedLoopRun::stillValid(const ScheduledPolicy& policy, int k, const robot::RigidModel::State& x_from) const {
+// next solve can take over — and while the state solved from (at sample `origin`; activation:
+// when the next policy would have taken over) is near its reference.
+bool ClosedLoopRun::stillValid(const ScheduledPolicy& policy, int origin, int activation,
+                               const robot::RigidModel::State& x_from) const {
   if (policy.source == PolicySource::kHoldPose) return true;
   if (policy.source != PolicySource::kSolver || !mpc_ || policy.policy.steps() == 0) return false;
-  const int j = k - policy.origin_sample;
-  const int covered_until = j + delay_ + settings_.update_period_samples;
+  const int j = origin - policy.origin_sample;
+  const int covered_until = j + (activation - origin) + settings_.update_period_samples;
   if (covered_until > settings_.policy_guard.played_steps) return false;
   const solvers::State& reference = policy.policy.x_ref[static_cast<std::size_t>(std::min(j, policy.policy.steps() - 1))];
   const double tracking_error_rad =
@@ -569,10 +647,11 @@ bool ClosedLoopRun::stillValid(const ScheduledPolicy& policy, int k, const robot
   return tracking_error_rad <= settings_.policy_guard.max_tracking_error_rad;
 }
 
-// After a failed or refused solve: the previous shifted policy goes on while valid (PC1), else
-// the loop holds the pose it read.
-void ClosedLoopRun::keepOrHold(int k, const robot::RigidModel::State& x_from, ClosedLoopSolve& record) {
-  if (!settings_.guard_policies || stillValid(latest_, k, x_from)) {
+// After a failed, refused or late solve: the previous shifted policy goes on while valid (PC1),
+// else the loop holds the pose it solved from (the state at `origin`) from `activation` on.
+void ClosedLoopRun::keepOrHold(int origin, int activation, const robot::RigidModel::State& x_from,
+                               ClosedLoopSolve& record) {
+  if (!settings_.guard_policies || stillValid(latest_, origin, activation, x_from)) {
     record.fallback = "kept";
     ++result_.kept_policies;
     return;
@@ -581,8 +660,8 @@ void ClosedLoopRun::keepOrHold(int k, const robot::RigidModel::State& x_from, Cl
   ++result_.hold_pose_entries;
   latest_ = ScheduledPolicy{solvers::holdPosePolicy(fallbackGain(), x_from, limits_, settings_.policy_guard,
                                                     latest_.policy.steps(), sample_time_s_),
-                            k, -1, PolicySource::kHoldPose};
-  pending_.push_back(PendingPolicy{latest_, k + delay_});
+                            origin, -1, PolicySource::kHoldPose};
+  pending_.push_back(PendingPolicy{latest_, activation});
 }
 
 const solvers::Gain& ClosedLoopRun::fallbackGain() {
@@ -632,12 +711,15 @@ void ClosedLoopRun::activatePendingPolicies(int k) {
 // PC1 line 14: the steps for the next 2·N_up samples, from the one after the sample read —
 // every camera period, open loop too: the firmware's schedule holds 32 samples, not a whole
 // policy, so the PC streams even a policy it computed once.
+// With delay compensation the frame starts at k + d, where the new policy begins: the steps
+// before it went out in the previous frame, and would arrive too late now anyway.
 void ClosedLoopRun::streamGains(int k) {
+  const int first_sample = k + (compensate_ ? std::max(delay_, 1) : 1);
   fw::GainsMessage gains;
-  gains.first_sample = static_cast<std::uint32_t>(k + 1);
+  gains.first_sample = static_cast<std::uint32_t>(first_sample);
   gains.count = static_cast<std::uint8_t>(fw::kMaxGainStepsPerFrame);
   for (int i = 0; i < fw::kMaxGainStepsPerFrame; ++i) {
-    const int s = k + 1 + i;
+    const int s = first_sample + i;
     const ScheduledPolicy& p = policyAt(s);
     gains.steps[i] = solvers::gainStep(p.policy, std::min(s - p.origin_sample, p.policy.steps() - 1));
   }
@@ -723,6 +805,10 @@ void ClosedLoopRun::finish() {
       solve_times_s_.empty() ? 0.0 : *std::max_element(solve_times_s_.begin(), solve_times_s_.end());
   result_.solve_time_total_s = 0.0;
   for (const double t : solve_times_s_) result_.solve_time_total_s += t;
+  if (!solve_times_s_.empty()) {
+    result_.solve_time_p50_s = percentile(solve_times_s_, 0.5);
+    result_.solve_time_p99_s = percentile(solve_times_s_, 0.99);
+  }
 }
 
 }  // namespace

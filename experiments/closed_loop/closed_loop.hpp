@@ -96,6 +96,18 @@ struct ClosedLoopSettings {
   /// d: samples from reading the state to applying the new policy (0 = the thesis' zero-delay
   /// simulation). kMpc only.
   int computation_delay_samples = 0;
+  /// kMpc with d > 0, the thesis' first item of future work (ch. 7; delay_prediction.hpp): the
+  /// PC predicts the state of sample k + d with its model under the policy that runs meanwhile,
+  /// solves from that prediction with t_d shifted to k + d, and the new policy's index 0 is active
+  /// at k + d (kSil / kPil: GAINS with first_sample = k + d; then d ≤ N_up, the samples the
+  /// previous frame covers). false: the uncompensated delay above. No effect with d = 0.
+  bool delay_compensation = false;
+  /// kMpc: the camera period N_up·T_s is a deadline. A solver with a deadline
+  /// (SolverTraits::has_deadline) gets SolverOverrides::deadline_s = this, and a solve whose wall
+  /// time exceeds the period (missesCameraPeriod) is not used: the previous shifted policy keeps
+  /// running, as after a failed solve. Empty: the thesis' simulation, every solve used however
+  /// long it took (the misses are still counted). Must be positive and at most the period.
+  std::optional<double> solve_deadline_s;
   /// Simulated time, s; default t_d + 1 s for a hit, the horizon for waiting. Rounded to whole
   /// samples.
   std::optional<double> duration_s;
@@ -131,6 +143,13 @@ struct ClosedLoopSettings {
   /// kPil: makes the transport to the board (doggy pil: QEMU). kSil ignores it.
   std::function<std::unique_ptr<FirmwareTransport>()> firmware_transport;
 };
+
+/// A solve of `solve_time_s` missed the camera period `camera_period_s` (N_up·T_s): its policy
+/// could not have been sent before the next solve starts. The one definition of
+/// ClosedLoopResult::missed_periods and the ball game's camera-period misses.
+inline bool missesCameraPeriod(double solve_time_s, double camera_period_s) {
+  return solve_time_s > camera_period_s;
+}
 
 /// PC1 line 7: drops the first `steps` entries of `policy` and appends its last entry `steps`
 /// times, so the length stays the same; index 0 of the result is index `steps` of the input.
@@ -209,6 +228,15 @@ inline constexpr int kFirstPolicyIterationFactor = 4;
 struct ClosedLoopSolve {
   double time_s = 0.0;           ///< time of the state it started from
   int sample = 0;                ///< k of that state
+  /// With delay compensation: d, the samples it predicted the state over (solved from x̂_{k+d});
+  /// else 0.
+  int predicted_samples = 0;
+  /// The state it solved from: the controller's view at `sample`, or with delay compensation the
+  /// prediction x̂ of sample + predicted_samples.
+  robot::RigidModel::State start_state = robot::RigidModel::State::Zero();
+  /// Its wall time exceeded the camera period (missesCameraPeriod); with a solve deadline its
+  /// policy was not used.
+  bool missed_period = false;
   std::string status;            ///< solvers::toString of the status
   std::string message;           ///< the solver's detail for a non-success status
   bool applied = false;          ///< hasPolicy(status) and the guard accepted it: handed on
@@ -254,6 +282,11 @@ struct ClosedLoopResult {
   double solve_time_median_s = 0.0;
   double solve_time_max_s = 0.0;
   double solve_time_total_s = 0.0;
+  /// Percentiles of the solve times (bench_run.hpp's percentile), s.
+  double solve_time_p50_s = 0.0;
+  double solve_time_p99_s = 0.0;
+  /// Solves whose wall time exceeded the camera period N_up·T_s (missesCameraPeriod).
+  int missed_periods = 0;
   int failed_solves = 0;
   /// "status: message" of the first failed solve, empty if none failed.
   std::string first_solver_failure;

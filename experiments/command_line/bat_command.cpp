@@ -81,6 +81,9 @@ void checkBatChoices(const BatOptions& options) {
   if (options.delay_samples > 0 && options.mode != "mpc") {
     throw UsageError("--delay-samples: only with --mode mpc (the open-loop policy is computed before t = 0)");
   }
+  if (options.solve_deadline_s && options.mode != "mpc") {
+    throw UsageError("--solve-deadline-s: only with --mode mpc (the camera period is MPC's)");
+  }
   const bool compiled_in = options.gains == "compiled-in";
   if (!compiled_in && options.gains != "stream") {
     throw UsageError(fmt::format("--gains: must be stream or compiled-in, got '{}'", options.gains));
@@ -157,6 +160,8 @@ ResolvedBat resolveBat(const BatOptions& options) {
   settings.solver = options.solver;
   settings.mode = options.mode == "mpc" ? ClosedLoopMode::kMpc : ClosedLoopMode::kOpenLoop;
   settings.computation_delay_samples = options.delay_samples;
+  settings.delay_compensation = options.delay_compensation;
+  settings.solve_deadline_s = options.solve_deadline_s;
   settings.duration_s = options.duration_s;
   settings.plant = plantVariantOptions(options.plant, options.seed);
   settings.plant.sensor_noise = options.sensor_noise;
@@ -216,6 +221,8 @@ std::string configYaml(const BatOptions& options, const ResolvedBat& run, int ho
       "  solver: {}\n"
       "  mode: {}\n"
       "  delay_samples: {}\n"
+      "  delay_compensation: \"{}\"\n"
+      "  solve_deadline_s: {}\n"
       "  plant: {}\n"
       "  model_damping: \"{}\"\n"
       "  model_friction: \"{}\"\n"
@@ -236,7 +243,9 @@ std::string configYaml(const BatOptions& options, const ResolvedBat& run, int ho
       "  plant_static_friction: {}\n"
       "  plant_sensor_noise: {}\n"
       "  torque_limit_Nm: {}\n",
-      yamlString(options.solver), options.mode, options.delay_samples, yamlString(options.plant),
+      yamlString(options.solver), options.mode, options.delay_samples, onOff(options.delay_compensation),
+      options.solve_deadline_s ? fmt::format("{}", *options.solve_deadline_s) : std::string("null"),
+      yamlString(options.plant),
       onOff(options.model_damping), onOff(options.model_friction), run.duration_s,
       options.duration_s ? "" : (task ? "  # default: t_d + 1 s" : "  # default: the horizon"), options.seed,
       options.firmware, options.gains, onOff(options.sensor_noise),
@@ -275,6 +284,9 @@ Summary makeSummary(const BatOptions& options, const ResolvedBat& run, const Clo
   summary["plant"] = options.plant;
   summary["model"] = {{"belt_damping", options.model_damping}, {"coulomb_friction", options.model_friction}};
   summary["delay_samples"] = options.delay_samples;
+  summary["delay_compensation"] = options.delay_compensation;
+  summary["solve_deadline_s"] = options.solve_deadline_s ? nlohmann::ordered_json(*options.solve_deadline_s)
+                                                         : nlohmann::ordered_json(nullptr);
   summary["update_period_samples"] = run.settings.update_period_samples;
   summary["seed"] = options.seed;
   summary["sample_time_s"] = result.sample_time_s;
@@ -294,6 +306,9 @@ Summary makeSummary(const BatOptions& options, const ResolvedBat& run, const Clo
   summary["solve_time_s"] = result.solve_time_median_s;
   summary["solve_time_max_s"] = result.solve_time_max_s;
   summary["solve_time_total_s"] = result.solve_time_total_s;
+  summary["solve_time_p50_s"] = result.solve_time_p50_s;
+  summary["solve_time_p99_s"] = result.solve_time_p99_s;
+  summary["missed_periods"] = result.missed_periods;
   summary["solves"] = result.solves.size();
   summary["failed_solves"] = result.failed_solves;
   summary["policy_guard"] = policyGuardJson(result);
@@ -318,7 +333,8 @@ PngPlot makePlot(const BatOptions& options, const ResolvedBat& run, const Closed
   const std::string line1 = fmt::format("doggy bat: {} {}, plant {}, model {}{} — {}", options.mode, options.solver,
                                         options.plant, describeModel(run.settings.model),
                                         options.delay_samples > 0 && options.mode == "mpc"
-                                            ? fmt::format(", delay {} samples", options.delay_samples)
+                                            ? fmt::format(", delay {} samples ({})", options.delay_samples,
+                                                          options.delay_compensation ? "compensated" : "uncompensated")
                                             : std::string(),
                                         describeTask(run.task));
   const std::vector<double> hit_times_s =
@@ -367,10 +383,12 @@ int bat(const BatOptions& options, const ResolvedBat& run, spdlog::logger& log, 
   if (!gnuplot_messages.empty()) log.warn("bat: gnuplot: {}", distinctLines(gnuplot_messages));
   out.commit();  // a failed run's set too: summary.json's status names the failure
 
-  log.info("bat: {}; {} solves (median {:.2f} ms, max {:.2f} ms), {} failed; wrote {} (config.yaml, "
-           "trajectory.csv, solves.csv, summary.json, bat.png) in {:.2f} s",
+  log.info("bat: {}; {} solves (median {:.2f} ms, p99 {:.2f} ms, max {:.2f} ms, {} missed the {:.0f} ms period), "
+           "{} failed; wrote {} (config.yaml, trajectory.csv, solves.csv, summary.json, bat.png) in {:.2f} s",
            formatErrors(result), result.solves.size(), 1e3 * result.solve_time_median_s,
-           1e3 * result.solve_time_max_s, result.failed_solves, out.path().string(), secondsSince(started));
+           1e3 * result.solve_time_p99_s, 1e3 * result.solve_time_max_s, result.missed_periods,
+           1e3 * run.settings.update_period_samples * run.parameters.sample_time_s, result.failed_solves,
+           out.path().string(), secondsSince(started));
   return result.ok() ? kExitOk : kExitFailure;
 }
 
@@ -412,6 +430,19 @@ void addBatOptions(CLI::App* command, const std::shared_ptr<BatOptions>& options
                    "thesis' zero-delay simulation; default: 0")
       ->type_name("N")
       ->check(nonNegativeInteger());
+  addOnOffOption(*command, "--delay-compensation", options->delay_compensation,
+                 "with --delay-samples N > 0: predict the state N samples ahead with the controller's model under "
+                 "the policy running meanwhile, solve from it, and start the new policy at its step 0 N samples "
+                 "after the state was read (sil/pil: GAINS from that sample; N at most 5); off: the uncompensated "
+                 "delay; default: on");
+  command
+      ->add_option_function<double>(
+          "--solve-deadline-s", [options](const double& value) { options->solve_deadline_s = value; },
+          "mpc: the camera period (0.02 s) is a deadline: a solve longer than it is not used (the previous "
+          "shifted policy keeps running) and ipopt/nlopt get this wall-clock budget, in (0, 0.02] s; default: "
+          "none (every solve is used, as in the thesis' simulations; the misses are counted)")
+      ->type_name("SECONDS")
+      ->check(finiteNumber());
   addChoiceOption(*command, "--plant", options->plant, kPlants,
                   "simulated plant: nominal (rigid, no Coriolis, as the thesis' §5.5 plant), bearing (flexible "
                   "yaw bearing, eq. (3.20), Table 5.2), coriolis (rigid with Coriolis terms), bearing+coriolis; "

@@ -24,7 +24,8 @@
 //                   1 schedule, 2 fallback; 1 without firmware). The last row's command is issued
 //                   but not simulated (the run ends). Index 1, 2, 3 = yaw, pitch, roll.
 // - solves.csv      one row per solve: solve, sample, time_s, task (hit|wait), hit_time_s
-//                   (remaining t_d, 0 when waiting), status (solvers::toString), applied (1 if
+//                   (remaining t_d, 0 when waiting; with delay compensation counted from the
+//                   predicted sample k + d), status (solvers::toString), applied (1 if
 //                   its policy was handed on), iterations, solve_time_s, cost,
 //                   predicted_max_torque_violation_Nm, predicted_max_joint_limit_violation_rad,
 //                   guard (the policy guard's verdict: accepted or the refusal,
@@ -38,7 +39,8 @@
 //                   waiting), solver, mode ("mpc"|"open-loop"), plant
 //                   ("nominal"|"bearing"|"coriolis"|"bearing+coriolis"), model {belt_damping,
 //                   coulomb_friction} (booleans: what the controller's model contains),
-//                   delay_samples, update_period_samples, seed, sample_time_s, horizon_s,
+//                   delay_samples, delay_compensation (boolean), solve_deadline_s (null when
+//                   none), update_period_samples, seed, sample_time_s, horizon_s,
 //                   duration_s, samples (CSV rows), hit_sample (n_d, null when waiting),
 //                   achieved_position_m [3], achieved_velocity_mps [3], position_error_m [3],
 //                   velocity_error_mps [3] (achieved − desired at n_d; null when waiting or
@@ -47,7 +49,9 @@
 //                   |u| − τ_lim, 0 if never over), torque_limit_nm, min_joint_limit_margin_rad
 //                   (min over samples and joints of the distance to the nearest limit, negative
 //                   outside), solve_time_s (median per solve), solve_time_max_s,
-//                   solve_time_total_s, solves, failed_solves, policy_guard {refused_policies,
+//                   solve_time_total_s, solve_time_p50_s, solve_time_p99_s, missed_periods
+//                   (mpc solves longer than the camera period N_up·T_s; with --solve-deadline-s
+//                   their policies were not used), solves, failed_solves, policy_guard {refused_policies,
 //                   kept_policies, hold_pose_entries, samples_holding_pose,
 //                   first_policy_resolves (MPC: solves repeated for a refused first policy while
 //                   the robot waits at rest), first_refusal (null
@@ -94,6 +98,11 @@ struct BatOptions {
   std::string solver = "tloc";
   std::string mode = "mpc";           ///< "mpc" (Pseudo Code 1) or "open-loop" (Pseudo Code 2)
   int delay_samples = 0;              ///< computation delay in samples (mpc)
+  /// Predict the state over the delay and solve from it (ClosedLoopSettings::delay_compensation);
+  /// on by default, no effect with --delay-samples 0.
+  bool delay_compensation = true;
+  /// mpc: the camera-period deadline (ClosedLoopSettings::solve_deadline_s); empty: none.
+  std::optional<double> solve_deadline_s;
   std::string plant = "nominal";      ///< nominal, bearing, coriolis, bearing+coriolis
   bool model_damping = true;          ///< belt damping d_s in the controller's model
   bool model_friction = true;         ///< Coulomb friction μ_fm in the controller's model

@@ -244,6 +244,8 @@ struct SolverStats {
   bool repeats_identical = true;
   int refused_policies = 0;   // by the policy guard, over the plant runs
   int hold_pose_entries = 0;
+  std::vector<double> closed_loop_solve_times_s;  // every solve of the plant runs
+  int missed_periods = 0;
 
   double successRate() const { return tasks > 0 ? static_cast<double>(successes) / tasks : kNan; }
   double finitePolicyRate() const { return tasks > 0 ? static_cast<double>(finite_policies) / tasks : kNan; }
@@ -266,6 +268,9 @@ std::vector<SolverStats> solverStats(const ResolvedBench& run, const std::vector
       st.repeats_identical = st.repeats_identical && row.repeats_identical;
       st.refused_policies += row.closed_loop_refused_policies;
       st.hold_pose_entries += row.closed_loop_hold_pose_entries;
+      st.closed_loop_solve_times_s.insert(st.closed_loop_solve_times_s.end(), row.closed_loop_solve_times_s.begin(),
+                                          row.closed_loop_solve_times_s.end());
+      st.missed_periods += row.closed_loop_missed_periods;
       if (std::isfinite(row.solve_time_s)) st.solve_times_s.push_back(row.solve_time_s);
       if (row.success && std::isfinite(row.position_error_m)) st.position_errors_m.push_back(row.position_error_m);
       if (row.success && std::isfinite(row.velocity_error_mps)) {
@@ -316,7 +321,10 @@ void writeResults(const OutputDirectory& out, const std::vector<std::vector<Benc
                        "closed_loop_solves",
                        "closed_loop_failed_solves",
                        "closed_loop_refused_policies",
-                       "closed_loop_hold_pose_entries"});
+                       "closed_loop_hold_pose_entries",
+                       "closed_loop_solve_time_p50_s",
+                       "closed_loop_solve_time_p99_s",
+                       "closed_loop_missed_periods"});
   for (const std::vector<BenchRow>& task_rows : rows) {
     for (const BenchRow& r : task_rows) {
       csv.addText(r.task).addText(r.solver).addText(r.status).add(std::int64_t{r.success});
@@ -327,6 +335,8 @@ void writeResults(const OutputDirectory& out, const std::vector<std::vector<Benc
       csv.add(r.position_error_m).add(r.velocity_error_mps).add(std::int64_t{r.policy_finite});
       csv.add(std::int64_t{r.closed_loop_solves}).add(std::int64_t{r.closed_loop_failed_solves});
       csv.add(std::int64_t{r.closed_loop_refused_policies}).add(std::int64_t{r.closed_loop_hold_pose_entries});
+      csv.add(r.closed_loop_solve_time_p50_s).add(r.closed_loop_solve_time_p99_s);
+      csv.add(std::int64_t{r.closed_loop_missed_periods});
       csv.endRow();
     }
   }
@@ -397,6 +407,15 @@ std::string summaryMarkdown(const BenchOptions& options, const ResolvedBench& ru
                       figure(maxOrNan(st.predicted_joint_violation_rad), "{:.3g}"), st.refused_policies,
                       st.hold_pose_entries, st.repeats_identical ? "yes" : "no");
   }
+  if (options.mode == "mpc") {
+    md += "\n| solver | closed-loop solves | solve time p50 / p99 (ms) | missed the 20 ms period |\n|---|---|---|---|\n";
+    for (std::size_t s = 0; s < run.solvers.size(); ++s) {
+      const SolverStats& st = stats[s];
+      md += fmt::format("| {} | {} | {} / {} | {} |\n", run.solvers[s], st.closed_loop_solve_times_s.size(),
+                        figure(1e3 * percentile(st.closed_loop_solve_times_s, 0.5), "{:.3g}"),
+                        figure(1e3 * percentile(st.closed_loop_solve_times_s, 0.99), "{:.3g}"), st.missed_periods);
+    }
+  }
   std::string failures;
   for (const std::vector<BenchRow>& task_rows : rows) {
     for (const BenchRow& r : task_rows) {
@@ -459,6 +478,9 @@ Summary makeSummary(const BenchOptions& options, const ResolvedBench& run, const
     j["repeats_identical"] = st.repeats_identical;
     j["refused_policies"] = st.refused_policies;
     j["hold_pose_entries"] = st.hold_pose_entries;
+    j["closed_loop_solve_time_p50_s"] = numberOrNull(percentile(st.closed_loop_solve_times_s, 0.5));
+    j["closed_loop_solve_time_p99_s"] = numberOrNull(percentile(st.closed_loop_solve_times_s, 0.99));
+    j["missed_periods"] = st.missed_periods;
     per_solver[run.solvers[s]] = std::move(j);
   }
   summary["solvers"] = std::move(per_solver);

@@ -37,14 +37,18 @@
 //                 policy_finite (0/1: the first solve handed on a policy whose entries are all
 //                 finite), closed_loop_solves, closed_loop_failed_solves,
 //                 closed_loop_refused_policies, closed_loop_hold_pose_entries (the policy guard's
-//                 refusals, and how often the loop held the pose instead). Numbers the run did not
+//                 refusals, and how often the loop held the pose instead),
+//                 closed_loop_solve_time_p50_s, closed_loop_solve_time_p99_s (the plant run's
+//                 solves, wall clock), closed_loop_missed_periods (mpc: its solves longer than
+//                 the 20 ms camera period). Numbers the run did not
 //                 produce (no plant run, or it stopped before t_d) are "nan".
 // - summary.md    the settings and one row per solver: success rate, finite-policy rate, |Δp|
 //                 and |Δv| percentiles (50/90/max over the successful runs), solve-time
 //                 percentiles (50/90/max over all tasks) and the time ratio against tloc (the
 //                 median over tasks of solve time ÷ tloc's solve time on the same task, when
 //                 tloc is among the solvers); then the statuses, the limit figures, the
-//                 policy guard's refusals and holds, and the failed runs.
+//                 policy guard's refusals and holds; in mpc the closed-loop solve times (p50/p99)
+//                 and missed periods; and the failed runs.
 // - summary.json  keys, in this order: command ("bench"), doggy_version, status ("ok" or
 //                 "failure"), message ("" when ok), mode, plant, firmware ("ideal" or "sil"), repeats, task_source, tasks
 //                 (count), solver_names [in order], solvers {<name>: {tasks, successes,
@@ -56,7 +60,9 @@
 //                 over the runs), max_predicted_torque_violation_nm,
 //                 max_predicted_joint_limit_violation_rad, time_ratio_to_tloc (null without
 //                 tloc), repeats_identical, refused_policies, hold_pose_entries (the policy
-//                 guard's, summed over the plant runs)}}, failures [{task, solver, status, plant_status,
+//                 guard's, summed over the plant runs), closed_loop_solve_time_p50_s,
+//                 closed_loop_solve_time_p99_s (over every solve of the plant runs),
+//                 missed_periods (mpc: solves longer than the camera period, summed)}}, failures [{task, solver, status, plant_status,
 //                 message}], skipped_rows [one line per task row skipped by --on-bad-row skip], jobs, wall_time_s. Figures without data (no successful run) are null.
 // - tasks.csv     the task set that was run (problems/task_set.hpp format).
 // - errors.png    the distribution (empirical CDF) of |Δp| (mm) and |Δv| (m/s) at t_d per

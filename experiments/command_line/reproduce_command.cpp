@@ -18,6 +18,7 @@
 #include "command_support.hpp"
 #include "doggy/ball/ball_parameters.hpp"
 #include "open_campus.hpp"
+#include "reproduce_delay.hpp"
 #include "reproduce_open_campus.hpp"
 #include "doggy/calibration/calibration.hpp"
 #include "doggy/problems/batting_problem.hpp"
@@ -91,9 +92,13 @@ ClosedLoopSettings mpcSettings(bool damping, bool friction, bool bearing) {
   return settings;
 }
 
+/// The task of Tables 5.1 and 5.2 (and of doggy reproduce delay).
+problems::HitTask diagonalTask() {
+  return makeTask(0.6, Eigen::Vector3d(0.0, 0.0, 2.0233), Eigen::Vector3d(1.7629, 1.7629, 0.0));
+}
+
 Table makeTable(const std::string& name) {
-  const problems::HitTask diagonal =
-      makeTask(0.6, Eigen::Vector3d(0.0, 0.0, 2.0233), Eigen::Vector3d(1.7629, 1.7629, 0.0));
+  const problems::HitTask diagonal = diagonalTask();
   if (name == "table-5.1") {
     return Table{name,
                  "Table 5.1: controller model without/with belt damping and Coulomb friction",
@@ -1208,6 +1213,7 @@ std::string thesisSection(const std::string& name) {
   if (name == "calibration") return "ch. 4, Fig. 4.2/4.3, 4.5/4.6";
   if (name == "random-goals") return "§5.5.1, Fig. 5.4";
   if (name == "open-campus") return "§6.1";
+  if (name == "delay") return "ch. 7 (future work), Table 5.1's task";
   return makeTable(name).section + ", Table " + name.substr(std::string_view("table-").size());
 }
 
@@ -1217,6 +1223,11 @@ bool reproduceOne(const ReproduceOptions& options, const ResolvedReproduce& run,
     return reproduceOpenCampus({run.parameters, run.config, ball::defaultBallFile(), options.seed,
                                 options.throws.value_or(kOpenCampusThrows), name},
                                out_dir, log);
+  }
+  if (name == "delay") {
+    // Table 5.1's last row, the full controller model: the delay and its compensation vary.
+    return reproduceDelay(run.parameters, run.config, diagonalTask(), mpcSettings(true, true, false), options.seed,
+                          configYaml(options, run, name, out_dir), out_dir, log);
   }
   if (name == "random-goals" && !run.seeds.empty()) return reproduceRandomGoalSeeds(options, run, out_dir, log);
   if (name == "random-goals") return reproduceRandomGoals(options, run, out_dir, log);
@@ -1274,7 +1285,7 @@ int reproduce(const ReproduceOptions& options, const ResolvedReproduce& run, spd
 
 const std::vector<std::string>& reproduceNames() {
   static const std::vector<std::string> names = {"table-5.1",   "table-5.2",   "table-5.3", "random-goals",
-                                                 "calibration", "open-campus", "all"};
+                                                 "calibration", "open-campus", "delay", "all"};
   return names;
 }
 
@@ -1292,7 +1303,8 @@ Subcommand addReproduceCommand(CLI::App& parent) {
   CLI::App* command = parent.add_subcommand(
       "reproduce",
       "Regenerate a thesis result (table-5.1, table-5.2, table-5.3, random-goals of §5.5; calibration: the "
-      "calibration and estimator figures of ch. 4; open-campus: the ball game of §6.1; or all of them) into --out: "
+      "calibration and estimator figures of ch. 4; open-campus: the ball game of §6.1; delay: the delay "
+      "compensation of ch. 7's future work; or all of them) into --out: "
       "report.md (our figures beside the thesis'), summary.json, config.yaml, CSVs and plots.");
   auto options = std::make_shared<ReproduceOptions>();
   addCommonOptions(*command, options->common, kReproduceDefaultOutRoot / "<name>");
@@ -1301,7 +1313,8 @@ Subcommand addReproduceCommand(CLI::App& parent) {
                       "table-5.1, table-5.2, table-5.3, random-goals, calibration (thesis ch. 4: a simulated "
                       "calibration log of the bearing plant identified from a guess 20 % off, its prediction "
                       "and the firmware's Kalman filter over it; 31 s on the 2-core machine), open-campus (the ball game "
-                      "of §6.1: the audience all round, throws from 3-10 m, leaves in view; --throws) or all (each "
+                      "of §6.1: the audience all round, throws from 3-10 m, leaves in view; --throws), delay (Table 5.1's "
+                      "task with a delay of 0-5 samples, without and with delay compensation, ch. 7) or all (each "
                       "into a subfolder with an index report.md)")
       ->required()
       ->type_name("NAME");

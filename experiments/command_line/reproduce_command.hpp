@@ -38,7 +38,10 @@
 //   open-campus   §6.1: the ball game (experiments/ball_game, open_campus.hpp) with the audience
 //                 all round the robot, throws from 3–10 m and the clutter scene; --throws (default
 //                 200); files and keys in reproduce_open_campus.hpp.
-//   all           the six into subfolders of --out, and an index report.md linking each, with
+//   delay         ch. 7's future work: the task of Table 5.1 in MPC with a computation and
+//                 transfer delay of 0–5 samples, without and with delay compensation; files and
+//                 keys in reproduce_delay.hpp.
+//   all           the seven into subfolders of --out, and an index report.md linking each, with
 //                 its wall time and the total.
 //
 // Files: report.md (our figures beside the thesis' figures), summary.json, config.yaml (options,

@@ -199,7 +199,7 @@ TEST_F(DoggyBat, HelpDocumentsEveryOptionWithUnitsAndDefaults) {
   EXPECT_EQ(result.status, 0);
   for (const char* text :
        {"--params", "--out", "--config", "--t-d", "--p-d", "--v-d", "--wait", "--solver", "--mode",
-        "--delay-samples", "--plant", "--model-damping", "--model-friction", "--duration", "--seed",
+        "--delay-samples", "--delay-compensation", "--solve-deadline-s", "--plant", "--model-damping", "--model-friction", "--duration", "--seed",
         "default: doggy-out/bat", "default: 0.6", "default: 0,0,2.0233", "default: 1.7629,1.7629,0",
         "default: tloc", "default: mpc", "default: nominal", "default: on", "in s", "in m", "in m/s",
         "trajectory.csv", "solves.csv", "summary.json", "bat.png", "Exit status"}) {
@@ -253,6 +253,12 @@ TEST_F(DoggyBat, BadConfigParametersAndOptionsAreUsageErrors) {
   expectUsageError({"--gains", "flash"}, "--gains");
   expectUsageError({"--mode", "open-loop", "--gains", "compiled-in"}, "use --firmware sil or doggy pil");
   expectUsageError({"--firmware", "sil", "--gains", "compiled-in"}, "use --mode open-loop");
+  expectUsageError({"--delay-compensation", "maybe"}, "--delay-compensation");
+  expectUsageError({"--delay-samples", "-2", "--delay-compensation", "on"}, "--delay-samples");
+  expectUsageError({"--solve-deadline-s", "0.05"}, "the solve deadline must be in (0, 0.02] s");
+  expectUsageError({"--solve-deadline-s", "soon"}, "--solve-deadline-s");
+  expectUsageError({"--mode", "open-loop", "--solve-deadline-s", "0.01"}, "--solve-deadline-s: only with --mode mpc");
+  expectUsageError({"--firmware", "sil", "--delay-samples", "6"}, "a compensated delay must be at most");
 }
 
 TEST_F(DoggyBat, ASolverFailureWritesTheOutputsAndExitsWithOne) {

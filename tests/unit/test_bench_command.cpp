@@ -55,7 +55,10 @@ const std::vector<std::string> kResultColumns = {"task",
                                                  "closed_loop_solves",
                                                  "closed_loop_failed_solves",
                                                  "closed_loop_refused_policies",
-                                                 "closed_loop_hold_pose_entries"};
+                                                 "closed_loop_hold_pose_entries",
+                                                 "closed_loop_solve_time_p50_s",
+                                                 "closed_loop_solve_time_p99_s",
+                                                 "closed_loop_missed_periods"};
 
 /// results.csv as rows of column name → field.
 std::vector<std::map<std::string, std::string>> readResults(const fs::path& file) {

@@ -257,8 +257,8 @@ TEST_F(DoggyReproduce, AllLinksEveryPartAndStatesTheTotalWallTime) {
   ASSERT_EQ(result.status, 0) << result.err;
   const std::string index = readFile(out / "report.md");
   const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
-  ASSERT_EQ(summary["parts"].size(), 6u);
-  for (const char* part : {"table-5.1", "table-5.2", "table-5.3", "random-goals", "calibration", "open-campus"}) {
+  ASSERT_EQ(summary["parts"].size(), 7u);
+  for (const char* part : {"table-5.1", "table-5.2", "table-5.3", "random-goals", "calibration", "open-campus", "delay"}) {
     EXPECT_NE(index.find(fmt::format("[{0}]({0}/report.md)", part)), std::string::npos) << part;
     EXPECT_TRUE(fs::is_regular_file(out / part / "report.md")) << part;
     EXPECT_TRUE(fs::is_regular_file(out / part / "summary.json")) << part;
@@ -336,7 +336,7 @@ TEST_F(DoggyReproduce, AnUnknownNameListsTheNames) {
   const CliResult result = runCli({"reproduce", "table-9.9", "--out", out.string()});
   EXPECT_EQ(result.status, doggy::experiments::kExitUsage);
   EXPECT_EQ(countLines(result.err), 1u) << result.err;
-  for (const char* name : {"table-5.1", "table-5.2", "table-5.3", "random-goals", "calibration", "open-campus", "all"}) {
+  for (const char* name : {"table-5.1", "table-5.2", "table-5.3", "random-goals", "calibration", "open-campus", "delay", "all"}) {
     EXPECT_NE(result.err.find(name), std::string::npos) << result.err;
   }
   EXPECT_FALSE(fs::exists(out));
