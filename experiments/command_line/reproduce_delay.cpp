@@ -106,12 +106,12 @@ bool targetMet(const std::vector<DelayRow>& rows, const DelayTarget& target) {
 std::string delayCsv(const std::vector<DelayRow>& rows, double sample_time_s) {
   std::string csv =
       "delay_samples,delay_s,compensation,status,position_error_m,velocity_error_mps,ratio_to_zero_delay,solves,"
-      "missed_periods,solve_time_p50_s,solve_time_p99_s\n";
+      "missed_periods,solve_time_p50_s,solve_time_p99_s,max_prediction_error_rad,max_prediction_error_rad_per_s\n";
   for (const DelayRow& r : rows) {
-    csv += fmt::format("{},{:.9g},{},{},{:.9g},{:.9g},{:.9g},{},{},{:.9g},{:.9g}\n", r.delay_samples,
+    csv += fmt::format("{},{:.9g},{},{},{:.9g},{:.9g},{:.9g},{},{},{:.9g},{:.9g},{:.9g},{:.9g}\n", r.delay_samples,
                        r.delay_samples * sample_time_s, onOff(r.compensation), r.status, r.position_error_m,
                        r.velocity_error_mps, r.ratio_to_zero_delay, r.solves, r.missed_periods, r.solve_time_p50_s,
-                       r.solve_time_p99_s);
+                       r.solve_time_p99_s, r.max_prediction_error_rad, r.max_prediction_error_rad_per_s);
   }
   return csv;
 }
@@ -131,15 +131,16 @@ std::string delayReport(const std::vector<DelayRow>& rows, const problems::HitTa
       "previous shifted policy runs N samples longer and the new one takes over at its step N (the thesis' "
       "simulations had N = 0). On: the PC predicts the state N samples ahead with its model under the policy "
       "running meanwhile and solves from the prediction (thesis ch. 7). Figures from `doggy reproduce delay`.\n\n"
-      "| N | delay / ms | |Δp| off / mm | |Δp| on / mm | on ÷ N=0 | |Δv| off / m s⁻¹ | |Δv| on / m s⁻¹ |\n"
-      "|---|---|---|---|---|---|---|\n",
+      "| N | delay / ms | \\|Δp\\| off / mm | \\|Δp\\| on / mm | on ÷ N=0 | \\|Δv\\| off / m s⁻¹ | \\|Δv\\| on / m s⁻¹ "
+      "| prediction error of q̇ (on) / rad s⁻¹ |\n|---|---|---|---|---|---|---|---|\n",
       describeTask(problems::Task(task)));
   for (int n = 0; n <= kMaxReproducedDelaySamples; ++n) {
     const DelayRow& off = rowOf(rows, n, false);
     const DelayRow& on = rowOf(rows, n, true);
-    text += fmt::format("| {} | {:.0f} | {:.2f} | {:.2f} | {:.2f} | {:.3f} | {:.3f} |\n", n, 1e3 * sample_time_s * n,
-                        1e3 * off.position_error_m, 1e3 * on.position_error_m, on.ratio_to_zero_delay,
-                        off.velocity_error_mps, on.velocity_error_mps);
+    text += fmt::format("| {} | {:.0f} | {:.3f} | {:.3f} | {:.2f} | {:.4f} | {:.4f} | {:.2g} |\n", n,
+                        1e3 * sample_time_s * n, 1e3 * off.position_error_m, 1e3 * on.position_error_m,
+                        on.ratio_to_zero_delay, off.velocity_error_mps, on.velocity_error_mps,
+                        on.max_prediction_error_rad_per_s);
   }
   text += "\nTargets (with compensation, |Δp| against N = 0):\n\n";
   for (const DelayTarget& target : kDelayTargets) text += targetLine(rows, target, sample_time_s);
@@ -147,8 +148,12 @@ std::string delayReport(const std::vector<DelayRow>& rows, const problems::HitTa
   return text;
 }
 
+/// "N2-on": the delay and the setting, for a figure's path into summary.json.
+std::string rowId(const DelayRow& r) { return fmt::format("N{}-{}", r.delay_samples, onOff(r.compensation)); }
+
 nlohmann::ordered_json rowJson(const DelayRow& r) {
   nlohmann::ordered_json entry;
+  entry["id"] = rowId(r);
   entry["delay_samples"] = r.delay_samples;
   entry["compensation"] = r.compensation;
   entry["status"] = r.status;
@@ -159,6 +164,8 @@ nlohmann::ordered_json rowJson(const DelayRow& r) {
   entry["missed_periods"] = r.missed_periods;
   entry["solve_time_p50_s"] = r.solve_time_p50_s;
   entry["solve_time_p99_s"] = r.solve_time_p99_s;
+  entry["max_prediction_error_rad"] = r.max_prediction_error_rad;
+  entry["max_prediction_error_rad_per_s"] = r.max_prediction_error_rad_per_s;
   return entry;
 }
 

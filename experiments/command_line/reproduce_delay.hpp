@@ -5,8 +5,10 @@
 // compensation (ClosedLoopSettings::delay_compensation). Files: delay.csv (one row per run:
 // delay_samples, delay_s, compensation on|off, status, position_error_m (|Δp|),
 // velocity_error_mps (|Δv|), the ratio of |Δp| to the zero-delay run's, solves, missed_periods,
-// solve_time_p50_s, solve_time_p99_s), summary.json (command, name, doggy_version, status, seed,
-// rows [the same fields], targets {two_samples, five_samples: {bound, ratio, met}}, wall_time_s),
+// solve_time_p50_s, solve_time_p99_s, max_prediction_error_rad and _rad_per_s: the largest error
+// of the predicted joint positions and rates against the state read at k + d), summary.json
+// (command, name, doggy_version, status, seed, rows [id "N<d>-on|off" and the same fields],
+// targets [{delay_samples, max_ratio, ratio, met}], wall_time_s),
 // report.md (the table and the targets) and delay.png (|Δp| against N, one line per setting;
 // with its .dat and .gp).
 
