@@ -9,7 +9,9 @@
 //              time; once t ≥ t_d the task is "wait") and solves it; the new policy runs from
 //              the sample whose state was read (zero computation delay, as the thesis'
 //              simulations), or — with a computation delay of d samples — the previous shifted
-//              policy runs d samples longer and the new one takes over at its index d;
+//              policy runs d samples longer and the new one takes over at its index d; with delay
+//              compensation (thesis ch. 7) the solve starts from the state predicted for k + d
+//              (delay_prediction.hpp) and the new policy takes over there at its index 0;
 //   kOpenLoop  Pseudo Code 2: one solve at t = 0 from the initial state, and that policy runs
 //              for the whole duration without recomputation.
 //

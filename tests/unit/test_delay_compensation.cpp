@@ -1,7 +1,8 @@
 // Delay compensation in the MPC loop (experiments/closed_loop/delay_prediction.hpp, thesis ch. 7):
 // the prediction against the model rolled by hand, compensation's bookkeeping (the new policy's
-// step 0 active at k + d, t_d counted from k + d), that a run without it is the uncompensated run
-// bit for bit, that it brings the hit error with 8 ms of delay back near the zero-delay run's on
+// step 0 active at k + d, t_d counted from k + d), the loop's prediction against the CVODE plant's
+// state at k + d, that it changes nothing bit for bit without a delay and that off keeps the
+// uncompensated hand-over, that it brings the hit error with 8 ms of delay back near the zero-delay run's on
 // the thesis task of Table 5.1, and that software in the loop gets GAINS from sample k + d.
 //
 // The runs use the shipped batting config with a 0.8 s horizon and end 0.1 s after t_d, as
@@ -10,6 +11,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <algorithm>
 #include <cstdio>
 #include <map>
 #include <memory>
@@ -113,7 +115,7 @@ TEST(DelayCompensation, WithoutADelayItChangesNothing) {
   }
 }
 
-TEST(DelayCompensation, OffIsTheUncompensatedDelayBitForBit) {
+TEST(DelayCompensation, OffKeepsTheUncompensatedHandOver) {
   // The library's default is off: the settings without the flag are the old settings.
   ClosedLoopSettings old_settings;
   old_settings.duration_s = kHitTime_s + 0.1;
@@ -144,6 +146,25 @@ TEST(DelayCompensation, TheNewPolicyStartsAtItsFirstStepDSamplesLater) {
   EXPECT_EQ(second.predicted_samples, 2);
   ASSERT_TRUE(second.hit_task);
   EXPECT_NEAR(second.hit_time_s, kHitTime_s - 7 * 0.004, 1e-12);
+}
+
+TEST(DelayCompensation, ThePredictionAgreesWithThePlantDSamplesLater) {
+  // Two methods: the RK4 model with the pwm held (the prediction) and the CVODE plant (the run).
+  const ClosedLoopResult& on = cachedRun(2, true);
+  double worst_rate_error = 0.0;
+  double largest_rate_change = 0.0;
+  for (const auto& solve : on.solves) {
+    const auto at = static_cast<std::size_t>(solve.sample + solve.predicted_samples);
+    if (at >= on.samples.size()) continue;
+    const State& read = on.samples[static_cast<std::size_t>(solve.sample)].controller_state;
+    const State& later = on.samples[at].controller_state;
+    const auto rates = [](const State& x) { return x.segment<3>(doggy::robot::RigidModel::kQd); };
+    worst_rate_error = std::max(worst_rate_error, (rates(solve.start_state) - rates(later)).cwiseAbs().maxCoeff());
+    largest_rate_change = std::max(largest_rate_change, (rates(later) - rates(read)).cwiseAbs().maxCoeff());
+  }
+  // Measured 5e-5 rad/s, while the joints' rates change by up to rad/s over the same 8 ms.
+  EXPECT_LT(worst_rate_error, 5e-4);
+  EXPECT_GT(largest_rate_change, 100.0 * worst_rate_error);
 }
 
 TEST(DelayCompensation, BringsTheDelayedHitBackNearTheZeroDelayOne) {
