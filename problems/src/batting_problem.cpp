@@ -202,6 +202,14 @@ void checkConfig(const BattingConfig& config) {
           "terminal_scale must be non-negative and finite");
   require(config.task_tolerances.sphere_distance_m >= 0.0 && config.task_tolerances.radial_velocity_mps >= 0.0,
           "task tolerances must be non-negative");
+  // Every cost term is then non-negative, which TLOC's line search relies on (a rollout whose
+  // partial cost already exceeds the bound is rejected without finishing it).
+  const BattingWeights& w = config.weights;
+  for (const double weight : {w.hit_position_per_m2, w.hit_velocity_s2_per_m2, w.return_position_per_rad2,
+                              w.return_velocity_s2_per_rad2, w.torque_per_Nm2, w.vibration_s2_per_rad2,
+                              w.joint_barrier_weight, w.torque_barrier_weight, w.command_damping_per_Nm2}) {
+    require(std::isfinite(weight) && weight >= 0.0, "the cost weights must be non-negative and finite");
+  }
 }
 
 int stepsOf(double duration_s, double sample_time_s) {

@@ -35,7 +35,7 @@ void TlocSolver::doSetup(const problems::BattingProblem& problem) {
   data_ = problem.makeData();
 }
 
-double TlocSolver::rollout(const State& x0, double step) {
+double TlocSolver::rollout(const State& x0, double step, double reject_above) {
   const auto& f = problem().dynamics();
   candidate_states_[0] = x0;
   double cost = 0.0;
@@ -47,6 +47,9 @@ double TlocSolver::rollout(const State& x0, double step) {
     const Input u = inputs_[n] + step * (on_prediction - inputs_[n]) + k.leftCols<kX>() * (x - states_[n]);
     candidate_inputs_[n] = u;
     cost += problem().stageCost(static_cast<int>(n), x, u, data_, costSelection());
+    // Every cost term is non-negative (squares and even barriers with non-negative weights), so
+    // the sum only grows: once past the bound the candidate is rejected whatever follows.
+    if (cost > reject_above) return cost;
     candidate_states_[n + 1] = f.step(x, u);
     if (!candidate_states_[n + 1].allFinite()) return std::numeric_limits<double>::quiet_NaN();
   }
@@ -143,7 +146,7 @@ TlocSolver::StepOutcome TlocSolver::step(const State& x0, Iteration& state, Solv
   if (!thesis) {
     while (!(new_cost < state.cost) && step_length > settings_.min_step) {
       step_length *= 0.5;
-      new_cost = rollout(x0, step_length);
+      new_cost = rollout(x0, step_length, state.cost);
     }
   }
   if (thesis && settings_.damp_divergence) {
@@ -200,7 +203,7 @@ bool TlocSolver::dampDivergingStep(const State& x0, double current_cost, double&
   // Halve α as kImproved's line search does, from the full step that diverged.
   while (!(new_cost <= current_cost) && step_length > settings_.min_step) {
     step_length *= 0.5;
-    new_cost = rollout(x0, step_length);
+    new_cost = rollout(x0, step_length, current_cost);
   }
   return new_cost <= current_cost;  // false for NaN too
 }

@@ -29,6 +29,8 @@
 //              step) accepted on sufficient cost decrease, and a convergence test on the relative
 //              cost decrease. Status kConverged or kMaxIterations.
 
+#include <limits>
+
 #include "doggy/solvers/solver.hpp"
 #include "doggy/solvers/tvlqr.hpp"
 
@@ -68,8 +70,11 @@ class TlocSolver final : public Solver {
   /// Rolls out u_n = u_p,n + α (K̄_n x̄_p,n − u_p,n) + K_n (x_n − x_p,n) from x0 into the
   /// candidate buffers; α = 1 is u_n = K̄_n x̄_n. Returns the cost, or NaN if non-finite. (The
   /// line search's law about the prediction, with the cost summed on the way: not the policy
-  /// rollout of rollout.hpp.)
-  double rollout(const State& x0, double step);
+  /// rollout of rollout.hpp.) A candidate whose cost so far exceeds `reject_above` is rejected
+  /// whatever its rest: the rollout stops there and returns that partial cost (finite, above
+  /// the bound; the candidate buffers are then incomplete, which no caller reads).
+  double rollout(const State& x0, double step,
+                 double reject_above = std::numeric_limits<double>::infinity());
 
   // One iteration of doSolve: steps 2–4 and the step onto the new prediction (with the line
   // search in the improved mode).
