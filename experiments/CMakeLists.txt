@@ -98,7 +98,8 @@ doggy_add_stage(sound_reaction
 doggy_add_stage(command_line
   SOURCES command_line/cli.cpp command_line/command_support.cpp command_line/common_options.cpp
           command_line/task_options.cpp command_line/pwm_input.cpp command_line/logging.cpp
-          command_line/bat_command.cpp command_line/bench_command.cpp command_line/calibrate_command.cpp
+          command_line/bat_command.cpp command_line/bench_command.cpp command_line/bench_scaling.cpp
+          command_line/calibrate_command.cpp
           command_line/deploy_command.cpp command_line/export_command.cpp command_line/reproduce_command.cpp
           command_line/simulate_command.cpp command_line/sweep_command.cpp command_line/sweep_report_command.cpp
           command_line/tasks_command.cpp command_line/throw_task_command.cpp command_line/tune_command.cpp

@@ -63,6 +63,7 @@ doggy_add_test(test_closed_loop SOURCES unit/test_closed_loop.cpp LIBS doggy::cl
 doggy_add_test(test_evaluation_pool SOURCES unit/test_evaluation_pool.cpp LIBS doggy::closed_loop LABELS sanitize)
 doggy_add_test(test_bat_command SOURCES unit/test_bat_command.cpp LIBS doggy::experiments yaml-cpp)
 doggy_add_test(test_bench_command SOURCES unit/test_bench_command.cpp LIBS doggy::experiments yaml-cpp)
+doggy_add_test(test_bench_scaling SOURCES unit/test_bench_scaling.cpp LIBS doggy::experiments)
 doggy_add_test(test_reproduce SOURCES unit/test_reproduce.cpp LIBS doggy::experiments)
 # Deploy plays a policy against a firmware on its own 4 ms clock (a thread, a pseudo-terminal).
 doggy_add_test(test_export_deploy SOURCES unit/test_export_deploy.cpp LIBS doggy::experiments util SERIAL)

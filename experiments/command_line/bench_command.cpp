@@ -16,6 +16,7 @@
 #include <spdlog/spdlog.h>
 
 #include "bench_run.hpp"
+#include "bench_scaling.hpp"
 #include "closed_loop.hpp"
 #include "command_support.hpp"
 #include "csv_writer.hpp"
@@ -922,6 +923,8 @@ Subcommand addBenchCommand(CLI::App& parent) {
       ->type_name("LIST");
   addBenchTaskOptions(command, options);
   addBenchRunOptions(command, options);
+  auto scaling = std::make_shared<BenchScalingOptions>();
+  addBenchScalingOptions(*command, *scaling);
   command->footer(
       "Outputs in --out: results.csv (one row per task and solver: status, success, plant status, "
       "iterations, solve time, cost, predicted and plant limit violations, |dp| and |dv| at t_d, policy "
@@ -936,7 +939,9 @@ Subcommand addBenchCommand(CLI::App& parent) {
       "an --out that cannot be written (checked before any run), or gnuplot missing (nothing is written, the "
       "output folder is not created).");
 
-  return Subcommand{command, [options](const CommandStreams& streams) { return runBench(*options, streams); }};
+  return Subcommand{command, [options, scaling](const CommandStreams& streams) {
+                      return scaling->enabled ? runBenchScaling(*options, *scaling, streams) : runBench(*options, streams);
+                    }};
 }
 
 }  // namespace doggy::experiments
