@@ -70,6 +70,11 @@ rerender() {
 keep "$work/bench/errors.png" bench-errors.png
 rerender "$work/bench" trajectories.gp 1300,730 0.85 bench-trajectories.png
 
+# --- the solvers' cost against the horizon: doggy bench --scaling (docs/performance.md) ---------
+# One solve per point instead of three (about 25 s instead of a minute; the same iterations).
+"$DOGGY" bench --scaling --repeats 1 --out "$work/bench-scaling"
+rerender "$work/bench-scaling" scaling.gp 1000,680 0.85 bench-scaling.png
+
 # --- a controller in the plant and the firmware: doggy bat --firmware sil (README) --------------
 "$DOGGY" bat --firmware sil --plant bearing --sensor-noise on --out "$work/bat-sil"
 rerender "$work/bat-sil" bat.gp 1300,900 0.85 bat-sil.png

@@ -374,12 +374,15 @@ void writeScalingPlot(const OutputDirectory& out, const ResolvedScaling& run,
       "set xlabel \"horizon N (steps)\"\n"
       "set ylabel \"median CPU time of a solve (s)\"\n"
       "set xrange [{}:{}]\n"
+      "set xtics ({})\n"
+      "set format y \"%g\"\n"
       "plot for [s = 1:{}] data_file using 1:(column(s + 1)) with linespoints lw 2 pt 7 title solver_label[s]\n",
       run.parameters.sample_time_s, run.solvers.size(), labels,
       gnuplotString(fmt::format("doggy bench --scaling: the Table 5.1 task family (t_d at {:.0f} % of the horizon), "
                                 "from rest, median of {}",
                                 100.0 * run.hit_time_fraction, run.repeats)),
-      0.8 * run.horizon_steps.front(), 1.25 * run.horizon_steps.back(), run.solvers.size());
+      0.8 * run.horizon_steps.front(), 1.25 * run.horizon_steps.back(), joinedSteps(run.horizon_steps),
+      run.solvers.size());
   const std::string messages = renderPlot(out, plot, data);
   if (!messages.empty()) log.warn("bench --scaling: gnuplot: {}", distinctLines(messages));
 }
@@ -500,7 +503,7 @@ void addBenchScalingOptions(CLI::App& command, BenchScalingOptions& scaling) {
   CLI::Option* flag = command.add_flag(
       "--scaling", scaling.enabled,
       "instead of a task-set benchmark: how each solver's solve time grows with the horizon N (every registered "
-      "solver unless --solvers names some; --repeats solves from rest per N; the Table 5.1 task with t_d at the "
+      "solver unless --solvers names some; --repeats solves, at most 25, from rest per N; the Table 5.1 task with t_d at the "
       "fraction of the horizon it has in --config, 60 % in the shipped one); writes scaling.csv, summary.json (the fitted exponent per solver), scaling.png (log-log) "
       "and config.yaml into --out (default: doggy-out/bench-scaling); see "
       "experiments/command_line/bench_scaling.hpp");

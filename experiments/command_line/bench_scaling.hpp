@@ -1,5 +1,5 @@
 #pragma once
-// `doggy bench --scaling`: how each solver's solve time grows with the horizon N (issue 19).
+// `doggy bench --scaling`: how each solver's solve time grows with the horizon N.
 //
 // Per solver (--solvers; default every registered one, solvers::registeredSolverNames) and per
 // horizon N of --horizons (steps of the sample time T_s = 4 ms), ascending:
