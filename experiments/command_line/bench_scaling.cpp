@@ -189,6 +189,11 @@ ResolvedScaling resolveScaling(const BenchOptions& options, const BenchScalingOp
   run.config_file = options.config_file.empty() ? problems::defaultBattingConfigFile() : options.config_file;
   run.config = problems::loadBattingConfig(run.config_file);
   run.reference_task = referenceTask(run.parameters.geometry);
+  if (!(run.reference_task.hit_time_s < run.config.horizon_s)) {
+    throw UsageError(fmt::format("--config: horizon_s = {} s in {} does not hold Table 5.1's t_d = {} s, whose fraction "
+                                 "of the horizon --scaling keeps",
+                                 run.config.horizon_s, run.config_file.string(), run.reference_task.hit_time_s));
+  }
   run.hit_time_fraction = run.reference_task.hit_time_s / run.config.horizon_s;
   const double sample_time_s = run.parameters.sample_time_s;
   for (const int steps : run.horizon_steps) {

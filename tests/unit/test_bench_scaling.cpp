@@ -176,6 +176,8 @@ TEST_F(DoggyBenchScaling, BadValuesAreUsageErrors) {
   expectUsageError({"--solvers", "tloc,fast"}, "--solvers: unknown solver 'fast' (registered: ");
   expectUsageError({"--solvers", "tloc,tloc"}, "--solvers: 'tloc' is listed twice");
   expectUsageError({"--repeats", "0"}, "--repeats: with --scaling must be in [1, 25], got 0");
+  const fs::path short_config = writeFile("short.yaml", doggy::problems::formatBattingConfig(configWithHorizon(0.5)));
+  expectUsageError({"--config", short_config.string()}, "--config: horizon_s = 0.5 s in ");
   expectUsageError({"--mode", "mpc"}, "excludes");
   expectUsageError({"--random", "3"}, "excludes");
 }
