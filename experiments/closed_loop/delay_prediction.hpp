@@ -2,8 +2,10 @@
 // Delay compensation, the first item of the thesis' future work (ch. 7): the PC reads the state
 // of sample k, but its new policy can only act from sample k + d (d samples of computation and
 // transfer). Over those d samples the robot runs the policy already scheduled, which the PC knows,
-// so the PC predicts x̂_{k+d} by rolling its own discrete model F (eq. (3.18), the model every
-// solver predicts with) under that policy, and solves from x̂_{k+d} instead of x_k.
+// so the PC predicts x̂_{k+d} by rolling a discrete model F of f_dyn (eq. (3.6)) under that
+// policy, and solves from x̂_{k+d} instead of x_k. The loop passes the controllers' F with the
+// pwm held over each sample, as the motors hold it (closed_loop.cpp, predictionModel): the
+// solvers' torque-held F would leave the back EMF's torque drop over the d samples uncorrected.
 
 #include <functional>
 

@@ -140,8 +140,10 @@ TlocSolver::StepOutcome TlocSolver::step(const State& x0, Iteration& state, Solv
     state.regularisation *= 10.0;
     return StepOutcome::kContinue;
   }
+  // The thesis' full step is taken whatever its cost, so only the line search may stop a
+  // rollout at the cost to beat.
   double step_length = 1.0;
-  double new_cost = rollout(x0, step_length);
+  double new_cost = rollout(x0, step_length, thesis ? std::numeric_limits<double>::infinity() : state.cost);
 
   if (!thesis) {
     while (!(new_cost < state.cost) && step_length > settings_.min_step) {

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <system_error>
@@ -57,6 +58,22 @@ inline std::vector<std::string> splitFields(const std::string& line) {
   for (std::string field; std::getline(stream, field, ',');) fields.push_back(field);
   if (!line.empty() && line.back() == ',') fields.emplace_back();
   return fields;
+}
+
+/// A CSV file with a header line as rows of column name → field (a short row leaves its last
+/// columns out).
+inline std::vector<std::map<std::string, std::string>> readCsvRows(const std::filesystem::path& file) {
+  const std::vector<std::string> lines = splitLines(readFile(file));
+  std::vector<std::map<std::string, std::string>> rows;
+  if (lines.empty()) return rows;
+  const std::vector<std::string> header = splitFields(lines[0]);
+  for (std::size_t i = 1; i < lines.size(); ++i) {
+    const std::vector<std::string> fields = splitFields(lines[i]);
+    std::map<std::string, std::string> row;
+    for (std::size_t c = 0; c < header.size() && c < fields.size(); ++c) row[header[c]] = fields[c];
+    rows.push_back(std::move(row));
+  }
+  return rows;
 }
 
 inline std::size_t countLines(const std::string& text) {

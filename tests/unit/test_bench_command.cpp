@@ -60,21 +60,6 @@ const std::vector<std::string> kResultColumns = {"task",
                                                  "closed_loop_solve_time_p99_s",
                                                  "closed_loop_missed_periods"};
 
-/// results.csv as rows of column name → field.
-std::vector<std::map<std::string, std::string>> readResults(const fs::path& file) {
-  const std::vector<std::string> lines = splitLines(readFile(file));
-  std::vector<std::map<std::string, std::string>> rows;
-  if (lines.empty()) return rows;
-  const std::vector<std::string> header = splitFields(lines[0]);
-  for (std::size_t i = 1; i < lines.size(); ++i) {
-    const std::vector<std::string> fields = splitFields(lines[i]);
-    std::map<std::string, std::string> row;
-    for (std::size_t c = 0; c < header.size() && c < fields.size(); ++c) row[header[c]] = fields[c];
-    rows.push_back(std::move(row));
-  }
-  return rows;
-}
-
 double number(const std::map<std::string, std::string>& row, const std::string& column) {
   return std::stod(row.at(column));
 }
@@ -159,7 +144,7 @@ TEST_F(DoggyBench, TlocAndNloptOnTwoTasksWriteEveryOutput) {
   const std::vector<std::string> lines = splitLines(readFile(out / "results.csv"));
   ASSERT_EQ(lines.size(), 5u);
   EXPECT_EQ(splitFields(lines[0]), kResultColumns);
-  const auto rows = readResults(out / "results.csv");
+  const auto rows = readCsvRows(out / "results.csv");
   const std::vector<std::pair<std::string, std::string>> order = {
       {"task-001", "tloc"}, {"task-001", "nlopt"}, {"task-002", "tloc"}, {"task-002", "nlopt"}};
   for (std::size_t i = 0; i < rows.size(); ++i) {
@@ -290,7 +275,7 @@ TEST_F(DoggyBench, MpcStartsFromTheTaskInitialStateAndTlocHitsTheGoal) {
   const fs::path out = path("mpc");
   const CliResult result = runBench(out, {"--tasks", file.string(), "--solvers", "tloc", "--mode", "mpc", "--repeats", "1"});
   ASSERT_EQ(result.status, 0) << result.err;
-  const auto rows = readResults(out / "results.csv");
+  const auto rows = readCsvRows(out / "results.csv");
   ASSERT_EQ(rows.size(), 2u);
   for (const auto& row : rows) {
     SCOPED_TRACE(row.at("task"));
@@ -325,7 +310,7 @@ TEST_F(DoggyBench, ASolverFailureIsARowAndExitStatusOne) {
   for (const char* file_name : {"results.csv", "summary.md", "summary.json", "tasks.csv", "config.yaml"}) {
     EXPECT_TRUE(fs::is_regular_file(out / file_name)) << file_name;
   }
-  const auto rows = readResults(out / "results.csv");
+  const auto rows = readCsvRows(out / "results.csv");
   ASSERT_EQ(rows.size(), 2u);
   EXPECT_EQ(rows[0].at("success"), "1");
   EXPECT_EQ(rows[1].at("success"), "0");
@@ -383,7 +368,7 @@ TEST_F(DoggyBench, SkippedRowsAreLoggedAndListedAndTheRestRuns) {
   const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
   ASSERT_EQ(summary["skipped_rows"].size(), 2u);
   EXPECT_EQ(summary["tasks"], 1);
-  EXPECT_EQ(readResults(out / "results.csv").size(), 1u);
+  EXPECT_EQ(readCsvRows(out / "results.csv").size(), 1u);
   // All rows bad: nothing to run is a usage error, as is an unknown policy.
   const fs::path bad = writeFile("all-bad.csv", "id,t_d_s,p_d_x_m,p_d_y_m,p_d_z_m,v_d_x_mps,v_d_y_mps,v_d_z_mps\n"
                                                 "b,0.6,zero,0,2.0233,1.7629,1.7629,0\n");
@@ -396,7 +381,7 @@ TEST_F(DoggyBench, ParallelJobsGiveTheSameResultsAsOne) {
     const fs::path out = path(std::string("jobs-") + jobs);
     const CliResult result = runBench(out, {"--solvers", "tloc,tloc-ls", "--repeats", "1", "--jobs", jobs});
     EXPECT_EQ(result.status, doggy::experiments::kExitOk) << result.err;
-    return readResults(out / "results.csv");
+    return readCsvRows(out / "results.csv");
   };
   const auto serial = run("1");
   const auto parallel = run("2");

@@ -28,20 +28,6 @@ const std::vector<std::string> kScalingColumns = {"solver",          "horizon_st
                                                   "median_solve_cpu_s", "min_solve_cpu_s", "max_solve_cpu_s",
                                                   "median_solve_wall_s", "cost"};
 
-std::vector<std::map<std::string, std::string>> readRows(const fs::path& file) {
-  const std::vector<std::string> lines = splitLines(readFile(file));
-  std::vector<std::map<std::string, std::string>> rows;
-  if (lines.empty()) return rows;
-  const std::vector<std::string> header = splitFields(lines[0]);
-  for (std::size_t i = 1; i < lines.size(); ++i) {
-    const std::vector<std::string> fields = splitFields(lines[i]);
-    std::map<std::string, std::string> row;
-    for (std::size_t c = 0; c < header.size() && c < fields.size(); ++c) row[header[c]] = fields[c];
-    rows.push_back(std::move(row));
-  }
-  return rows;
-}
-
 /// The least-squares slope of log t against log N, by the normal equations of the line
 /// log t = a + b log N (written out here, not the command's logLogSlope).
 double slopeOf(const std::vector<std::map<std::string, std::string>>& rows, const std::string& solver) {
@@ -93,7 +79,7 @@ TEST_F(DoggyBenchScaling, TwoSolversThreeHorizonsWriteEveryOutput) {
   const std::vector<std::string> lines = splitLines(readFile(out / "scaling.csv"));
   ASSERT_EQ(lines.size(), 7u);
   EXPECT_EQ(splitFields(lines[0]), kScalingColumns);
-  const auto rows = readRows(out / "scaling.csv");
+  const auto rows = readCsvRows(out / "scaling.csv");
   // Solvers in --solvers order, horizons ascending; t_d at 60 % of the horizon (Table 5.1 at 1 s).
   const std::vector<int> expected_steps = {50, 100, 200, 50, 100, 200};
   for (std::size_t i = 0; i < rows.size(); ++i) {
